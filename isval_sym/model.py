@@ -1,0 +1,186 @@
+"""The data that flows one way through isval_sym: a loaded spec, then check results.
+
+``spec`` builds a :class:`Spec`; ``symbolic``, ``numeric``, ``coverage``, ``codegen``
+and ``impl`` read it; each check returns a :class:`CheckResult`; ``report`` prints a
+:class:`SpecReport`.  Nothing here computes: these are plain records.
+
+Notation used throughout: ``u`` are the inputs (uniform on [0,1)^n unless
+``input_pdf`` says otherwise), ``x = T(u)`` the outputs in R^m, ``params`` the
+declared parameters.  The identity checked is
+
+    sqrt(det(J^T J)) * pdf(T(u)) * w(T(u)) = p_in(u),   J = dT/du  (m x n),
+
+where ``w`` is 1 for ``lebesgue`` and ``surface`` measures and the declared
+density for an explicit measure (e.g. ``sin(theta)`` for (theta, phi) outputs).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal, Optional
+
+import sympy as sp
+
+MeasureKind = Literal["lebesgue", "surface", "density"]
+Status = Literal["PROVED", "VERIFIED", "FAILED", "SKIPPED", "UNKNOWN", "ERROR"]
+
+
+@dataclass(frozen=True)
+class Param:
+    """A declared parameter with its closed range ``lo <= symbol <= hi``."""
+
+    name: str
+    symbol: sp.Symbol
+    lo: sp.Expr
+    hi: sp.Expr
+
+    @property
+    def lo_f(self) -> float:
+        return float(self.lo)
+
+    @property
+    def hi_f(self) -> float:
+        return float(self.hi)
+
+
+@dataclass(frozen=True)
+class Measure:
+    """The reference measure of the output space.
+
+    ``lebesgue``: m == n, plain volume.  ``surface``: m > n, the n-dimensional
+    area of the image (Gram determinant); for unit vectors in R^3 this is solid
+    angle.  ``density``: volume in output coordinates times ``density``
+    (an expression in outputs and params), e.g. ``sin(theta)``.
+    """
+
+    kind: MeasureKind
+    density: Optional[sp.Expr] = None
+
+
+@dataclass(frozen=True)
+class Support:
+    """Where the pdf must integrate to 1.
+
+    ``domain == "box"``: the product of ``box`` intervals (one per output, bounds
+    may be +-oo or expressions in params) intersected with every relation in
+    ``where``.  ``domain == "sphere"``: the unit sphere S^2 in R^3 (outputs are
+    (x, y, z)) with its area measure, intersected with ``where``.
+    """
+
+    domain: Literal["box", "sphere"]
+    box: tuple[tuple[sp.Symbol, sp.Expr, sp.Expr], ...] = ()
+    where: tuple[sp.Basic, ...] = ()
+
+
+@dataclass(frozen=True)
+class Expect:
+    """What a deliberately broken (or any) spec must give: used by tests/benchmarks."""
+
+    verdict: str                       # "PROVED" | "VERIFIED" | "FAILED" | "HOLDS"
+    check: Optional[str] = None        # which check fails: identity|sign|normalisation|coverage|inverse
+    diagnosis: Optional[str] = None    # e.g. "constant_ratio", "pdf_zero", "region", "fold"
+    ratio: Optional[float] = None      # expected constant ratio |det J| pdf / p_in, if any
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A sampler spec, parsed and validated.  All expressions are sympy objects.
+
+    ``transform`` has every ``let`` substituted, so it depends on inputs and
+    params only; ``transform_raw`` keeps the let symbols for readable output and
+    code generation (``lets`` in declaration order).  ``pdf`` depends on outputs
+    and params only.  ``inverse`` (optional) maps outputs+params back to inputs.
+    """
+
+    path: str
+    source_sha256: str
+    name: str
+    description: str
+    inputs: tuple[sp.Symbol, ...]
+    input_pdf: sp.Expr
+    params: tuple[Param, ...]
+    lets: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    outputs: tuple[sp.Symbol, ...]
+    transform_raw: tuple[sp.Expr, ...]
+    transform: tuple[sp.Expr, ...]
+    measure: Measure
+    pdf: sp.Expr
+    support: Support
+    inverse: Optional[tuple[sp.Expr, ...]] = None
+    expect: Optional[Expect] = None
+
+    @property
+    def n(self) -> int:
+        """Input dimension."""
+        return len(self.inputs)
+
+    @property
+    def m(self) -> int:
+        """Output dimension."""
+        return len(self.outputs)
+
+    @property
+    def param_symbols(self) -> tuple[sp.Symbol, ...]:
+        return tuple(p.symbol for p in self.params)
+
+    def assumptions(self) -> list[str]:
+        """Human-readable assumptions every verdict on this spec rests on."""
+        out = [f"0 < {u} < 1" for u in self.inputs]
+        out += [f"{p.lo} <= {p.name} <= {p.hi}" for p in self.params]
+        return out
+
+
+@dataclass
+class CheckResult:
+    """One check's verdict and the evidence behind it (all JSON-serialisable).
+
+    ``evidence`` names how the verdict was reached: for symbolic checks the
+    strategy and assumptions; for numeric ones the point set, count, seed,
+    tolerance and precision.  ``where`` is a localisation dict (see
+    ``localise.localise``) when the check failed somewhere.
+    """
+
+    check: str
+    status: Status
+    method: str
+    message: str = ""
+    evidence: dict[str, Any] = field(default_factory=dict)
+    where: Optional[dict[str, Any]] = None
+    seconds: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "check": self.check,
+            "status": self.status,
+            "method": self.method,
+            "message": self.message,
+            "evidence": self.evidence,
+            "where": self.where,
+            "seconds": round(self.seconds, 3),
+        }
+
+
+@dataclass
+class SpecReport:
+    """All checks for one spec (or one implementation) and the overall verdict."""
+
+    path: str
+    name: str
+    verdict: Status
+    assumptions: list[str]
+    checks: list[CheckResult]
+    seconds: float = 0.0
+    error: Optional[str] = None
+    expect: Optional[Expect] = None
+    explain: Optional[dict[str, str]] = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "path": self.path,
+            "name": self.name,
+            "verdict": self.verdict,
+            "assumptions": self.assumptions,
+            "checks": [c.to_json() for c in self.checks],
+            "seconds": round(self.seconds, 3),
+            "error": self.error,
+            "explain": self.explain,
+        }

@@ -1,0 +1,324 @@
+"""Load and validate a YAML sampler spec into a :class:`~isval_sym.model.Spec`.
+
+The format is documented in ``docs/spec-format.md``.  YAML is read with
+``yaml.safe_load`` (anchors/aliases refused, so no alias bombs); unknown keys,
+undefined names, dimension mismatches and malformed expressions raise
+:class:`SpecError` naming the file and the field.  Expressions go through
+:mod:`isval_sym.exprparse`; nothing is evaluated.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from typing import Any, Mapping, Optional
+
+import sympy as sp
+import yaml
+
+from .errors import SpecError
+from .exprparse import check_name, parse_expression
+from .model import Expect, Measure, Param, Spec, Support
+
+MAX_FILE_BYTES = 256 * 1024
+MAX_DIM = 8
+
+TOP_KEYS = ("name", "description", "inputs", "input_pdf", "params", "let", "output",
+            "measure", "pdf", "support", "inverse", "expect")
+REQUIRED = ("name", "description", "inputs", "output", "measure", "pdf", "support")
+SUPPORT_KEYS = ("domain", "box", "where")
+EXPECT_KEYS = ("verdict", "check", "diagnosis", "ratio")
+VERDICTS = ("PROVED", "VERIFIED", "FAILED")
+CHECKS = ("identity", "sign", "normalisation", "coverage", "inverse")
+
+
+def find_specs(path: str) -> list[str]:
+    """The spec files named by ``path``: the file itself, or every *.yaml/*.yml below a directory (sorted)."""
+    if os.path.isdir(path):
+        found = []
+        for root, dirs, files in os.walk(path):
+            dirs.sort()
+            found += [os.path.join(root, f) for f in sorted(files) if f.endswith((".yaml", ".yml"))]
+        return sorted(found)
+    if not os.path.exists(path):
+        raise SpecError(path, "path", "no such file or directory")
+    return [path]
+
+
+def load_spec(path: str) -> Spec:
+    """Read, parse and validate the spec at ``path``."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as err:
+        raise SpecError(path, "file", err.strerror or str(err)) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise SpecError(path, "file", f"larger than {MAX_FILE_BYTES} bytes")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SpecError(path, "file", "not UTF-8 text") from None
+    return load_spec_text(text, path, hashlib.sha256(data).hexdigest())
+
+
+def _read_yaml(text: str, path: str) -> Any:
+    try:
+        for token in yaml.scan(text, Loader=yaml.SafeLoader):
+            if isinstance(token, (yaml.AliasToken, yaml.AnchorToken)):
+                mark = token.start_mark
+                raise SpecError(path, "yaml", f"line {mark.line + 1}: anchors and aliases are not allowed")
+        return yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(err, "problem", None) or str(err)
+        raise SpecError(path, "yaml", f"{where}{problem}") from None
+    except RecursionError:
+        raise SpecError(path, "yaml", "nested too deeply") from None
+
+
+class _Loader:
+    """Validates one parsed YAML document, field by field, into a Spec."""
+
+    def __init__(self, doc: Mapping[str, Any], path: str, sha: str) -> None:
+        self.doc = doc
+        self.path = path
+        self.sha = sha
+        self.taken: dict[str, str] = {}   # symbol name -> the field that declared it
+
+    def fail(self, field: str, msg: str) -> SpecError:
+        return SpecError(self.path, field, msg)
+
+    def declare(self, name: Any, field: str, sym: sp.Symbol | None = None, **assume: bool) -> sp.Symbol:
+        name = check_name(name, self.path, field)
+        if name in self.taken:
+            raise self.fail(field, f"name {name!r} is already declared in {self.taken[name]}")
+        self.taken[name] = field
+        return sym if sym is not None else sp.Symbol(name, **assume)
+
+    def expr(self, text: Any, names: Mapping[str, sp.Basic], field: str, condition: bool = False) -> sp.Basic:
+        return parse_expression(text, names, file=self.path, field=field, condition=condition)
+
+    def constant(self, text: Any, field: str, allow_inf: bool = False, names: Mapping[str, sp.Basic] = {}) -> sp.Expr:
+        value = self.expr(text, names, field)
+        if not value.free_symbols:
+            if value.is_real is not True and not (allow_inf and value in (sp.oo, -sp.oo)):
+                raise self.fail(field, f"{sp.sstr(value)} is not a finite real number")
+        return value
+
+    def mapping_list(self, field: str) -> list[tuple[str, Any]]:
+        """``- name: expr`` entries of an ordered list field."""
+        items = self.doc.get(field)
+        if not isinstance(items, list) or not items:
+            raise self.fail(field, "expected a non-empty list of '- name: expression' entries")
+        out = []
+        for k, item in enumerate(items):
+            if not isinstance(item, dict) or len(item) != 1:
+                raise self.fail(f"{field}[{k}]", "expected one 'name: expression' entry")
+            ((name, value),) = item.items()
+            out.append((name, value))
+        return out
+
+    def load(self) -> Spec:
+        doc = self.doc
+        unknown = sorted(set(map(str, doc)) - set(TOP_KEYS))
+        if unknown:
+            raise self.fail(unknown[0], f"unknown key (allowed: {', '.join(TOP_KEYS)})")
+        for key in REQUIRED:
+            if key not in doc:
+                raise self.fail(key, "required key is missing")
+        name = check_name(doc["name"], self.path, "name")
+        description = doc["description"]
+        if not isinstance(description, str):
+            raise self.fail("description", "expected text")
+
+        inputs_raw = doc["inputs"]
+        if not isinstance(inputs_raw, list) or not inputs_raw:
+            raise self.fail("inputs", "expected a non-empty list of names")
+        if len(inputs_raw) > MAX_DIM:
+            raise self.fail("inputs", f"at most {MAX_DIM} inputs")
+        inputs = tuple(self.declare(u, f"inputs[{k}]", positive=True) for k, u in enumerate(inputs_raw))
+        names: dict[str, sp.Basic] = {str(u): u for u in inputs}
+
+        params = self.params()
+        names.update({p.name: p.symbol for p in params})
+        base = dict(names)
+        input_pdf = sp.Integer(1)
+        if "input_pdf" in doc:
+            input_pdf = self.expr(doc["input_pdf"], base, "input_pdf")
+
+        lets: list[tuple[sp.Symbol, sp.Expr]] = []
+        let_values: dict[sp.Symbol, sp.Expr] = {}
+        if "let" in doc:
+            for k, (lname, text) in enumerate(self.mapping_list("let")):
+                field = f"let.{lname}" if isinstance(lname, str) else f"let[{k}]"
+                value = self.expr(text, names, field)
+                sym = self.declare(lname, field, real=True)
+                lets.append((sym, value))
+                let_values[sym] = value.xreplace(let_values)
+                names[str(sym)] = sym
+
+        outs = self.mapping_list("output")
+        if len(outs) > MAX_DIM:
+            raise self.fail("output", f"at most {MAX_DIM} output coordinates")
+        raw, outputs = [], []
+        for k, (oname, text) in enumerate(outs):
+            field = f"output.{oname}" if isinstance(oname, str) else f"output[{k}]"
+            raw.append(self.expr(text, names, field))
+            outputs.append(self.declare(oname, field, real=True))
+        transform = tuple(e.xreplace(let_values) for e in raw)
+        n, m = len(inputs), len(outputs)
+
+        out_names = {str(o): o for o in outputs} | {p.name: p.symbol for p in params}
+        measure = self.measure(out_names, n, m)
+        pdf = self.output_expr(doc["pdf"], out_names, "pdf")
+        support = self.support(out_names, outputs, m, measure)
+        inverse = self.inverse(inputs, out_names) if "inverse" in doc else None
+        expect = self.expect() if "expect" in doc else None
+        return Spec(path=self.path, source_sha256=self.sha, name=name, description=description.strip(),
+                    inputs=inputs, input_pdf=input_pdf, params=params, lets=tuple(lets),
+                    outputs=tuple(outputs), transform_raw=tuple(raw), transform=transform,
+                    measure=measure, pdf=pdf, support=support, inverse=inverse, expect=expect)
+
+    def params(self) -> tuple[Param, ...]:
+        raw = self.doc.get("params") or {}
+        if not isinstance(raw, dict):
+            raise self.fail("params", "expected a map of name: [lo, hi]")
+        if len(raw) > MAX_DIM:
+            raise self.fail("params", f"at most {MAX_DIM} params")
+        out = []
+        for pname, rng in raw.items():
+            field = f"params.{pname}"
+            if not isinstance(rng, list) or len(rng) != 2:
+                raise self.fail(field, "expected a range [lo, hi]")
+            lo, hi = (self.constant(v, field) for v in rng)
+            if lo.free_symbols or hi.free_symbols:
+                raise self.fail(field, "range bounds must be constants")
+            if not bool(lo < hi):
+                raise self.fail(field, f"empty range: lo={lo} is not below hi={hi}")
+            assume = {"positive": True} if lo > 0 else ({"nonnegative": True} if lo >= 0 else
+                                                       ({"negative": True} if hi < 0 else {"real": True}))
+            sym = self.declare(pname, field, real=True, **assume)
+            out.append(Param(name=str(sym), symbol=sym, lo=lo, hi=hi))
+        return tuple(out)
+
+    def output_expr(self, text: Any, out_names: Mapping[str, sp.Basic], field: str,
+                    condition: bool = False) -> sp.Basic:
+        """An expression allowed to use outputs and params only (not inputs or lets)."""
+        try:
+            return self.expr(text, out_names, field, condition)
+        except SpecError as err:
+            bad = err.message.startswith("unknown name ")
+            name = err.message[len("unknown name "):].strip("'") if bad else ""
+            if bad and name in self.taken and name not in out_names:
+                raise self.fail(field, f"uses {name!r} ({self.taken[name].split('[')[0].split('.')[0]}); "
+                                "it must be written in the output coordinates and params only") from None
+            raise
+
+    def measure(self, out_names: Mapping[str, sp.Basic], n: int, m: int) -> Measure:
+        raw = self.doc["measure"]
+        if raw in ("lebesgue", "surface"):
+            kind = raw
+            density = None
+        elif isinstance(raw, dict) and set(raw) == {"density"}:
+            kind = "density"
+            density = self.output_expr(raw["density"], out_names, "measure.density")
+        else:
+            raise self.fail("measure", "expected 'lebesgue', 'surface' or {density: expression}")
+        if kind in ("lebesgue", "density") and m != n:
+            raise self.fail("output", f"{m} output coordinates for {n} inputs: measure {kind} needs m == n")
+        if kind == "surface" and m <= n:
+            raise self.fail("output", f"{m} output coordinates for {n} inputs: measure surface needs m > n")
+        return Measure(kind=kind, density=density)
+
+    def support(self, out_names: Mapping[str, sp.Basic], outputs: list[sp.Symbol], m: int,
+                measure: Measure) -> Support:
+        raw = self.doc["support"]
+        if not isinstance(raw, dict):
+            raise self.fail("support", "expected a map with 'domain' and optional 'box', 'where'")
+        unknown = sorted(set(map(str, raw)) - set(SUPPORT_KEYS))
+        if unknown:
+            raise self.fail(f"support.{unknown[0]}", f"unknown key (allowed: {', '.join(SUPPORT_KEYS)})")
+        domain = raw.get("domain")
+        if domain not in ("box", "sphere"):
+            raise self.fail("support.domain", "expected 'box' or 'sphere'")
+        box: list[tuple[sp.Symbol, sp.Expr, sp.Expr]] = []
+        pnames = {k: v for k, v in out_names.items() if v not in outputs}
+        if domain == "sphere":
+            if m != 3 or measure.kind != "surface":
+                raise self.fail("support.domain", "sphere needs 3 output coordinates and measure surface")
+            if "box" in raw:
+                raise self.fail("support.box", "a sphere domain takes no box")
+        else:
+            if measure.kind == "surface":
+                raise self.fail("support.domain", "measure surface needs domain sphere")
+            braw = raw.get("box")
+            if not isinstance(braw, dict):
+                raise self.fail("support.box", "expected a map coord: [lo, hi] for every output")
+            for key in braw:
+                if key not in {str(o) for o in outputs}:
+                    raise self.fail(f"support.box.{key}", "not an output coordinate")
+            for o in outputs:
+                field = f"support.box.{o}"
+                rng = braw.get(str(o))
+                if not isinstance(rng, list) or len(rng) != 2:
+                    raise self.fail(field, "expected a range [lo, hi]")
+                lo, hi = (self.constant(v, field, allow_inf=True, names=pnames) for v in rng)
+                if not lo.free_symbols and not hi.free_symbols and not bool(lo < hi):
+                    raise self.fail(field, f"empty range: lo={lo} is not below hi={hi}")
+                box.append((o, lo, hi))
+        where_raw = raw.get("where", [])
+        if isinstance(where_raw, str):
+            where_raw = [where_raw]
+        if not isinstance(where_raw, list):
+            raise self.fail("support.where", "expected a list of conditions")
+        where = tuple(self.output_expr(w, out_names, f"support.where[{k}]", condition=True)
+                      for k, w in enumerate(where_raw))
+        return Support(domain=domain, box=tuple(box), where=where)
+
+    def inverse(self, inputs: tuple[sp.Symbol, ...], out_names: Mapping[str, sp.Basic]) -> tuple[sp.Expr, ...]:
+        raw = self.doc["inverse"]
+        if not isinstance(raw, dict):
+            raise self.fail("inverse", "expected a map input: expression in outputs and params")
+        names = [str(u) for u in inputs]
+        for key in raw:
+            if key not in names:
+                raise self.fail(f"inverse.{key}", "not an input name")
+        missing = [u for u in names if u not in raw]
+        if missing:
+            raise self.fail("inverse", f"no expression for input {missing[0]!r}")
+        return tuple(self.output_expr(raw[u], out_names, f"inverse.{u}") for u in names)
+
+    def expect(self) -> Expect:
+        raw = self.doc["expect"]
+        if not isinstance(raw, dict):
+            raise self.fail("expect", "expected a map {verdict, check, diagnosis, ratio}")
+        unknown = sorted(set(map(str, raw)) - set(EXPECT_KEYS))
+        if unknown:
+            raise self.fail(f"expect.{unknown[0]}", f"unknown key (allowed: {', '.join(EXPECT_KEYS)})")
+        verdict = raw.get("verdict")
+        if verdict not in VERDICTS:
+            raise self.fail("expect.verdict", f"expected one of {', '.join(VERDICTS)}")
+        check = raw.get("check")
+        if check is not None and check not in CHECKS:
+            raise self.fail("expect.check", f"expected one of {', '.join(CHECKS)}")
+        if verdict == "FAILED" and check is None:
+            raise self.fail("expect.check", "a FAILED expectation must name the failing check")
+        diagnosis = raw.get("diagnosis")
+        if diagnosis is not None and not isinstance(diagnosis, str):
+            raise self.fail("expect.diagnosis", "expected text")
+        ratio: Optional[float] = None
+        if raw.get("ratio") is not None:
+            value = self.constant(raw["ratio"], "expect.ratio")
+            if value.free_symbols:
+                raise self.fail("expect.ratio", "expected a constant")
+            ratio = float(value)
+        return Expect(verdict=verdict, check=check, diagnosis=diagnosis, ratio=ratio)
+
+
+def load_spec_text(text: str, path: str = "<string>", sha256: Optional[str] = None) -> Spec:
+    """Parse spec ``text`` (reported as ``path`` in errors)."""
+    doc = _read_yaml(text, path)
+    if not isinstance(doc, dict):
+        raise SpecError(path, "yaml", "the document must be a map of spec fields")
+    sha = sha256 or hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return _Loader(doc, path, sha).load()
