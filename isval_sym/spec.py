@@ -196,7 +196,7 @@ class _Loader:
             if not bool(lo < hi):
                 raise self.fail(field, f"empty range: lo={lo} is not below hi={hi}")
             assume = {"positive": True} if lo > 0 else ({"nonnegative": True} if lo >= 0 else
-                                                       ({"negative": True} if hi < 0 else {"real": True}))
+                                                       ({"negative": True} if hi < 0 else {}))
             sym = self.declare(pname, field, real=True, **assume)
             out.append(Param(name=str(sym), symbol=sym, lo=lo, hi=hi))
         return tuple(out)

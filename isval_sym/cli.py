@@ -1,0 +1,176 @@
+"""The ``isval`` command line: ``prove``, ``gen`` and ``check-impl``.
+
+Exit status: 0 when everything holds (a showcase spec that fails exactly as its
+``expect`` block says counts as holding), 1 when something fails, 2 for bad
+input or usage.  Bad input is one line on stderr naming the file and field.
+Tables go to stdout (``--json`` for machines); progress goes to stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from typing import Optional, Sequence
+
+from . import __version__
+from .errors import SpecError
+from .model import SpecReport
+
+
+def _progress(done: int, total: int, report: SpecReport, quiet: bool) -> None:
+    if quiet:
+        return
+    sys.stderr.write(f"[{done}/{total}] {report.path}: {report.verdict} ({report.seconds:.1f}s)\n")
+    sys.stderr.flush()
+
+
+def _prove_one(args: tuple[str, object]) -> SpecReport:
+    from .prove import prove_path
+    path, opts = args
+    return prove_path(path, opts)  # type: ignore[arg-type]
+
+
+def cmd_prove(ns: argparse.Namespace) -> int:
+    from .prove import ProveOptions
+    from .report import exit_code, write
+    from .spec import find_specs
+    paths: list[str] = []
+    for p in ns.paths:
+        paths += find_specs(p)
+    if not paths:
+        raise SpecError(ns.paths[0], "path", "no *.yaml specs found")
+    opts = ProveOptions(timeout=ns.timeout, points=ns.points, seed=ns.seed, explain=ns.explain,
+                        chi2=ns.chi2, coverage_points=ns.coverage_points)
+    jobs = max(1, min(ns.jobs or os.cpu_count() or 1, len(paths)))
+    reports: list[Optional[SpecReport]] = [None] * len(paths)
+    t0 = time.perf_counter()
+    if jobs == 1:
+        for k, p in enumerate(paths):
+            reports[k] = _prove_one((p, opts))
+            _progress(k + 1, len(paths), reports[k], ns.quiet)  # type: ignore[arg-type]
+    else:
+        ctx = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            futures = {pool.submit(_prove_one, (p, opts)): k for k, p in enumerate(paths)}
+            done = 0
+            from concurrent.futures import as_completed
+            for fut in as_completed(futures):
+                k = futures[fut]
+                reports[k] = fut.result()
+                done += 1
+                _progress(done, len(paths), reports[k], ns.quiet)  # type: ignore[arg-type]
+    final = [r for r in reports if r is not None]
+    if not ns.quiet:
+        sys.stderr.write(f"{len(final)} specs in {time.perf_counter() - t0:.1f}s wall\n")
+    for r in final:
+        if r.verdict == "ERROR" and r.error:
+            sys.stderr.write(f"isval: error: {r.error}\n")
+    write(final, sys.stdout, as_json=ns.json, version=__version__, explain=ns.explain)
+    return exit_code(final)
+
+
+def cmd_gen(ns: argparse.Namespace) -> int:
+    from . import codegen
+    from .spec import find_specs
+    if ns.harness:
+        from .harness import write_harness
+        path = write_harness(ns.harness)
+        print(f"wrote {path}")
+        if not ns.paths and not ns.check:
+            return 0
+    paths: list[str] = []
+    for p in ns.paths or ["specs"]:
+        paths += find_specs(p)
+    langs = tuple(ns.lang) if ns.lang else ("c", "numpy")
+    if ns.check:
+        stale = codegen.check_generated(paths, ns.output, langs)
+        for s in stale:
+            print(f"stale: {s}")
+        if stale:
+            print(f"{len(stale)} generated file(s) out of date; run: isval gen -o {ns.output}")
+            return 1
+        print(f"{ns.output}: up to date ({len(paths)} specs)")
+        return 0
+    written = codegen.write_generated(paths, ns.output, langs)
+    print(f"wrote {len(written)} files to {ns.output}")
+    return 0
+
+
+def cmd_check_impl(ns: argparse.Namespace) -> int:
+    from .impl import check_impl
+    from .report import write
+    if bool(ns.c) == bool(ns.py):
+        raise SpecError("<command line>", "--c/--py", "give exactly one of --c FILE or --py FILE_OR_MODULE")
+    cflags = list(ns.cflags or []) + [f"-I{d}" for d in (ns.include or [])]
+    report = check_impl(ns.spec, c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
+                        use_float=ns.float, compare_samples=ns.compare_samples, cflags=cflags,
+                        points=ns.points, seed=ns.seed, timeout=ns.timeout)
+    if report.verdict == "ERROR":
+        sys.stderr.write(f"isval: error: {report.error}\n")
+        return 2
+    write([report], sys.stdout, as_json=ns.json, version=__version__)
+    return 0 if report.verdict in ("PROVED", "VERIFIED") else 1
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="isval", description="Prove and check importance samplers.")
+    ap.add_argument("--version", action="version", version=f"isval {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("prove", help="prove specs symbolically, then check them numerically")
+    p.add_argument("paths", nargs="+", help="spec files or directories")
+    p.add_argument("--timeout", type=float, default=8.0, help="symbolic budget per spec in seconds (default 8)")
+    p.add_argument("--points", type=int, default=4096, help="QMC points for the identity check (default 4096)")
+    p.add_argument("--coverage-points", type=int, default=2 ** 14, help="u points for the coverage check")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--jobs", "-j", type=int, default=0, help="specs proved in parallel (default: cores)")
+    p.add_argument("--explain", action="store_true", help="show J, det(JᵀJ) and the simplified product")
+    p.add_argument("--chi2", action="store_true", help="also run a Pearson chi-square test (informational)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=cmd_prove)
+
+    g = sub.add_parser("gen", help="generate reference C and numpy code from specs")
+    g.add_argument("paths", nargs="*", help="spec files or directories (default: specs/)")
+    g.add_argument("-o", "--output", default="generated", help="output directory (default generated/)")
+    g.add_argument("--lang", action="append", choices=("c", "numpy"), help="language (repeatable; default both)")
+    g.add_argument("--check", action="store_true", help="fail (exit 1) if the output directory is stale")
+    g.add_argument("--harness", metavar="DIR", help="write the isval_check.h in-situ harness to DIR")
+    g.set_defaults(func=cmd_gen)
+
+    c = sub.add_parser("check-impl", help="check a hand-written C or Python implementation against a spec")
+    c.add_argument("spec")
+    c.add_argument("--c", metavar="FILE", help="C source implementing <name>_sample and <name>_pdf")
+    c.add_argument("--py", metavar="FILE_OR_MODULE", help="Python file or module with sample() and pdf()")
+    c.add_argument("--sample", help="sample symbol/function name")
+    c.add_argument("--pdf", help="pdf symbol/function name")
+    c.add_argument("--inverse", help="inverse symbol/function name (checked as T⁻¹(T(u)) = u)")
+    c.add_argument("--float", action="store_true", help="C float ABI (const float*, float*)")
+    c.add_argument("--compare-samples", action="store_true", help="also compare samples with the reference map")
+    c.add_argument("--cflags", action="append", help="extra compiler flag (repeatable); $CC is respected")
+    c.add_argument("-I", dest="include", action="append", help="include directory (repeatable)")
+    c.add_argument("--points", type=int, default=2 ** 14)
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--timeout", type=float, default=30.0, help="time limit for user code, seconds")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=cmd_check_impl)
+    return ap
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    ns = build_parser().parse_args(argv)
+    try:
+        return int(ns.func(ns))
+    except SpecError as err:
+        sys.stderr.write(f"isval: error: {err}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("isval: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

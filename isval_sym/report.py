@@ -1,0 +1,149 @@
+"""Turn :class:`SpecReport` records into a table for people or JSON for machines.
+
+Printing only: no check is run here.  Every verdict line shows its evidence
+(method, points, tolerance, precision) and, for failures, *where*: the
+constant ratio if one holds, the failing u-cells and param cells, the
+bounding box of the failing set and the worst points.
+"""
+from __future__ import annotations
+
+import json
+from typing import Any, Iterable, Optional, TextIO
+
+from .model import CheckResult, SpecReport
+
+CHECK_ORDER = ("identity", "sign", "normalisation", "inverse", "coverage",
+               "self-consistency", "pdf-vs-reference", "sample-vs-reference", "sanity", "chi2")
+
+
+def expectation_met(report: SpecReport) -> Optional[bool]:
+    """Whether a report matches its spec's ``expect`` block (None when it has none).
+
+    A FAILED expectation is met only if the named check is among the failing ones.
+    A PROVED/VERIFIED expectation is met by any verdict that holds.
+    """
+    exp = report.expect
+    if exp is None:
+        return None
+    if exp.verdict == "FAILED":
+        failed = {c.check for c in report.checks if c.status == "FAILED"}
+        return report.verdict == "FAILED" and (exp.check is None or exp.check in failed)
+    return report.verdict in ("PROVED", "VERIFIED")
+
+
+def exit_code(reports: Iterable[SpecReport]) -> int:
+    """0 when everything holds (or fails exactly as its spec's ``expect`` says), 1 otherwise, 2 on bad input."""
+    code = 0
+    for r in reports:
+        if r.verdict == "ERROR":
+            return 2
+        met = expectation_met(r)
+        if met is False or (met is None and r.verdict not in ("PROVED", "VERIFIED")):
+            code = 1
+    return code
+
+
+def _fmt_evidence(c: CheckResult) -> str:
+    ev = c.evidence or {}
+    parts = []
+    if "strategy" in ev and ev["strategy"]:
+        parts.append(f"strategy {ev['strategy']}")
+    if "points" in ev:
+        gen = ev.get("generator", "points")
+        seed = f", seed {ev['seed']}" if "seed" in ev else ""
+        parts.append(f"{ev['points']} {gen}{seed}")
+    for key in ("float_tolerance", "tolerance", "z", "precision"):
+        if key in ev and ev[key] not in (None, ""):
+            parts.append(f"{key.replace('_', ' ')} {ev[key]}")
+    return "; ".join(str(p) for p in parts)
+
+
+def _fmt_box(box: dict[str, Any]) -> str:
+    return ", ".join(f"{k}∈[{v[0]:.4g}, {v[1]:.4g}]" for k, v in box.items())
+
+
+def _fmt_where(where: dict[str, Any], indent: str) -> list[str]:
+    lines = []
+    cr = where.get("constant_ratio")
+    if cr:
+        named = f" (= {cr['named']})" if cr.get("named") else ""
+        lines.append(f"{indent}constant ratio |det J|·pdf/p_in = {cr['ratio']}{named}: {cr['meaning']}")
+    if "failing" in where and "total" in where:
+        lines.append(f"{indent}failing points: {where['failing']} of {where['total']}")
+    for cell in (where.get("u_cells") or [])[:4]:
+        lines.append(f"{indent}u-cell {_fmt_box(cell['cell'])}: {cell['fail_fraction']:.0%} failing "
+                     f"({cell['failing']}/{cell['count']})")
+    for cell in (where.get("param_cells") or [])[:4]:
+        lines.append(f"{indent}param cell {_fmt_box(cell['cell'])}: {cell['fail_fraction']:.0%} failing")
+    if where.get("bbox"):
+        lines.append(f"{indent}bounding box of failures: {_fmt_box(where['bbox'])}")
+    for name in ("over_covered", "under_covered"):
+        for cell in (where.get(name) or [])[:4]:
+            label = cell.get("name") or cell.get("cell") or cell
+            lines.append(f"{indent}{name.replace('_', '-')}: {label}"
+                         + (f" (sample/pdf = {cell['ratio']:.3g})" if isinstance(cell, dict)
+                            and isinstance(cell.get("ratio"), (int, float)) else ""))
+    for pair in (where.get("fold_pairs") or [])[:2]:
+        lines.append(f"{indent}fold: u={pair.get('u')} and u'={pair.get('u_prime')} both map to x={pair.get('x')}")
+    for pt in (where.get("worst") or [])[:3]:
+        extra = ", ".join(f"{k}={v}" for k, v in pt.items() if k not in ("u", "params"))
+        params = f" params={pt['params']}" if pt.get("params") else ""
+        lines.append(f"{indent}worst: u={pt['u']}{params} {extra}")
+    return lines
+
+
+def format_table(reports: list[SpecReport], *, explain: bool = False) -> str:
+    """The people-facing report: one row per spec, then details and evidence."""
+    checks = [c for c in CHECK_ORDER if any(ch.check == c for r in reports for ch in r.checks)]
+    head = ["spec", "verdict"] + checks + ["time"]
+    rows = []
+    for r in reports:
+        by = {c.check: c.status for c in r.checks}
+        met = expectation_met(r)
+        verdict = r.verdict + (" (expected)" if met and r.verdict == "FAILED" else "") + \
+            (" (UNEXPECTED)" if met is False else "")
+        rows.append([r.name or r.path, verdict] + [by.get(c, "-") for c in checks] + [f"{r.seconds:.1f}s"])
+    widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)] if rows else [len(h) for h in head]
+    out = ["  ".join(h.ljust(w) for h, w in zip(head, widths)),
+           "  ".join("-" * w for w in widths)]
+    out += ["  ".join(str(x).ljust(w) for x, w in zip(row, widths)) for row in rows]
+    out.append("")
+    for r in reports:
+        out.append(f"{r.name or r.path}: {r.verdict}   [{r.path}]")
+        if r.error:
+            out.append(f"  error: {r.error}")
+            continue
+        if r.assumptions:
+            out.append(f"  assumptions: {', '.join(r.assumptions)}")
+        for c in sorted(r.checks, key=lambda c: CHECK_ORDER.index(c.check) if c.check in CHECK_ORDER else 99):
+            ev = _fmt_evidence(c)
+            out.append(f"  {c.check}: {c.status} by {c.method}" + (f" ({ev})" if ev else ""))
+            if c.message:
+                out.append(f"    {c.message}")
+            if c.status == "FAILED" and c.where:
+                out += _fmt_where(c.where, "    ")
+        if explain and r.explain:
+            for key, val in r.explain.items():
+                out.append(f"  {key}: {val}")
+        out.append("")
+    n_ok = sum(r.verdict in ("PROVED", "VERIFIED") for r in reports)
+    n_exp = sum(expectation_met(r) is True and r.verdict == "FAILED" for r in reports)
+    n_bad = sum(r.verdict in ("FAILED", "UNKNOWN") for r in reports) - n_exp
+    n_err = sum(r.verdict == "ERROR" for r in reports)
+    n_proved = sum(r.verdict == "PROVED" for r in reports)
+    out.append(f"{len(reports)} specs: {n_ok} hold ({n_proved} PROVED), {n_exp} failed as expected, "
+               f"{n_bad} failed, {n_err} errors")
+    return "\n".join(out)
+
+
+def to_json(reports: list[SpecReport], version: str) -> str:
+    """Machine-readable report (stable key order)."""
+    doc = {"tool": "isval", "version": version,
+           "results": [dict(r.to_json(), expectation_met=expectation_met(r)) for r in reports],
+           "exit_code": exit_code(reports)}
+    return json.dumps(doc, indent=2, sort_keys=True, default=str)
+
+
+def write(reports: list[SpecReport], stream: TextIO, *, as_json: bool, version: str,
+          explain: bool = False) -> None:
+    stream.write((to_json(reports, version) if as_json else format_table(reports, explain=explain)) + "\n")

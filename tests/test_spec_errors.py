@@ -1,0 +1,146 @@
+"""Bad input: every malformed or malicious spec gives exit 2 and one line naming file and field."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+import sympy as sp
+
+from isval_sym.errors import SpecError
+from isval_sym.exprparse import parse_expression
+from isval_sym.spec import load_spec, load_spec_text
+
+GOOD = textwrap.dedent("""\
+    name: disk
+    description: polar disk
+    inputs: [u1, u2]
+    params:
+      radius: [0.5, 2]
+    let:
+      - r: radius*sqrt(u1)
+      - phi: 2*pi*u2
+    output:
+      - x: r*cos(phi)
+      - y: r*sin(phi)
+    measure: lebesgue
+    pdf: 1/(pi*radius**2)
+    support:
+      domain: box
+      box: {x: [-radius, radius], y: [-radius, radius]}
+      where: ["x**2 + y**2 < radius**2"]
+    """)
+
+
+def _with(text: str, old: str, new: str) -> str:
+    assert old in text, old
+    return text.replace(old, new)
+
+
+# (description, spec text, field that the message must name)
+CASES = [
+    ("malformed yaml", "name: [unclosed\n", "yaml"),
+    ("not a map", "- just\n- a list\n", "yaml"),
+    ("unknown top key", GOOD + "colour: red\n", "colour"),
+    ("unknown support key", _with(GOOD, "  domain: box", "  domain: box\n  shape: round"), "support.shape"),
+    ("missing pdf", _with(GOOD, "pdf: 1/(pi*radius**2)\n", ""), "pdf"),
+    ("undefined symbol", _with(GOOD, "- x: r*cos(phi)", "- x: r*cos(psi)"), "output.x"),
+    ("pdf in terms of u", _with(GOOD, "pdf: 1/(pi*radius**2)", "pdf: u1/pi"), "pdf"),
+    ("pdf uses a let", _with(GOOD, "pdf: 1/(pi*radius**2)", "pdf: r/pi"), "pdf"),
+    ("__import__", _with(GOOD, "pdf: 1/(pi*radius**2)", "pdf: __import__('os').system('touch PWNED')"), "pdf"),
+    ("attribute access", _with(GOOD, "- phi: 2*pi*u2", "- phi: u2.__class__"), "let.phi"),
+    ("huge power", _with(GOOD, "pdf: 1/(pi*radius**2)", "pdf: 9**9**9**9"), "pdf"),
+    ("deep nesting", _with(GOOD, "pdf: 1/(pi*radius**2)", "pdf: " + "(" * 10000 + "x" + ")" * 10000), "pdf"),
+    ("deep unary", _with(GOOD, "pdf: 1/(pi*radius**2)", "pdf: " + "-" * 3000 + "x"), "pdf"),
+    ("too large", _with(GOOD, "pdf: 1/(pi*radius**2)", "pdf: " + "+".join(["x"] * 3000)), "pdf"),
+    ("lambda", _with(GOOD, "pdf: 1/(pi*radius**2)", "pdf: '(lambda: 1)()'"), "pdf"),
+    ("string literal", _with(GOOD, "pdf: 1/(pi*radius**2)", "pdf: \"'abc'\""), "pdf"),
+    ("dimension mismatch", _with(GOOD, "  - y: r*sin(phi)\n", ""), "output"),
+    ("surface with m == n", _with(GOOD, "measure: lebesgue", "measure: surface"), "output"),
+    ("bad name", _with(GOOD, "inputs: [u1, u2]", "inputs: [u1, '2u']"), "inputs[1]"),
+    ("reserved name", _with(GOOD, "inputs: [u1, u2]", "inputs: [u1, sin]"), "inputs[1]"),
+    ("duplicate name", _with(GOOD, "- phi: 2*pi*u2", "- u1: 2*pi*u2"), "let.u1"),
+    ("empty param range", _with(GOOD, "radius: [0.5, 2]", "radius: [2, 0.5]"), "params.radius"),
+    ("param range not constant", _with(GOOD, "radius: [0.5, 2]", "radius: [u1, 2]"), "params.radius"),
+    ("box misses a coordinate", _with(GOOD, ", y: [-radius, radius]}", "}"), "support.box.y"),
+    ("where is not a condition", _with(GOOD, 'where: ["x**2 + y**2 < radius**2"]', 'where: ["x + y"]'),
+     "support.where[0]"),
+    ("yaml alias bomb", "a: &a [1, 2]\nb: [*a, *a]\n", "yaml"),
+    ("bad expect", GOOD + "expect: {verdict: MAYBE}\n", "expect.verdict"),
+    ("sphere with 2 outputs", _with(GOOD, "  domain: box", "  domain: sphere"), "support.domain"),
+]
+
+
+@pytest.mark.parametrize("desc,text,field", CASES, ids=[c[0] for c in CASES])
+def test_bad_spec_is_one_line_error_naming_field(desc: str, text: str, field: str) -> None:
+    with pytest.raises(SpecError) as info:
+        load_spec_text(text, "bad.yaml")
+    msg = str(info.value)
+    assert "\n" not in msg
+    assert msg.startswith(f"bad.yaml: {field}:"), msg
+
+
+def test_good_spec_loads() -> None:
+    spec = load_spec_text(GOOD, "good.yaml")
+    assert spec.n == 2 and spec.m == 2
+    assert [str(s) for s in spec.outputs] == ["x", "y"]
+    assert spec.params[0].symbol.is_positive
+    assert "0.5 <= radius <= 2" not in spec.assumptions()  # exact rationals are printed
+    assert "1/2 <= radius <= 2" in spec.assumptions()
+    r = spec.params[0].symbol
+    u1 = spec.inputs[0]
+    assert sp.simplify(spec.transform[0] - r * sp.sqrt(u1) * sp.cos(2 * sp.pi * spec.inputs[1])) == 0
+
+
+def test_expressions_build_piecewise_and_conditions() -> None:
+    u = sp.Symbol("u", positive=True)
+    e = parse_expression("where(u < 0.5, 2*u, 2 - 2*u)", {"u": u}, file="f", field="g")
+    assert isinstance(e, sp.Piecewise)
+    e2 = parse_expression("2*u if u < 1/2 else 2 - 2*u", {"u": u}, file="f", field="g")
+    assert e == e2
+    assert parse_expression("0.1", {}, file="f", field="g") == sp.Rational(1, 10)
+
+
+def _run_cli(tmp_path: Path, text: str) -> subprocess.CompletedProcess:
+    spec = tmp_path / "bad.yaml"
+    spec.write_text(text)
+    return subprocess.run([sys.executable, "-m", "isval_sym", "prove", str(spec), "--quiet"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+
+
+CLI_CASES = [c for c in CASES if c[0] in ("__import__", "huge power", "deep nesting", "malformed yaml",
+                                          "unknown top key", "dimension mismatch")]
+
+
+@pytest.mark.parametrize("desc,text,field", CLI_CASES, ids=[c[0] for c in CLI_CASES])
+def test_cli_exit_2_one_line_and_executes_nothing(tmp_path: Path, desc: str, text: str, field: str) -> None:
+    res = _run_cli(tmp_path, text)
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr and "Traceback" not in res.stdout
+    err_lines = [ln for ln in res.stderr.splitlines() if ln.startswith("isval: error:")]
+    assert len(err_lines) == 1 and f"bad.yaml: {field}:" in err_lines[0], res.stderr
+    assert not (tmp_path / "PWNED").exists()
+
+
+def test_cli_usage_error_is_exit_2() -> None:
+    res = subprocess.run([sys.executable, "-m", "isval_sym", "prove"], capture_output=True, text=True)
+    assert res.returncode == 2
+    res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", "/nonexistent/spec.yaml"],
+                         capture_output=True, text=True)
+    assert res.returncode == 2 and "no such file" in res.stderr
+    assert "Traceback" not in res.stderr
+
+
+def test_unreadable_and_binary_files(tmp_path: Path) -> None:
+    p = tmp_path / "bin.yaml"
+    p.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(SpecError, match="bin.yaml: file: not UTF-8"):
+        load_spec(str(p))
+    big = tmp_path / "big.yaml"
+    big.write_text("# " + "x" * (300 * 1024))
+    with pytest.raises(SpecError, match="big.yaml: file: larger than"):
+        load_spec(str(big))
+    assert os.path.exists(big)
