@@ -122,10 +122,11 @@ def name_constant(k: float, rel: float = 1e-6) -> Optional[str]:
 
 def constant_ratio(ratio: np.ndarray, rel_spread: float = 1e-6,
                    min_points: int = 8) -> Optional[dict[str, Any]]:
-    """If the finite, nonzero values of ``ratio`` are one constant k != 1, describe it.
+    """If the finite, nonzero values of ``ratio = |det J|·pdf/p_in`` are one constant k != 1, describe it.
 
-    The spread test is ``(max - min) <= rel_spread * |median|``; a k-to-1 map with a
-    pdf normalised over its image, or a missing normalisation, gives such a k.
+    The spread test is ``(max - min) <= rel_spread * |median|``.  k > 1: the claimed pdf
+    is k times the density T actually produces (a missing 1/pi gives k = pi; a k-to-1
+    map with a pdf normalised over its image gives k); k < 1: the pdf is too small.
     """
     r = np.asarray(ratio, dtype=float)
     r = r[np.isfinite(r) & (r != 0)]
@@ -134,7 +135,9 @@ def constant_ratio(ratio: np.ndarray, rel_spread: float = 1e-6,
     med = float(np.median(r))
     if r.max() - r.min() > rel_spread * abs(med) or abs(med - 1.0) <= rel_spread:
         return None
-    return {"ratio": _r(med, 10), "named": name_constant(med),
-            "meaning": ("pdf too small by this factor: missing normalisation, or a "
-                        "k-to-1 map with a pdf normalised over its image") if med > 1 else
-                       ("pdf too large by this factor: wrong normalisation constant")}
+    return {"ratio": _r(med, 10), "named": name_constant(med, rel=1e-4),
+            "meaning": ("the pdf is this factor too large for the density T produces: a missing "
+                        "normalisation constant, or a k-to-1 map with a pdf normalised over its image")
+            if med > 1 else
+            ("the pdf is this factor too small for the density T produces: a wrong "
+             "normalisation constant (too large an area/volume)")}

@@ -76,6 +76,14 @@ def _read_yaml(text: str, path: str) -> Any:
         raise SpecError(path, "yaml", "nested too deeply") from None
 
 
+def _range_hint(value: Any) -> str:
+    """Explain a malformed ``[lo, hi]`` (YAML splits unquoted ``Min(a, b)`` at the comma)."""
+    if isinstance(value, list):
+        return (f"expected a range [lo, hi], found {len(value)} items; quote bounds that contain "
+                "commas, e.g. ['Min(0, a)', 'Max(1, a)']")
+    return "expected a range [lo, hi]"
+
+
 class _Loader:
     """Validates one parsed YAML document, field by field, into a Spec."""
 
@@ -189,7 +197,7 @@ class _Loader:
         for pname, rng in raw.items():
             field = f"params.{pname}"
             if not isinstance(rng, list) or len(rng) != 2:
-                raise self.fail(field, "expected a range [lo, hi]")
+                raise self.fail(field, _range_hint(rng))
             lo, hi = (self.constant(v, field) for v in rng)
             if lo.free_symbols or hi.free_symbols:
                 raise self.fail(field, "range bounds must be constants")
@@ -261,7 +269,7 @@ class _Loader:
                 field = f"support.box.{o}"
                 rng = braw.get(str(o))
                 if not isinstance(rng, list) or len(rng) != 2:
-                    raise self.fail(field, "expected a range [lo, hi]")
+                    raise self.fail(field, _range_hint(rng))
                 lo, hi = (self.constant(v, field, allow_inf=True, names=pnames) for v in rng)
                 if not lo.free_symbols and not hi.free_symbols and not bool(lo < hi):
                     raise self.fail(field, f"empty range: lo={lo} is not below hi={hi}")
