@@ -1,0 +1,623 @@
+"""Regression-check a hand-written sampler (C or Python) against its spec.
+
+The user's code runs isolated (``isolate``); every check below is a separate
+:class:`CheckResult` with its own localisation:
+
+1. ``self-consistency``: the FD identity sqrt(det JᵀJ)·w·pdf(T(u)) = p_in(u) on the
+   implementation's *own* sample and pdf (``fd.check_fd``, precision per ABI).
+2. ``pdf-vs-reference``: the implementation's pdf against the spec pdf (which is 0
+   off the support) (a) at its own samples, (b) at the reference samples T(u),
+   (c) on points spread over the whole support domain (``domain.sample_support``):
+   a pdf wrong where this sampler never goes still breaks MIS.
+3. ``sample-vs-reference`` (opt-in): sample(u) against the spec's T(u).
+4. ``normalisation``: ∫_support pdf dμ = 1 (``numeric.check_normalisation``).
+5. ``sanity``: samples finite and inside the support (with a round-off band), pdf
+   finite and > 0 at own samples, a returned pdf equal to pdf(x); probed also at
+   the edges u_k ∈ {0, largest value below 1} of the input cube.
+6. ``coverage`` (``coverage.check_coverage_fns``) and ``inverse`` (with an inverse).
+
+Tolerances follow the implementation precision eps (2.2e-16 double, 1.19e-7 float):
+values agree when |a - b| <= RTOL·max(|a|, |b|) + ATOL with RTOL = 8·sqrt(eps)
+(the error of a square root of a cancelled difference is ~sqrt(eps)) and ATOL =
+64·tiny/eps (below it values are subnormal-range noise).  User crashes, time-outs,
+exceptions and malformed outputs become FAILED checks; a compile error, a missing
+symbol or a bad spec is an ERROR report.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import importlib
+import itertools
+import math
+import os
+import time
+from typing import Any, Callable, Optional, Sequence
+
+import numpy as np
+import sympy as sp
+
+from .domain import sample_support, vectorise
+from .errors import SpecError
+from .isolate import ImplLoadError, Isolated, UserCodeError, open_c, open_py
+from .localise import constant_ratio, localise
+from .model import CheckResult, Spec, SpecReport
+from .numeric import check_normalisation, lambdify_outputs, lambdify_pdf
+from .qmc import input_param_points, param_bounds, param_grid
+
+GENERATOR = "scrambled Sobol (scipy.stats.qmc)"
+EPS = {"float64": float(np.finfo(np.float64).eps), "float32": float(np.finfo(np.float32).eps)}
+TINY = {"float64": float(np.finfo(np.float64).tiny), "float32": float(np.finfo(np.float32).tiny)}
+# largest value below 1 in each precision: the upper edge of [0, 1)
+U_HI = {"float64": 1.0 - 2.0 ** -53, "float32": 1.0 - 2.0 ** -24}
+SUPPORT_PARAM_SETS = 8
+
+
+@dataclasses.dataclass(frozen=True)
+class Tolerance:
+    """Agreement tolerance for one precision (see module doc)."""
+
+    precision: str
+
+    @property
+    def eps(self) -> float:
+        return EPS[self.precision]
+
+    @property
+    def rtol(self) -> float:
+        return 8.0 * math.sqrt(self.eps)
+
+    @property
+    def atol(self) -> float:
+        return 64.0 * TINY[self.precision] / self.eps
+
+    @property
+    def band(self) -> float:
+        """Relative margin around the support boundary treated as round-off."""
+        return 64.0 * self.eps
+
+    def close(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            return np.abs(a - b) <= self.rtol * np.maximum(np.abs(a), np.abs(b)) + self.atol
+
+    def describe(self) -> str:
+        return (f"|a-b| <= {self.rtol:.3g}*max(|a|,|b|) + {self.atol:.3g} "
+                f"(8*sqrt(eps), 64*tiny/eps; eps={self.eps:.3g}, {self.precision})")
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _r(v: float, d: int = 8) -> float:
+    return float(f"{float(v):.{d}g}")
+
+
+def _user_failure(check: str, method: str, err: UserCodeError, t0: float,
+                  evidence: Optional[dict[str, Any]] = None) -> CheckResult:
+    """A FAILED check for a crash / time-out / exception / malformed output in user code."""
+    where = None
+    if err.at:
+        where = {"failing": 1, "total": 1, "crash_point": err.at, "kind": err.kind}
+    return CheckResult(check=check, status="FAILED", method=method, message=err.message,
+                       evidence=dict(evidence or {}, user_error=err.kind, symbol=err.symbol),
+                       where=where, seconds=time.perf_counter() - t0)
+
+
+class _Guard:
+    """Run one check; a UserCodeError inside becomes that check's FAILED result."""
+
+    def __init__(self, name: str, method: str, progress: Optional[Callable[[str], None]]) -> None:
+        self.name, self.method, self.progress = name, method, progress
+
+    def run(self, fn: Callable[[], CheckResult]) -> CheckResult:
+        t0 = time.perf_counter()
+        if self.progress:
+            self.progress(self.name)
+        try:
+            res = fn()
+        except UserCodeError as err:
+            return _user_failure(self.name, self.method, err, t0)
+        res.seconds = time.perf_counter() - t0
+        return res
+
+
+def _optional(module: str):
+    """A sibling module, or None while it is not there yet."""
+    try:
+        return importlib.import_module(f"{__package__}.{module}")
+    except ImportError:
+        return None
+
+
+@functools.lru_cache(maxsize=64)
+def _margin_fns(spec: Spec) -> tuple[list[tuple[Any, Any]], list[tuple[int, Any, float]]]:
+    """Compiled support margins: per where relation a (op) b, (g, s) with g > 0 inside and
+    s = 1 + |a| + |b|; per finite box bound (output index, bound(params), +1 lower / -1 upper)."""
+    xs = tuple(spec.outputs) + spec.param_symbols
+    rels = []
+    for rel in spec.support.where:
+        if not isinstance(rel, sp.core.relational.Relational) or isinstance(rel, (sp.Eq, sp.Ne)):
+            rels.append((None, vectorise(rel, xs, dtype=bool)))
+            continue
+        a, b = rel.lhs, rel.rhs
+        g = a - b if isinstance(rel, (sp.StrictGreaterThan, sp.GreaterThan)) else b - a
+        rels.append((vectorise(g, xs), vectorise(1 + sp.Abs(a) + sp.Abs(b), xs)))
+    bounds = []
+    if spec.support.domain == "box":
+        for sym, lo, hi in spec.support.box:
+            k = spec.outputs.index(sym)
+            for bound, sign in ((lo, 1.0), (hi, -1.0)):
+                if bound in (sp.oo, -sp.oo):
+                    continue
+                bounds.append((k, vectorise(bound, spec.param_symbols), sign))
+    return rels, bounds
+
+
+def support_margin(spec: Spec, x: np.ndarray, P: np.ndarray, band: float) -> np.ndarray:
+    """(N,) relative signed margin of x to the support (> 0 inside).
+
+    Minimum over the where relations of (a - b)/(1 + |a| + |b|) (for a > b) and over
+    the finite box bounds likewise; for a sphere domain a point off the unit sphere
+    by more than ``band`` gets -| |x| - 1 |.  Non-finite x: -inf; a relation that is
+    not an inequality: +-1.
+    """
+    x = np.asarray(x, dtype=float)
+    N = len(x)
+    P = np.asarray(P, dtype=float).reshape(N, -1)
+    cols = np.hstack([x, P])
+    rels, bounds = _margin_fns(spec)
+    marg = np.full(N, np.inf)
+    with np.errstate(all="ignore"):
+        for g, s in rels:
+            if g is None:
+                marg = np.minimum(marg, np.where(s(cols), 1.0, -1.0))
+            else:
+                marg = np.minimum(marg, g(cols) / s(cols))
+        if spec.support.domain == "sphere":
+            dev = np.abs(np.sqrt(np.sum(x * x, axis=1)) - 1.0)
+            marg = np.minimum(marg, np.where(dev <= band, np.inf, -dev))
+        for k, bfn, sign in bounds:
+            bv = bfn(P)
+            marg = np.minimum(marg, sign * (x[:, k] - bv) / (1 + np.abs(x[:, k]) + np.abs(bv)))
+    marg[~np.all(np.isfinite(x), axis=1)] = -np.inf
+    return np.where(np.isnan(marg), -np.inf, marg)
+
+
+def _edge_points(spec: Spec, precision: str) -> tuple[np.ndarray, np.ndarray]:
+    """Grid probes of the input cube's edges (u_k in {0, U_HI}) x param corners and centre."""
+    n, p = spec.n, len(spec.params)
+    levels = [0.0, 0.125, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, U_HI[precision]]
+    if n > 3:
+        levels = [0.0, 0.5, U_HI[precision]]
+    grid = np.array([g for g in itertools.product(levels, repeat=n)
+                     if any(v in (0.0, U_HI[precision]) for v in g)], dtype=float)
+    lo, hi = param_bounds(spec)
+    pl = [np.array(c) for c in itertools.product(*[(l, (l + h) / 2, h) for l, h in zip(lo, hi)])] \
+        if p else [np.zeros(0)]
+    if len(pl) > 9:
+        pl = pl[:1] + pl[-1:] + [(lo + hi) / 2]
+    u = np.vstack([grid for _ in pl])
+    P = np.vstack([np.broadcast_to(c, (len(grid), p)) for c in pl])
+    return u, P
+
+
+# ----------------------------------------------------------------------------- the checks
+
+class _Context:
+    """Shared evaluations (one round-trip each) reused by several checks."""
+
+    def __init__(self, spec: Spec, iso: Isolated, tol: Tolerance, points: int, seed: int) -> None:
+        self.spec, self.iso, self.tol, self.seed = spec, iso, tol, seed
+        self.u_names = [s.name for s in spec.inputs]
+        self.x_names = [s.name for s in spec.outputs]
+        self.p_names = [p.name for p in spec.params]
+        self.p_ranges = [(p.lo_f, p.hi_f) for p in spec.params]
+        self.T = lambdify_outputs(spec)
+        self.ref_pdf_formula = lambdify_pdf(spec)
+        self.u, self.P = input_param_points(spec, points, seed)
+        self.N = len(self.u)
+        self.eu, self.eP = _edge_points(spec, tol.precision)
+        with np.errstate(all="ignore"):
+            self.x_ref = self.T(self.u, self.P)
+            self.ex_ref = self.T(self.eu, self.eP)
+        self._sampled: Optional[tuple] = None
+
+    def loc(self, u, P, bad, score=None, values=None) -> dict[str, Any]:
+        return localise(u, bad, u_names=self.u_names, params=P, p_names=self.p_names,
+                        p_ranges=self.p_ranges, score=score, values=values)
+
+    def ref_pdf(self, x: np.ndarray, P: np.ndarray, masked: bool) -> np.ndarray:
+        """Spec pdf at x; with ``masked`` 0 where x is outside the support."""
+        with np.errstate(all="ignore"):
+            f = np.asarray(self.ref_pdf_formula(x, P), dtype=float)
+        if masked:
+            f = np.where(support_margin(self.spec, x, P, self.tol.band) > 0, f, 0.0)
+        return f
+
+    def sampled(self):
+        """(x, returned_pdf | None) at the Sobol points and at the edge probes: one call."""
+        if self._sampled is None:
+            x, rp = self.iso.sample(np.vstack([self.u, self.eu]), np.vstack([self.P, self.eP]))
+            N = self.N
+            self._sampled = (x[:N], None if rp is None else rp[:N],
+                             x[N:], None if rp is None else rp[N:])
+        return self._sampled
+
+    def evidence(self, **kw: Any) -> dict[str, Any]:
+        return dict({"points": self.N, "generator": GENERATOR, "seed": self.seed,
+                     "precision": self.tol.precision, "tolerance": self.tol.describe()}, **kw)
+
+
+def check_self_consistency(ctx: _Context, fd_mod, points: int, seed: int) -> CheckResult:
+    """FD identity on the implementation's own sample and pdf."""
+    iso = ctx.iso
+
+    def sample_fn(u, P):
+        return iso.sample(u, P)[0]
+
+    res = fd_mod.check_fd(ctx.spec, sample_fn, iso.pdf, precision=ctx.tol.precision,
+                          points=points, seed=seed)
+    msg = res.message
+    if res.status == "FAILED" and msg and not msg.startswith("implementation"):
+        msg = f"implementation's own sample and pdf disagree: {msg}"
+    return dataclasses.replace(res, check="self-consistency", message=msg)
+
+
+def check_pdf_vs_reference(ctx: _Context) -> CheckResult:
+    """Implementation pdf vs spec pdf at own samples, reference samples and over the support."""
+    spec, tol, iso = ctx.spec, ctx.tol, ctx.iso
+    x_impl, _, _, _ = ctx.sampled()
+    fin_a = np.all(np.isfinite(x_impl), axis=1)
+    xa = np.where(fin_a[:, None], x_impl, 0.0)
+    fin_b = np.all(np.isfinite(ctx.x_ref), axis=1)
+    xb = np.where(fin_b[:, None], ctx.x_ref, 0.0)
+    # (c): the whole support domain at a few param vectors
+    grid = param_grid(spec, SUPPORT_PARAM_SETS if spec.params else 1, ctx.seed)
+    per = max(256, ctx.N // len(grid))
+    xs, Ps, cells, names = [], [], [], []
+    for j, pv in enumerate(grid):
+        S = sample_support(spec, pv, per, ctx.seed + 1 + j)
+        xs.append(S.x)
+        Ps.append(np.broadcast_to(pv, (len(S.x), len(pv))))
+        cells.append(S.cell)
+        names = S.cell_names
+    xc, Pc = np.vstack(xs), np.vstack(Ps)
+    cell_c = np.concatenate(cells)
+    f = iso.pdf(np.vstack([xa, xb, xc]), np.vstack([ctx.P, ctx.P, Pc]))
+    N = ctx.N
+    fa, fb, fc = f[:N], f[N:2 * N], f[2 * N:]
+    ra = ctx.ref_pdf(xa, ctx.P, masked=False)
+    rb = ctx.ref_pdf(xb, ctx.P, masked=False)
+    marg_c = support_margin(spec, xc, Pc, tol.band)
+    in_band = np.abs(marg_c) <= tol.band
+    rc = np.where(marg_c > 0, ctx.ref_pdf(xc, Pc, masked=False), 0.0)
+
+    def compare(fi, ri, use):
+        ok_ref = np.isfinite(ri)
+        bad = use & ok_ref & ~(np.isfinite(fi) & tol.close(fi, ri))
+        return bad, int((use & ~ok_ref).sum())
+
+    bad_a, skip_a = compare(fa, ra, fin_a)
+    bad_b, skip_b = compare(fb, rb, fin_b)
+    bad_c, skip_c = compare(fc, rc, ~in_band)
+    outside = marg_c < -tol.band
+    parts = {
+        "at_own_samples": {"points": int(fin_a.sum()), "failing": int(bad_a.sum()),
+                           "skipped_reference_nonfinite": skip_a},
+        "at_reference_samples": {"points": int(fin_b.sum()), "failing": int(bad_b.sum()),
+                                 "skipped_reference_nonfinite": skip_b},
+        "over_support": {"points": int(len(xc)), "param_sets": len(grid),
+                         "outside_support_points": int(outside.sum()),
+                         "boundary_band_skipped": int(in_band.sum()),
+                         "failing": int(bad_c.sum()),
+                         "failing_outside_support": int((bad_c & outside).sum())},
+    }
+    ev = ctx.evidence(parts=parts, reference="spec pdf (sympy lambdify, float64), 0 off the support",
+                      support_points=f"domain.sample_support, {per} per param set, seeds {ctx.seed + 1}..")
+    if not (bad_a.any() or bad_b.any() or bad_c.any()):
+        return CheckResult("pdf-vs-reference", "VERIFIED", "compare",
+                           f"pdf matches the spec pdf at {int(fin_a.sum() + fin_b.sum() + (~in_band).sum())} "
+                           "points (own samples, reference samples, whole support)", ev)
+    where: dict[str, Any] = {}
+    msgs = []
+    with np.errstate(all="ignore"):
+        for key, bad, fi, ri, x in (("at_own_samples", bad_a, fa, ra, xa),
+                                    ("at_reference_samples", bad_b, fb, rb, xb)):
+            if bad.any():
+                rel = np.abs(fi - ri) / np.maximum(np.abs(ri), tol.atol)
+                w = ctx.loc(ctx.u, ctx.P, bad, score=rel,
+                            values={"x": x, "pdf_impl": fi, "pdf_ref": ri})
+                cr = _pdf_ratio(np.where(bad, fi / ri, np.nan))
+                if cr:
+                    w["constant_ratio"] = cr
+                where[key] = w
+                msgs.append(f"{int(bad.sum())}/{len(bad)} {key.replace('_', ' ')}")
+        if bad_c.any():
+            rel = np.abs(fc - rc) / np.maximum(np.abs(rc), tol.atol)
+            w = localise(np.zeros((len(xc), 0)), bad_c, u_names=[], params=Pc, p_names=ctx.p_names,
+                         p_ranges=ctx.p_ranges, score=rel,
+                         values={"x": xc, "pdf_impl": fc, "pdf_ref": rc})
+            w.pop("u_cells", None)
+            w["x_bbox"] = {nm: [_r(xc[bad_c, k].min(), 6), _r(xc[bad_c, k].max(), 6)]
+                           for k, nm in enumerate(ctx.x_names)}
+            w["support_cells"] = _cell_counts(cell_c, bad_c, names)
+            n_out = int((bad_c & outside).sum())
+            if n_out:
+                w["outside_support"] = {"failing": n_out, "of": int(outside.sum()),
+                                        "meaning": "pdf nonzero where the spec pdf is 0 (off the support)"}
+            cr = _pdf_ratio(np.where(bad_c & (rc > 0), fc / rc, np.nan))
+            if cr:
+                w["constant_ratio"] = cr
+            where["over_support"] = w
+            msgs.append(f"{int(bad_c.sum())}/{len(xc)} support points"
+                        + (f" ({n_out} of them off the support, where the spec pdf is 0)" if n_out else ""))
+    return CheckResult("pdf-vs-reference", "FAILED", "compare",
+                       "pdf differs from the spec pdf at " + "; ".join(msgs), ev, where)
+
+
+def _pdf_ratio(ratio: np.ndarray) -> Optional[dict[str, Any]]:
+    """A constant k = pdf_impl / pdf_ref over the failing points, if there is one."""
+    cr = constant_ratio(ratio)
+    if cr:
+        cr["meaning"] = (f"implementation pdf = {cr['ratio']} x spec pdf "
+                         f"({'too large' if cr['ratio'] > 1 else 'too small'}: a wrong constant or a "
+                         "missing/extra factor)")
+    return cr
+
+
+def _cell_counts(cell: np.ndarray, bad: np.ndarray, names: Sequence[str]) -> list[dict[str, Any]]:
+    out = []
+    for c in np.unique(cell[bad]):
+        inside = cell == c
+        out.append({"cell": names[c] if 0 <= c < len(names) else "outside the domain",
+                    "failing": int((inside & bad).sum()), "count": int(inside.sum()),
+                    "fail_fraction": _r((inside & bad).sum() / inside.sum(), 4)})
+    out.sort(key=lambda d: (-d["fail_fraction"], -d["failing"]))
+    return out
+
+
+def check_sample_vs_reference(ctx: _Context) -> CheckResult:
+    """sample(u) equals the spec's T(u) to RTOL·max(1, |T(u)|) per coordinate."""
+    tol = ctx.tol
+    x_impl, _, _, _ = ctx.sampled()
+    ref = ctx.x_ref
+    use = np.all(np.isfinite(ref), axis=1)
+    with np.errstate(all="ignore"):
+        err = np.max(np.abs(x_impl - ref) / np.maximum(1.0, np.abs(ref)), axis=1)
+    bad = use & ~(err <= tol.rtol)
+    ev = ctx.evidence(tolerance=f"|x-T(u)| <= {tol.rtol:.3g}*max(1,|T(u)|) per coordinate "
+                                f"(8*sqrt(eps), {tol.precision})",
+                      skipped_reference_nonfinite=int((~use).sum()))
+    if not bad.any():
+        return CheckResult("sample-vs-reference", "VERIFIED", "compare",
+                           f"sample(u) = T(u) at {int(use.sum())} points", ev)
+    w = ctx.loc(ctx.u, ctx.P, bad, score=err, values={"x_impl": x_impl, "x_ref": ref})
+    return CheckResult("sample-vs-reference", "FAILED", "compare",
+                       f"sample(u) differs from the spec's T(u) at {int(bad.sum())}/{ctx.N} points "
+                       f"(max deviation {np.nanmax(np.where(bad, err, np.nan)):.3g})", ev, w)
+
+
+def check_sanity(ctx: _Context) -> CheckResult:
+    """Finite samples inside the support, finite positive pdf at them, returned pdf = pdf(x)."""
+    spec, tol, iso = ctx.spec, ctx.tol, ctx.iso
+    x, rp, ex, erp = ctx.sampled()
+    u = np.vstack([ctx.u, ctx.eu])
+    P = np.vstack([ctx.P, ctx.eP])
+    X = np.vstack([x, ex])
+    Xref = np.vstack([ctx.x_ref, ctx.ex_ref])
+    ref_ok = np.all(np.isfinite(Xref), axis=1)     # where T(u) itself is finite
+    fin = np.all(np.isfinite(X), axis=1)
+    f = iso.pdf(np.where(fin[:, None], X, 0.0), P)
+    fref = ctx.ref_pdf(np.where(fin[:, None], X, 0.0), P, masked=False)
+    marg = support_margin(spec, np.where(fin[:, None], X, 0.0), P, tol.band)
+    problems: dict[str, np.ndarray] = {}
+    problems["nonfinite_sample"] = ref_ok & ~fin
+    problems["outside_support"] = fin & (marg < -tol.band)
+    problems["nonfinite_pdf"] = fin & ~np.isfinite(f) & np.isfinite(fref)
+    problems["negative_pdf"] = fin & (f < 0)
+    # pdf == 0 at a sample: a bug unless the true pdf there is itself below ATOL (underflow)
+    problems["zero_pdf"] = fin & (f == 0) & (np.abs(fref) > tol.atol) & (marg > tol.band)
+    underflow = fin & (f == 0) & ~(np.abs(fref) > tol.atol)
+    returned = None
+    if rp is not None:
+        returned = np.concatenate([rp, erp])
+        with np.errstate(all="ignore"):
+            problems["returned_pdf_differs"] = fin & np.isfinite(f) & ~tol.close(returned, f)
+    N = ctx.N
+    counts = {k: {"sobol": int(v[:N].sum()), "edges": int(v[N:].sum())} for k, v in problems.items()}
+    ev = ctx.evidence(edge_probes=len(ctx.eu), edge_levels="u_k in {0, 1/8, ..., 7/8, largest below 1}, "
+                      "at least one coordinate at an edge; params at lo, centre, hi",
+                      support_band=f"relative margin {tol.band:.3g} (64*eps)", counts=counts,
+                      zero_pdf_underflow=int(underflow.sum()),
+                      skipped_reference_nonfinite=int((~ref_ok).sum()),
+                      returned_pdf=rp is not None)
+    bad = np.zeros(len(u), dtype=bool)
+    for v in problems.values():
+        bad |= v
+    if not bad.any():
+        return CheckResult("sanity", "VERIFIED", "pointwise",
+                           f"samples finite and inside the support, pdf finite and > 0 at {len(u)} "
+                           "samples (incl. edges)" + (", returned pdf = pdf(x)" if rp is not None else ""),
+                           ev)
+    values = {"x": X, "pdf": f}
+    if returned is not None:
+        values["returned_pdf"] = returned
+    where: dict[str, Any] = {}
+    msgs = []
+    labels = {"nonfinite_sample": "sample is NaN/Inf", "outside_support": "sample outside the support",
+              "nonfinite_pdf": "pdf is NaN/Inf at own sample", "negative_pdf": "pdf < 0 at own sample",
+              "zero_pdf": "pdf = 0 at own sample",
+              "returned_pdf_differs": "pdf returned by sample() differs from pdf(x)"}
+    for key, mask in problems.items():
+        if not mask.any():
+            continue
+        score = None
+        if key == "returned_pdf_differs":
+            with np.errstate(all="ignore"):
+                score = np.abs(returned - f) / np.maximum(np.abs(f), tol.atol)
+        w = ctx.loc(u, P, mask, score=score, values=values)
+        if key == "returned_pdf_differs":
+            with np.errstate(all="ignore"):
+                cr = constant_ratio(np.where(mask, returned / f, np.nan))
+            if cr:
+                cr["meaning"] = f"returned pdf = {cr['ratio']} x pdf(x)"
+                w["constant_ratio"] = cr
+        w["at_edges"] = int(mask[N:].sum())
+        where[key] = w
+        n_e = int(mask[N:].sum())
+        msgs.append(f"{labels[key]} at {int(mask.sum())} point(s)"
+                    + (f" ({n_e} at the edges of [0,1)^n)" if n_e else ""))
+    return CheckResult("sanity", "FAILED", "pointwise", "; ".join(msgs), ev, where)
+
+
+def check_normalisation_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
+    """∫_support pdf dμ = 1 for the implementation's pdf."""
+    res = check_normalisation(ctx.spec, pdf_fn=ctx.iso.pdf, points=points, seed=seed)
+    res.evidence = dict(res.evidence, precision=ctx.tol.precision, pdf="implementation (isolated)")
+    if ctx.tol.precision != "float64" and res.status == "FAILED":
+        res = _rejudge_low_precision(res, ctx.tol)
+    return res
+
+
+def _rejudge_low_precision(res: CheckResult, tol: Tolerance) -> CheckResult:
+    """A float32 pdf's constants are rounded (1/pi to 4e-8): accept |I - 1| <= k se + 64 eps.
+
+    Only rows with a finite, non-negative pdf everywhere qualify; anything else keeps
+    the FAILED verdict of ``numeric.check_normalisation``.
+    """
+    ev = res.evidence
+    rows, k = ev.get("param_sets"), ev.get("t_quantile")
+    if not rows or k is None:
+        return res
+    floor = 64.0 * tol.eps
+    for row in rows:
+        if row.get("nonfinite_pdf") or row.get("negative_pdf"):
+            return res
+        if abs(row["integral"] - 1.0) > k * row["se"] + floor:
+            return res
+    noisy = any(k * row["se"] > ev.get("resolution", 1e-3) for row in rows)
+    ev = dict(ev, tolerance=f"|I-1| <= {k}*se + {floor:.3g} (64*eps, {tol.precision} pdf)")
+    status = "UNKNOWN" if noisy else "VERIFIED"
+    msg = (f"∫ pdf dμ = 1 within {k}*se + {floor:.3g} ({tol.precision} round-off of the pdf) "
+           f"at {len(rows)} param vector(s)") if not noisy else "integral not resolved"
+    return dataclasses.replace(res, status=status, message=msg, evidence=ev, where=None)
+
+
+def check_coverage_impl(ctx: _Context, cov_mod, points: int, seed: int) -> CheckResult:
+    iso = ctx.iso
+    return cov_mod.check_coverage_fns(ctx.spec, lambda u, P: iso.sample(u, P)[0], iso.pdf,
+                                      points=points, seed=seed)
+
+
+def check_inverse_impl(ctx: _Context) -> CheckResult:
+    """inverse(sample(u)) = u (distance on the torus [0,1)^n), RTOL·... absolute in u."""
+    tol, iso = ctx.tol, ctx.iso
+    x, _, _, _ = ctx.sampled()
+    fin = np.all(np.isfinite(x), axis=1)
+    uu = iso.inverse(np.where(fin[:, None], x, 0.0), ctx.P)
+    with np.errstate(all="ignore"):
+        d = np.abs(uu - ctx.u)
+        d = np.minimum(d, np.abs(1.0 - d))  # u_k near 0 and near 1 are the same point of a period
+        err = np.max(d, axis=1)
+    bad = fin & ~(err <= tol.rtol)
+    ev = ctx.evidence(tolerance=f"|inverse(sample(u)) - u| <= {tol.rtol:.3g} per input "
+                                f"(8*sqrt(eps), {tol.precision}; distance mod 1)")
+    if not bad.any():
+        return CheckResult("inverse", "VERIFIED", "round-trip",
+                           f"inverse(sample(u)) = u at {int(fin.sum())} points", ev)
+    w = ctx.loc(ctx.u, ctx.P, bad, score=err, values={"x": x, "inverse": uu})
+    return CheckResult("inverse", "FAILED", "round-trip",
+                       f"inverse(sample(u)) != u at {int(bad.sum())}/{ctx.N} points", ev, w)
+
+
+# ----------------------------------------------------------------------------- entry point
+
+def _verdict(checks: Sequence[CheckResult]) -> str:
+    st = [c.status for c in checks]
+    if "FAILED" in st:
+        return "FAILED"
+    if "ERROR" in st:
+        return "ERROR"
+    if all(s in ("VERIFIED", "PROVED") for s in st):
+        return "VERIFIED"
+    return "UNKNOWN"
+
+
+def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] = None,
+               sample: Optional[str] = None, pdf: Optional[str] = None,
+               inverse: Optional[str] = None, use_float: bool = False,
+               compare_samples: bool = False, cflags: Sequence[str] = (),
+               points: int = 2 ** 14, seed: int = 0, timeout: float = 30.0,
+               progress: Optional[Callable[[str], None]] = None) -> SpecReport:
+    """Check the implementation in ``c`` (C file) or ``py`` (Python file/module) against ``spec``.
+
+    C symbols default to ``<name>_sample`` / ``<name>_pdf``, Python names to
+    ``sample`` / ``pdf``.  ``timeout`` limits every batched call into user code.
+    ``progress(check_name)`` is called before each check.  Returns a SpecReport with
+    verdict VERIFIED (every check holds), FAILED (some check failed) or ERROR (bad
+    spec, compile error, missing symbol, unloadable module: ``error`` says why).
+    """
+    t0 = time.perf_counter()
+    path = spec if isinstance(spec, str) else spec.path
+    try:
+        if isinstance(spec, str):
+            from .spec import load_spec
+            spec = load_spec(spec)
+    except SpecError as err:
+        return SpecReport(path=path, name=os.path.basename(path), verdict="ERROR", assumptions=[],
+                          checks=[], seconds=time.perf_counter() - t0, error=str(err))
+    assert isinstance(spec, Spec)
+
+    def error(msg: str) -> SpecReport:
+        return SpecReport(path=spec.path, name=spec.name, verdict="ERROR",
+                          assumptions=spec.assumptions(), checks=[],
+                          seconds=time.perf_counter() - t0, error=msg)
+
+    if bool(c) == bool(py):
+        return error("give exactly one of c= (C file) or py= (Python file or module)")
+    precision = "float32" if (use_float and c) else "float64"
+    if c:
+        symbols = {"sample": sample or f"{spec.name}_sample", "pdf": pdf or f"{spec.name}_pdf",
+                   "inverse": inverse}
+    else:
+        symbols = {"sample": sample or "sample", "pdf": pdf or "pdf", "inverse": inverse}
+    try:
+        iso = (open_c(c, symbols=symbols, m=spec.m, n=spec.n, use_float=use_float, cflags=cflags,
+                      timeout=timeout, wait=False) if c else
+               open_py(py, symbols=symbols, m=spec.m, n=spec.n, timeout=timeout, wait=False))
+    except ImplLoadError as err:
+        return error(str(err))
+    checks: list[CheckResult] = []
+    try:
+        ctx = _Context(spec, iso, Tolerance(precision), points, seed)   # overlaps the worker start
+        try:
+            iso.require(symbols)
+        except ImplLoadError as err:
+            return error(str(err))
+        fd_mod, cov_mod = _optional("fd"), _optional("coverage")
+
+        def add(name: str, method: str, fn: Callable[[], CheckResult]) -> None:
+            checks.append(_Guard(name, method, progress).run(fn))
+
+        if fd_mod is not None:
+            add("self-consistency", "fd", lambda: check_self_consistency(ctx, fd_mod, points, seed))
+        else:
+            checks.append(CheckResult("self-consistency", "SKIPPED", "fd",
+                                      "finite-difference engine (isval_sym.fd) not available"))
+        add("pdf-vs-reference", "compare", lambda: check_pdf_vs_reference(ctx))
+        if compare_samples:
+            add("sample-vs-reference", "compare", lambda: check_sample_vs_reference(ctx))
+        add("normalisation", "rqmc", lambda: check_normalisation_impl(ctx, points, seed))
+        add("sanity", "pointwise", lambda: check_sanity(ctx))
+        if cov_mod is not None and hasattr(cov_mod, "check_coverage_fns"):
+            add("coverage", "coverage", lambda: check_coverage_impl(ctx, cov_mod, points, seed))
+        else:
+            checks.append(CheckResult("coverage", "SKIPPED", "coverage",
+                                      "coverage engine (isval_sym.coverage) not available"))
+        if inverse:
+            add("inverse", "round-trip", lambda: check_inverse_impl(ctx))
+    finally:
+        iso.close()
+    target = c or py
+    return SpecReport(path=spec.path, name=f"{spec.name} [{os.path.basename(str(target))}]",
+                      verdict=_verdict(checks), assumptions=spec.assumptions(), checks=checks,
+                      seconds=time.perf_counter() - t0, expect=None)
