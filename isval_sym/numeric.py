@@ -1,0 +1,432 @@
+"""Numerical checks of a spec: the pointwise identity (QMC + mpmath) and normalisation (RQMC).
+
+``check_identity`` evaluates the exact ratio ``q(u) = sqrt(det JᵀJ) w pdf / p_in``
+(``derive.Derivation.ratio``) in float64 at scrambled Sobol points of inputs x
+params.  Points with ``|q - 1| > rtol`` or a non-finite q, plus the worst
+``mp_points`` of the rest, are re-evaluated with mpmath at D and 2D digits
+(decimal literals taken as exact decimals): a point FAILS only when the 2D-digit
+value satisfies ``|q - 1| > 10**-(D-20)`` and both precisions agree on q to 1%
+of that deviation (else the precision is doubled once more; still unstable:
+UNRESOLVED).  A point whose q is non-finite even in mpmath is an isolated
+singularity (not a failure) when the identity holds at high precision at four
+points 1e-6 away in two random directions; otherwise it fails.
+
+Float candidates beyond ``mp_cap`` are not all re-evaluated: the verdict is then
+decided on a power-of-two prefix of the Sobol points (every outcome there
+known), over which failures are localised with unbiased failing fractions.
+
+``check_normalisation`` estimates ``∫_support pdf dμ`` with randomised QMC
+(independent scrambles of ``domain.sample_support``, plain and smoothstep-warped)
+at a few param vectors and compares it with 1 within a Student-t band of the
+replicate standard error.
+
+``progress(done, total)`` is called as work completes; ``total`` grows once the
+mpmath set is known (float phase: N; then N + number re-evaluated).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Optional, Sequence
+
+import mpmath
+import numpy as np
+import sympy as sp
+from scipy import stats
+
+from .derive import Derivation
+from .domain import sample_support, vectorise
+from .localise import constant_ratio, localise, name_constant
+from .model import CheckResult, Spec
+from .qmc import input_param_points, param_grid, replicate_seeds
+
+GENERATOR = "scrambled Sobol (scipy.stats.qmc)"
+
+# point classes of ``identity_at``
+OK, FAIL, ROUNDOFF, SINGULAR, UNRESOLVED, UNCHECKED = 0, 1, 2, 3, 4, 5
+CLASS_NAMES = {OK: "ok", FAIL: "fail", ROUNDOFF: "roundoff", SINGULAR: "singular",
+               UNRESOLVED: "unresolved", UNCHECKED: "unchecked"}
+
+_CHUNK = 1024
+_QUADRATURE = {
+    "sphere": "z = 1-2t1, φ = 2πt2; t = v (plain) and t = smoothstep7(v) (warped), v scrambled Sobol",
+    "box": ("x = a + (b-a)t, tan maps on infinite axes; t = v (plain) and t = smoothstep7(v) "
+            "(warped), v scrambled Sobol"),
+}
+_NEIGHBOUR_STEP = 1e-6
+
+
+def lambdify_outputs(spec: Spec) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """``T(u (N, n), P (N, p)) -> x (N, m)`` in float64 (numpy)."""
+    syms = tuple(spec.inputs) + spec.param_symbols
+    fns = [vectorise(t, syms) for t in spec.transform]
+
+    def T(u: np.ndarray, P: np.ndarray) -> np.ndarray:
+        cols = np.hstack([np.asarray(u, float).reshape(len(u), -1), np.asarray(P, float).reshape(len(u), -1)])
+        return np.column_stack([f(cols) for f in fns]) if fns else np.zeros((len(u), 0))
+
+    return T
+
+
+def lambdify_pdf(spec: Spec) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """``pdf(x (N, m), P (N, p)) -> (N,)`` in float64 (numpy), the spec's claimed pdf."""
+    f = vectorise(spec.pdf, tuple(spec.outputs) + spec.param_symbols)
+
+    def pdf(x: np.ndarray, P: np.ndarray) -> np.ndarray:
+        N = len(x)
+        return f(np.hstack([np.asarray(x, float).reshape(N, -1), np.asarray(P, float).reshape(N, -1)]))
+
+    return pdf
+
+
+def lambdify_mp(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., Any]:
+    """Scalar mpmath evaluator of ``expr``; sympy Floats are replaced by the exact
+    decimal they print as (so ``0.1`` means 1/10 at any precision)."""
+    exact = expr.xreplace({f: sp.Rational(str(f)) for f in expr.atoms(sp.Float)})
+    return sp.lambdify(tuple(symbols), exact, modules="mpmath")
+
+
+def _mp_value(fn: Callable[..., Any], vals: Sequence[float], dps: int) -> Optional[mpmath.mpf]:
+    """fn at the exact binary values ``vals`` with ``dps`` digits; None if not a finite real."""
+    with mpmath.workdps(dps):
+        try:
+            r = fn(*[mpmath.mpf(float(v)) for v in vals])
+        except (ZeroDivisionError, ValueError, OverflowError, TypeError, ArithmeticError):
+            return None
+        if isinstance(r, mpmath.mpc):
+            if abs(r.imag) > mpmath.mpf(10) ** (-(dps // 2)) * max(1, abs(r.real)):
+                return None
+            r = r.real
+        try:
+            r = mpmath.mpf(r)
+        except (TypeError, ValueError):
+            return None
+        return r if mpmath.isfinite(r) else None
+
+
+def _stable(lo: Optional[mpmath.mpf], hi: Optional[mpmath.mpf], D: int,
+            tol: mpmath.mpf) -> Optional[int]:
+    """OK/FAIL if ``lo`` and ``hi`` (higher precision) agree to max(tol, 1% of |hi-1|)."""
+    if lo is None or hi is None:
+        return None
+    with mpmath.workdps(4 * D):
+        dev = abs(hi - 1)
+        if abs(lo - hi) > max(tol, dev / 100):
+            return None
+        return OK if dev <= tol else FAIL
+
+
+def _classify_mp(fn: Callable[..., Any], vals: Sequence[float], D: int,
+                 tol: mpmath.mpf) -> tuple[int, Optional[float]]:
+    """(class, ratio) of one point by mpmath at D and 2D digits, then 4D if they disagree.
+
+    OK / FAIL when two successive precisions agree (see ``_stable``); SINGULAR
+    when the ratio is not a finite real at 2D and 4D digits; else UNRESOLVED.
+    """
+    r1, r2 = _mp_value(fn, vals, D), _mp_value(fn, vals, 2 * D)
+    cls = _stable(r1, r2, D, tol)
+    if cls is not None:
+        return cls, float(r2)
+    r4 = _mp_value(fn, vals, 4 * D)
+    if r2 is None and r4 is None:
+        return SINGULAR, None
+    cls = _stable(r2, r4, D, tol)
+    if cls is not None:
+        return cls, float(r4)
+    return UNRESOLVED, (float(r4) if r4 is not None else None)
+
+
+@dataclass
+class IdentityPoints:
+    """Per-point outcome of the identity at points (u, P).
+
+    ``float_ratio`` the float64 ratio; ``ratio`` the best value known (mpmath
+    where re-evaluated); ``status`` one of OK, FAIL, ROUNDOFF (float deviated or
+    was non-finite, mpmath says the identity holds), SINGULAR (isolated
+    non-finite point), UNRESOLVED, UNCHECKED (a float candidate beyond the
+    mpmath cap); ``mp_checked`` which points mpmath evaluated; every point of
+    the prefix ``[:decided]`` has a known outcome (no UNCHECKED there).
+    """
+
+    float_ratio: np.ndarray
+    ratio: np.ndarray
+    status: np.ndarray
+    mp_checked: np.ndarray
+    mp_tolerance: float
+    decided: int
+
+
+def _select_mp(dev: np.ndarray, finite: np.ndarray, rtol: float, mp_points: int,
+               cap: int) -> tuple[np.ndarray, int]:
+    """Indices to re-evaluate in mpmath, and the length L of the fully decided prefix.
+
+    Every float candidate (|q-1| > rtol or non-finite) among the first L points is
+    re-evaluated, L the largest of N, N/2, N/4, ... with at most ``cap`` of them
+    (a power-of-two prefix of a Sobol sequence is itself balanced, so failing
+    fractions over it are unbiased); plus the ``mp_points`` worst candidates and
+    the ``mp_points`` worst non-candidates anywhere.
+    """
+    N = len(dev)
+    flagged = ~finite | (dev > rtol)
+    L = N
+    while L > 1 and int(flagged[:L].sum()) > cap:
+        L = (L + 1) // 2
+    order = np.argsort(-np.where(finite, dev, np.inf), kind="stable")
+    worst_flag = order[flagged[order]][:mp_points]
+    worst_quiet = order[~flagged[order]][:mp_points]
+    idx = np.unique(np.concatenate([np.flatnonzero(flagged[:L]), worst_flag, worst_quiet]).astype(int))
+    return idx, L
+
+
+def identity_at(spec: Spec, deriv: Derivation, u: np.ndarray, P: np.ndarray, *,
+                rtol: float = 1e-9, mp_digits: int = 50, mp_points: int = 64,
+                mp_cap: int = 512, seed: int = 0,
+                progress: Optional[Callable[[int, int], None]] = None) -> IdentityPoints:
+    """Classify the identity q(u, P) = 1 at the given points (see module doc).
+
+    Give the points in Sobol order: when more than ``mp_cap`` are float
+    candidates, only a power-of-two prefix is decided in full (``decided``).
+    """
+    D = max(int(mp_digits), 50)
+    syms = tuple(spec.inputs) + spec.param_symbols
+    u = np.asarray(u, float).reshape(-1, spec.n)
+    N = len(u)
+    cols = np.hstack([u, np.asarray(P, float).reshape(N, -1)])
+    f = vectorise(deriv.ratio, syms)
+    q = np.empty(N)
+    for a in range(0, N, _CHUNK):
+        q[a:a + _CHUNK] = f(cols[a:a + _CHUNK])
+        if progress:
+            progress(min(a + _CHUNK, N), N)
+    finite = np.isfinite(q)
+    dev = np.where(finite, np.abs(q - 1.0), np.inf)
+    idx, L = _select_mp(dev, finite, rtol, mp_points, mp_cap)
+    status = np.where(finite & (dev <= rtol), OK, UNCHECKED).astype(int)
+    best = q.copy()
+    checked = np.zeros(N, dtype=bool)
+    fmp = lambdify_mp(deriv.ratio, syms)
+    tol = mpmath.mpf(10) ** (-(D - 20))
+    rng = np.random.default_rng(seed)
+    for j, i in enumerate(idx):
+        cls, val = _classify_mp(fmp, cols[i], D, tol)
+        if cls == SINGULAR:
+            cls = _neighbours(fmp, cols[i], spec.n, D, tol, rng)
+        elif cls == OK and not (finite[i] and dev[i] <= rtol):
+            cls = ROUNDOFF
+        status[i] = cls
+        checked[i] = True
+        if val is not None:
+            best[i] = val
+        if progress:
+            progress(N + j + 1, N + len(idx))
+    return IdentityPoints(float_ratio=q, ratio=best, status=status, mp_checked=checked,
+                          mp_tolerance=float(tol), decided=L)
+
+
+def _neighbours(fmp: Callable[..., Any], vals: np.ndarray, n: int, D: int,
+                tol: mpmath.mpf, rng: np.random.Generator) -> int:
+    """SINGULAR if the identity holds (mpmath) at 4 points 1e-6 away in u, else FAIL."""
+    for _ in range(2):
+        d = rng.normal(size=n)
+        d /= np.linalg.norm(d)
+        for sgn in (1.0, -1.0):
+            w = np.array(vals, dtype=float)
+            w[:n] = np.clip(w[:n] + sgn * _NEIGHBOUR_STEP * d, 1e-12, 1 - 1e-12)
+            cls, _ = _classify_mp(fmp, w, D, tol)
+            if cls != OK:
+                return FAIL
+    return SINGULAR
+
+
+def _point(spec: Spec, u: np.ndarray, P: np.ndarray, i: int) -> dict[str, Any]:
+    out: dict[str, Any] = {"u": {s.name: float(f"{u[i, k]:.8g}") for k, s in enumerate(spec.inputs)}}
+    if spec.params:
+        out["params"] = {p.name: float(f"{P[i, k]:.8g}") for k, p in enumerate(spec.params)}
+    return out
+
+
+def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: int = 0,
+                   rtol: float = 1e-9, mp_digits: int = 50, mp_points: int = 64,
+                   mp_cap: int = 512,
+                   progress: Optional[Callable[[int, int], None]] = None) -> CheckResult:
+    """QMC check of ``deriv.ratio == 1`` at ``pow2_at_least(points)`` Sobol points of
+    inputs x params (see module doc); FAILED with a localisation, else VERIFIED, or
+    UNKNOWN when a float candidate could not be settled in mpmath."""
+    t0 = time.perf_counter()
+    u, P = input_param_points(spec, points, seed)
+    N = len(u)
+    res = identity_at(spec, deriv, u, P, rtol=rtol, mp_digits=mp_digits, mp_points=mp_points,
+                      mp_cap=mp_cap, seed=seed, progress=progress)
+    D = max(int(mp_digits), 50)
+    st, q = res.status, res.ratio
+    fail = st == FAIL
+    finite_f = np.isfinite(res.float_ratio)
+    pin = vectorise(deriv.p_in, tuple(spec.inputs) + spec.param_symbols)(np.hstack([u, P]))
+    residual = (q - 1.0) * pin
+    fin = np.isfinite(residual)
+    counts = {CLASS_NAMES[c]: int((st == c).sum()) for c in CLASS_NAMES}
+    nonfin_idx = np.flatnonzero(~finite_f)
+    evidence: dict[str, Any] = {
+        "points": N, "generator": GENERATOR, "seed": seed,
+        "float_tolerance": rtol,
+        "precision": (f"float64, worst {int(res.mp_checked.sum())} re-evaluated with mpmath "
+                      f"at {D} and {2 * D} digits"),
+        "mp_tolerance": res.mp_tolerance,
+        "mp_rule": (f"a point fails if |ratio-1| > {res.mp_tolerance:.0e} at {2 * D} digits and the "
+                    f"{D}- and {2 * D}-digit ratios agree to 1% of |ratio-1|"),
+        "max_abs_residual": float(np.max(np.abs(residual[fin]))) if fin.any() else None,
+        "float_candidates": int((finite_f & (np.abs(res.float_ratio - 1) > rtol)).sum()),
+        "nonfinite": int(len(nonfin_idx)),
+        "roundoff_only": counts["roundoff"],
+        "singular_isolated": counts["singular"],
+        "unresolved": counts["unresolved"],
+        "unchecked": counts["unchecked"],
+        "failing": counts["fail"],
+        "decided_prefix": res.decided,
+    }
+    if len(nonfin_idx):
+        evidence["nonfinite_examples"] = [
+            dict(_point(spec, u, P, int(i)), outcome=CLASS_NAMES[int(st[i])]) for i in nonfin_idx[:5]]
+    if fail.any():
+        T = lambdify_outputs(spec)(u, P)
+        score = np.where(np.isfinite(q), np.abs(q - 1.0), np.inf)
+        keep = np.arange(N) < res.decided   # a balanced prefix with every outcome known
+        where = localise(u[keep], fail[keep], u_names=[s.name for s in spec.inputs], params=P[keep],
+                         p_names=[p.name for p in spec.params],
+                         p_ranges=[(p.lo_f, p.hi_f) for p in spec.params], score=score[keep],
+                         values={"x": T[keep], "ratio": q[keep], "residual": residual[keep]})
+        if res.decided < N:
+            where["localised_over"] = (f"the first {res.decided} of {N} Sobol points (all decided); "
+                                       f"{counts['unchecked']} later float candidates not re-evaluated")
+        const = constant_ratio(q)
+        if const is not None:
+            where["constant_ratio"] = const
+        zero = int((fail & (q == 0)).sum())
+        if zero:
+            where["pdf_zero"] = zero
+        if res.decided < N:
+            msg = (f"identity fails at {int(fail[:res.decided].sum())} of the first {res.decided} "
+                   f"of {N} points (all decided)")
+        else:
+            msg = f"identity fails at {int(fail.sum())} of {N} points"
+        if const is not None:
+            msg += f"; constant ratio {const['ratio']}" + (f" = {const['named']}" if const["named"] else "")
+        if zero:
+            msg += f"; pdf is 0 at {zero} sample(s)"
+        if counts["unchecked"]:
+            msg += f"; {counts['unchecked']} later float candidates not re-evaluated"
+        status, result_where = "FAILED", where
+    elif counts["unresolved"] or counts["unchecked"]:
+        status, result_where = "UNKNOWN", None
+        msg = (f"{counts['unresolved']} points unresolved at {4 * D} digits, "
+               f"{counts['unchecked']} float candidates not re-evaluated")
+    else:
+        status, result_where = "VERIFIED", None
+        msg = f"ratio = 1 at all {N} points (float64 within {rtol:g}, mpmath-confirmed otherwise)"
+        if counts["singular"]:
+            msg += f"; {counts['singular']} isolated singular point(s)"
+    return CheckResult(check="identity", status=status, method="qmc", message=msg,
+                       evidence=evidence, where=result_where, seconds=time.perf_counter() - t0)
+
+
+def _rqmc(spec: Spec, pdf: Callable[[np.ndarray, np.ndarray], np.ndarray], pv: np.ndarray,
+          points: int, seeds: Sequence[int], warp: bool, bad_points: list) -> dict[str, Any]:
+    """Replicate estimates of ∫ pdf dμ at params ``pv``: mean, se and pdf defects."""
+    vals, nonfinite, negative, N = [], 0, 0, 0
+    for s in seeds:
+        S = sample_support(spec, pv, points, s, warp=warp)
+        N = len(S.x)
+        with np.errstate(all="ignore"):
+            f = np.asarray(pdf(S.x, np.broadcast_to(pv, (N, len(pv)))), dtype=float).reshape(N)
+        nf = S.inside & ~np.isfinite(f)
+        nonfinite += int(nf.sum())
+        negative += int((S.inside & (f < 0)).sum())
+        for i in np.flatnonzero(nf)[: max(0, 3 - len(bad_points))]:
+            bad_points.append({"x": [float(f"{v:.8g}") for v in S.x[i]],
+                               "params": [float(f"{v:.8g}") for v in pv]})
+        vals.append(float(np.sum(np.where(S.inside & np.isfinite(f), f, 0.0) * S.weight)))
+    I = float(np.mean(vals))
+    se = float(np.std(vals, ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else math.inf
+    return {"I": I, "se": se, "nonfinite": nonfinite, "negative": negative, "N": N}
+
+
+def check_normalisation(spec: Spec, *, pdf_fn: Optional[Callable[[np.ndarray, np.ndarray], np.ndarray]] = None,
+                        points: int = 2 ** 13, seed: int = 0, replicates: int = 16,
+                        param_sets: int = 4, z: float = 5.0, resolution: float = 2e-2,
+                        progress: Optional[Callable[[int, int], None]] = None) -> CheckResult:
+    """RQMC estimate of I = ∫_support pdf dμ at ``param_grid(spec, param_sets, seed)``.
+
+    Per param vector, two unbiased estimators, each the mean of ``replicates``
+    independent scrambles (seeds from ``qmc.replicate_seeds``) of
+    ``sample_support``: plain (exact for constants, best for smooth pdfs) and
+    ``warp=True`` (finite variance for boundary singularities such as 1/√x).
+    Each has I, se = std/sqrt(r) and the band |I - 1| <= k se + 1e-9, with ``z`` a
+    normal-equivalent confidence: se is itself estimated from r replicates, so k
+    is the Student-t (r-1 dof) quantile of the same tail (k = 8.27 for z = 5, r = 16;
+    17.1 for r = 8, which is why 16 replicates of 2**13 points beat 8 of 2**14).
+    FAILED if both estimators exclude 1 at some param vector, or the pdf is
+    non-finite at a point of the support; VERIFIED if at every param vector one
+    estimator includes 1 with k se <= ``resolution``; else UNKNOWN.  Points outside
+    ``where`` count with pdf 0.  ``pdf_fn(x (N, m), params (N, p)) -> (N,)``
+    defaults to ``lambdify_pdf(spec)``.
+    """
+    t0 = time.perf_counter()
+    pdf = pdf_fn or lambdify_pdf(spec)
+    grid = param_grid(spec, param_sets, seed)
+    seeds = replicate_seeds(seed, replicates)
+    k = float(stats.t.ppf(stats.norm.cdf(z), len(seeds) - 1)) if len(seeds) > 1 else math.inf
+    rows, failing, noisy, bad_points = [], [], [], []
+    N = 0
+    for j, pv in enumerate(grid):
+        est = {name: _rqmc(spec, pdf, pv, points, seeds, warp, bad_points)
+               for name, warp in (("plain", False), ("warped", True))}
+        N = est["plain"]["N"]
+        excl = {nm: abs(e["I"] - 1.0) > k * e["se"] + 1e-9 for nm, e in est.items()}
+        ok = [nm for nm, e in est.items() if not excl[nm] and k * e["se"] <= resolution]
+        pick = ok[0] if ok else min(est, key=lambda nm: est[nm]["se"])
+        nonfinite = est["plain"]["nonfinite"] + est["warped"]["nonfinite"]
+        row = {"params": {p.name: float(f"{v:.8g}") for p, v in zip(spec.params, pv)},
+               "integral": float(f"{est[pick]['I']:.10g}"), "se": float(f"{est[pick]['se']:.3g}"),
+               "estimator": pick,
+               "estimators": {nm: {"integral": float(f"{e['I']:.10g}"), "se": float(f"{e['se']:.3g}")}
+                              for nm, e in est.items()},
+               "nonfinite_pdf": nonfinite,
+               "negative_pdf": est["plain"]["negative"] + est["warped"]["negative"]}
+        rows.append(row)
+        if all(excl.values()) or nonfinite:
+            failing.append(dict(row, named=name_constant(est[pick]["I"]),
+                                excess=float(f"{est[pick]['I'] - 1.0:.6g}")))
+        elif not ok:
+            noisy.append(row)
+        if progress:
+            progress(j + 1, len(grid))
+    evidence = {"points": N, "replicates": len(seeds), "generator": GENERATOR, "seed": seed,
+                "z": z, "t_quantile": float(f"{k:.4g}"),
+                "tolerance": (f"|I-1| <= {k:.4g}*se + 1e-9 (Student-t, {len(seeds) - 1} dof, "
+                              f"tail of normal z={z})"),
+                "resolution": resolution, "quadrature": _QUADRATURE[spec.support.domain],
+                "precision": "float64", "domain": spec.support.domain,
+                "param_sets": rows, "max_se": max(r["se"] for r in rows)}
+    evidence["bound"] = float(f"{k * evidence['max_se']:.3g}")
+    if failing:
+        worst = max(failing, key=lambda r: abs(r["excess"]))
+        msg = (f"∫ pdf dμ = {worst['integral']} ± {worst['se']} (not 1)"
+               + (f" = {worst['named']}" if worst["named"] and not worst["nonfinite_pdf"] else "")
+               + (f" at params {worst['params']}" if spec.params else ""))
+        if any(r["nonfinite_pdf"] for r in failing):
+            msg += f"; pdf is not finite at {sum(r['nonfinite_pdf'] for r in failing)} support points"
+        where: Optional[dict[str, Any]] = {"param_sets": failing}
+        if bad_points:
+            where["nonfinite_examples"] = bad_points
+        status = "FAILED"
+    elif noisy:
+        status, where = "UNKNOWN", None
+        msg = (f"integral not resolved to {resolution} at {len(noisy)} param vector(s) "
+               f"(max se {evidence['max_se']:.2g}, k = {k:.3g})")
+    else:
+        status, where = "VERIFIED", None
+        msg = (f"∫ pdf dμ = 1 ± {k * evidence['max_se']:.2g} ({k:.3g} se) at {len(rows)} "
+               f"param vector(s)")
+    return CheckResult(check="normalisation", status=status, method="rqmc", message=msg,
+                       evidence=evidence, where=where, seconds=time.perf_counter() - t0)

@@ -1,0 +1,285 @@
+"""QMC identity check (float64 screening + mpmath confirmation) and RQMC normalisation."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from isval_sym.derive import derive
+from isval_sym.model import Measure, Param, Spec, Support
+from isval_sym.spec import load_spec
+from isval_sym.numeric import (FAIL, OK, ROUNDOFF, SINGULAR, check_identity, check_normalisation,
+                               identity_at, lambdify_outputs, lambdify_pdf)
+
+U1, U2 = sp.symbols("u1 u2", positive=True)
+X, Y, Z = sp.symbols("x y z", real=True)
+HALF = sp.Rational(1, 2)
+
+
+def mk(inputs, outputs, transform, pdf, *, measure="surface", density=None, domain="sphere",
+       box=(), where=(), params=()):
+    return Spec(path="<test>", source_sha256="0" * 64, name="t", description="t",
+                inputs=tuple(inputs), input_pdf=sp.Integer(1), params=tuple(params), lets=(),
+                outputs=tuple(outputs), transform_raw=tuple(transform), transform=tuple(transform),
+                measure=Measure(measure, density), pdf=pdf,
+                support=Support(domain, tuple(box), tuple(where)))
+
+
+def cosine(pdf=Z / sp.pi, where=(Z > 0,)):
+    r, phi = sp.sqrt(U1), 2 * sp.pi * U2
+    return mk((U1, U2), (X, Y, Z), (r * sp.cos(phi), r * sp.sin(phi), sp.sqrt(1 - U1)), pdf, where=where)
+
+
+def unit_box(*axes):
+    return tuple((a, sp.Integer(0), sp.Integer(1)) for a in axes)
+
+
+def identity(spec, **kw):
+    return check_identity(spec, derive(spec), **kw)
+
+
+# -- identity -----------------------------------------------------------------------------
+
+def test_correct_samplers_verified():
+    r = identity(cosine())
+    assert r.status == "VERIFIED" and r.check == "identity" and r.method == "qmc"
+    ev = r.evidence
+    assert ev["points"] == 4096 and ev["seed"] == 0 and "Sobol" in ev["generator"]
+    assert ev["float_tolerance"] == 1e-9 and ev["mp_tolerance"] == 1e-30
+    assert "mpmath at 50" in ev["precision"] and ev["max_abs_residual"] < 1e-12
+    sig, mu = sp.Symbol("sigma", positive=True), sp.Symbol("mu", real=True)
+    gauss = mk((U1,), (X,), (mu + sig * sp.sqrt(2) * sp.erfinv(2 * U1 - 1),),
+               sp.exp(-(X - mu) ** 2 / (2 * sig ** 2)) / (sig * sp.sqrt(2 * sp.pi)),
+               measure="lebesgue", domain="box", box=((X, -sp.oo, sp.oo),),
+               params=(Param("mu", mu, sp.Integer(-1), sp.Integer(1)),
+                       Param("sigma", sig, sp.Rational(1, 10), sp.Integer(3))))
+    r = identity(gauss, points=1024)
+    assert r.status == "VERIFIED", r.message
+    # float64 round-off in erfinv tails exceeds 1e-9 at some points: mpmath settles them
+    assert r.evidence["roundoff_only"] == r.evidence["float_candidates"]
+
+
+def test_missing_one_over_pi_named_pi():
+    r = identity(cosine(pdf=Z))
+    assert r.status == "FAILED"
+    assert r.where["constant_ratio"]["named"] == "pi"
+    assert abs(r.where["constant_ratio"]["ratio"] - np.pi) < 1e-8
+    assert r.where["failing"] == r.where["total"] == 512   # prefix of 512 points, all decided
+    assert all(c["fail_fraction"] == 1.0 for c in r.where["u_cells"])
+
+
+def test_two_to_one_hemisphere_ratio_two():
+    phi, z = 4 * sp.pi * U2, U1
+    s = sp.sqrt(1 - z ** 2)
+    spec = mk((U1, U2), (X, Y, Z), (s * sp.cos(phi), s * sp.sin(phi), z), 1 / (2 * sp.pi), where=(Z > 0,))
+    r = identity(spec, points=1024)
+    assert r.status == "FAILED" and r.where["constant_ratio"]["named"] == "2"
+    assert r.where["constant_ratio"]["ratio"] == 2.0
+
+
+def test_piecewise_bug_localised_to_its_branch():
+    y = sp.Piecewise((U2, U1 < HALF), (U2 ** 2, U1 < sp.Rational(3, 4)), (sp.sqrt(U2), True))
+    good = sp.Piecewise((1, X < HALF), (1 / (2 * sp.sqrt(Y)), X < sp.Rational(3, 4)), (2 * Y, True))
+    spec = mk((U1, U2), (X, Y), (U1, y), good, measure="lebesgue", domain="box", box=unit_box(X, Y))
+    assert identity(spec).status == "VERIFIED"
+    bad = sp.Piecewise((1, X < HALF), (1 / (3 * sp.sqrt(Y)), X < sp.Rational(3, 4)), (2 * Y, True))
+    r = identity(mk((U1, U2), (X, Y), (U1, y), bad, measure="lebesgue", domain="box", box=unit_box(X, Y)))
+    assert r.status == "FAILED"
+    w = r.where
+    assert "constant_ratio" not in w
+    lo, hi = w["bbox"]["u1"]
+    assert 0.5 <= lo and hi < 0.75
+    # 1024 of 4096 points fail, over the mpmath cap (512): localised over a balanced prefix
+    assert w["total"] == 2048 and w["failing"] == 512 and "first 2048" in w["localised_over"]
+    assert {tuple(c["cell"]["u1"]) for c in w["u_cells"]} == {(0.5, 0.75)}
+    assert all(c["fail_fraction"] == 1.0 for c in w["u_cells"])
+    assert abs(w["worst"][0]["ratio"] - 2 / 3) < 1e-7        # reported to 8 digits
+
+
+def test_pdf_zero_at_samples_fails():
+    pdf = sp.Piecewise((0, X < sp.Rational(1, 10)), (2 * X, True))
+    spec = mk((U1,), (X,), (sp.sqrt(U1),), pdf, measure="lebesgue", domain="box", box=unit_box(X))
+    r = identity(spec, points=1024)
+    assert r.status == "FAILED" and r.where["pdf_zero"] == r.where["failing"] > 0
+    assert r.where["bbox"]["u1"][1] < 0.01
+
+
+def test_isolated_singular_point_is_not_a_failure():
+    # ratio sin(2a) / (2 sin a cos a), a = x - 1/2: 0/0 at x = 1/2 only
+    a = X - HALF
+    spec = mk((U1,), (X,), (U1,), sp.sin(2 * a) / (2 * sp.sin(a) * sp.cos(a)),
+              measure="lebesgue", domain="box", box=unit_box(X))
+    u = np.array([[0.5], [0.25], [0.75]])
+    res = identity_at(spec, derive(spec), u, np.zeros((3, 0)))
+    assert not np.isfinite(res.float_ratio[0])
+    assert res.status.tolist() == [SINGULAR, OK, OK]
+    r = identity(spec, points=1024)
+    assert r.status == "VERIFIED"
+
+
+def test_nonfinite_on_a_region_fails():
+    spec = mk((U1,), (X,), (U1,), sp.Piecewise((1, X > sp.Rational(1, 4)), (sp.nan, True)),
+              measure="lebesgue", domain="box", box=unit_box(X))
+    r = identity(spec, points=1024)
+    assert r.status == "FAILED" and r.evidence["nonfinite"] > 0
+    assert r.where["bbox"]["u1"][1] < 0.25
+
+
+def test_float_roundoff_is_not_a_failure():
+    # ratio = ((1 + t) - 1) / t, t = 1e-12 * u: float64 loses ~4 digits, exact value is 1
+    t = U1 * sp.Rational(1, 10 ** 12)
+    spec = mk((U1,), (X,), (U1,), ((1 + t) - 1) / t, measure="lebesgue", domain="box", box=unit_box(X))
+    # sympy folds (1 + t) - 1 -> t; build the cancelling form unevaluated via the ratio directly
+    d = derive(spec)
+    ratio = sp.Add(sp.Add(1, t, evaluate=False), -1, evaluate=False) / t
+    res = identity_at(spec, type(d)(**{**d.__dict__, "ratio": ratio}), np.array([[0.3], [0.7]]), np.zeros((2, 0)))
+    assert np.all(np.abs(res.float_ratio - 1) > 1e-9)
+    assert res.status.tolist() == [ROUNDOFF, ROUNDOFF]
+    # a real relative error of 1e-12 is below the float screen but found by mpmath on the worst points
+    off = mk((U1,), (X,), (U1,), 1 + sp.Rational(1, 10 ** 12) * X, measure="lebesgue", domain="box",
+             box=unit_box(X))
+    res = identity_at(off, derive(off), np.array([[0.9]]), np.zeros((1, 0)))
+    assert res.status.tolist() == [FAIL]
+
+
+def test_identity_deterministic_json():
+    spec = cosine(pdf=Z)
+    a = identity(spec, points=512, seed=3).to_json()
+    b = identity(spec, points=512, seed=3).to_json()
+    a.pop("seconds"), b.pop("seconds")
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    c = identity(spec, points=512, seed=4).to_json()
+    assert c["where"]["worst"] != a["where"]["worst"]
+
+
+# -- normalisation ------------------------------------------------------------------------
+
+def test_normalisation_cosine_verified_and_whole_sphere_fails():
+    r = check_normalisation(cosine())
+    assert r.status == "VERIFIED" and r.method == "rqmc"
+    ev = r.evidence
+    assert ev["points"] == 2 ** 13 and ev["replicates"] == 16 and ev["z"] == 5.0
+    assert ev["t_quantile"] == pytest.approx(8.27, abs=0.01) and ev["bound"] < 1e-3
+    assert abs(ev["param_sets"][0]["integral"] - 1) < 1e-9
+    r = check_normalisation(cosine(pdf=sp.Abs(Z) / sp.pi, where=()))
+    assert r.status == "FAILED"
+    row = r.where["param_sets"][0]
+    assert abs(row["integral"] - 2) < 1e-9 and row["named"] == "2"
+
+
+def test_normalisation_params_and_user_pdf():
+    a = sp.Symbol("a", positive=True)
+    spec = mk((U1,), (X,), (a * U1,), 1 / a, measure="lebesgue", domain="box",
+              box=((X, sp.Integer(0), a),), params=(Param("a", a, sp.Rational(1, 2), sp.Integer(3)),))
+    r = check_normalisation(spec, points=1024, replicates=4)
+    assert r.status == "VERIFIED" and len(r.evidence["param_sets"]) == 4
+    # a user pdf normalised for a = 1 only fails away from a = 1, and names the param vector
+    r = check_normalisation(spec, pdf_fn=lambda x, P: np.ones(len(x)), points=1024, replicates=4)
+    assert r.status == "FAILED"
+    for row in r.where["param_sets"]:
+        assert abs(row["integral"] - row["params"]["a"]) < 1e-7   # params reported to 8 digits
+
+
+def test_normalisation_gaussian_narrow_and_wide():
+    sig = sp.Symbol("sigma", positive=True)
+    spec = mk((U1,), (X,), (sig * sp.sqrt(2) * sp.erfinv(2 * U1 - 1),),
+              sp.exp(-X ** 2 / (2 * sig ** 2)) / (sig * sp.sqrt(2 * sp.pi)),
+              measure="lebesgue", domain="box", box=((X, -sp.oo, sp.oo),),
+              params=(Param("sigma", sig, sp.Rational(1, 1000), sp.Integer(100)),))
+    r = check_normalisation(spec)
+    assert r.status == "VERIFIED", r.message
+    assert r.evidence["max_se"] < 1e-5
+    wrong = mk((U1,), (X,), spec.transform, sp.exp(-X ** 2 / (2 * sig ** 2)) / sp.sqrt(2 * sp.pi),
+               measure="lebesgue", domain="box", box=((X, -sp.oo, sp.oo),), params=spec.params)
+    assert check_normalisation(wrong).status == "FAILED"
+
+
+def test_normalisation_nonfinite_pdf_on_support_fails():
+    spec = cosine(pdf=sp.sqrt(Z) * 3 / (4 * sp.pi), where=())     # nan for z < 0
+    r = check_normalisation(spec, points=1024, replicates=4)
+    assert r.status == "FAILED" and r.where["param_sets"][0]["nonfinite_pdf"] > 0
+    assert r.where["nonfinite_examples"][0]["x"][2] < 0
+
+
+def test_lambdify_helpers():
+    spec = cosine()
+    u = np.array([[0.25, 0.125]])
+    x = lambdify_outputs(spec)(u, np.zeros((1, 0)))
+    assert np.allclose(x, [[0.5 * np.cos(np.pi / 4), 0.5 * np.sin(np.pi / 4), np.sqrt(0.75)]])
+    assert np.allclose(lambdify_pdf(spec)(x, np.zeros((1, 0))), np.sqrt(0.75) / np.pi)
+
+
+def test_normalisation_deterministic_json():
+    a = check_normalisation(cosine(), points=1024, replicates=4).to_json()
+    b = check_normalisation(cosine(), points=1024, replicates=4).to_json()
+    a.pop("seconds"), b.pop("seconds")
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+# -- bundled specs ------------------------------------------------------------------------
+
+SPECS = Path(__file__).resolve().parent.parent / "specs"
+
+
+def _load(name):
+    return load_spec(str(SPECS / name))
+
+
+def test_bundled_specs_identity_and_normalisation():
+    for name in ("cosine_hemisphere.yaml", "box_muller.yaml", "uniform_spherical_cap.yaml",
+                 "truncated_exponential.yaml", "uniform_triangle.yaml"):
+        s = _load(name)
+        assert check_identity(s, derive(s), points=1024).status == "VERIFIED", name
+        assert check_normalisation(s).status == "VERIFIED", name
+    s = _load("broken/hemisphere_two_to_one.yaml")
+    r = check_identity(s, derive(s), points=1024)
+    assert r.status == "FAILED" and r.where["constant_ratio"]["ratio"] == s.expect.ratio
+    s = _load("broken/cosine_hemisphere_pdf_lower_hemisphere.yaml")
+    assert check_identity(s, derive(s), points=1024).status == "VERIFIED"
+    r = check_normalisation(s, points=4096)
+    assert r.status == "FAILED" and abs(r.where["param_sets"][0]["integral"] - s.expect.ratio) < 1e-9
+
+
+def test_bundled_concentric_branch_bug_localised():
+    s = _load("broken/concentric_disk_branch_bug.yaml")
+    r = check_identity(s, derive(s))
+    assert r.status == "FAILED" and "constant_ratio" not in r.where
+    for pt in r.where["worst"]:
+        assert abs(2 * pt["u"]["u1"] - 1) <= abs(2 * pt["u"]["u2"] - 1) and pt["ratio"] == 2.0
+    # cells entirely inside the buggy wedges fail everywhere; cells entirely outside never appear
+    full = {(tuple(c["cell"]["u1"]), tuple(c["cell"]["u2"])) for c in r.where["u_cells"]
+            if c["fail_fraction"] == 1.0}
+    assert full == {((0.25, 0.5), (0.0, 0.25)), ((0.5, 0.75), (0.0, 0.25)),
+                    ((0.25, 0.5), (0.75, 1.0)), ((0.5, 0.75), (0.75, 1.0))}
+    listed = {(tuple(c["cell"]["u1"]), tuple(c["cell"]["u2"])) for c in r.where["u_cells"]}
+    assert not listed & {((0.0, 0.25), (0.25, 0.5)), ((0.0, 0.25), (0.5, 0.75)),
+                         ((0.75, 1.0), (0.25, 0.5)), ((0.75, 1.0), (0.5, 0.75))}
+
+
+@pytest.mark.slow
+def test_all_bundled_specs_match_expectations():
+    from isval_sym.spec import find_specs
+    for path in find_specs(str(SPECS)):
+        s = load_spec(path)
+        ri = check_identity(s, derive(s))
+        rn = check_normalisation(s)
+        e = s.expect
+        if e is None or e.verdict in ("PROVED", "VERIFIED"):
+            assert (ri.status, rn.status) == ("VERIFIED", "VERIFIED"), path
+        elif e.check == "identity":
+            assert ri.status == "FAILED", path
+            if e.ratio is not None and e.diagnosis != "region":
+                assert ri.where["constant_ratio"]["ratio"] == pytest.approx(e.ratio, rel=1e-9), path
+        elif e.check == "normalisation":
+            assert ri.status == "VERIFIED" and rn.status == "FAILED", path
+        # coverage / sign / inverse failures are other checks' business: nothing asserted here
+
+
+def test_progress_callback_reaches_total():
+    seen = []
+    identity(cosine(pdf=Z), points=2048, progress=lambda d, t: seen.append((d, t)))
+    assert seen and seen[-1][0] == seen[-1][1] and all(d <= t for d, t in seen)
+    seen.clear()
+    check_normalisation(cosine(), points=256, replicates=2, progress=lambda d, t: seen.append((d, t)))
+    assert seen[-1] == (1, 1)
