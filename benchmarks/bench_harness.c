@@ -1,0 +1,111 @@
+/* Overhead of isval_check(): time to check N points / time of N plain sample+pdf calls.
+ * Prints one JSON object per sampler.  Usage: bench_harness [N] [repeats] */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+#include "isval_check.h"
+
+#define PI 3.14159265358979323846
+
+static void cos_hemi(const double *u, const double *p, double *x)
+{
+    const double r = sqrt(u[0]), phi = 2.0 * PI * u[1];
+    (void)p;
+    x[0] = r * cos(phi);
+    x[1] = r * sin(phi);
+    x[2] = sqrt(1.0 - u[0]);
+}
+static double cos_hemi_pdf(const double *x, const double *p) { (void)p; return x[2] / PI; }
+static void cos_hemi_f(const float *u, const float *p, float *x)
+{
+    const float r = sqrtf(u[0]), phi = 6.28318531f * u[1];
+    (void)p;
+    x[0] = r * cosf(phi);
+    x[1] = r * sinf(phi);
+    x[2] = sqrtf(1.0f - u[0]);
+}
+static float cos_hemi_pdf_f(const float *x, const float *p) { (void)p; return x[2] / 3.14159265f; }
+static void concentric(const double *u, const double *p, double *x)
+{
+    const double a = 2.0 * u[0] - 1.0, b = 2.0 * u[1] - 1.0;
+    double r, phi;
+    (void)p;
+    if (fabs(a) > fabs(b)) { r = a; phi = PI / 4.0 * (b / a); }
+    else { r = b; phi = PI / 2.0 - PI / 4.0 * (a / b); }
+    x[0] = r * cos(phi);
+    x[1] = r * sin(phi);
+}
+static double disk_pdf(const double *x, const double *p) { (void)x; (void)p; return 1.0 / PI; }
+
+static double seconds(void) { return (double)clock() / CLOCKS_PER_SEC; }
+
+/* N plain calls through the same function pointers, on the same kind of points. */
+static double plain(const isval_config *c, long N, double *sink)
+{
+    isval_sample_fn volatile s = c->sample;
+    isval_pdf_fn volatile q = c->pdf;
+    isval_sample_f_fn volatile sf = c->sample_f;
+    isval_pdf_f_fn volatile qf = c->pdf_f;
+    double t0 = seconds(), acc = 0.0;
+    long i;
+    for (i = 0; i < N; ++i) {
+        const double u[2] = {((double)(i % 4093) + 0.5) / 4093.0, ((double)(i % 4091) + 0.5) / 4091.0};
+        if (c->precision == ISVAL_FLOAT) {
+            float uf[2], x[3];
+            uf[0] = (float)u[0];
+            uf[1] = (float)u[1];
+            sf(uf, NULL, x);
+            acc += (double)qf(x, NULL) + (double)x[0];
+        } else {
+            double x[3];
+            s(u, NULL, x);
+            acc += q(x, NULL) + x[0];
+        }
+    }
+    *sink += acc;
+    return seconds() - t0;
+}
+
+static void bench(const char *name, isval_config *c, long N, int reps)
+{
+    isval_result r;
+    double best_check = HUGE_VAL, best_plain = HUGE_VAL, sink = 0.0;
+    int k;
+    c->points = N;
+    for (k = 0; k < reps; ++k) {
+        double t0 = seconds(), tp;
+        isval_check(c, &r);
+        t0 = seconds() - t0;
+        if (t0 < best_check) best_check = t0;
+        tp = plain(c, N, &sink);
+        if (tp < best_plain) best_plain = tp;
+    }
+    printf("{\"sampler\": \"%s\", \"precision\": \"%s\", \"n\": %d, \"m\": %d, \"points\": %ld, "
+           "\"repeats\": %d, \"check_seconds\": %.6g, \"plain_seconds\": %.6g, \"ratio\": %.4g, "
+           "\"verdict\": \"%s\", \"refined\": %ld, \"sink\": %.3g}\n",
+           name, c->precision == ISVAL_FLOAT ? "float32" : "float64", c->n, c->m, N, reps,
+           best_check, best_plain, best_check / best_plain, isval_verdict_name(r.verdict), r.refined,
+           sink);
+}
+
+int main(int argc, char **argv)
+{
+    const long N = argc > 1 ? atol(argv[1]) : 1L << 18;
+    const int reps = argc > 2 ? atoi(argv[2]) : 5;
+    isval_config c;
+    isval_config_init(&c, 2, 3);
+    c.sample = cos_hemi;
+    c.pdf = cos_hemi_pdf;
+    c.sample_f = cos_hemi_f;
+    c.pdf_f = cos_hemi_pdf_f;
+    bench("cosine_hemisphere", &c, N, reps);
+    c.precision = ISVAL_FLOAT;
+    bench("cosine_hemisphere", &c, N, reps);
+    isval_config_init(&c, 2, 2);
+    c.sample = concentric;
+    c.pdf = disk_pdf;
+    bench("concentric_disk", &c, N, reps);
+    return 0;
+}

@@ -1,0 +1,234 @@
+/* Test driver for tests/test_harness.py: runs isval_check() on correct and broken
+ * hand-written samplers and prints one JSON object per check (isval_print_json).
+ * Usage: samplers [points] [report]   ("report": isval_print_report instead). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "isval_check.h"
+
+#define PI 3.14159265358979323846
+#define PI_F 3.14159265f
+
+/* ---- correct samplers ---- */
+static void cos_hemi(const double *u, const double *p, double *x)
+{
+    const double r = sqrt(u[0]), phi = 2.0 * PI * u[1];
+    (void)p;
+    x[0] = r * cos(phi);
+    x[1] = r * sin(phi);
+    x[2] = sqrt(1.0 - u[0]);
+}
+static double cos_hemi_pdf(const double *x, const double *p) { (void)p; return x[2] / PI; }
+static void cos_hemi_f(const float *u, const float *p, float *x)
+{
+    const float r = sqrtf(u[0]), phi = 2.0f * PI_F * u[1];
+    (void)p;
+    x[0] = r * cosf(phi);
+    x[1] = r * sinf(phi);
+    x[2] = sqrtf(1.0f - u[0]);
+}
+static float cos_hemi_pdf_f(const float *x, const float *p) { (void)p; return x[2] / PI_F; }
+
+static void concentric(const double *u, const double *p, double *x)
+{
+    const double a = 2.0 * u[0] - 1.0, b = 2.0 * u[1] - 1.0;
+    double r, phi;
+    (void)p;
+    if (fabs(a) > fabs(b)) { r = a; phi = PI / 4.0 * (b / a); }
+    else { r = b; phi = PI / 2.0 - PI / 4.0 * (a / b); }
+    x[0] = r * cos(phi);
+    x[1] = r * sin(phi);
+}
+static double disk_pdf(const double *x, const double *p) { (void)p; return x[0] * x[0] + x[1] * x[1] <= 1.0 ? 1.0 / PI : 0.0; }
+static void concentric_f(const float *u, const float *p, float *x)
+{
+    const float a = 2.0f * u[0] - 1.0f, b = 2.0f * u[1] - 1.0f;
+    float r, phi;
+    (void)p;
+    if (fabsf(a) > fabsf(b)) { r = a; phi = PI_F / 4.0f * (b / a); }
+    else { r = b; phi = PI_F / 2.0f - PI_F / 4.0f * (a / b); }
+    x[0] = r * cosf(phi);
+    x[1] = r * sinf(phi);
+}
+static float disk_pdf_f(const float *x, const float *p) { (void)p; return x[0] * x[0] + x[1] * x[1] <= 1.0f ? 1.0f / PI_F : 0.0f; }
+
+/* cosine hemisphere through the concentric disk, float: kinks + rim round-off */
+static void conc_hemi_f(const float *u, const float *p, float *x)
+{
+    float d[2];
+    concentric_f(u, p, d);
+    x[0] = d[0];
+    x[1] = d[1];
+    x[2] = sqrtf(fmaxf(0.0f, 1.0f - d[0] * d[0] - d[1] * d[1]));
+}
+
+/* uniform sphere in float: r = sqrt(1 - z^2) loses digits near the poles */
+static void sphere_f(const float *u, const float *p, float *x)
+{
+    const float z = 1.0f - 2.0f * u[0], r = sqrtf(fmaxf(0.0f, 1.0f - z * z)), phi = 2.0f * PI_F * u[1];
+    (void)p;
+    x[0] = r * cosf(phi);
+    x[1] = r * sinf(phi);
+    x[2] = z;
+}
+static float sphere_pdf_f(const float *x, const float *p) { (void)x; (void)p; return 1.0f / (4.0f * PI_F); }
+
+/* sphere in angles with the explicit measure density sin(theta) */
+static void angles(const double *u, const double *p, double *x) { (void)p; x[0] = acos(1.0 - 2.0 * u[0]); x[1] = 2.0 * PI * u[1]; }
+static double angles_pdf(const double *x, const double *p) { (void)x; (void)p; return 1.0 / (4.0 * PI); }
+static void angles_f(const float *u, const float *p, float *x) { (void)p; x[0] = acosf(1.0f - 2.0f * u[0]); x[1] = 2.0f * PI_F * u[1]; }
+static float angles_pdf_f(const float *x, const float *p) { (void)x; (void)p; return 1.0f / (4.0f * PI_F); }
+static double sin_theta(const double *x, const double *p) { (void)p; return sin(x[0]); }
+
+/* x = u^2 with input density 2u: uniform */
+static void square(const double *u, const double *p, double *x) { (void)p; x[0] = u[0] * u[0]; }
+static double one_pdf(const double *x, const double *p) { (void)x; (void)p; return 1.0; }
+static double lin_pin(const double *u, const double *p) { (void)p; return 2.0 * u[0]; }
+
+/* uniform cone, param cos_max in [0.1, 0.9] */
+static void cone(const double *u, const double *p, double *x)
+{
+    const double z = 1.0 - u[0] * (1.0 - p[0]), r = sqrt(fmax(0.0, 1.0 - z * z)), phi = 2.0 * PI * u[1];
+    x[0] = r * cos(phi);
+    x[1] = r * sin(phi);
+    x[2] = z;
+}
+static double cone_pdf(const double *x, const double *p) { (void)x; return 1.0 / (2.0 * PI * (1.0 - p[0])); }
+static void cone_f(const float *u, const float *p, float *x)
+{
+    const float z = 1.0f - u[0] * (1.0f - p[0]), r = sqrtf(fmaxf(0.0f, 1.0f - z * z)), phi = 2.0f * PI_F * u[1];
+    x[0] = r * cosf(phi);
+    x[1] = r * sinf(phi);
+    x[2] = z;
+}
+static float cone_pdf_f(const float *x, const float *p) { (void)x; return 1.0f / (2.0f * PI_F * (1.0f - p[0])); }
+
+static void box_muller(const double *u, const double *p, double *x)
+{
+    const double r = sqrt(-2.0 * log(u[0])), phi = 2.0 * PI * u[1];
+    (void)p;
+    x[0] = r * cos(phi);
+    x[1] = r * sin(phi);
+}
+static double gauss_pdf(const double *x, const double *p) { (void)p; return exp(-(x[0] * x[0] + x[1] * x[1]) / 2.0) / (2.0 * PI); }
+
+/* ---- broken samplers ---- */
+static void concentric_branch_bug(const double *u, const double *p, double *x)
+{
+    const double a = 2.0 * u[0] - 1.0, b = 2.0 * u[1] - 1.0;
+    double r, phi;
+    (void)p;
+    if (fabs(a) > fabs(b)) { r = a; phi = PI / 4.0 * (b / a); }
+    else { r = b; phi = PI / 2.0 - PI / 2.0 * (a / b); } /* bug: pi/2 for pi/4 */
+    x[0] = r * cos(phi);
+    x[1] = r * sin(phi);
+}
+static double cos_hemi_pdf_no_pi(const double *x, const double *p) { (void)p; return x[2]; }
+static float cos_hemi_pdf_twice_f(const float *x, const float *p) { (void)p; return 2.0f * x[2] / PI_F; }
+static double cone_pdf_bug(const double *x, const double *p)
+{
+    (void)x; /* bug: wrong normalisation for wide... narrow cones only */
+    return (p[0] > 0.7 ? 1.5 : 1.0) / (2.0 * PI * (1.0 - p[0]));
+}
+static void cos_hemi_nan(const double *u, const double *p, double *x)
+{
+    cos_hemi(u, p, x);
+    if (u[0] > 0.9) x[2] = sqrt(0.9 - u[0]); /* NaN */
+}
+static double cos_hemi_pdf_zero(const double *x, const double *p) { (void)p; return x[0] < -0.5 ? 0.0 : x[2] / PI; }
+
+static long g_points = 16384;
+static int g_report = 0;
+
+static void run(isval_config *c)
+{
+    isval_result r;
+    c->points = g_points;
+    isval_check(c, &r);
+    if (g_report)
+        isval_print_report(&r, stdout);
+    else
+        isval_print_json(&r, stdout);
+}
+
+int main(int argc, char **argv)
+{
+    static const double cone_lo[1] = {0.1}, cone_hi[1] = {0.9};
+    static const char *const cone_names[1] = {"cos_max"};
+    isval_config c;
+    if (argc > 1) g_points = atol(argv[1]);
+    if (argc > 2) g_report = strcmp(argv[2], "report") == 0;
+
+    isval_config_init(&c, 2, 3);
+    c.name = "cos_hemi"; c.sample = cos_hemi; c.pdf = cos_hemi_pdf; c.sample_f = cos_hemi_f; c.pdf_f = cos_hemi_pdf_f;
+    run(&c);
+    c.name = "cos_hemi_f"; c.precision = ISVAL_FLOAT; run(&c);
+
+    isval_config_init(&c, 2, 2);
+    c.name = "concentric"; c.sample = concentric; c.pdf = disk_pdf; c.sample_f = concentric_f; c.pdf_f = disk_pdf_f;
+    run(&c);
+    c.name = "concentric_f"; c.precision = ISVAL_FLOAT; run(&c);
+
+    isval_config_init(&c, 2, 3);
+    c.name = "sphere_f"; c.precision = ISVAL_FLOAT; c.sample_f = sphere_f; c.pdf_f = sphere_pdf_f;
+    run(&c);
+
+    isval_config_init(&c, 2, 2);
+    c.name = "angles"; c.measure = ISVAL_DENSITY; c.weight = sin_theta;
+    c.sample = angles; c.pdf = angles_pdf; c.sample_f = angles_f; c.pdf_f = angles_pdf_f;
+    run(&c);
+    c.name = "angles_f"; c.precision = ISVAL_FLOAT; run(&c);
+
+    isval_config_init(&c, 1, 1);
+    c.name = "linear_input"; c.sample = square; c.pdf = one_pdf; c.p_in = lin_pin;
+    run(&c);
+
+    isval_config_init(&c, 2, 3);
+    c.n_params = 1; c.param_lo = cone_lo; c.param_hi = cone_hi; c.p_names = cone_names;
+    c.name = "cone"; c.sample = cone; c.pdf = cone_pdf; c.sample_f = cone_f; c.pdf_f = cone_pdf_f;
+    run(&c);
+    c.name = "cone_f"; c.precision = ISVAL_FLOAT; run(&c);
+
+    isval_config_init(&c, 2, 2);
+    c.name = "box_muller"; c.sample = box_muller; c.pdf = gauss_pdf;
+    run(&c);
+
+    isval_config_init(&c, 2, 3);
+    c.name = "conc_hemi_f"; c.precision = ISVAL_FLOAT; c.sample_f = conc_hemi_f; c.pdf_f = cos_hemi_pdf_f;
+    run(&c);
+
+    /* broken */
+    isval_config_init(&c, 2, 2);
+    c.name = "bug_branch"; c.sample = concentric_branch_bug; c.pdf = disk_pdf;
+    run(&c);
+
+    isval_config_init(&c, 2, 3);
+    c.name = "bug_no_inv_pi"; c.sample = cos_hemi; c.pdf = cos_hemi_pdf_no_pi;
+    run(&c);
+    c.name = "bug_twice_f"; c.precision = ISVAL_FLOAT; c.sample_f = cos_hemi_f; c.pdf_f = cos_hemi_pdf_twice_f;
+    run(&c);
+
+    isval_config_init(&c, 2, 3);
+    c.n_params = 1; c.param_lo = cone_lo; c.param_hi = cone_hi; c.p_names = cone_names;
+    c.name = "bug_cone_param"; c.sample = cone; c.pdf = cone_pdf_bug;
+    run(&c);
+
+    isval_config_init(&c, 2, 3);
+    c.name = "bug_nan"; c.sample = cos_hemi_nan; c.pdf = cos_hemi_pdf;
+    run(&c);
+    c.name = "bug_pdf_zero"; c.sample = cos_hemi; c.pdf = cos_hemi_pdf_zero;
+    run(&c);
+
+    /* config errors */
+    isval_config_init(&c, 9, 9);
+    c.name = "err_dims"; c.sample = concentric; c.pdf = disk_pdf; run(&c);
+    isval_config_init(&c, 2, 2);
+    c.name = "err_weight"; c.measure = ISVAL_DENSITY; c.sample = angles; c.pdf = angles_pdf; run(&c);
+    isval_config_init(&c, 2, 3);
+    c.name = "err_lebesgue"; c.measure = ISVAL_LEBESGUE; c.sample = cos_hemi; c.pdf = cos_hemi_pdf; run(&c);
+    isval_config_init(&c, 2, 3);
+    c.name = "err_float_missing"; c.precision = ISVAL_FLOAT; c.sample = cos_hemi; c.pdf = cos_hemi_pdf; run(&c);
+    return 0;
+}

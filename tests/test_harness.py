@@ -1,0 +1,342 @@
+"""The header-only C harness isval_check.h (isval_sym/data), its example and its agreement
+with the Python FD engine.
+
+C drivers live in tests/harness_c/: ``samplers.c`` (correct and broken hand-written
+samplers, one JSON result per check), ``points.c`` (per-point classification for the
+cross-check with isval_sym.fd) and ``specs_driver.c.j2`` (every spec's generated
+reference).
+"""
+from __future__ import annotations
+
+import glob
+import json
+import math
+import os
+import shutil
+import subprocess
+
+import jinja2
+import numpy as np
+import pytest
+import sympy as sp
+
+from isval_sym import codegen, fd
+from isval_sym.cprint import CPrinter
+from isval_sym.harness import harness_path, write_harness
+from isval_sym.qmc import sobol
+from isval_sym.spec import load_spec
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+HERE = os.path.join(ROOT, "tests", "harness_c")
+INCLUDE = os.path.join(ROOT, "isval_sym", "data")
+STRICT_C = ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+STRICT_CXX = ["g++", "-std=c++11", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+H_DOUBLE = 2.0 ** -11
+
+
+def _build(out: str, sources: list[str], compiler: list[str], extra: list[str] = (),
+           includes: list[str] = ()) -> str:
+    cmd = compiler + ["-O2", "-I" + INCLUDE] + ["-I" + i for i in includes] + list(extra) + \
+        list(sources) + ["-o", out, "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
+def _results(text: str) -> dict[str, dict]:
+    out = {}
+    for line in text.splitlines():
+        if line.strip():
+            d = json.loads(line)
+            out[d["name"]] = d
+    return out
+
+
+@pytest.fixture(scope="module")
+def samplers(tmp_path_factory) -> dict[str, dict]:
+    exe = _build(str(tmp_path_factory.mktemp("h") / "samplers"), [os.path.join(HERE, "samplers.c")], STRICT_C)
+    proc = subprocess.run([exe, "16384"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    return _results(proc.stdout)
+
+
+# --------------------------------------------------------------------------- compile
+@pytest.mark.parametrize("compiler,ext", [(STRICT_C, "c"), (STRICT_CXX, "cpp")])
+def test_header_compiles_strict_in_two_translation_units(tmp_path, compiler, ext):
+    """C99 and C++11 with -Wall -Wextra -Werror -pedantic; two TUs link (internal linkage)."""
+    unit = (
+        '#include "isval_check.h"\n'
+        "static void s(const double *u, const double *p, double *x) { (void)p; x[0] = u[0]; }\n"
+        "static double q(const double *x, const double *p) { (void)x; (void)p; return 1.0; }\n"
+        "int run_%s(void) { isval_config c; isval_result r; isval_point pt; double u[1] = {0.5};\n"
+        "  isval_config_init(&c, 1, 1); c.sample = s; c.pdf = q; c.points = 64;\n"
+        "  isval_check(&c, &r); isval_print_report(&r, stdout); isval_print_json(&r, stdout);\n"
+        "  isval_check_point(&c, u, NULL, &pt);\n"
+        "  return r.verdict == ISVAL_VERDICT_PASS && pt.status == ISVAL_PASS ? 0 : 1; }\n")
+    (tmp_path / f"a.{ext}").write_text(unit % "a")
+    (tmp_path / f"b.{ext}").write_text(unit % "b" + "int run_a(void);\n"
+                                       "int main(void) { return run_a() + run_b(); }\n")
+    exe = _build(str(tmp_path / "t"), [str(tmp_path / f"a.{ext}"), str(tmp_path / f"b.{ext}")], compiler)
+    proc = subprocess.run([exe], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout
+    assert '"verdict": "PASS"' in proc.stdout
+
+
+def test_sanitizers_run_clean(tmp_path):
+    """-fsanitize=address,undefined over every driver case (incl. NaN, pdf 0, errors)."""
+    exe = _build(str(tmp_path / "san"), [os.path.join(HERE, "samplers.c")], STRICT_C,
+                 ["-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer"])
+    proc = subprocess.run([exe, "1024"], capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, ASAN_OPTIONS="detect_leaks=1"))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "runtime error" not in proc.stderr and "Sanitizer" not in proc.stderr
+    assert len(_results(proc.stdout)) == 22
+
+
+# --------------------------------------------------------------------------- verdicts
+CORRECT = ["cos_hemi", "cos_hemi_f", "concentric", "concentric_f", "sphere_f", "angles", "angles_f",
+           "linear_input", "cone", "cone_f", "box_muller"]
+
+
+@pytest.mark.parametrize("name", CORRECT)
+def test_correct_samplers_pass_with_zero_failures(samplers, name):
+    r = samplers[name]
+    assert r["verdict"] == "PASS", r["message"]
+    assert r["failing"] == 0 and r["counts"]["FAIL"] == 0
+    assert r["points"] == 16384 and r["max_pass_score"] < 1.0
+    assert r["counts"]["PASS"] >= 0.9 * r["points"]
+
+
+def test_precision_and_evidence_recorded(samplers):
+    assert samplers["cos_hemi"]["precision"] == "float64" and samplers["cos_hemi"]["eps"] == 2.0 ** -52
+    assert samplers["cos_hemi_f"]["precision"] == "float32" and samplers["cos_hemi_f"]["h"] == 1 / 64
+    assert samplers["cos_hemi"]["h"] == H_DOUBLE
+    assert samplers["cos_hemi"]["generator"] == "sobol-joe-kuo+digital-shift"
+    assert samplers["cos_hemi"]["seed"] == 1
+
+
+def test_concentric_kinks_are_discontinuities_not_failures(samplers):
+    for name in ("concentric", "concentric_f"):
+        r = samplers[name]
+        assert r["counts"]["DISCONTINUITY"] > 0 and r["failing"] == 0
+        # straddle bands of width ~4h around the two diagonals (h = 2^-11 or 2^-6)
+        assert r["counts"]["DISCONTINUITY"] < (0.01 if name == "concentric" else 0.06) * r["points"]
+
+
+def test_float_near_singularities_never_fails(samplers):
+    """Float round-off near poles/rims is UNRESOLVED or PASS, never FAIL."""
+    for name in ("sphere_f", "angles_f", "cos_hemi_f", "conc_hemi_f"):
+        r = samplers[name]
+        assert r["failing"] == 0, name
+        assert r["counts"]["UNRESOLVED"] > 0, name
+    assert samplers["conc_hemi_f"]["verdict"] in ("PASS", "INCONCLUSIVE")
+
+
+def test_branch_bug_fails_in_that_branch(samplers):
+    r = samplers["bug_branch"]
+    assert r["verdict"] == "FAIL" and r["failing"] > 0.4 * r["points"]
+    assert r["u_cells_joint"] and r["bins"] == 4
+    by_cell = {c["index"]: c for c in r["u_cells"]}
+    for c1 in range(4):
+        for c2 in range(4):
+            a = [abs(2 * c1 / 4 - 1), abs(2 * (c1 + 1) / 4 - 1)]
+            b = [abs(2 * c2 / 4 - 1), abs(2 * (c2 + 1) / 4 - 1)]
+            cell = by_cell.get(c1 + 4 * c2, {"failing": 0, "count": 1})
+            if min(a) >= max(b):        # entirely in the correct |a| > |b| branch
+                assert cell["failing"] == 0, (c1, c2)
+            if max(a) <= min(b):        # entirely in the buggy branch
+                assert cell["failing"] == cell["count"], (c1, c2)
+    for pt in r["worst"]:
+        u1, u2 = pt["u"]
+        assert abs(2 * u1 - 1) <= abs(2 * u2 - 1)
+        assert pt["status"] == "FAIL" and pt["ratio"] == pytest.approx(2.0, rel=1e-6)
+
+
+def test_constant_factor_bugs_fail_everywhere(samplers):
+    r = samplers["bug_no_inv_pi"]
+    assert r["verdict"] == "FAIL" and r["counts"]["PASS"] == 0
+    assert r["worst"][0]["ratio"] == pytest.approx(math.pi, rel=1e-6)
+    r = samplers["bug_twice_f"]
+    assert r["verdict"] == "FAIL" and r["counts"]["PASS"] == 0 and r["precision"] == "float32"
+    assert r["worst"][0]["ratio"] == pytest.approx(2.0, rel=1e-3)
+
+
+def test_param_bug_localised_in_param_bins(samplers):
+    r = samplers["bug_cone_param"]
+    assert r["verdict"] == "FAIL" and r["p_names"] == ["cos_max"]
+    failing_bins = {c["index"] for c in r["p_cells"] if c["failing"]}
+    assert failing_bins == {3}                       # cos_max in [0.7, 0.9)
+    assert r["bbox"]["p_lo"][0] > 0.7 and r["bbox"]["p_hi"][0] <= 0.9
+    for pt in r["worst"]:
+        assert pt["params"][0] > 0.7 and pt["ratio"] == pytest.approx(1.5, rel=1e-6)
+
+
+def test_nonfinite_and_pdf_zero_are_failures(samplers):
+    r = samplers["bug_nan"]
+    assert r["verdict"] == "FAIL" and r["counts"]["NONFINITE"] > 0 and r["counts"]["FAIL"] == 0
+    assert r["bbox"]["u_lo"][0] > 0.9 - 4 * H_DOUBLE      # NaN for u1 > 0.9 (or its stencil)
+    assert r["worst"][0]["status"] == "NONFINITE"
+    r = samplers["bug_pdf_zero"]
+    assert r["verdict"] == "FAIL" and r["counts"]["PDF_ZERO"] > 0
+    assert all(pt["x"][0] < -0.5 for pt in r["worst"])
+
+
+@pytest.mark.parametrize("name,words", [("err_dims", "n must be"), ("err_weight", "weight"),
+                                        ("err_lebesgue", "lebesgue"), ("err_float_missing", "sample_f")])
+def test_bad_configs_are_errors(samplers, name, words):
+    r = samplers[name]
+    assert r["verdict"] == "ERROR" and words in r["message"]
+    assert sum(r["counts"].values()) == 0
+
+
+def test_report_names_worst_points_regions_and_counts(tmp_path):
+    exe = _build(str(tmp_path / "rep"), [os.path.join(HERE, "samplers.c")], STRICT_C)
+    out = subprocess.run([exe, "4096", "report"], capture_output=True, text=True).stdout
+    block = out[out.index("isval check bug_branch:"):out.index("isval check bug_no_inv_pi")]
+    assert "FAIL --" in block and "counts: PASS" in block and "DISCONTINUITY" in block
+    assert "failing u-cells (4 bins per axis, joint)" in block
+    assert "u1 in [0.25, 0.5) x u2 in [0, 0.25): 256/256 failing (100.0%)" in block
+    assert "bounding box of failing set" in block and "worst failing points" in block
+    assert "ratio=2 " in block and "seed 1" in block and "tol = 8*" in block
+    cone = out[out.index("isval check bug_cone_param:"):out.index("isval check bug_nan")]
+    assert "failing param bins:" in cone and "cos_max in [0.7, 0.9)" in cone
+
+
+# --------------------------------------------------------------------------- same method as fd.py
+def _numpy_samplers():
+    def concentric(U, P, bug=False):
+        a, b = 2 * U[:, 0] - 1, 2 * U[:, 1] - 1
+        m = np.abs(a) > np.abs(b)
+        with np.errstate(all="ignore"):
+            phi = np.where(m, np.pi / 4 * (b / a), np.pi / 2 - (np.pi / 2 if bug else np.pi / 4) * (a / b))
+        r = np.where(m, a, b)
+        return np.stack([r * np.cos(phi), r * np.sin(phi)], 1)
+
+    def cos_hemi(U, P):
+        r, phi = np.sqrt(U[:, 0]), 2 * np.pi * U[:, 1]
+        return np.stack([r * np.cos(phi), r * np.sin(phi), np.sqrt(1 - U[:, 0])], 1)
+
+    def sphere_f(U, P):
+        U = U.astype(np.float32)
+        z = np.float32(1) - np.float32(2) * U[:, 0]
+        r = np.sqrt(np.maximum(np.float32(0), np.float32(1) - z * z))
+        phi = np.float32(2 * np.pi) * U[:, 1]
+        return np.stack([r * np.cos(phi), r * np.sin(phi), z], 1).astype(np.float64)
+
+    disk = lambda x, P: np.full(len(x), 1 / np.pi)
+    return {
+        "concentric": (concentric, disk, 2, "lebesgue", "float64"),
+        "bug_branch": (lambda U, P: concentric(U, P, True), disk, 2, "lebesgue", "float64"),
+        "cos_hemi": (cos_hemi, lambda x, P: x[:, 2] / np.pi, 3, "surface", "float64"),
+        "sphere_f": (sphere_f, lambda x, P: np.full(len(x), np.float32(1 / (4 * np.pi)), dtype=np.float64),
+                     3, "surface", "float32"),
+    }
+
+
+@pytest.mark.parametrize("case", ["concentric", "bug_branch", "cos_hemi", "sphere_f"])
+def test_point_classes_agree_with_python_engine(tmp_path, case):
+    """isval_check_point() and fd.fd_identity() classify the same points alike."""
+    exe = _build(str(tmp_path / "pts"), [os.path.join(HERE, "points.c")], STRICT_C)
+    u = fd.quantise(sobol(2, 4096, 11))
+    sample, pdf, m, measure, prec = _numpy_samplers()[case]
+    py = fd.fd_identity(sample, pdf, u, np.zeros((len(u), 0)), m=m, measure=measure, precision=prec)
+    text = "\n".join(f"{a:.17g} {b:.17g}" for a, b in u)
+    out = subprocess.run([exe, case], input=text, capture_output=True, text=True).stdout.split()
+    c_status = np.array(out[0::3], dtype=int)
+    assert len(c_status) == len(u)
+    agree = np.mean(c_status == py.status)
+    assert agree >= 0.995, (agree, np.bincount(c_status, minlength=6), py.counts())
+    # never a pass in one and a failure in the other
+    bad = lambda s: np.isin(s, fd.BAD)
+    assert not np.any((c_status == fd.PASS) & bad(py.status))
+    assert not np.any(bad(c_status) & (py.status == fd.PASS))
+    if case == "concentric":    # kinks on the diagonals: discontinuous points straddle them
+        disc = u[c_status == fd.DISCONTINUITY]
+        assert len(disc) > 0
+        dist = np.minimum(np.abs(disc[:, 0] - disc[:, 1]), np.abs(disc[:, 0] + disc[:, 1] - 1))
+        assert dist.max() <= 4 * H_DOUBLE
+
+
+# --------------------------------------------------------------------------- example and module
+def test_example_make_test(tmp_path):
+    """examples/c builds with cc and exits 0: correct samplers pass, the broken one fails."""
+    ex = tmp_path / "example"
+    shutil.copytree(os.path.join(ROOT, "examples", "c"), ex, ignore=shutil.ignore_patterns("build"))
+    gen = tmp_path / "gen"
+    codegen.write_generated([os.path.join(ROOT, "specs", "cosine_hemisphere.yaml")], str(gen), ["c"])
+    proc = subprocess.run(["make", "-C", str(ex), "test", "CC=cc", f"ISVAL_INCLUDE={INCLUDE}",
+                           f"GENERATED={gen / 'c'}", f"ROOT={ROOT}"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    assert "OK: 0 unexpected result(s)" in proc.stdout
+    assert "ok: buggy_concentric_disk fails, in the |2u1-1| <= |2u2-1| branch only" in proc.stdout
+    assert proc.stdout.count("ok: ") == 6
+
+
+def test_harness_path_and_write_harness(tmp_path):
+    path = harness_path()
+    assert os.path.samefile(path, os.path.join(INCLUDE, "isval_check.h"))
+    dest = write_harness(str(tmp_path / "out" / "dir"))
+    assert dest.endswith("isval_check.h")
+    with open(dest, "rb") as a, open(path, "rb") as b:
+        assert a.read() == b.read()
+
+
+# --------------------------------------------------------------------------- every spec's reference
+def _c_expr(expr: sp.Expr, spec, arrays: dict[str, tuple]) -> str:
+    names = {s: f"{arr}[{i}]" for arr, syms in arrays.items() for i, s in enumerate(syms)}
+    return CPrinter("double", names).doprint(expr)
+
+
+def _spec_entry(spec) -> dict:
+    measure = {"lebesgue": "ISVAL_LEBESGUE", "surface": "ISVAL_SURFACE", "density": "ISVAL_DENSITY"}
+    entry = {"name": spec.name, "n": spec.n, "m": spec.m, "n_params": len(spec.params),
+             "lo": [repr(p.lo_f) for p in spec.params], "hi": [repr(p.hi_f) for p in spec.params],
+             "measure": measure[spec.measure.kind], "weight": None, "p_in": None}
+    if spec.measure.kind == "density":
+        entry["weight"] = _c_expr(spec.measure.density, spec,
+                                  {"x": spec.outputs, "params": spec.param_symbols})
+    if sp.sympify(spec.input_pdf) != 1:
+        entry["p_in"] = _c_expr(spec.input_pdf, spec, {"u": spec.inputs, "params": spec.param_symbols})
+    return entry
+
+
+@pytest.fixture(scope="module")
+def spec_results(tmp_path_factory) -> tuple[dict[str, dict], dict[str, object]]:
+    tmp = tmp_path_factory.mktemp("specs")
+    paths = sorted(glob.glob(os.path.join(ROOT, "specs", "*.yaml")) +
+                   glob.glob(os.path.join(ROOT, "specs", "broken", "*.yaml")))
+    specs = [load_spec(p) for p in paths]
+    codegen.write_generated([os.path.join(ROOT, "specs")], str(tmp / "gen"), ["c"])
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(HERE), undefined=jinja2.StrictUndefined)
+    (tmp / "driver.c").write_text(env.get_template("specs_driver.c.j2").render(
+        specs=[_spec_entry(s) for s in specs]))
+    exe = _build(str(tmp / "driver"), [str(tmp / "driver.c")], STRICT_C,
+                 includes=[str(tmp / "gen" / "c"), str(tmp / "gen" / "c" / "broken")])
+    proc = subprocess.run([exe, "4096"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return _results(proc.stdout), {s.name: s for s in specs}
+
+
+def test_every_correct_reference_passes(spec_results):
+    results, specs = spec_results
+    correct = [s for s in specs.values() if s.expect is None or s.expect.verdict != "FAILED"]
+    assert len(correct) >= 15
+    for s in correct:
+        for prec in ("double", "float"):
+            r = results[f"{s.name}/{prec}"]
+            assert r["verdict"] == "PASS" and r["failing"] == 0, (s.name, prec, r["message"], r["worst"][:1])
+
+
+def test_every_broken_identity_reference_fails(spec_results):
+    """Broken specs whose expect.check is "identity" FAIL; the others (normalisation,
+    coverage/fold, sign) are out of scope for a local pointwise check."""
+    results, specs = spec_results
+    broken = [s for s in specs.values() if s.expect is not None and s.expect.verdict == "FAILED"
+              and s.expect.check == "identity"]
+    assert len(broken) >= 8
+    for s in broken:
+        for prec in ("double", "float"):
+            r = results[f"{s.name}/{prec}"]
+            assert r["verdict"] == "FAIL" and r["failing"] > 0, (s.name, prec, r["message"])
+            if s.expect.ratio is not None and prec == "double" and r["worst"][0]["status"] == "FAIL":
+                assert r["worst"][0]["ratio"] == pytest.approx(s.expect.ratio, rel=1e-4), s.name
