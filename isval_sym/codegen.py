@@ -1,0 +1,539 @@
+"""Reference code generation (``isval gen``): a C99 header and a NumPy module per spec.
+
+For a spec with inputs ``u`` (n), outputs ``x`` (m) and params ``p`` (P) the code
+evaluates three things, each straight from the symbolic spec:
+
+- ``sample(u, p) = T(u)`` (lets become named locals),
+- ``pdf(x, p)`` as declared,
+- ``jacobian(u, p) = derive(spec).abs_det``: ``|det J|`` (m == n) or
+  ``sqrt(det(JᵀJ))`` (m > n), unsimplified.  Derivatives of step functions
+  (``floor``, ``ceiling``, ``sign``, ``Heaviside``: 0; ``Mod(a, b)``:
+  ``da - floor(a/b) db``; ``DiracDelta``: 0) are replaced by their values almost
+  everywhere, i.e. the generated jacobian is valid off the jumps only; ``re(e)``
+  and ``im(e)`` (which sympy's ``Abs`` inserts when it cannot tell ``e`` is real)
+  become ``e`` and 0, as the code evaluates in real arithmetic.
+
+Expressions are shared by both languages: common subexpressions (``sympy.cse``,
+canonical order, temporaries ``t0, t1, ...`` skipping taken names) are computed
+once; non-atomic bases of small integer/half-integer powers and arguments of
+``sign``/``Heaviside`` are hoisted into temporaries so the C expansion ``b*b``
+never repeats work.  Output is deterministic: no timestamps, absolute paths or
+hash-order dependence; literals have 17 (double) / 9 (float) significant digits.
+
+Layout under the output directory (``generated/``): ``c/<name>.h`` and
+``numpy/<name>.py`` for a spec in a spec directory, ``c/broken/<name>.h`` and
+``numpy/broken/<name>.py`` for a spec whose directory is named ``broken``
+(``specs/broken/``): the generated tree mirrors the spec tree.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import itertools
+import keyword
+import os
+import textwrap
+from dataclasses import dataclass
+from typing import Iterable, Sequence
+
+import jinja2
+import sympy as sp
+
+from .cprint import LIBM, CPrinter, Unprintable, float_literal
+from .derive import derive
+from .errors import SpecError
+from .model import Spec
+from .npprint import NumpyPrinter, py_float
+
+LANGS = ("c", "numpy")
+EXT = {"c": ".h", "numpy": ".py"}
+POW_LIMIT = 8
+
+_C_WORDS = """auto break case char const continue default do double else enum extern float
+for goto if inline int long register restrict return short signed sizeof static struct
+switch typedef union unsigned void volatile while _Bool _Complex _Imaginary
+alignas alignof and and_eq asm bitand bitor bool catch char16_t char32_t class compl
+constexpr const_cast decltype delete dynamic_cast explicit export false friend mutable
+namespace new noexcept not not_eq nullptr operator or or_eq private protected public
+reinterpret_cast static_assert static_cast template this thread_local throw true try
+typeid typename using virtual wchar_t xor xor_eq""".split()
+_LIBM_WORDS = """acos acosh asin asinh atan atan2 atanh cbrt ceil copysign cos cosh erf erfc
+exp exp2 expm1 fabs fdim floor fma fmax fmin fmod frexp hypot ilogb ldexp lgamma llrint
+llround log log10 log1p log2 logb lrint lround modf nan nearbyint nextafter nexttoward
+pow remainder remquo rint round scalbln scalbn sin sinh sqrt tan tanh tgamma trunc
+j0 j1 jn y0 y1 yn gamma signgam drem finite isinf isnan significand
+assert errno unix linux i386 float_t double_t math_errhandling fpclassify isfinite isinf
+isnan isnormal signbit isgreater isgreaterequal isless islessequal islessgreater isunordered
+NAN INFINITY HUGE_VAL HUGE_VALF HUGE_VALL FP_INFINITE FP_NAN FP_NORMAL FP_SUBNORMAL FP_ZERO
+FP_ILOGB0 FP_ILOGBNAN MATH_ERRNO MATH_ERREXCEPT M_E M_LOG2E M_LOG10E M_LN2 M_LN10 M_PI
+M_PI_2 M_PI_4 M_1_PI M_2_PI M_2_SQRTPI M_SQRT2 M_SQRT1_2""".split()
+# names the generated functions use themselves (array arguments, numpy locals)
+_OWN_WORDS = """u x params p out n_pts dtype numpy NAME N_IN N_OUT N_PARAMS PARAMS MEASURE
+SPEC_SHA256 sample pdf jacobian""".split()
+RESERVED = frozenset(_C_WORDS + _LIBM_WORDS + _OWN_WORDS + keyword.kwlist
+                     + keyword.softkwlist)
+
+_ALLOWED_FUNCS = frozenset(LIBM) | {"Min", "Max", "sign", "Heaviside", "Mod", "erfinv",
+                                    "Piecewise"}
+_ALLOWED_ATOMS = (sp.Symbol, sp.Integer, sp.Rational, sp.Float, sp.core.numbers.Pi,
+                  sp.core.numbers.Exp1, sp.core.numbers.Infinity,
+                  sp.core.numbers.NegativeInfinity, sp.logic.boolalg.BooleanAtom)
+_ALLOWED_OPS = (sp.Add, sp.Mul, sp.Pow, sp.core.relational.Relational, sp.And, sp.Or,
+                sp.Not, sp.Min, sp.Max, sp.functions.elementary.piecewise.ExprCondPair)
+
+
+# ---------------------------------------------------------------------------
+# expression preparation
+# ---------------------------------------------------------------------------
+def _ae_derivative(d: sp.Derivative) -> sp.Expr:
+    """The a.e. value of a derivative of a step-like function, or ``d`` unchanged."""
+    f = d.expr
+    if len(d.variable_count) != 1 or d.variable_count[0][1] != 1:
+        return d
+    v = d.variable_count[0][0]
+    if isinstance(f, (sp.floor, sp.ceiling, sp.sign, sp.Heaviside)):
+        return sp.S.Zero
+    if isinstance(f, sp.Mod):
+        a, b = f.args
+        return sp.diff(a, v) - sp.floor(a / b) * sp.diff(b, v)
+    return d
+
+
+def almost_everywhere(expr: sp.Expr) -> sp.Expr:
+    """Replace ``DiracDelta`` and derivatives of step functions by their a.e. values."""
+    expr = expr.replace(lambda e: isinstance(e, sp.DiracDelta), lambda e: sp.S.Zero)
+    expr = expr.replace(lambda e: isinstance(e, sp.Derivative), _ae_derivative)
+    # the chain rule leaves Subs(d/dxi f(xi), xi, g): substitute once the derivative is gone
+    return expr.replace(lambda e: isinstance(e, sp.Subs) and not e.expr.has(sp.Derivative),
+                        lambda e: e.doit())
+
+
+def real_form(expr: sp.Expr) -> sp.Expr:
+    """``re(e) -> e``, ``im(e) -> 0``, ``conjugate(e) -> e``: the generated code evaluates
+    in real arithmetic (sympy inserts these when it cannot tell e.g. erfinv is real)."""
+    expr = expr.replace(lambda e: isinstance(e, (sp.re, sp.conjugate)), lambda e: e.args[0])
+    return expr.replace(lambda e: isinstance(e, sp.im), lambda e: sp.S.Zero)
+
+
+def unsupported(expr: sp.Basic) -> str | None:
+    """Describe the first node code generation cannot express, or None."""
+    for node in sp.preorder_traversal(expr):
+        if isinstance(node, _ALLOWED_ATOMS) or isinstance(node, _ALLOWED_OPS):
+            continue
+        if isinstance(node, sp.Function) and type(node).__name__ in _ALLOWED_FUNCS:
+            continue
+        if isinstance(node, sp.Piecewise):
+            continue
+        if isinstance(node, sp.Derivative):
+            return f"unevaluated derivative {node} (not differentiable in closed form)"
+        if node.has(sp.zoo) or node == sp.nan:
+            return f"{node} (undefined value, e.g. a division by zero)"
+        return f"{type(node).__name__} in {node}"
+    return None
+
+
+def _check(spec: Spec, field: str, exprs: Iterable[sp.Basic]) -> None:
+    for e in exprs:
+        why = unsupported(e)
+        if why is not None:
+            raise SpecError(spec.path, field, f"cannot generate C/NumPy code: {why} is not supported")
+
+
+@dataclass(frozen=True)
+class Block:
+    """Straight-line code: ``stmts`` (symbol, expr) in order, then the ``results``."""
+
+    stmts: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    lets: frozenset[sp.Symbol]
+    results: tuple[sp.Expr, ...]
+
+
+def _temp_names(taken: set[str]) -> Iterable[sp.Symbol]:
+    for i in itertools.count():
+        if f"t{i}" not in taken:
+            yield sp.Symbol(f"t{i}", real=True)
+
+
+def _hoist(stmts: list[tuple[sp.Symbol, sp.Expr]], results: list[sp.Expr],
+           temps: Iterable[sp.Symbol]) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:
+    """Give non-atomic bases of small powers and sign/Heaviside arguments their own temporary."""
+    seen: dict[sp.Expr, sp.Symbol] = {}
+    out: list[tuple[sp.Symbol, sp.Expr]] = []
+
+    def wants(e: sp.Basic) -> bool:
+        if isinstance(e, sp.Pow) and not e.base.is_Atom and e.exp.is_Rational:
+            k = abs(e.exp * 2)
+            return k.is_Integer and 4 <= k <= 2 * POW_LIMIT
+        return isinstance(e, (sp.sign, sp.Heaviside)) and not e.args[0].is_Atom
+
+    def target(e: sp.Basic) -> sp.Expr:
+        return e.base if isinstance(e, sp.Pow) else e.args[0]
+
+    def rewrite(expr: sp.Expr) -> sp.Expr:
+        while True:
+            hits = [e for e in sp.preorder_traversal(expr) if wants(e)]
+            if not hits:
+                return expr
+            sub = rewrite(target(hits[0]))  # innermost first, recursively
+            name = seen.get(sub)
+            if name is None:
+                name = next(temps)
+                seen[sub] = name
+                out.append((name, sub))
+            expr = expr.xreplace({target(hits[0]): name})
+
+    for sym, e in stmts:
+        e2 = rewrite(e)
+        out.append((sym, e2))
+    new_results = [rewrite(r) for r in results]
+    return out, new_results
+
+
+def block(exprs: Sequence[sp.Expr], taken: set[str],
+          lets: Sequence[tuple[sp.Symbol, sp.Expr]] = ()) -> Block:
+    """CSE ``exprs`` (and ``lets``, kept as named locals), ordered by dependency."""
+    let_syms = [s for s, _ in lets]
+    temps = iter(_temp_names(taken))
+    repl, reduced = sp.cse(list(e for _, e in lets) + list(exprs), symbols=temps,
+                           optimizations=None, order="canonical")
+    let_exprs = reduced[:len(lets)]
+    results = reduced[len(lets):]
+    defs: dict[sp.Symbol, sp.Expr] = dict(repl)
+    defs.update(zip(let_syms, let_exprs))
+    order = {s: i for i, s in enumerate([s for s, _ in repl] + let_syms)}
+    emitted: list[tuple[sp.Symbol, sp.Expr]] = []
+    done: set[sp.Symbol] = set()
+
+    def emit(sym: sp.Symbol) -> None:
+        if sym in done:
+            return
+        done.add(sym)
+        for dep in sorted((d for d in defs[sym].free_symbols if d in defs), key=order.__getitem__):
+            emit(dep)
+        emitted.append((sym, defs[sym]))
+
+    needed: set[sp.Symbol] = set()
+    stack = [s for r in results for s in r.free_symbols if s in defs]
+    while stack:
+        s = stack.pop()
+        if s not in needed:
+            needed.add(s)
+            stack.extend(d for d in defs[s].free_symbols if d in defs)
+    for s in let_syms:  # lets in declaration order, each after what it needs
+        if s in needed:
+            emit(s)
+    for r in results:
+        for s in sorted((d for d in r.free_symbols if d in defs), key=order.__getitem__):
+            emit(s)
+    stmts, results = _hoist(emitted, list(results), temps)
+    # renumber temporaries in emission order (t0, t1, ... top to bottom)
+    fresh = iter(_temp_names(taken))
+    rename = {s: next(fresh) for s, _ in stmts if s not in set(let_syms)}
+    stmts = [(rename.get(s, s), e.xreplace(rename)) for s, e in stmts]
+    results = [r.xreplace(rename) for r in results]
+    return Block(tuple(stmts), frozenset(let_syms), tuple(results))
+
+
+def local_names(spec: Spec) -> dict[sp.Symbol, str]:
+    """A valid, collision-free C and Python identifier for every spec symbol."""
+    names: dict[sp.Symbol, str] = {}
+    used: set[str] = set()
+    for s in list(spec.inputs) + list(spec.param_symbols) + [s for s, _ in spec.lets] \
+            + list(spec.outputs):
+        n = s.name
+        while (n in RESERVED or n in used or n.startswith("_") or n.lower().startswith("isval_")
+               or n.upper().startswith(spec.name.upper() + "_")):
+            n = n.lstrip("_") + "_" if n.startswith("_") else n + "_"
+        names[s] = n
+        used.add(n)
+    return names
+
+
+# ---------------------------------------------------------------------------
+# rendering
+# ---------------------------------------------------------------------------
+@functools.lru_cache(maxsize=1)
+def _env() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.PackageLoader("isval_sym", "templates"),
+        undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
+        keep_trailing_newline=True, autoescape=False)
+
+
+def _comment_safe(text: str, lang: str, width: int = 86) -> list[str]:
+    """Split free text into comment lines (wrapped at ``width``) that cannot end the
+    comment or form trigraphs."""
+    lines = []
+    for para in str(text).replace("\r", "\n").split("\n"):
+        para = para.replace("\t", " ").rstrip()
+        wrapped = textwrap.wrap(para, width, break_long_words=False, break_on_hyphens=False)
+        lines += wrapped or [""]
+    out = []
+    for line in lines:
+        if lang == "c":
+            line = line.replace("*/", "* /").replace("/*", "/ *").replace("??", "? ?")
+            line = line.rstrip("\\")
+        out.append(line)
+    return out
+
+
+def _measure_text(spec: Spec) -> str:
+    if spec.measure.kind == "density":
+        return f"density {sp.sstr(spec.measure.density)} (times volume in the outputs)"
+    return {"lebesgue": "lebesgue (volume)",
+            "surface": "surface (n-dimensional area of the image, Gram determinant)"}[
+        spec.measure.kind]
+
+
+def _support_text(spec: Spec) -> list[str]:
+    s = spec.support
+    out = []
+    if s.domain == "sphere":
+        out.append("unit sphere S^2 in R^3 (area measure)")
+    else:
+        out.append("box " + ", ".join(f"{c} in [{sp.sstr(lo)}, {sp.sstr(hi)}]"
+                                      for c, lo, hi in s.box))
+    out += [f"where {sp.sstr(w)}" for w in s.where]
+    return out
+
+
+def _describe(spec: Spec) -> dict[str, object]:
+    """Human-readable facts for the comment block (shared by both languages)."""
+    params = [f"{p.name} in [{sp.sstr(p.lo)}, {sp.sstr(p.hi)}]" for p in spec.params]
+    formulas = [f"{s} = {sp.sstr(e)}" for s, e in spec.lets]
+    formulas += [f"{x} = {sp.sstr(e)}" for x, e in zip(spec.outputs, spec.transform_raw)]
+    kind = "|det J|" if spec.m == spec.n else "sqrt(det(J^T J))"
+    return {
+        "name": spec.name, "file": os.path.basename(spec.path), "sha256": spec.source_sha256,
+        "n": spec.n, "m": spec.m, "P": len(spec.params),
+        "inputs": ", ".join(s.name for s in spec.inputs),
+        "outputs": ", ".join(s.name for s in spec.outputs),
+        "input_pdf": sp.sstr(spec.input_pdf),
+        "params": params, "measure": _measure_text(spec), "support": _support_text(spec),
+        "sample": formulas, "pdf": sp.sstr(spec.pdf), "jacobian_kind": kind,
+        "description": spec.description,
+    }
+
+
+@dataclass(frozen=True)
+class _Prepared:
+    sample: Block
+    pdf: Block
+    jacobian: Block
+    names: dict[sp.Symbol, str]
+
+
+def prepare(spec: Spec) -> _Prepared:
+    """Check and CSE the three functions of ``spec``; raises SpecError on what cannot print."""
+    _check(spec, "let", (e for _, e in spec.lets))
+    _check(spec, "output", spec.transform_raw)
+    _check(spec, "pdf", [spec.pdf])
+    jac = real_form(almost_everywhere(derive(spec).abs_det))
+    why = unsupported(jac)
+    if why is not None:
+        raise SpecError(spec.path, "output",
+                        f"cannot generate the jacobian |det J|: {why} is not supported")
+    names = local_names(spec)
+    taken = set(names.values()) | set(RESERVED)
+    return _Prepared(
+        sample=block(spec.transform_raw, taken, spec.lets),
+        pdf=block([spec.pdf], taken),
+        jacobian=block([jac], taken),
+        names=names,
+    )
+
+
+def _function(blk: Block, names: dict[sp.Symbol, str], printer_for, arrays: dict[str, Sequence[sp.Symbol]],
+              field: str, spec: Spec, index_fmt: str) -> dict[str, object]:
+    """Template data for one function: array loads, statements, results, unused arrays."""
+    all_names = dict(names)
+    for s, _ in blk.stmts:
+        all_names.setdefault(s, s.name)
+    printer = printer_for(all_names)
+    used: set[sp.Symbol] = set()
+    for _, e in blk.stmts:
+        used |= e.free_symbols
+    for r in blk.results:
+        used |= r.free_symbols
+    loads, unused = [], []
+    for array, syms in arrays.items():
+        these = [(names[s], index_fmt.format(array=array, i=i)) for i, s in enumerate(syms) if s in used]
+        loads += these
+        if not these:
+            unused.append(array)
+    try:
+        stmts = [(all_names[s], printer.doprint(e), s in blk.lets,
+                  isinstance(e, sp.logic.boolalg.Boolean)) for s, e in blk.stmts]
+        results = [printer.doprint(r) for r in blk.results]
+    except Unprintable as exc:
+        raise SpecError(spec.path, field, f"cannot generate code: {exc}") from None
+    return {"loads": loads, "stmts": stmts, "results": results, "unused": unused,
+            "helpers": sorted(printer.helpers_used)}
+
+
+def _functions(spec: Spec, prep: _Prepared, printer_for, index_fmt: str) -> dict[str, dict]:
+    out = {}
+    inputs = {"u": spec.inputs, "params": spec.param_symbols}
+    out["sample"] = _function(prep.sample, prep.names, printer_for, inputs, "output", spec, index_fmt)
+    out["pdf"] = _function(prep.pdf, prep.names, printer_for,
+                           {"x": spec.outputs, "params": spec.param_symbols}, "pdf", spec, index_fmt)
+    out["jacobian"] = _function(prep.jacobian, prep.names, printer_for, inputs, "output", spec,
+                                index_fmt)
+    return out
+
+
+def _c_literal(value: sp.Expr) -> str:
+    v = float(value)
+    if v == float("inf"):
+        return "HUGE_VAL"
+    if v == float("-inf"):
+        return "(-HUGE_VAL)"
+    return float_literal(v, "double")
+
+
+def _py_literal(value: sp.Expr) -> str:
+    v = float(value)
+    if v in (float("inf"), float("-inf")):
+        return "numpy.inf" if v > 0 else "-numpy.inf"
+    return py_float(v)
+
+
+def render_c(spec: Spec, prep: _Prepared) -> str:
+    """The C99 header text for ``spec``."""
+    fns = {prec: _functions(spec, prep, lambda nm, prec=prec: CPrinter(prec, nm, POW_LIMIT),
+                            "{array}[{i}]")
+           for prec in ("double", "float")}
+    helpers = sorted({h for f in fns.values() for g in f.values() for h in g["helpers"]})
+    ctx = _describe(spec)
+    ctx.update(
+        comment=lambda text: _comment_safe(text, "c"),
+        NAME=spec.name.upper(), fns=fns, helpers=helpers,
+        param_names=[p.name for p in spec.params],
+        param_lo=[_c_literal(p.lo) for p in spec.params],
+        param_hi=[_c_literal(p.hi) for p in spec.params],
+    )
+    return _env().get_template("c_header.h.j2").render(**ctx)
+
+
+def render_numpy(spec: Spec, prep: _Prepared) -> str:
+    """The NumPy module text for ``spec``."""
+    fns = _functions(spec, prep, NumpyPrinter, "{array}[:, {i}]")
+    helpers = sorted({h for g in fns.values() for h in g["helpers"]})
+    ctx = _describe(spec)
+    ctx.update(
+        comment=lambda text: _comment_safe(text, "numpy"),
+        fns=fns, helpers=helpers, measure_kind=spec.measure.kind,
+        params_py=[(p.name, _py_literal(p.lo), _py_literal(p.hi)) for p in spec.params],
+    )
+    return _env().get_template("numpy_module.py.j2").render(**ctx)
+
+
+def generate(spec: Spec, lang: str) -> dict[str, str]:
+    """``{relative_path: text}`` for one spec: ``c/<name>.h`` or ``numpy/<name>.py``."""
+    if lang not in LANGS:
+        raise ValueError(f"unknown language {lang!r} (expected one of {', '.join(LANGS)})")
+    prep = prepare(spec)
+    if lang == "c":
+        return {f"c/{spec.name}.h": render_c(spec, prep)}
+    return {f"numpy/{spec.name}.py": render_numpy(spec, prep)}
+
+
+# ---------------------------------------------------------------------------
+# the generated tree
+# ---------------------------------------------------------------------------
+def spec_files(spec_paths: Sequence[str]) -> list[tuple[str, str]]:
+    """``(spec_file, subdir)`` for every spec named by ``spec_paths`` (``spec.find_specs``).
+
+    ``subdir`` mirrors the spec's directory below a directory argument
+    (``specs/broken/x.yaml`` from ``specs`` -> ``broken``); for a file argument it
+    is ``broken`` when the file's directory is named ``broken``, else empty.
+    """
+    from .spec import find_specs
+
+    out: list[tuple[str, str]] = []
+    for p in spec_paths:
+        for f in find_specs(p):
+            if os.path.isdir(p):
+                sub = os.path.relpath(os.path.dirname(f), p).replace(os.sep, "/")
+                sub = "" if sub == "." else sub
+            else:
+                sub = "broken" if os.path.basename(os.path.dirname(os.path.abspath(f))) == "broken" else ""
+            out.append((f, sub))
+    return out
+
+
+def expected_tree(spec_paths: Sequence[str], langs: Sequence[str] = LANGS) -> dict[str, str]:
+    """``{relative_path: text}`` of everything the specs generate (layout: module doc)."""
+    from .spec import load_spec  # the loader (lead-owned); imported lazily
+
+    tree: dict[str, str] = {}
+    owner: dict[str, str] = {}
+    for path, sub in spec_files(spec_paths):
+        spec = load_spec(path)
+        prep = prepare(spec)
+        for lang in langs:
+            if lang not in LANGS:
+                raise ValueError(f"unknown language {lang!r}")
+            text = render_c(spec, prep) if lang == "c" else render_numpy(spec, prep)
+            rel = "/".join(x for x in (lang, sub, spec.name + EXT[lang]) if x)
+            if rel in owner:
+                raise SpecError(path, "name", f"{spec.name!r} is also the name of {owner[rel]}; "
+                                              "generated file names would collide")
+            owner[rel] = path
+            tree[rel] = text
+    return tree
+
+
+def write_generated(spec_paths: list[str], outdir: str,
+                    langs: Sequence[str] = LANGS) -> list[str]:
+    """Write the generated files under ``outdir``; returns the paths written (sorted)."""
+    written = []
+    for rel, text in sorted(expected_tree(spec_paths, langs).items()):
+        path = os.path.join(outdir, *rel.split("/"))
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(path, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+        written.append(path)
+    return written
+
+
+def _sha(text: bytes) -> str:
+    return hashlib.sha256(text).hexdigest()
+
+
+def check_generated(spec_paths: list[str], outdir: str,
+                    langs: Sequence[str] = LANGS) -> list[str]:
+    """Paths under ``outdir`` that are stale, missing or extra (empty: in sync).
+
+    Extra files (a ``.h``/``.py`` that no spec generates) are reported in the output
+    directory of every spec directory whose specs are all among ``spec_paths`` (so
+    checking one spec of a directory does not flag its siblings).
+    """
+    tree = expected_tree(spec_paths, langs)
+    bad = []
+    for rel, text in sorted(tree.items()):
+        path = os.path.join(outdir, *rel.split("/"))
+        if not os.path.isfile(path):
+            bad.append(path)
+            continue
+        with open(path, "rb") as fh:
+            if _sha(fh.read()) != _sha(text.encode("utf-8")):
+                bad.append(path)
+    given = spec_files(spec_paths)
+    chosen = {os.path.abspath(f) for f, _ in given}
+    covered = set()
+    for f, sub in given:
+        d = os.path.dirname(os.path.abspath(f))
+        siblings = {os.path.join(d, x) for x in os.listdir(d) if x.endswith((".yaml", ".yml"))}
+        if siblings <= chosen:
+            covered.add(sub)
+    for lang in langs:
+        for sub in sorted(covered):
+            d = os.path.join(outdir, lang, *([sub] if sub else []))
+            if not os.path.isdir(d):
+                continue
+            for f in sorted(os.listdir(d)):
+                rel = "/".join(x for x in (lang, sub, f) if x)
+                if f.endswith(EXT[lang]) and os.path.isfile(os.path.join(d, f)) and rel not in tree:
+                    bad.append(os.path.join(d, f))
+    return sorted(bad)
