@@ -21,7 +21,7 @@ from typing import Any, Literal, Optional
 import sympy as sp
 
 MeasureKind = Literal["lebesgue", "surface", "density"]
-Status = Literal["PROVED", "VERIFIED", "FAILED", "SKIPPED", "UNKNOWN", "ERROR"]
+Status = Literal["PROVED", "VERIFIED", "FAILED", "SKIPPED", "UNKNOWN", "ERROR", "INFO"]
 
 
 @dataclass(frozen=True)

@@ -149,8 +149,10 @@ def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
     if opts.chi2:
         from . import chi2
         res = chi2.chi2_test(spec, samples=opts.chi2_samples, seed=opts.seed)
-        checks.append(CheckResult(check="chi2", status="SKIPPED", method="Pearson chi-square (informational)",
-                                  message=f"{res['samples']} samples, p-value {res['p_value']:.3g}",
+        checks.append(CheckResult(check="chi2", status="INFO", method="Pearson chi-square (informational, "
+                                  "does not affect the verdict)",
+                                  message=f"{res['samples']} samples, {res.get('cells', '?')} pooled cells, "
+                                          f"p-value {res['p_value']:.3g}",
                                   evidence=res))
     explain = symbolic.explain(spec, deriv, checks[0]) if opts.explain else None
     return SpecReport(path=spec.path, name=spec.name, verdict=_combine(checks),  # type: ignore[arg-type]

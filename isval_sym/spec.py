@@ -32,13 +32,16 @@ CHECKS = ("identity", "sign", "normalisation", "coverage", "inverse")
 
 
 def find_specs(path: str) -> list[str]:
-    """The spec files named by ``path``: the file itself, or every *.yaml/*.yml below a directory (sorted)."""
+    """The spec files named by ``path``: the file itself, or every *.yaml/*.yml below a directory.
+
+    Directory order is deterministic: each folder's files sorted by name, then its subfolders.
+    """
     if os.path.isdir(path):
         found = []
-        for root, dirs, files in os.walk(path):
+        for root, dirs, files in os.walk(path):  # top-down: a folder's own specs before its subfolders'
             dirs.sort()
             found += [os.path.join(root, f) for f in sorted(files) if f.endswith((".yaml", ".yml"))]
-        return sorted(found)
+        return found
     if not os.path.exists(path):
         raise SpecError(path, "path", "no such file or directory")
     return [path]
