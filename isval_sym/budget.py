@@ -1,0 +1,86 @@
+"""Hard wall-clock limits for computations that may never return (sympy).
+
+``run_limited(fn, *args, timeout=t)`` evaluates ``fn(*args)`` in a forked child
+process and waits at most ``t`` seconds; a child still running then is killed
+with SIGKILL and reaped, so the call returns within ``t`` plus a few tens of
+milliseconds whatever the child is doing (C loops included).  ``Budget`` is a
+total allowance of seconds from which each strategy takes a slice.
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from typing import Any, Callable
+
+_CTX = mp.get_context("fork")
+_REAP_S = 0.1
+
+
+def _child(conn: Any, fn: Callable[..., Any], args: tuple[Any, ...]) -> None:
+    """Child body: send ("ok", value) or ("error", "ExcType: msg") down ``conn``."""
+    try:
+        msg: tuple[str, Any] = ("ok", fn(*args))
+    except BaseException as exc:  # noqa: BLE001 - everything is reported to the parent
+        msg = ("error", f"{type(exc).__name__}: {exc}")
+    try:
+        conn.send(msg)
+    except Exception as exc:  # unpicklable value
+        conn.send(("error", f"{type(exc).__name__}: result not picklable: {exc}"))
+    finally:
+        conn.close()
+
+
+def _reap(proc: Any) -> None:
+    """Make sure ``proc`` is dead and reaped."""
+    proc.join(_REAP_S)
+    if proc.is_alive():
+        proc.kill()
+        proc.join()
+
+
+def run_limited(fn: Callable[..., Any], *args: Any, timeout: float) -> tuple[str, Any]:
+    """Run ``fn(*args)`` in a forked child with a hard limit of ``timeout`` seconds.
+
+    Returns ``("ok", value)``, ``("timeout", None)`` or ``("error", "ExcType: msg")``.
+    ``value`` must be picklable.
+    """
+    if timeout <= 0:
+        return ("timeout", None)
+    recv, send = _CTX.Pipe(duplex=False)
+    proc = _CTX.Process(target=_child, args=(send, fn, args), daemon=True)
+    proc.start()
+    send.close()
+    try:
+        if recv.poll(timeout):
+            try:
+                return recv.recv()
+            except (EOFError, OSError):
+                return ("error", f"ChildDied: exit code {proc.exitcode}")
+        return ("timeout", None)
+    finally:
+        recv.close()
+        if proc.is_alive():
+            proc.kill()
+        _reap(proc)
+
+
+class Budget:
+    """A total of ``total`` seconds of wall clock, counted from construction."""
+
+    def __init__(self, total: float = 8.0) -> None:
+        self.total = float(total)
+        self._t0 = time.monotonic()
+
+    def elapsed(self) -> float:
+        return time.monotonic() - self._t0
+
+    def remaining(self) -> float:
+        """Seconds left (never negative)."""
+        return max(0.0, self.total - self.elapsed())
+
+    def slice(self, max_s: float) -> float:
+        """A per-strategy limit: ``min(max_s, remaining())``."""
+        return max(0.0, min(float(max_s), self.remaining()))
+
+    def expired(self) -> bool:
+        return self.remaining() <= 0.0
