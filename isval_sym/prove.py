@@ -108,14 +108,42 @@ def _numeric_sign(num: CheckResult) -> CheckResult:
 
 
 def _normalisation(spec: Spec, opts: ProveOptions, budget: Budget) -> CheckResult:
+    """Symbolic integral within budget, else RQMC; a failure is localised over the support."""
     sym = _timed(lambda: symbolic.prove_normalisation(spec, budget))
     assert sym is not None
-    if sym.status in ("PROVED", "FAILED"):
+    if sym.status == "PROVED":
         return sym
     num = _timed(lambda: numeric.check_normalisation(spec, seed=opts.seed))
     assert num is not None
-    num.evidence["symbolic"] = {"status": sym.status, "message": sym.message}
-    return num
+    if sym.status == "FAILED":
+        # the symbolic value decides; the RQMC estimate is shown beside it as a cross-check
+        sym.evidence["numeric_cross_check"] = {"status": num.status, "message": num.message,
+                                               **{k: num.evidence[k] for k in ("points", "replicates", "seed")
+                                                  if k in num.evidence}}
+        sym.seconds += num.seconds
+        res = sym
+    else:
+        num.evidence["symbolic"] = {"status": sym.status, "message": sym.message}
+        res = num
+    if res.status == "FAILED":
+        res.where = dict(res.where or {}, **_mass_mismatch(spec, opts))
+    return res
+
+
+def _mass_mismatch(spec: Spec, opts: ProveOptions) -> dict:
+    """Where the pdf's mass disagrees with the sampler's: coverage cells on the support.
+
+    Under-covered cells hold pdf mass the sampler does not deliver (e.g. a pdf that is
+    nonzero where T never goes); over-covered cells get more samples than the pdf claims.
+    """
+    cov = coverage.check_coverage(spec, points=2 ** 12, seed=opts.seed)
+    if not cov.where:
+        return {}
+    return {"under_covered": cov.where.get("under_covered", []),
+            "over_covered": cov.where.get("over_covered", []),
+            "params": cov.where.get("params"),
+            "meaning": "support cells where the pdf claims more mass than the sampler delivers "
+                       "(under-covered) or less (over-covered)"}
 
 
 def _injectivity(spec: Spec, opts: ProveOptions, budget: Budget) -> list[CheckResult]:
@@ -140,12 +168,17 @@ def _injectivity(spec: Spec, opts: ProveOptions, budget: Budget) -> list[CheckRe
 def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
     """All checks on ``spec``; never raises for a valid spec (internal errors become ERROR checks)."""
     t0 = time.perf_counter()
-    budget = Budget(opts.timeout)
+    total = Budget(opts.timeout)
+
+    def share(fraction: float) -> Budget:
+        """A sub-budget: at most ``fraction`` of --timeout, never beyond what is left of it."""
+        return Budget(max(0.0, min(fraction * opts.timeout, total.remaining())))
+
     deriv = derive(spec)
     checks: list[CheckResult] = []
-    checks += _identity(spec, deriv, opts, budget)
-    checks.append(_normalisation(spec, opts, budget))
-    checks += _injectivity(spec, opts, budget)
+    checks += _identity(spec, deriv, opts, share(0.55))
+    checks.append(_normalisation(spec, opts, share(0.5)))
+    checks += _injectivity(spec, opts, share(0.5))
     if opts.chi2:
         from . import chi2
         res = chi2.chi2_test(spec, samples=opts.chi2_samples, seed=opts.seed)
