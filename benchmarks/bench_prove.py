@@ -31,7 +31,7 @@ def main() -> int:
         broken = "/broken/" in r["path"].replace(os.sep, "/")
         failed = [c for c in r["checks"] if c["status"] == "FAILED"]
         has_region = any(c.get("where") and (c["where"].get("bbox") or c["where"].get("constant_ratio")
-                                             or c["where"].get("over_covered") or c["where"].get("integrals"))
+                                             or c["where"].get("over_covered") or c["where"].get("under_covered"))
                          for c in failed)
         rows.append({"spec": r["name"], "path": r["path"], "broken": broken, "verdict": r["verdict"],
                      "identity": by.get("identity", {}).get("status"),
