@@ -107,7 +107,7 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     cflags = list(ns.cflags or []) + [f"-I{d}" for d in (ns.include or [])]
     report = check_impl(ns.spec, c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
                         use_float=ns.float, compare_samples=ns.compare_samples, cflags=cflags,
-                        points=ns.points, seed=ns.seed, timeout=ns.timeout)
+                        points=ns.points, seed=ns.seed, timeout=ns.timeout, chi2=ns.chi2)
     if report.verdict == "ERROR":
         sys.stderr.write(f"isval: error: {report.error}\n")
         return 2
@@ -155,6 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--points", type=int, default=2 ** 14)
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--timeout", type=float, default=30.0, help="time limit for user code, seconds")
+    c.add_argument("--chi2", action="store_true", help="also run a Pearson chi-square test (informational)")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_check_impl)
     return ap

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib
 import itertools
 import math
 import os
@@ -37,6 +36,10 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 import sympy as sp
 
+from . import chi2 as chi2_mod
+from . import coverage as coverage_mod
+from . import fd as fd_mod
+from . import inverse as inverse_mod
 from .domain import sample_support, vectorise
 from .errors import SpecError
 from .isolate import ImplLoadError, Isolated, UserCodeError, open_c, open_py
@@ -118,14 +121,6 @@ class _Guard:
             return _user_failure(self.name, self.method, err, t0)
         res.seconds = time.perf_counter() - t0
         return res
-
-
-def _optional(module: str):
-    """A sibling module, or None while it is not there yet."""
-    try:
-        return importlib.import_module(f"{__package__}.{module}")
-    except ImportError:
-        return None
 
 
 @functools.lru_cache(maxsize=64)
@@ -247,7 +242,7 @@ class _Context:
                      "precision": self.tol.precision, "tolerance": self.tol.describe()}, **kw)
 
 
-def check_self_consistency(ctx: _Context, fd_mod, points: int, seed: int) -> CheckResult:
+def check_self_consistency(ctx: _Context, points: int, seed: int) -> CheckResult:
     """FD identity on the implementation's own sample and pdf."""
     iso = ctx.iso
 
@@ -502,31 +497,36 @@ def _rejudge_low_precision(res: CheckResult, tol: Tolerance) -> CheckResult:
     return dataclasses.replace(res, status=status, message=msg, evidence=ev, where=None)
 
 
-def check_coverage_impl(ctx: _Context, cov_mod, points: int, seed: int) -> CheckResult:
+def check_coverage_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
+    """Global coverage of the implementation's samples against its own pdf (coverage module)."""
     iso = ctx.iso
-    return cov_mod.check_coverage_fns(ctx.spec, lambda u, P: iso.sample(u, P)[0], iso.pdf,
-                                      points=points, seed=seed)
+    return coverage_mod.check_coverage_fns(ctx.spec, lambda u, P: iso.sample(u, P)[0], iso.pdf,
+                                           points=points, seed=seed)
 
 
-def check_inverse_impl(ctx: _Context) -> CheckResult:
-    """inverse(sample(u)) = u (distance on the torus [0,1)^n), RTOL·... absolute in u."""
-    tol, iso = ctx.tol, ctx.iso
-    x, _, _, _ = ctx.sampled()
-    fin = np.all(np.isfinite(x), axis=1)
-    uu = iso.inverse(np.where(fin[:, None], x, 0.0), ctx.P)
-    with np.errstate(all="ignore"):
-        d = np.abs(uu - ctx.u)
-        d = np.minimum(d, np.abs(1.0 - d))  # u_k near 0 and near 1 are the same point of a period
-        err = np.max(d, axis=1)
-    bad = fin & ~(err <= tol.rtol)
-    ev = ctx.evidence(tolerance=f"|inverse(sample(u)) - u| <= {tol.rtol:.3g} per input "
-                                f"(8*sqrt(eps), {tol.precision}; distance mod 1)")
-    if not bad.any():
-        return CheckResult("inverse", "VERIFIED", "round-trip",
-                           f"inverse(sample(u)) = u at {int(fin.sum())} points", ev)
-    w = ctx.loc(ctx.u, ctx.P, bad, score=err, values={"x": x, "inverse": uu})
-    return CheckResult("inverse", "FAILED", "round-trip",
-                       f"inverse(sample(u)) != u at {int(bad.sum())}/{ctx.N} points", ev, w)
+def check_inverse_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
+    """inverse(sample(u)) = u, by the same rule as a spec's inverse (inverse module).
+
+    No wrap-around is forgiven: returning 0.999 for u = 0.001 is a wrong inverse.  The
+    tolerance is 8·sqrt(eps) of the implementation's precision.
+    """
+    iso = ctx.iso
+    res = inverse_mod.check_inverse_numeric(ctx.spec, inverse_fn=iso.inverse,
+                                            sample_fn=lambda u, P: iso.sample(u, P)[0],
+                                            points=min(points, 4096), seed=seed, tol=ctx.tol.rtol)
+    res.method = "round-trip (qmc)"
+    res.evidence["precision"] = ctx.tol.precision
+    return res
+
+
+def chi2_impl(ctx: _Context, samples: int, seed: int) -> CheckResult:
+    """Opt-in Pearson chi-square of the implementation's samples against its pdf (informational)."""
+    iso = ctx.iso
+    res = chi2_mod.chi2_test(ctx.spec, sample_fn=lambda u, P: iso.sample(u, P)[0], pdf_fn=iso.pdf,
+                             samples=samples, seed=seed)
+    return CheckResult("chi2", "INFO", "Pearson chi-square (informational, does not affect the verdict)",
+                       f"{res['samples']} samples, {res.get('cells', '?')} pooled cells, "
+                       f"p-value {res['p_value']:.3g}", res)
 
 
 # ----------------------------------------------------------------------------- entry point
@@ -537,7 +537,7 @@ def _verdict(checks: Sequence[CheckResult]) -> str:
         return "FAILED"
     if "ERROR" in st:
         return "ERROR"
-    if all(s in ("VERIFIED", "PROVED") for s in st):
+    if all(s in ("VERIFIED", "PROVED", "INFO") for s in st):
         return "VERIFIED"
     return "UNKNOWN"
 
@@ -547,6 +547,7 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
                inverse: Optional[str] = None, use_float: bool = False,
                compare_samples: bool = False, cflags: Sequence[str] = (),
                points: int = 2 ** 14, seed: int = 0, timeout: float = 30.0,
+               chi2: bool = False, chi2_samples: int = 2 ** 16,
                progress: Optional[Callable[[str], None]] = None) -> SpecReport:
     """Check the implementation in ``c`` (C file) or ``py`` (Python file/module) against ``spec``.
 
@@ -593,28 +594,20 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
             iso.require(symbols)
         except ImplLoadError as err:
             return error(str(err))
-        fd_mod, cov_mod = _optional("fd"), _optional("coverage")
-
         def add(name: str, method: str, fn: Callable[[], CheckResult]) -> None:
             checks.append(_Guard(name, method, progress).run(fn))
 
-        if fd_mod is not None:
-            add("self-consistency", "fd", lambda: check_self_consistency(ctx, fd_mod, points, seed))
-        else:
-            checks.append(CheckResult("self-consistency", "SKIPPED", "fd",
-                                      "finite-difference engine (isval_sym.fd) not available"))
+        add("self-consistency", "fd", lambda: check_self_consistency(ctx, points, seed))
         add("pdf-vs-reference", "compare", lambda: check_pdf_vs_reference(ctx))
         if compare_samples:
             add("sample-vs-reference", "compare", lambda: check_sample_vs_reference(ctx))
         add("normalisation", "rqmc", lambda: check_normalisation_impl(ctx, points, seed))
         add("sanity", "pointwise", lambda: check_sanity(ctx))
-        if cov_mod is not None and hasattr(cov_mod, "check_coverage_fns"):
-            add("coverage", "coverage", lambda: check_coverage_impl(ctx, cov_mod, points, seed))
-        else:
-            checks.append(CheckResult("coverage", "SKIPPED", "coverage",
-                                      "coverage engine (isval_sym.coverage) not available"))
+        add("coverage", "coverage", lambda: check_coverage_impl(ctx, points, seed))
         if inverse:
-            add("inverse", "round-trip", lambda: check_inverse_impl(ctx))
+            add("inverse", "round-trip", lambda: check_inverse_impl(ctx, points, seed))
+        if chi2:
+            add("chi2", "chi-square", lambda: chi2_impl(ctx, chi2_samples, seed))
     finally:
         iso.close()
     target = c or py

@@ -277,3 +277,11 @@ def test_isolated_worker_batches_and_poisons():
 def test_open_py_rejects_missing_file():
     with pytest.raises(ImplLoadError):
         open_py(str(IMPLS / "nope.py"), symbols={"sample": "sample", "pdf": "pdf"}, m=3, n=2)
+
+
+def test_chi2_is_informational_for_impls():
+    rep = run("cosine_hemisphere", IMPLS / "cosine_hemisphere.c", chi2=True)
+    st = status(rep)
+    assert st["chi2"] == "INFO" and rep.verdict == "VERIFIED"
+    chi = next(c for c in rep.checks if c.check == "chi2")
+    assert chi.evidence["samples"] > 0 and 1e-4 < chi.evidence["p_value"] <= 1.0
