@@ -1,13 +1,14 @@
 """Overhead of the C harness isval_check.h: time to check N points divided by the time
 of N plain sample+pdf calls (both through the same function pointers, -O2).
 
-The driver benchmarks/bench_harness.c checks a cosine hemisphere (n = 2, m = 3) in
+The driver benchmarks/bench_harness.c checks a cosine hemisphere (n = 2, m = 3) and
+GGX normal sampling (n = 2, m = 3, alpha in [0.05, 1], a costlier sampler) in
 float64 and float32 and a concentric disk (n = 2, m = 2), best of ``--repeat`` runs.
-Each checked point costs 1 + 6n + 2 = 15 sampler evaluations (n = 2, Richardson
-levels t/2, t, 2t on both axes plus two diagonal probes) and the refinement pass
-re-evaluates DISCONTINUITY/UNRESOLVED points at t = h/4, so the ratio cannot go
-below ~15 x (cost of sample) / (cost of sample + pdf).  Goal: <= 12 x.  Writes
-benchmarks/results/harness.json and benchmarks/results/harness.md.
+A point that stage 1 passes costs 1 + 5n = 11 sampler evaluations (n = 2: u, u ± t/2,
+u ± t, u + 2t per axis); any other point 1 + 6n + 2 = 15 (the full stencil and two
+diagonal probes), and a refined one (DISCONTINUITY/UNRESOLVED at t = h) 15 more at
+t = h/4.  So the ratio cannot go below ~11 x (cost of sample) / (cost of sample + pdf).
+Goal: <= 12 x.  Writes benchmarks/results/harness.json and benchmarks/results/harness.md.
 
     python benchmarks/bench_harness.py [--points 262144] [--repeat 5]
 """
@@ -42,18 +43,26 @@ def markdown(rows: list[dict], meta: dict) -> str:
              f"Time to check N = {meta['points']} points / time of N plain sample+pdf calls "
              f"(best of {meta['repeat']}, `{meta['compiler']} -O2`, {meta['machine']}). "
              f"Goal <= {GOAL:g}x.", "",
-             "| sampler | precision | n | m | check s | plain s | ratio | ns/point | verdict |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| sampler | precision | n | m | check s | plain s | ratio | ns/point | stage-1 passes "
+             "| refined | verdict |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['sampler']} | {r['precision']} | {r['n']} | {r['m']} | {r['check_seconds']:.4f} "
                      f"| {r['plain_seconds']:.4f} | {r['ratio']:.1f}x | "
-                     f"{1e9 * r['check_seconds'] / r['points']:.0f} | {r['verdict']} |")
+                     f"{1e9 * r['check_seconds'] / r['points']:.0f} | "
+                     f"{100 * r['cheap_pass'] / r['points']:.1f}% | {100 * r['refined'] / r['points']:.2f}% "
+                     f"| {r['verdict']} |")
     head = rows[0]
     lines += ["", f"Headline (n = 2, float64, Richardson): **{head['ratio']:.1f}x** "
                   f"({'meets' if head['ratio'] <= GOAL else 'misses'} the {GOAL:g}x goal). "
-                  "Each point costs 15 sampler calls (1 + 6n + 2 diagonal probes), so the "
-                  "evaluation count alone bounds the ratio from below by ~14x for a sampler "
-                  "that dominates its pdf; the rest is the per-point linear algebra and tests."]
+                  "A point passed by stage 1 costs 11 sampler calls (1 + 5n), any other 15 "
+                  "(1 + 6n + 2 diagonal probes) and a refined one 15 more, so the evaluation "
+                  "count alone bounds the ratio from below by ~10x for a sampler that dominates "
+                  "its pdf; the rest is the per-point linear algebra and tests.  Stage 1 passes "
+                  "only points it resolves to tol_1 <= 1e-3 |p_in|, so in float32 (typical "
+                  "tol ~1e-3) fewer points take the shortcut and the points near the poles "
+                  "also take the refined stencil; there the cheap sampler makes the per-point "
+                  "overhead dominate.  The ratio falls as the sampler gets costlier (GGX)."]
     return "\n".join(lines) + "\n"
 
 

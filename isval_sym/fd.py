@@ -6,8 +6,10 @@ Richardson-extrapolated finite differences and tests, at every point,
 
     r = jac · w(x) · pdf(x) − p_in(u) = 0,   jac = |det J| (m == n) or sqrt(det JᵀJ) (m > n).
 
-All stencil points of a batch are evaluated in one ``sample_fn`` call (chunks of
-about 2^18 evaluations); ``pdf_fn`` is called at the sample points only.
+Per step and chunk of points (about 2^18 evaluations) ``sample_fn`` is called for
+the sample points, the stage-1 stencil, the rest of the stencil and the diagonal
+probes (four batched calls; the last two only for points stage 1 does not pass);
+``pdf_fn`` is called at the sample points only.
 
 Method (shared with the C harness ``isval_check.h``; deviations from the
 original shared brief are marked **[change]**):
@@ -22,7 +24,8 @@ original shared brief are marked **[change]**):
   at s = t/2, t, 2t when ``u_k − 2t > 0`` and ``u_k + 2t < 1``; otherwise the
   one-sided second-order ``D_σ(s) = σ(−3T(u) + 4T(u+σs) − T(u+2σs))/2s`` pointing
   into the cube (σ = +1 near 0, −1 near 1; points up to u ± 4t).
-  Richardson ``R(s) = (4 D(s/2) − D(s))/3``; column estimates ``A = R(t)``
+  Richardson ``R(s) = (4 D(s/2) − D(s))/3`` (computed as ``(4 D(s/2) − D(s))·(1/3)``,
+  as in the C harness); column estimates ``A = R(t)``
   (the Jacobian used) and ``B = R(2t)``.
 - **[change]** Auxiliary column estimates from the same points: interior axes
   ``F = (4 D+(t/2) − D+(t))/3`` and ``K`` (mirrored), the one-sided Richardson
@@ -62,12 +65,37 @@ original shared brief are marked **[change]**):
   norms are Euclidean over the m outputs); **[change]** UNRESOLVED if
   ``tol > 0.05·|p_in|`` (on tol, not err: a PASS certifies the identity to 5%);
   FAIL if ``|r| > tol``; else PASS.
+- **[change]** Two stages at t = h (the classes above are the full method).  Stage 1
+  evaluates only u, u ± t/2, u ± t and u + 2t on central axes (σ(t/2, t, 2t) on edge
+  axes; 1 + 5n points), enough for A, F and jac_F.  The point is PASS at once
+  (``evidence["cheap_pass"]``) iff x, the stage-1 values, pdf, w, jac_A and err_1 are
+  finite, pdf ≠ 0, ``tol_1 <= 1e-3·|p_in|`` and ``|r| <= tol_1``, and no kink shows on
+  the stage-1 stencil: on central axes ``||D+(t/2) − D−(t/2)||`` and ``||F_k − A_k||``
+  are ``<= 0.05·||A_k|| + ν_1`` (``D±(t/2) = ±(−3T(u) + 4T(u ± t/2) − T(u ± t))/t``), and
+  ``||T(u+t) − T(u−t)||`` (edge: ``||T(u+2σt) − T(u)||``) ``<= 10·||A_k||·2t + 2t·ν_1``.
+  Here ``tol_1 = 8·est_1 + wp·noise_1 + 64·eps·max(1,|p_in|)·n``,
+  ``est_1 = wp·(|jac_A − jac_F| + 64·eps·κ·jac_A)``, ``noise_1`` the noise bound with
+  ρ_k = 0, and η_1, ν_1 use s over the stage-1 values.  Otherwise the remaining points
+  (u − 2t, or u + 4σt, and the diagonal probes) are evaluated and the point is
+  classified by the full method.  ``tol_1 <= tol`` term by term (same A, κ and
+  jac_A; ``|jac_A − jac_F|`` is one of the three terms of the truncation max; ρ_k ≥ 0;
+  s_1 ≤ s), so a stage-1 PASS has ``|r| <= tol``: the full method would not call it
+  FAIL or PDF_ZERO at t = h, only PASS, DISCONTINUITY or UNRESOLVED (then refine), or
+  NONFINITE if just a skipped probe is non-finite.  Every point stage 1 does not pass
+  gets exactly the full method's class.  The bound 1e-3 (50× below the UNRESOLVED
+  threshold) keeps stage 1 off barely resolved points near poles: there the full
+  method may find ``tol > 5%`` from u − 2t (K, B), call the point UNRESOLVED and
+  resolve it, e.g. as FAIL, at h/4 (with 0.05 instead, a 1% pdf error lost 16 of
+  4076 FAIL points near u1 = 0 this way; tests/test_fd.py compares both schemes on
+  correct samplers and mutants).  Stage 1 saves n + 2 of 1 + 6n + 2 evaluations (4
+  of 15 for n = 2).
 - **[change]** One refinement pass: points that are DISCONTINUITY or UNRESOLVED
   at t = h, or NONFINITE only on the stencil (x and pdf finite at the sample), are
-  recomputed with t = h/4; the refined class replaces the first one
-  when it is PASS, FAIL, NONFINITE or PDF_ZERO (else the first class stays).  With
-  t = h alone the straddle bands of e.g. the concentric disk's diagonals cover
-  ~12% of [0,1)^2 in float32 and a correct sampler would be inconclusive.
+  recomputed with t = h/4 and the full stencil (no stage 1); the refined class
+  replaces the first one when it is PASS, FAIL, NONFINITE or PDF_ZERO (else the first
+  class stays).  With t = h alone the straddle bands of e.g. the concentric disk's
+  diagonals cover ~12% of [0,1)^2 in float32 and a correct sampler would be
+  inconclusive.
 - Verdict (``summarise``): FAILED if any FAIL, PDF_ZERO or NONFINITE point;
   else VERIFIED if PASS ≥ 90% of the points; else UNKNOWN (inconclusive).
 - Points (``check_fd``): scrambled Sobol (``scipy.stats.qmc.Sobol``, scramble=True,
@@ -105,6 +133,7 @@ RHO_MAX = 0.5
 RHO_DIAG = 0.2
 FK_REL = 0.05
 UNRESOLVED_REL = 0.05
+STAGE1_REL = 1e-3          # stage 1 passes only points resolved 50x below UNRESOLVED_REL
 RESOLVED_MIN = 0.9
 NAME_REL_MAX = 1e-4
 METHOD = "finite differences (Richardson)"
@@ -114,6 +143,7 @@ TOLERANCE = ("tol = 8*est + noise + 64*eps*max(1,|p_in|)*n; est = |w*pdf|*(max(|
              "vol(J_A without col k)*(sqrt(m)*4*eps*(max|x| + sum_j |A_j|)/t + 3*roughness_k); "
              "UNRESOLVED if tol > 0.05*|p_in|")
 _CHUNK_EVALS = 2 ** 18
+_THIRD = 1.0 / 3.0          # Richardson weight, as in isval_check.h
 
 SampleFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 PdfFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -126,7 +156,8 @@ class FDResult:
     ``jac`` is sqrt(det JᵀJ) (m > n) or |det J| (m == n) from the Richardson
     estimate; ``residual = jac·w·pdf − p_in``, ``ratio = jac·w·pdf/p_in``; ``err``
     the error estimate and ``tol`` the tolerance (module doc); ``status`` one of the
-    module's status codes; ``step`` the base step h; ``p_in`` the input density.
+    module's status codes; ``step`` the base step h; ``p_in`` the input density;
+    ``stage1`` marks the points passed by stage 1 (their err/tol are err_1/tol_1).
     """
 
     u: np.ndarray
@@ -143,6 +174,7 @@ class FDResult:
     step: float
     evidence: dict[str, Any] = field(default_factory=dict)
     p_in: Optional[np.ndarray] = None
+    stage1: Optional[np.ndarray] = None
 
     def counts(self) -> dict[str, int]:
         """Number of points per status name."""
@@ -182,7 +214,8 @@ def _call(fn: Callable[..., np.ndarray], a: np.ndarray, b: np.ndarray, width: Op
 def _offsets(u: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
     """Stencil offsets (N, n, 6) and side σ (N, n): 0 central, +1 forward, -1 backward.
 
-    Central slots: +t/2, +t, +2t, -t/2, -t, -2t; one-sided: σ(t/2, t, 2t, 4t) (+2 unused).
+    Central slots: +t/2, +t, +2t, -t/2, -t, -2t; one-sided: σ(t/2, t, 2t, 4t) (slots 4, 5
+    repeat slots 0, 1 and are never evaluated).
     """
     N, n = u.shape
     side = np.zeros((N, n))
@@ -194,23 +227,32 @@ def _offsets(u: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
     return off, side
 
 
-def _stencil(sample_fn: SampleFn, u: np.ndarray, P: np.ndarray, m: int, t: float):
-    """Evaluate T at the points and stencils: x0 (N, m), S (N, n, 6, m), diagonal probes
-    G (N, 2, m) at u + t·d and u + 2t·d (d_k = σ_k, or +1 on central axes), side (N, n)."""
+_STAGE1_CENTRAL = np.array([True, True, True, True, True, False])    # ±t/2, ±t, +2t
+_STAGE1_ONESIDED = np.array([True, True, True, False, False, False])  # σ(t/2, t, 2t)
+_ONESIDED_EVAL = np.array([True, True, True, True, False, False])     # σ(t/2, t, 2t, 4t)
+
+
+def _eval_slots(sample_fn: SampleFn, u: np.ndarray, P: np.ndarray, m: int, off: np.ndarray,
+                need: np.ndarray, S: np.ndarray) -> None:
+    """Evaluate T at u + off[j, k, slot]·e_k where ``need`` (N, n, 6) is set, into S (N, n, 6, m)."""
+    j, k, slot = np.nonzero(need)
+    if not len(j):
+        return
+    U = u[j].copy()
+    U[np.arange(len(j)), k] += off[j, k, slot]
+    S[j, k, slot] = _call(sample_fn, U, P[j], m)
+
+
+def _diag(sample_fn: SampleFn, u: np.ndarray, P: np.ndarray, m: int, side: np.ndarray,
+          t: float) -> np.ndarray:
+    """Diagonal probes G (N, 2, m) at u + t·d and u + 2t·d (d_k = σ_k, or +1 on central axes);
+    (N, 0, m) for n < 2."""
     N, n = u.shape
-    off, side = _offsets(u, t)
-    U = np.repeat(u[:, None, None, :], n, axis=1).repeat(6, axis=2)          # (N, n, 6, n)
-    for k in range(n):
-        U[:, k, :, k] += off[:, k, :]
+    if n < 2:
+        return np.zeros((N, 0, m))
     d = np.where(side == 0, 1.0, side)
     diag = u[:, None, :] + np.array([t, 2 * t])[None, :, None] * d[:, None, :]   # (N, 2, n)
-    n_diag = 2 if n >= 2 else 0
-    allu = np.concatenate([u, U.reshape(-1, n), diag[:, :n_diag].reshape(-1, n)])
-    allp = np.concatenate([P, np.repeat(P, 6 * n, axis=0), np.repeat(P, n_diag, axis=0)])
-    X = _call(sample_fn, allu, allp, m)
-    S = X[N:N * (1 + 6 * n)].reshape(N, n, 6, m)
-    G = X[N * (1 + 6 * n):].reshape(N, n_diag, m)
-    return X[:N], S, G, side
+    return _call(sample_fn, diag.reshape(-1, n), np.repeat(P, 2, axis=0), m).reshape(N, 2, m)
 
 
 def _rough_projector() -> np.ndarray:
@@ -225,8 +267,12 @@ _ROUGH_DOF = 2
 _RICH_NORM = math.sqrt(2 * (4 / 3) ** 2 + 2 * (1 / 6) ** 2)   # ||weights of R(t)|| · t, central
 
 
-def _columns(x0: np.ndarray, S: np.ndarray, side: np.ndarray, t: float) -> dict[str, np.ndarray]:
-    """Column estimates A, B, F, K (N, n, m) and the three D levels (N, n, 3, m)."""
+def _levels(x0: np.ndarray, S: np.ndarray, side: np.ndarray, t: float) -> np.ndarray:
+    """D(t/2), D(t), D(2t) per axis (N, n, 3, m): central or one-sided second order.
+
+    Level j reads only slots j, j+3 (central) or 0..j+1 (one-sided), so D(t/2), D(t) and
+    A = R(t) are exact from the stage-1 slots alone.
+    """
     sg = side[..., None]                                                      # (N, n, 1)
     f0 = x0[:, None, :]
     fp, fm = S[:, :, 0:3, :], S[:, :, 3:6, :]
@@ -235,19 +281,27 @@ def _columns(x0: np.ndarray, S: np.ndarray, side: np.ndarray, t: float) -> dict[
     g = S[:, :, 0:4, :]                                                       # σ(t/2, t, 2t, 4t)
     Ds = np.stack([(-3 * f0 + 4 * g[:, :, j] - g[:, :, j + 1]) / (2 * steps[j]) for j in range(3)], axis=2)
     Ds = Ds * sg[..., None]
-    central = (side == 0)[..., None, None]
-    D = np.where(central, Dc, Ds)
-    A = (4 * D[:, :, 0] - D[:, :, 1]) / 3
-    B = (4 * D[:, :, 1] - D[:, :, 2]) / 3
+    return np.where((side == 0)[..., None, None], Dc, Ds)
 
-    def half(g3: np.ndarray, sgn: float) -> np.ndarray:
-        d1 = sgn * (-3 * f0 + 4 * g3[:, :, 0] - g3[:, :, 1]) / t
-        d2 = sgn * (-3 * f0 + 4 * g3[:, :, 1] - g3[:, :, 2]) / (2 * t)
-        return (4 * d1 - d2) / 3
 
+def _half(x0: np.ndarray, g3: np.ndarray, sgn: float, t: float) -> np.ndarray:
+    """One-sided Richardson (4 D±(t/2) − D±(t))/3 from T(u), T(u ± t/2), T(u ± t), T(u ± 2t)."""
+    f0 = x0[:, None, :]
+    d1 = sgn * (-3 * f0 + 4 * g3[:, :, 0] - g3[:, :, 1]) / t
+    d2 = sgn * (-3 * f0 + 4 * g3[:, :, 1] - g3[:, :, 2]) / (2 * t)
+    return (4 * d1 - d2) * _THIRD
+
+
+def _columns(x0: np.ndarray, S: np.ndarray, side: np.ndarray, t: float) -> dict[str, np.ndarray]:
+    """Column estimates A, B, F, K (N, n, m) and the three D levels (N, n, 3, m)."""
+    f0 = x0[:, None, :]
+    fp, fm = S[:, :, 0:3, :], S[:, :, 3:6, :]
+    D = _levels(x0, S, side, t)
+    A = (4 * D[:, :, 0] - D[:, :, 1]) * _THIRD
+    B = (4 * D[:, :, 1] - D[:, :, 2]) * _THIRD
     c2 = (side == 0)[..., None]
-    F = np.where(c2, half(fp, 1.0), D[:, :, 0])
-    K = np.where(c2, half(fm, -1.0), D[:, :, 0])
+    F = np.where(c2, _half(x0, fp, 1.0, t), D[:, :, 0])
+    K = np.where(c2, _half(x0, fm, -1.0, t), D[:, :, 0])
     far = np.where(c2, S[:, :, 2] - S[:, :, 5], S[:, :, 3] - f0)
     vals = np.concatenate([S, np.broadcast_to(f0[:, :, None, :], S[:, :, :1].shape)], axis=2)
     resid = np.einsum("ij,knjm->knim", _ROUGH, vals)                          # (N, n, 7, m)
@@ -256,59 +310,111 @@ def _columns(x0: np.ndarray, S: np.ndarray, side: np.ndarray, t: float) -> dict[
     return {"A": A, "B": B, "F": F, "K": K, "D": D, "far": far, "rough": rough}
 
 
-def _level(sample_fn: SampleFn, pdf_fn: PdfFn, u: np.ndarray, P: np.ndarray, m: int, t: float,
-           eps: float, p_in: np.ndarray, weight_fn: Optional[PdfFn]) -> dict[str, np.ndarray]:
-    """Classify points (u, P) at step t; returns the per-point arrays of FDResult."""
-    N, n = u.shape
-    x0, S, G, side = _stencil(sample_fn, u, P, m, t)
-    finite_st = (np.all(np.isfinite(x0), axis=1) & np.all(np.isfinite(S), axis=(1, 2, 3))
+def _kappa(JA: np.ndarray) -> np.ndarray:
+    """max(1, σ_max/σ_min) of each (m, n) matrix (inf if σ_min = 0; 1 for n = 0)."""
+    if not JA.shape[2]:
+        return np.ones(len(JA))
+    sv = np.linalg.svd(JA, compute_uv=False)
+    return np.maximum(np.where(sv[:, -1] > 0, sv[:, 0] / sv[:, -1], np.inf), 1.0)
+
+
+def _noise(JA: np.ndarray, dA: np.ndarray) -> np.ndarray:
+    """Σ_k vol(J_A without column k) · δA_k (zeros for n = 0)."""
+    n = JA.shape[2]
+    return sum(_vol(np.delete(JA, k, axis=2)) * dA[:, k] for k in range(n)) if n else np.zeros(len(JA))
+
+
+def _tolerance(wp: np.ndarray, trunc: np.ndarray, kappa: np.ndarray, jA: np.ndarray, noise: np.ndarray,
+               eps: float, p_in: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """err = est + wp·noise and tol = 8·est + wp·noise + 64·eps·max(1,|p_in|)·n, est = wp·(trunc + 64·eps·κ·jA)."""
+    est = wp * (trunc + ROUND_C * eps * kappa * jA)
+    err = est + wp * noise
+    tol = TOL_FACTOR * est + wp * noise + ROUND_C * eps * np.maximum(1.0, np.abs(p_in)) * n
+    return err, tol
+
+
+def _stage1(x0: np.ndarray, S: np.ndarray, side: np.ndarray, pdf: np.ndarray, w: np.ndarray,
+            p_in: np.ndarray, t: float, eps: float) -> dict[str, np.ndarray]:
+    """The stage-1 (cheap) test from x0 and the stage-1 slots of S (module doc).
+
+    Returns the per-point arrays of a PASS (jac, residual, ratio, err, tol from the
+    stage-1 tolerance) and ``clean``: the point is a PASS without the other probes.
+    """
+    N, n, _, m = S.shape
+    first = np.where((side == 0)[..., None], _STAGE1_CENTRAL, _STAGE1_ONESIDED)     # (N, n, 6)
+    finite = np.all(np.isfinite(x0), axis=1) & np.all(np.isfinite(S) | ~first[..., None], axis=(1, 2, 3))
+    x0s = np.where(np.isfinite(x0), x0, 0.0)
+    Ss = np.where(first[..., None] & np.isfinite(S), S, 0.0)
+    D = _levels(x0s, Ss, side, t)
+    A = (4 * D[:, :, 0] - D[:, :, 1]) * _THIRD
+    F = np.where((side == 0)[..., None], _half(x0s, Ss[:, :, 0:3], 1.0, t), D[:, :, 0])
+    JA = np.swapaxes(A, 1, 2)
+    jA = _vol(JA)
+    kappa = _kappa(JA)
+    s = np.maximum(np.abs(x0s).max(axis=1), np.abs(Ss).max(axis=(1, 2, 3)))
+    colnorm = np.linalg.norm(A, axis=2)                                       # (N, n)
+    eta = NOISE_C * eps * (s + colnorm.sum(axis=1)) / t
+    noise = _noise(JA, math.sqrt(m) * eta[:, None] * np.ones((1, n)))
+    wp = np.abs(w * pdf)
+    err, tol = _tolerance(wp, np.abs(jA - _vol(np.swapaxes(F, 1, 2))), kappa, jA, noise, eps, p_in, n)
+    val = jA * w * pdf
+    residual = val - p_in
+    nu = (JUMP_NOISE_C * eps * s / t)[:, None]                                # (N, 1)
+    f0 = x0s[:, None, :]
+    fk = (-3 * f0 + 4 * Ss[:, :, 0] - Ss[:, :, 1]) / t + (-3 * f0 + 4 * Ss[:, :, 3] - Ss[:, :, 4]) / t
+    far = np.where((side == 0)[..., None], Ss[:, :, 1] - Ss[:, :, 4], Ss[:, :, 2] - f0)
+    lim = FK_REL * colnorm + nu
+    kink = (side == 0) & ~((np.linalg.norm(fk, axis=2) <= lim) & (np.linalg.norm(F - A, axis=2) <= lim))
+    kink |= ~(np.linalg.norm(far, axis=2) <= 10 * colnorm * 2 * t + 2 * t * nu)
+    clean = (finite & np.isfinite(pdf) & np.isfinite(w) & np.isfinite(jA) & np.isfinite(err) & (pdf != 0)
+             & (tol <= STAGE1_REL * np.abs(p_in)) & (np.abs(residual) <= tol) & ~kink.any(axis=1))
+    return {"jac": jA, "residual": residual, "ratio": val / p_in, "err": err, "tol": tol, "clean": clean}
+
+
+def _classify(x0: np.ndarray, S: np.ndarray, G: np.ndarray, side: np.ndarray, pdf: np.ndarray,
+              w: np.ndarray, p_in: np.ndarray, t: float, eps: float) -> dict[str, np.ndarray]:
+    """Classify points from the full stencil S (N, n, 6, m) and diagonal probes G (module doc)."""
+    N, n, _, m = S.shape
+    used = np.where((side == 0)[..., None], True, _ONESIDED_EVAL)                 # (N, n, 6)
+    finite_st = (np.all(np.isfinite(x0), axis=1) & np.all(np.isfinite(S) | ~used[..., None], axis=(1, 2, 3))
                  & np.all(np.isfinite(G), axis=(1, 2)))
     x0s = np.where(np.isfinite(x0), x0, 0.0)
     Ss = np.where(np.isfinite(S), S, 0.0)
+    Ss = np.where(used[..., None], Ss, Ss[:, :, [0, 1, 2, 3, 0, 1]])           # one-sided 4, 5 := 0, 1
     Gs = np.where(np.isfinite(G), G, 0.0)
     c = _columns(x0s, Ss, side, t)
-    with np.errstate(all="ignore"):
-        pdf = _call(pdf_fn, x0, P, None)
-        w = np.ones(N) if weight_fn is None else _call(weight_fn, x0, P, None)
-        JA, JB, JF, JK = (np.swapaxes(c[k], 1, 2) for k in "ABFK")        # (N, m, n)
-        jA, jB, jF, jK = _vol(JA), _vol(JB), _vol(JF), _vol(JK)
-        trunc = np.maximum.reduce([np.abs(jA - jB), np.abs(jA - jF), np.abs(jA - jK)])
-        if n:
-            sv = np.linalg.svd(JA, compute_uv=False)
-            kappa = np.where(sv[:, -1] > 0, sv[:, 0] / sv[:, -1], np.inf)
-        else:
-            kappa = np.ones(N)
-        kappa = np.maximum(kappa, 1.0)
-        s = np.maximum(np.abs(x0s).max(axis=1), np.abs(Ss).max(axis=(1, 2, 3)))
-        colnorm = np.linalg.norm(c["A"], axis=2)                              # (N, n)
-        eta = NOISE_C * eps * (s + colnorm.sum(axis=1)) / t
-        dA = math.sqrt(m) * eta[:, None] + ROUGH_C * c["rough"]                # (N, n)
-        noise = sum(_vol(np.delete(JA, k, axis=2)) * dA[:, k] for k in range(n)) if n else np.zeros(N)
-        wp = np.abs(w * pdf)
-        est = wp * (trunc + ROUND_C * eps * kappa * jA)
-        err = est + wp * noise
-        tol = TOL_FACTOR * est + wp * noise + ROUND_C * eps * np.maximum(1.0, np.abs(p_in)) * n
-        val = jA * w * pdf
-        residual = val - p_in
-        ratio = val / p_in
-        # discontinuity tests per axis
-        nu = (JUMP_NOISE_C * eps * s / t)[:, None]                           # (N, 1)
-        D = c["D"]
-        d12 = np.linalg.norm(D[:, :, 1] - D[:, :, 0], axis=2)
-        d23 = np.linalg.norm(D[:, :, 2] - D[:, :, 1], axis=2)
-        mix = np.linalg.norm(D[:, :, 2] - 5 * D[:, :, 1] + 4 * D[:, :, 0], axis=2)
-        disc = mix > RHO_MAX * (d23 + 4 * d12 + nu)
-        fk = np.linalg.norm(c["F"] - c["K"], axis=2)
-        disc |= (side == 0) & (fk > FK_REL * colnorm + nu)
-        disc |= np.linalg.norm(c["far"], axis=2) > 10 * colnorm * 4 * t + 4 * t * nu
-        disc = disc.any(axis=1) if n else np.zeros(N, bool)
-        if G.shape[1]:
-            d = np.where(side == 0, 1.0, side)
-            lin = np.einsum("knm,kn->km", c["A"], d)
-            e1 = Gs[:, 0] - x0s - t * lin
-            e2 = Gs[:, 1] - x0s - 2 * t * lin
-            en = np.linalg.norm(e2 - 4 * e1, axis=1)
-            disc |= en > RHO_DIAG * (np.linalg.norm(e2, axis=1) + 4 * np.linalg.norm(e1, axis=1)) + nu[:, 0] * t
+    JA, JB, JF, JK = (np.swapaxes(c[k], 1, 2) for k in "ABFK")            # (N, m, n)
+    jA, jB, jF, jK = _vol(JA), _vol(JB), _vol(JF), _vol(JK)
+    trunc = np.maximum.reduce([np.abs(jA - jB), np.abs(jA - jF), np.abs(jA - jK)])
+    kappa = _kappa(JA)
+    s = np.maximum(np.abs(x0s).max(axis=1), np.abs(Ss).max(axis=(1, 2, 3)))
+    colnorm = np.linalg.norm(c["A"], axis=2)                                  # (N, n)
+    eta = NOISE_C * eps * (s + colnorm.sum(axis=1)) / t
+    dA = math.sqrt(m) * eta[:, None] + ROUGH_C * c["rough"]                    # (N, n)
+    noise = _noise(JA, dA)
+    wp = np.abs(w * pdf)
+    err, tol = _tolerance(wp, trunc, kappa, jA, noise, eps, p_in, n)
+    val = jA * w * pdf
+    residual = val - p_in
+    ratio = val / p_in
+    # discontinuity tests per axis
+    nu = (JUMP_NOISE_C * eps * s / t)[:, None]                               # (N, 1)
+    D = c["D"]
+    d12 = np.linalg.norm(D[:, :, 1] - D[:, :, 0], axis=2)
+    d23 = np.linalg.norm(D[:, :, 2] - D[:, :, 1], axis=2)
+    mix = np.linalg.norm(D[:, :, 2] - 5 * D[:, :, 1] + 4 * D[:, :, 0], axis=2)
+    disc = mix > RHO_MAX * (d23 + 4 * d12 + nu)
+    fk = np.linalg.norm(c["F"] - c["K"], axis=2)
+    disc |= (side == 0) & (fk > FK_REL * colnorm + nu)
+    disc |= np.linalg.norm(c["far"], axis=2) > 10 * colnorm * 4 * t + 4 * t * nu
+    disc = disc.any(axis=1) if n else np.zeros(N, bool)
+    if G.shape[1]:
+        d = np.where(side == 0, 1.0, side)
+        lin = np.einsum("knm,kn->km", c["A"], d)
+        e1 = Gs[:, 0] - x0s - t * lin
+        e2 = Gs[:, 1] - x0s - 2 * t * lin
+        en = np.linalg.norm(e2 - 4 * e1, axis=1)
+        disc |= en > RHO_DIAG * (np.linalg.norm(e2, axis=1) + 4 * np.linalg.norm(e1, axis=1)) + nu[:, 0] * t
     status = np.full(N, PASS, dtype=np.int8)
     nonfin = ~finite_st | ~np.isfinite(pdf) | ~np.isfinite(w) | ~np.isfinite(jA) | ~np.isfinite(err)
     unres = ~(tol <= UNRESOLVED_REL * np.abs(p_in))
@@ -316,13 +422,46 @@ def _level(sample_fn: SampleFn, pdf_fn: PdfFn, u: np.ndarray, P: np.ndarray, m: 
     for code, mask in ((FAIL, fail), (UNRESOLVED, unres), (DISCONTINUITY, disc),
                        (PDF_ZERO, pdf == 0), (NONFINITE, nonfin)):
         status[mask] = code
-    return {"x": x0, "pdf": pdf, "jac": jA, "residual": residual, "ratio": ratio,
-            "err": err, "tol": tol, "status": status}
+    return {"jac": jA, "residual": residual, "ratio": ratio, "err": err, "tol": tol, "status": status}
+
+
+def _level(sample_fn: SampleFn, pdf_fn: PdfFn, u: np.ndarray, P: np.ndarray, m: int, t: float,
+           eps: float, p_in: np.ndarray, weight_fn: Optional[PdfFn], lazy: bool) -> dict[str, np.ndarray]:
+    """Classify points (u, P) at step t; returns the per-point arrays of FDResult plus
+    ``cheap`` (PASS decided by stage 1).  ``lazy=False`` evaluates the full stencil
+    for every point (the refinement pass)."""
+    N, n = u.shape
+    off, side = _offsets(u, t)
+    central = (side == 0)[..., None]
+    first = np.where(central, _STAGE1_CENTRAL, _STAGE1_ONESIDED)                  # (N, n, 6)
+    rest = np.where(central, ~_STAGE1_CENTRAL, _ONESIDED_EVAL & ~_STAGE1_ONESIDED)
+    S = np.full((N, n, 6, m), np.nan)
+    x0 = _call(sample_fn, u, P, m)
+    _eval_slots(sample_fn, u, P, m, off, first if lazy else first | rest, S)
+    with np.errstate(all="ignore"):
+        pdf = _call(pdf_fn, x0, P, None)
+        w = np.ones(N) if weight_fn is None else _call(weight_fn, x0, P, None)
+        out = _stage1(x0, S, side, pdf, w, p_in, t, eps)
+        cheap = out.pop("clean") & lazy
+        out["status"] = np.full(N, PASS, dtype=np.int8)
+        full = np.flatnonzero(~cheap)
+        if len(full):
+            if lazy:
+                sub = np.zeros_like(first)
+                sub[full] = rest[full]
+                _eval_slots(sample_fn, u, P, m, off, sub, S)
+            G = _diag(sample_fn, u[full], P[full], m, side[full], t)
+            res = _classify(x0[full], S[full], G, side[full], pdf[full], w[full], p_in[full], t, eps)
+            for k, arr in res.items():
+                out[k][full] = arr
+    out.update(x=x0, pdf=pdf, cheap=cheap)
+    return out
 
 
 def fd_identity(sample_fn: SampleFn, pdf_fn: PdfFn, u: np.ndarray, params: np.ndarray, *, m: int,
                 precision: str = "float64", p_in_fn: Optional[Callable[[np.ndarray], np.ndarray]] = None,
-                weight_fn: Optional[PdfFn] = None, measure: str = "lebesgue") -> FDResult:
+                weight_fn: Optional[PdfFn] = None, measure: str = "lebesgue",
+                stage1: bool = True) -> FDResult:
     """Check sqrt(det JᵀJ)·w·pdf(T(u)) = p_in(u) at the points ``u`` (N, n) × ``params`` (N, p).
 
     ``sample_fn(u (K,n), params (K,p)) -> x (K,m)`` and ``pdf_fn(x, params) -> (K,)``
@@ -331,6 +470,8 @@ def fd_identity(sample_fn: SampleFn, pdf_fn: PdfFn, u: np.ndarray, params: np.nd
     ``weight_fn(x, params) -> (K,)`` the measure density, required for
     ``measure="density"``.  ``measure`` is ``lebesgue`` (m == n), ``surface`` (m > n)
     or ``density`` (m == n).  Points are rounded to the 2^-24 grid (module doc).
+    ``stage1=False`` skips the stage-1 shortcut: every point gets the full stencil (the
+    reference the two-stage scheme is tested against).
     """
     if precision not in EPS:
         raise ValueError(f"precision must be float64 or float32, not {precision!r}")
@@ -351,18 +492,18 @@ def fd_identity(sample_fn: SampleFn, pdf_fn: PdfFn, u: np.ndarray, params: np.nd
             np.asarray(p_in_fn(u), dtype=float).reshape(-1), (N,)).copy()
     chunk = max(1, _CHUNK_EVALS // (1 + 6 * n))
 
-    def run(idx: np.ndarray, t: float) -> dict[str, np.ndarray]:
-        parts = [_level(sample_fn, pdf_fn, u[i], P[i], m, t, eps, p_in[i], weight_fn)
+    def run(idx: np.ndarray, t: float, lazy: bool) -> dict[str, np.ndarray]:
+        parts = [_level(sample_fn, pdf_fn, u[i], P[i], m, t, eps, p_in[i], weight_fn, lazy)
                  for i in np.array_split(idx, max(1, math.ceil(len(idx) / chunk)))]
         return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
-    out = run(np.arange(N), h)
+    out = run(np.arange(N), h, stage1)
     first = out["status"].copy()
     sample_ok = np.all(np.isfinite(out["x"]), axis=1) & np.isfinite(out["pdf"])
     redo = np.flatnonzero((first == DISCONTINUITY) | (first == UNRESOLVED) | ((first == NONFINITE) & sample_ok))
     taken = np.zeros(N, bool)
     if len(redo):
-        fine = run(redo, h / REFINE)
+        fine = run(redo, h / REFINE, False)
         take = ~np.isin(fine["status"], (DISCONTINUITY, UNRESOLVED))
         for k, arr in out.items():
             arr[redo[take]] = fine[k][take]
@@ -373,11 +514,12 @@ def fd_identity(sample_fn: SampleFn, pdf_fn: PdfFn, u: np.ndarray, params: np.nd
         "stencil": "central (u±t/2, u±t, u±2t) or one-sided into the cube (u, u+σt/2..u+4σt)",
         "tolerance": TOLERANCE, "point_grid": "u rounded to multiples of 2^-24",
         "first_pass": {name: int((first == code).sum()) for code, name in STATUS_NAMES.items()},
-        "refined": int(taken.sum()), "measure": measure,
+        "refined": int(taken.sum()), "cheap_pass": int(out["cheap"].sum()), "measure": measure,
     }
     return FDResult(u=u, params=P, x=out["x"], pdf=out["pdf"], jac=out["jac"],
                     residual=out["residual"], ratio=out["ratio"], err=out["err"], tol=out["tol"],
-                    status=out["status"], precision=precision, step=h, evidence=evidence, p_in=p_in)
+                    status=out["status"], precision=precision, step=h, evidence=evidence, p_in=p_in,
+                    stage1=out["cheap"])
 
 
 def _constant_ratio(res: FDResult) -> Optional[dict[str, Any]]:

@@ -343,3 +343,53 @@ def test_generated_modules(generated, prec):
         if sub == "broken" and spec.expect.ratio is not None:
             cr = out.where["constant_ratio"]
             assert cr is not None and abs(cr["ratio"] - spec.expect.ratio) < 1e-3 * spec.expect.ratio, name
+
+
+# ----------------------------------------------------------------------------- two-stage scheme
+
+STAGE1_CASES = {
+    "cosine_hemisphere": (lambda dt: cosine_hemisphere(dt), 2, 3),
+    "concentric_disk": (lambda dt: concentric(dt), 2, 2),
+    "pdf_times_1_01": (lambda dt: cosine_hemisphere(dt, pdf_scale=1.01), 2, 3),
+    "pdf_times_1_0001": (lambda dt: cosine_hemisphere(dt, pdf_scale=1.0001), 2, 3),
+    "concentric_branch_bug": (lambda dt: concentric(dt, branch_bug=True), 2, 2),
+    "area_not_solid_angle": (lambda dt: with_pdf(cosine_hemisphere(dt), lambda x, P, v: np.full(len(x), 1 / np.pi)),
+                             2, 3),
+    "nan_near_u1_1": (lambda dt: with_sample(cosine_hemisphere(dt),
+                                             lambda u, P, x: np.where(u[:, :1] > 0.99, np.nan, x)), 2, 3),
+    "pdf_zero": (lambda dt: with_pdf(cosine_hemisphere(dt), lambda x, P, v: np.where(x[:, 2] < 0.3, 0.0, v)), 2, 3),
+    "truncated_exponential": (lambda dt: trunc_exp(dt), 1, 1),
+}
+
+
+@pytest.mark.parametrize("prec", PRECS)
+@pytest.mark.parametrize("case", STAGE1_CASES)
+def test_stage1_shortcut_against_full_stencil(case, prec):
+    """A stage-1 PASS is never a FAIL/PDF_ZERO of the full method; every other point gets
+    the full method's class and tolerance; verdicts and FAIL/PDF_ZERO counts agree."""
+    make, n, m = STAGE1_CASES[case]
+    sf, pf = make(PRECS[prec])
+    u = qmc.Sobol(n, scramble=True, seed=5).random(2 ** 12)
+    P = np.zeros((len(u), 0))
+    kw = dict(m=m, precision=prec, measure="surface" if m > n else "lebesgue")
+    lazy = fd.fd_identity(sf, pf, u, P, **kw)
+    full = fd.fd_identity(sf, pf, u, P, stage1=False, **kw)
+    cheap = lazy.stage1
+    assert full.stage1 is not None and not full.stage1.any()
+    assert lazy.evidence["cheap_pass"] == int(cheap.sum())
+    assert np.all(lazy.status[cheap] == fd.PASS)
+    assert np.all(np.abs(lazy.residual[cheap]) <= lazy.tol[cheap])
+    assert not np.any(np.isin(full.status[cheap], (fd.FAIL, fd.PDF_ZERO)))
+    assert np.array_equal(lazy.status[~cheap], full.status[~cheap])
+    assert np.array_equal(lazy.tol[~cheap], full.tol[~cheap], equal_nan=True)
+    same_level = cheap & (full.status == fd.PASS) & (full.jac == lazy.jac)   # full PASS at t = h
+    assert np.all(lazy.tol[same_level] <= full.tol[same_level])
+    lc, fc = lazy.counts(), full.counts()
+    assert lc["FAIL"] == fc["FAIL"] and lc["PDF_ZERO"] == fc["PDF_ZERO"] and lc["NONFINITE"] <= fc["NONFINITE"]
+    names = [f"u{i + 1}" for i in range(n)]
+    assert fd.summarise(lazy, u_names=names).status == fd.summarise(full, u_names=names).status
+    if case in ("cosine_hemisphere", "concentric_disk", "truncated_exponential"):
+        assert cheap.mean() > (0.9 if prec == "float64" else 0.5)       # the shortcut is taken
+        assert np.all(lazy.tol[cheap] <= fd.STAGE1_REL * np.abs(lazy.p_in[cheap]))
+    if case in ("pdf_times_1_01", "area_not_solid_angle"):
+        assert lc["FAIL"] > 0.5 * len(u)

@@ -107,6 +107,17 @@ def test_correct_samplers_pass_with_zero_failures(samplers, name):
     assert r["counts"]["PASS"] >= 0.9 * r["points"]
 
 
+def test_stage1_shortcut_counts(samplers):
+    """Smooth correct samplers are mostly passed by stage 1 (11 of 15 sampler calls); a
+    sampler that is wrong everywhere never is; stage-1 passes are PASS points."""
+    for name in ("cos_hemi", "concentric", "angles", "cone", "box_muller"):
+        r = samplers[name]
+        assert 0.9 * r["points"] <= r["cheap_pass"] <= r["counts"]["PASS"], name
+    for name in CORRECT + ["bug_branch", "bug_cone_param", "bug_nan", "bug_pdf_zero"]:
+        assert samplers[name]["cheap_pass"] <= samplers[name]["counts"]["PASS"], name
+    assert samplers["bug_no_inv_pi"]["cheap_pass"] == 0 and samplers["bug_twice_f"]["cheap_pass"] == 0
+
+
 def test_precision_and_evidence_recorded(samplers):
     assert samplers["cos_hemi"]["precision"] == "float64" and samplers["cos_hemi"]["eps"] == 2.0 ** -52
     assert samplers["cos_hemi_f"]["precision"] == "float32" and samplers["cos_hemi_f"]["h"] == 1 / 64
@@ -198,6 +209,7 @@ def test_report_names_worst_points_regions_and_counts(tmp_path):
     assert "u1 in [0.25, 0.5) x u2 in [0, 0.25): 256/256 failing (100.0%)" in block
     assert "bounding box of failing set" in block and "worst failing points" in block
     assert "ratio=2 " in block and "seed 1" in block and "tol = 8*" in block
+    assert "tol = 8*est + noise" in block and "passed by stage 1" in block
     cone = out[out.index("isval check bug_cone_param:"):out.index("isval check bug_nan")]
     assert "failing param bins:" in cone and "cos_max in [0.7, 0.9)" in cone
 

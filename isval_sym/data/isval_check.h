@@ -80,10 +80,34 @@
  *      UNRESOLVED=5    not (tol <= 0.05*|p_in|) (FD cannot resolve the point);
  *      FAIL=1          not (|r| <= tol);
  *      PASS=0          otherwise.
- *    Refinement: a DISCONTINUITY or UNRESOLVED point is recomputed with t = h/4; the
- *    refined class replaces the first one when it is PASS, FAIL, NONFINITE or
- *    PDF_ZERO (isval_result.refined counts them).  DISCONTINUITY and UNRESOLVED
- *    points are never counted as passes or failures.
+ *  - Two stages at t = h (the classes above are the full method).  Stage 1 evaluates
+ *    only T(u), u +- t/2, u +- t and u + 2t on central axes (sg*(t/2, t, 2t) on edge
+ *    axes): 1 + 5n calls, enough for A, F and jac_F.  The point is a PASS right there
+ *    (isval_result.cheap_pass) iff every stage-1 value, pdf, w, p_in, jac_A and err_1
+ *    is finite, pdf != 0, and
+ *        tol_1 <= 1e-3*|p_in|  and  |r| <= tol_1,
+ *        tol_1 = 8*est_1 + |w*pdf|*noise_1 + 64*eps*max(1,|p_in|)*n,
+ *        est_1 = |w*pdf|*(|jac_A - jac_F| + 64*eps*kappa*jac_A),
+ *        noise_1 = sum_k vol(J_A without column k)*sqrt(m)*eta_1,
+ *    (eta_1, nu_1: eta, nu with s over the stage-1 values), and no kink shows on the
+ *    stage-1 stencil: on central axes ||D+(t/2) - D-(t/2)|| and ||F_k - A_k|| are
+ *    <= 0.05*||A_k|| + nu_1 (D+-(t/2) = +-(-3T(u) + 4T(u+-t/2) - T(u+-t))/t), and
+ *    ||T(u+t) - T(u-t)|| (edge: ||T(u+2sg t) - T(u)||) <= 10*||A_k||*2t + 2t*nu_1.
+ *    Otherwise stage 2 evaluates u - 2t (edge: u + 4sg t) and the diagonal probes and
+ *    the point gets the full classification.  tol_1 <= tol term by term (the same
+ *    A, kappa and jac_A; trunc_1 = |jac_A - jac_F| is one of the three terms of trunc;
+ *    rough_k >= 0; s_1 <= s), so a stage-1 PASS has |r| <= tol: the full method would
+ *    not call it FAIL at t = h (nor PDF_ZERO).  It would call it PASS, DISCONTINUITY or
+ *    UNRESOLVED (then refine), or NONFINITE if only a skipped probe is non-finite.
+ *    Every point that stage 1 does not pass gets exactly the full method's class.
+ *    The 1e-3 (50 times below the UNRESOLVED threshold) keeps stage 1 away from
+ *    barely resolved points (near poles), where the full method may find tol > 5%
+ *    from u - 2t, call the point UNRESOLVED and resolve it (e.g. as FAIL) at h/4.
+ *    Refinement: a DISCONTINUITY or UNRESOLVED point, or a NONFINITE one whose sample
+ *    and pdf are finite (non-finite on the stencil only), is recomputed with t = h/4
+ *    and the full stencil (no stage 1); the refined class replaces the first one when
+ *    it is PASS, FAIL, NONFINITE or PDF_ZERO (isval_result.refined counts them).
+ *    DISCONTINUITY and UNRESOLVED points are never counted as passes or failures.
  *  - Verdict: FAIL if any FAIL, PDF_ZERO or NONFINITE point; else PASS if PASS
  *    points >= 90% of all points; else INCONCLUSIVE.  ERROR for a bad config.
  *  - Localisation: failing (FAIL+PDF_ZERO+NONFINITE) counts per coarse cell of u
@@ -91,8 +115,10 @@
  *    marginal bin of each param range, the bounding box of the failing set, and the
  *    worst points ranked by |r|/tol (PDF_ZERO/NONFINITE rank first).
  *
- * Cost per point: 1 + 6n (+2 diagonal probes if n >= 2) sample calls (fewer at
- * edges; twice that for refined points), 1 pdf call, small n x n linear algebra.
+ * Cost per point: 1 + 5n sample calls for a stage-1 PASS (11 for n = 2; the
+ * common case for a smooth sampler), else 1 + 6n (+2 diagonal probes if n >= 2),
+ * plus as many again for a refined point; 1 pdf call; small n x n linear algebra
+ * (closed forms for n = 2).
  *
  * Limits (checked: a config beyond them gives ISVAL_VERDICT_ERROR, never a silent
  * truncation): n, m, n_params <= ISVAL_MAX_DIM (8), n + n_params <= 16 (Sobol table),
@@ -113,7 +139,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#define ISVAL_CHECK_VERSION 1
+#define ISVAL_CHECK_VERSION 2
 #define ISVAL_MAX_DIM 8
 #define ISVAL_MAX_QMC_DIM 16
 #define ISVAL_MAX_BINS 8
@@ -219,6 +245,7 @@ typedef struct isval_result {
     long counts[ISVAL_NUM_STATUS];  /* indexed by ISVAL_PASS ... */
     long failing;                   /* FAIL + PDF_ZERO + NONFINITE */
     long refined;                   /* points whose class came from the t = h/4 pass */
+    long cheap_pass;                /* PASS points decided by stage 1 (extra probes skipped) */
     long disc_by_test[4];           /* ISVAL_DISC_LEVELS, _JUMP, _ONESIDED, _DIAG */
     /* residual statistics over PASS and FAIL points */
     long judged;
@@ -316,15 +343,15 @@ typedef struct isval_i_ctx {
     float pf[ISVAL_MAX_DIM];
 } isval_i_ctx;
 
+/* x = T(u); u and x hold ISVAL_MAX_DIM entries (u zero past n).  Fixed-length loops:
+ * an output the sampler forgets to write stays NaN (NONFINITE). */
 static inline void isval_i_eval(const isval_i_ctx *k, const double *u, double *x)
 {
     int i;
     if (k->c->precision == ISVAL_FLOAT) {
-        float uf[ISVAL_MAX_DIM], xf[ISVAL_MAX_DIM];
-        for (i = 0; i < ISVAL_MAX_DIM; ++i) {
-            uf[i] = (i < k->n) ? (float)u[i] : 0.0f;
-            xf[i] = (float)NAN; /* an output the sampler forgets to write is NONFINITE */
-        }
+        float uf[ISVAL_MAX_DIM] = {0.0f}, xf[ISVAL_MAX_DIM];
+        for (i = 0; i < k->n; ++i) uf[i] = (float)u[i];
+        for (i = 0; i < k->m; ++i) xf[i] = (float)NAN;
         k->c->sample_f(uf, k->pf, xf);
         for (i = 0; i < k->m; ++i) x[i] = (double)xf[i];
     } else {
@@ -387,6 +414,15 @@ static inline double isval_i_vol(double J[ISVAL_MAX_DIM][ISVAL_MAX_DIM], int m, 
             g22 += J[i][1] * J[i][1];
         }
         g = g11 * g22 - g12 * g12;
+        if (g != g) return g;
+        return g > 0.0 ? sqrt(g) : 0.0;
+    }
+    if (skip >= 0 && n <= 2) { /* n - 1 columns left: none (vol 1) or one (its length) */
+        double g = 0.0;
+        if (n == 1) return 1.0;
+        l = 1 - skip;
+        if (m == 1) return fabs(J[0][l]);
+        for (i = 0; i < m; ++i) g += J[i][l] * J[i][l];
         if (g != g) return g;
         return g > 0.0 ? sqrt(g) : 0.0;
     }
@@ -473,6 +509,45 @@ static inline double isval_i_cond(double J[ISVAL_MAX_DIM][ISVAL_MAX_DIM], int m,
     return kappa > 1.0 ? kappa : 1.0;
 }
 
+/* vol(J) and *kappa = max(1, cond J) together; for n = 2 from one Gram matrix
+ * (the same values as isval_i_vol(J, m, 2, -1) and isval_i_cond). */
+static inline double isval_i_vol_cond(double J[ISVAL_MAX_DIM][ISVAL_MAX_DIM], int m, int n,
+                                      double *kappa)
+{
+    double g11 = 0.0, g12 = 0.0, g22 = 0.0, g, tr, det, disc, lmax, vol;
+    int i;
+    if (n != 2) {
+        *kappa = isval_i_cond(J, m, n);
+        return isval_i_vol(J, m, n, -1);
+    }
+    for (i = 0; i < m; ++i) {
+        g11 += J[i][0] * J[i][0];
+        g12 += J[i][0] * J[i][1];
+        g22 += J[i][1] * J[i][1];
+    }
+    if (m == 2) {
+        det = J[0][0] * J[1][1] - J[0][1] * J[1][0];
+        vol = fabs(det);
+        det = det * det;
+    } else {
+        g = g11 * g22 - g12 * g12;
+        vol = (g != g) ? g : g > 0.0 ? sqrt(g) : 0.0;
+        det = g;
+    }
+    tr = g11 + g22;
+    if (det != det || tr != tr) {
+        *kappa = NAN;
+    } else if (!(det > 0.0)) {
+        *kappa = HUGE_VAL;
+    } else {
+        disc = tr * tr - 4.0 * det;
+        lmax = 0.5 * (tr + sqrt(disc > 0.0 ? disc : 0.0));
+        *kappa = lmax / sqrt(det);
+        if (!(*kappa > 1.0)) *kappa = 1.0;
+    }
+    return vol;
+}
+
 static inline double isval_i_norm(const double *v, int len)
 {
     double s = 0.0;
@@ -489,20 +564,25 @@ static inline double isval_i_rough2(const double *v)
     const double a = (-16.0 * v[0] + 10.0 * v[1] - v[2] + 16.0 * v[3] - 10.0 * v[4] + v[5]);
     const double b = (-64.0 * v[0] + 20.0 * v[1] - v[2] - 64.0 * v[3] + 20.0 * v[4] - v[5] +
                       90.0 * v[6]);
-    return a * a / 714.0 + b * b / 17094.0;
+    return a * a * (1.0 / 714.0) + b * b * (1.0 / 17094.0);
 }
 
 /* Evaluate and classify one point at base step t (see the method at the top of this
- * file).  *disc_test gets the ISVAL_DISC_* test that fired for a DISCONTINUITY. */
-static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t, isval_point *pt,
-                                int *disc_test)
+ * file).  *disc_test gets the ISVAL_DISC_* test that fired for a DISCONTINUITY.
+ * lazy = 1: a point that stage 1 finds clean is a PASS without the rest of the stencil
+ * (*cheap = 1); lazy = 0 (the refinement pass): always the full stencil. */
+static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t, int lazy,
+                                isval_point *pt, int *disc_test, int *cheap)
 {
     static const double offc[6] = {0.5, 1.0, 2.0, -0.5, -1.0, -2.0};
     static const double offs[4] = {0.5, 1.0, 2.0, 4.0};
+    /* stage-1 slots: central +t/2, +t, +2t, -t/2, -t; one-sided sg*(t/2, t, 2t) */
+    static const int slot1c[5] = {0, 1, 2, 3, 4};
     /* ||weights of R(t)|| * t for the central stencil: sqrt(2 (4/3)^2 + 2 (1/6)^2) */
     const double rich_norm = sqrt(2.0 * (16.0 / 9.0) + 2.0 / 36.0);
     const int n = k->n, m = k->m;
-    const double eps = k->eps;
+    const double eps = k->eps, sqrt_m = sqrt((double)m);
+    const double third = 1.0 / 3.0; /* Richardson weight (4 D(s/2) - D(s)) / 3 */
     /* 1/(2s) for s = t/2, t, 2t: exact (t is a power of two) */
     const double inv2s[3] = {1.0 / t, 0.5 / t, 0.25 / t};
     /* S[a][slot][i]: central slots +t/2, +t, +2t, -t/2, -t, -2t; one-sided
@@ -515,19 +595,23 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
     double x0[ISVAL_MAX_DIM], up[ISVAL_MAX_DIM], colnorm[ISVAL_MAX_DIM], side[ISVAL_MAX_DIM];
     double rough[ISVAL_MAX_DIM];
     double pdf, w, pin, jA, jB, jF, jK, trunc, kappa, s = 0.0, sumcol = 0.0, eta, noise = 0.0;
-    double wp, est, err, tol, val, r, nu;
-    int i, a, j;
+    double wp, est, err, tol, val, r, nu, pin_term;
+    int i, a, j, clean;
 
-    isval_i_eval(k, u, x0);
-    for (i = 0; i < ISVAL_MAX_DIM; ++i) {
-        pt->u[i] = (i < n) ? u[i] : 0.0;
-        pt->params[i] = (i < k->np) ? k->p[i] : 0.0;
-        pt->x[i] = (i < m) ? x0[i] : 0.0;
-    }
+    *cheap = 0;
+    for (i = 0; i < ISVAL_MAX_DIM; ++i) up[i] = (i < n) ? u[i] : 0.0;
+    isval_i_eval(k, up, x0);
     pt->pdf = pt->weight = pt->p_in = pt->jac = pt->ratio = pt->residual = pt->tol = NAN;
     pt->score = HUGE_VAL;
-    for (i = 0; i < m; ++i)
-        if (!isval_i_finite(x0[i])) return pt->status = ISVAL_NONFINITE;
+    {
+        double bad = 0.0;
+        for (i = 0; i < m; ++i) { /* u, params: isval_i_fill() */
+            pt->x[i] = x0[i];
+            bad += x0[i] - x0[i];
+            if (fabs(x0[i]) > s) s = fabs(x0[i]);
+        }
+        if (bad != 0.0) return pt->status = ISVAL_NONFINITE;
+    }
     pdf = isval_i_pdf(k, x0);
     w = k->c->measure == ISVAL_DENSITY ? k->c->weight(x0, k->p) : 1.0;
     pin = k->c->p_in ? k->c->p_in(u, k->p) : 1.0;
@@ -536,21 +620,116 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
     pt->p_in = pin;
     if (!isval_i_finite(pdf) || !isval_i_finite(w) || !isval_i_finite(pin))
         return pt->status = ISVAL_NONFINITE;
-    for (i = 0; i < m; ++i)
-        if (fabs(x0[i]) > s) s = fabs(x0[i]);
+    wp = fabs(w * pdf);
+    pin_term = 64.0 * eps * (fabs(pin) > 1.0 ? fabs(pin) : 1.0) * (double)n;
 
-    /* axis stencils */
-    for (i = 0; i < n; ++i) up[i] = u[i];
+    /* ---- stage 1: the points A = R(t) and F need (5 per central axis, 3 per edge axis) */
     for (a = 0; a < n; ++a) {
-        int slot;
-        side[a] = (u[a] - 2.0 * t <= 0.0) ? 1.0 : (u[a] + 2.0 * t >= 1.0) ? -1.0 : 0.0;
-        for (slot = 0; slot < (side[a] == 0.0 ? 6 : 4); ++slot) {
-            up[a] = u[a] + (side[a] == 0.0 ? offc[slot] * t : side[a] * offs[slot] * t);
+        const double sg = (u[a] - 2.0 * t <= 0.0) ? 1.0 : (u[a] + 2.0 * t >= 1.0) ? -1.0 : 0.0;
+        const int ns = sg == 0.0 ? 5 : 3;
+        side[a] = sg;
+        for (j = 0; j < ns; ++j) {
+            const int slot = sg == 0.0 ? slot1c[j] : j;
+            up[a] = u[a] + (sg == 0.0 ? offc[slot] * t : sg * offs[slot] * t);
             isval_i_eval(k, up, S[a][slot]);
+        }
+        up[a] = u[a];
+    }
+    /* finiteness and s = max |x| after all calls (no dependency chain between them) */
+    for (a = 0; a < n; ++a) {
+        const int ns = side[a] == 0.0 ? 5 : 3;
+        double bad = 0.0;
+        for (j = 0; j < ns; ++j) {
+            const int slot = side[a] == 0.0 ? slot1c[j] : j;
             for (i = 0; i < m; ++i) {
-                if (!isval_i_finite(S[a][slot][i])) return pt->status = ISVAL_NONFINITE;
-                if (fabs(S[a][slot][i]) > s) s = fabs(S[a][slot][i]);
+                const double v = S[a][slot][i];
+                bad += v - v; /* NaN iff some v is NaN or infinite */
+                if (fabs(v) > s) s = fabs(v);
             }
+        }
+        if (bad != 0.0) return pt->status = ISVAL_NONFINITE;
+    }
+    for (a = 0; a < n; ++a) {
+        const double sg = side[a];
+        double c2 = 0.0;
+        for (i = 0; i < m; ++i) {
+            const double f0 = x0[i];
+            double d0, d1;
+            if (sg == 0.0) {
+                d0 = (S[a][0][i] - S[a][3][i]) * inv2s[0];
+                d1 = (S[a][1][i] - S[a][4][i]) * inv2s[1];
+                JF[i][a] = (4.0 * ((-3.0 * f0 + 4.0 * S[a][0][i] - S[a][1][i]) * inv2s[0]) -
+                            (-3.0 * f0 + 4.0 * S[a][1][i] - S[a][2][i]) * inv2s[1]) * third;
+            } else {
+                d0 = sg * (-3.0 * f0 + 4.0 * S[a][0][i] - S[a][1][i]) * inv2s[0];
+                d1 = sg * (-3.0 * f0 + 4.0 * S[a][1][i] - S[a][2][i]) * inv2s[1];
+                JF[i][a] = d0;
+            }
+            JA[i][a] = (4.0 * d0 - d1) * third;
+            c2 += JA[i][a] * JA[i][a];
+        }
+        colnorm[a] = sqrt(c2);
+        sumcol += colnorm[a];
+    }
+    jA = isval_i_vol_cond(JA, m, n, &kappa);
+    val = jA * w * pdf;
+    r = val - pin;
+    pt->jac = jA;
+    pt->ratio = pin == 1.0 ? val : val / pin;
+    pt->residual = r;
+    /* stage-1 tolerance: the full tol with trunc = |jac_A - jac_F| (one of the three
+     * terms of the full max), rough = 0 and s over the stage-1 points: a lower bound of
+     * the full tol term by term */
+    jF = isval_i_vol(JF, m, n, -1);
+    eta = 4.0 * eps * (s + sumcol) * inv2s[0];
+    for (a = 0; a < n; ++a) /* n = 2: vol(J_A without column a) is the other column's norm */
+        noise += (n == 2 ? colnorm[1 - a] : isval_i_vol(JA, m, n, a)) * sqrt_m * eta;
+    est = wp * (fabs(jA - jF) + 64.0 * eps * kappa * jA);
+    err = est + wp * noise;
+    tol = 8.0 * est + wp * noise + pin_term;
+    clean = lazy && isval_i_finite(jA) && isval_i_finite(err) && pdf != 0.0 &&
+            tol <= 1e-3 * fabs(pin) && fabs(r) <= tol;
+    if (clean) { /* no kink or jump visible on the stage-1 stencil */
+        nu = 1e3 * eps * s * inv2s[0];
+        for (a = 0; a < n && clean; ++a) {
+            double fk2 = 0.0, fa2 = 0.0, far2 = 0.0, lim;
+            for (i = 0; i < m; ++i) {
+                const double f0 = x0[i];
+                double fr;
+                if (side[a] == 0.0) {
+                    const double fk = (-3.0 * f0 + 4.0 * S[a][0][i] - S[a][1][i]) * inv2s[0] +
+                                      (-3.0 * f0 + 4.0 * S[a][3][i] - S[a][4][i]) * inv2s[0];
+                    const double fa = JF[i][a] - JA[i][a];
+                    fk2 += fk * fk;
+                    fa2 += fa * fa;
+                    fr = S[a][1][i] - S[a][4][i];
+                } else {
+                    fr = S[a][2][i] - f0;
+                }
+                far2 += fr * fr;
+            }
+            lim = 10.0 * colnorm[a] * 2.0 * t + 2.0 * t * nu; /* squared norms: no sqrt */
+            if (!(far2 <= lim * lim)) clean = 0;
+            lim = 0.05 * colnorm[a] + nu;
+            if (side[a] == 0.0 && !(fk2 <= lim * lim && fa2 <= lim * lim)) clean = 0;
+        }
+    }
+    if (clean) {
+        *cheap = 1;
+        pt->tol = tol;
+        pt->score = fabs(r) / tol;
+        return pt->status = ISVAL_PASS;
+    }
+
+    /* ---- stage 2: the rest of the stencil (-2t; sg*4t) and the diagonal probes */
+    for (a = 0; a < n; ++a) {
+        const int slot = side[a] == 0.0 ? 5 : 3;
+        up[a] = u[a] + (side[a] == 0.0 ? offc[slot] * t : side[a] * offs[slot] * t);
+        isval_i_eval(k, up, S[a][slot]);
+        for (i = 0; i < m; ++i) {
+            const double v = S[a][slot][i];
+            if (!isval_i_finite(v)) return pt->status = ISVAL_NONFINITE;
+            if (fabs(v) > s) s = fabs(v);
         }
         up[a] = u[a];
     }
@@ -566,9 +745,10 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
 
     /* columns A = R(t), B = R(2t), F/K = one-sided Richardson from the right/left half;
      * rough = noise of A_k from what a degree-4 polynomial cannot fit (central axes) */
+    sumcol = 0.0;
     for (a = 0; a < n; ++a) {
         const double sg = side[a];
-        double rough2 = 0.0;
+        double rough2 = 0.0, c2 = 0.0;
         for (i = 0; i < m; ++i) {
             const double f0 = x0[i];
             if (sg == 0.0) {
@@ -577,10 +757,10 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
                     D[a][j][i] = (S[a][j][i] - S[a][j + 3][i]) * inv2s[j];
                 d1 = (-3.0 * f0 + 4.0 * S[a][0][i] - S[a][1][i]) * inv2s[0];
                 d2 = (-3.0 * f0 + 4.0 * S[a][1][i] - S[a][2][i]) * inv2s[1];
-                JF[i][a] = (4.0 * d1 - d2) / 3.0;
+                JF[i][a] = (4.0 * d1 - d2) * third;
                 d1 = -(-3.0 * f0 + 4.0 * S[a][3][i] - S[a][4][i]) * inv2s[0];
                 d2 = -(-3.0 * f0 + 4.0 * S[a][4][i] - S[a][5][i]) * inv2s[1];
-                JK[i][a] = (4.0 * d1 - d2) / 3.0;
+                JK[i][a] = (4.0 * d1 - d2) * third;
                 for (j = 0; j < 6; ++j) vals[j] = S[a][j][i];
                 vals[6] = f0;
                 rough2 += isval_i_rough2(vals);
@@ -589,38 +769,34 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
                     D[a][j][i] = sg * (-3.0 * f0 + 4.0 * S[a][j][i] - S[a][j + 1][i]) * inv2s[j];
                 JF[i][a] = JK[i][a] = D[a][0][i];
             }
-            JA[i][a] = (4.0 * D[a][0][i] - D[a][1][i]) / 3.0;
-            JB[i][a] = (4.0 * D[a][1][i] - D[a][2][i]) / 3.0;
+            JA[i][a] = (4.0 * D[a][0][i] - D[a][1][i]) * third;
+            JB[i][a] = (4.0 * D[a][1][i] - D[a][2][i]) * third;
+            c2 += JA[i][a] * JA[i][a];
         }
-        rough[a] = sg == 0.0 ? sqrt(rough2 / 2.0) * rich_norm / t : 0.0;
-    }
-    for (a = 0; a < n; ++a) {
-        double c2 = 0.0;
-        for (i = 0; i < m; ++i) c2 += JA[i][a] * JA[i][a];
+        rough[a] = sg == 0.0 ? sqrt(rough2 * 0.5) * rich_norm * inv2s[0] : 0.0;
         colnorm[a] = sqrt(c2);
         sumcol += colnorm[a];
     }
 
     /* error estimate and tolerance */
-    jA = isval_i_vol(JA, m, n, -1);
+    jA = isval_i_vol_cond(JA, m, n, &kappa);
     jB = isval_i_vol(JB, m, n, -1);
     jF = isval_i_vol(JF, m, n, -1);
     jK = isval_i_vol(JK, m, n, -1);
     trunc = fabs(jA - jB);
     if (fabs(jA - jF) > trunc) trunc = fabs(jA - jF);
     if (fabs(jA - jK) > trunc) trunc = fabs(jA - jK);
-    kappa = isval_i_cond(JA, m, n);
-    eta = 4.0 * eps * (s + sumcol) / t;
+    eta = 4.0 * eps * (s + sumcol) * inv2s[0];
+    noise = 0.0;
     for (a = 0; a < n; ++a)
-        noise += isval_i_vol(JA, m, n, a) * (sqrt((double)m) * eta + 3.0 * rough[a]);
-    wp = fabs(w * pdf);
+        noise += isval_i_vol(JA, m, n, a) * (sqrt_m * eta + 3.0 * rough[a]);
     est = wp * (trunc + 64.0 * eps * kappa * jA);
     err = est + wp * noise;
-    tol = 8.0 * est + wp * noise + 64.0 * eps * (fabs(pin) > 1.0 ? fabs(pin) : 1.0) * (double)n;
+    tol = 8.0 * est + wp * noise + pin_term;
     val = jA * w * pdf;
     r = val - pin;
     pt->jac = jA;
-    pt->ratio = val / pin;
+    pt->ratio = pin == 1.0 ? val : val / pin;
     pt->residual = r;
     pt->tol = tol;
     if (!isval_i_finite(jA) || !isval_i_finite(err)) return pt->status = ISVAL_NONFINITE;
@@ -628,7 +804,7 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
     pt->score = fabs(r) / tol;
 
     /* discontinuity tests */
-    nu = 1e3 * eps * s / t;
+    nu = 1e3 * eps * s * inv2s[0];
     for (a = 0; a < n; ++a) {
         double d01[ISVAL_MAX_DIM], d12[ISVAL_MAX_DIM], mix[ISVAL_MAX_DIM], fk[ISVAL_MAX_DIM];
         double far[ISVAL_MAX_DIM];
@@ -674,8 +850,20 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
     return pt->status = ISVAL_PASS;
 }
 
-/* Insert p into list (sorted by score, largest first, earlier index wins ties). */
-static inline void isval_i_rank(isval_point *list, int *count, int cap, const isval_point *p)
+/* Complete a point for the report: u, params and zeros past n, n_params, m. */
+static inline void isval_i_fill(const isval_i_ctx *k, const double *u, isval_point *pt)
+{
+    int i;
+    for (i = 0; i < ISVAL_MAX_DIM; ++i) {
+        pt->u[i] = (i < k->n) ? u[i] : 0.0;
+        pt->params[i] = (i < k->np) ? k->p[i] : 0.0;
+        if (i >= k->m) pt->x[i] = 0.0;
+    }
+}
+
+/* Insert p (at u) into list (sorted by score, largest first, earlier index wins ties). */
+static inline void isval_i_rank(const isval_i_ctx *k, const double *u, isval_point *list,
+                                int *count, int cap, const isval_point *p)
 {
     int j;
     if (cap <= 0) return;
@@ -691,6 +879,7 @@ static inline void isval_i_rank(isval_point *list, int *count, int cap, const is
         --j;
     }
     list[j] = *p;
+    isval_i_fill(k, u, &list[j]);
 }
 
 /* NULL if the config is usable, else what is wrong with it. */
@@ -771,20 +960,24 @@ static inline void isval_i_setup(const isval_config *c, isval_i_ctx *k)
     }
 }
 
-/* Classify at t = h; a DISCONTINUITY/UNRESOLVED point is redone at t = h/4 and the
- * refined class taken when it is PASS, FAIL, NONFINITE or PDF_ZERO. */
+/* Classify at t = h; a DISCONTINUITY or UNRESOLVED point, or a NONFINITE one whose
+ * sample and pdf are finite (non-finite on the stencil only), is redone at t = h/4 and
+ * the refined class taken when it is PASS, FAIL, NONFINITE or PDF_ZERO.  *cheap: the
+ * class taken came from stage 1. */
 static inline int isval_i_classify(const isval_i_ctx *k, const double *u, isval_point *pt,
-                                   int *disc_test, int *refined)
+                                   int *disc_test, int *refined, int *cheap)
 {
-    int status = isval_i_point(k, u, k->h, pt, disc_test);
+    int status = isval_i_point(k, u, k->h, 1, pt, disc_test, cheap);
     *refined = 0;
-    if (status == ISVAL_DISCONTINUITY || status == ISVAL_UNRESOLVED) {
+    if (status == ISVAL_DISCONTINUITY || status == ISVAL_UNRESOLVED ||
+        (status == ISVAL_NONFINITE && isval_i_finite(pt->pdf))) {
         isval_point fine;
-        int fine_test = -1;
-        const int fs = isval_i_point(k, u, k->h / 4.0, &fine, &fine_test);
+        int fine_test = -1, fine_cheap = 0;
+        const int fs = isval_i_point(k, u, k->h / 4.0, 0, &fine, &fine_test, &fine_cheap);
         if (fs != ISVAL_DISCONTINUITY && fs != ISVAL_UNRESOLVED) {
             *pt = fine;
             *refined = 1;
+            *cheap = fine_cheap;
             return fs;
         }
     }
@@ -801,7 +994,7 @@ static inline int isval_check_point(const isval_config *c, const double *u,
 {
     isval_i_ctx k;
     double ug[ISVAL_MAX_DIM];
-    int d, disc_test = -1, refined = 0, status;
+    int d, disc_test = -1, refined = 0, cheap = 0, status;
     memset(out, 0, sizeof *out);
     out->status = -1;
     if (isval_i_validate(c)) return -1;
@@ -816,7 +1009,8 @@ static inline int isval_check_point(const isval_config *c, const double *u,
         k.pf[d] = (float)params[d];
         k.p[d] = (c->precision == ISVAL_FLOAT) ? (double)k.pf[d] : params[d];
     }
-    status = isval_i_classify(&k, ug, out, &disc_test, &refined);
+    status = isval_i_classify(&k, ug, out, &disc_test, &refined, &cheap);
+    isval_i_fill(&k, ug, out);
     out->index = 0;
     return status;
 }
@@ -881,7 +1075,7 @@ static inline int isval_check(const isval_config *c, isval_result *res)
         shift[d] = (uint32_t)(isval_i_splitmix(&state) >> 32);
     }
     for (i = 0; i < c->points; ++i) {
-        int status, disc_test = -1, refined = 0, bit = 0, cell = 0, stride = 1;
+        int status, disc_test = -1, refined = 0, cheap = 0, bit = 0, cell = 0, stride = 1;
         const uint32_t bits_i = (uint32_t)i;
         for (d = 0; d < c->n; ++d) {
             /* round to the grid k*2^-24, k in [1, 2^24 - 1] */
@@ -901,8 +1095,9 @@ static inline int isval_check(const isval_config *c, isval_result *res)
         while (bit < 31 && ((bits_i >> bit) & 1u)) ++bit;
         for (d = 0; d < c->n + c->n_params; ++d) x[d] ^= isval_i_sobol_v(d, bit);
 
-        status = isval_i_classify(&k, u, &pt, &disc_test, &refined);
+        status = isval_i_classify(&k, u, &pt, &disc_test, &refined, &cheap);
         res->refined += refined;
+        res->cheap_pass += cheap;
         pt.index = i;
         res->counts[status]++;
         if (status == ISVAL_DISCONTINUITY && disc_test >= 0) res->disc_by_test[disc_test]++;
@@ -935,7 +1130,7 @@ static inline int isval_check(const isval_config *c, isval_result *res)
             if (pt.score > res->max_score) res->max_score = pt.score;
             if (status == ISVAL_PASS) {
                 if (pt.score > res->max_pass_score) res->max_pass_score = pt.score;
-                isval_i_rank(passes, &n_pass_list, c->worst, &pt);
+                isval_i_rank(&k, u, passes, &n_pass_list, c->worst, &pt);
             }
         }
         if (status == ISVAL_FAIL || status == ISVAL_PDF_ZERO || status == ISVAL_NONFINITE) {
@@ -953,7 +1148,7 @@ static inline int isval_check(const isval_config *c, isval_result *res)
                 if (k.p[d] > res->bbox_p_hi[d]) res->bbox_p_hi[d] = k.p[d];
             }
             if (status != ISVAL_FAIL) pt.score = HUGE_VAL;
-            isval_i_rank(res->worst, &n_worst, c->worst, &pt);
+            isval_i_rank(&k, u, res->worst, &n_worst, c->worst, &pt);
         }
     }
     res->failing = res->counts[ISVAL_FAIL] + res->counts[ISVAL_PDF_ZERO] +
@@ -1078,8 +1273,8 @@ static inline void isval_print_report(const isval_result *res, FILE *out)
             res->eps, res->n, res->m, res->n_params, isval_measure_name(res->measure));
     fprintf(out,
             "  method: FD + Richardson (h=%.6g: levels h/2,h,2h; one-sided near edges; %ld points "
-            "refined at h/4); tol = 8*err + 64*eps*max(1,|p_in|)*n\n",
-            res->h, res->refined);
+            "refined at h/4; %ld passed by stage 1); tol = 8*est + noise + 64*eps*max(1,|p_in|)*n\n",
+            res->h, res->refined, res->cheap_pass);
     fprintf(out, "  counts:");
     for (s = 0; s < ISVAL_NUM_STATUS; ++s)
         fprintf(out, " %s %ld", isval_status_name(s), res->counts[s]);
@@ -1180,7 +1375,7 @@ static inline void isval_print_json(const isval_result *res, FILE *out)
     fprintf(out, ", \"bins\": %d, \"counts\": {", res->bins);
     for (s = 0; s < ISVAL_NUM_STATUS; ++s)
         fprintf(out, "%s\"%s\": %ld", s ? ", " : "", isval_status_name(s), res->counts[s]);
-    fprintf(out, "}, \"refined\": %ld", res->refined);
+    fprintf(out, "}, \"refined\": %ld, \"cheap_pass\": %ld", res->refined, res->cheap_pass);
     fprintf(out, ", \"failing\": %ld, \"disc_by_test\": {\"levels\": %ld, \"jump\": %ld, "
                  "\"onesided\": %ld, \"diagonal\": %ld}",
             res->failing, res->disc_by_test[0], res->disc_by_test[1], res->disc_by_test[2],
