@@ -1,0 +1,21 @@
+"""Symbolic proofs of the change-of-variables identity and its companions.
+
+* :func:`prove_identity` — det(JᵀJ)·(w·pdf∘T)² − p_in² ≡ 0 (and |det J|·w·pdf − p_in ≡ 0
+  for m == n) on (0,1)^n × params;
+* :func:`prove_sign` — pdf∘T ≥ 0, w ≥ 0, p_in ≥ 0, which with the squared identity
+  gives sqrt(det JᵀJ)·w·pdf = p_in;
+* :func:`prove_inverse` — T⁻¹(T(u)) − u ≡ 0;
+* :func:`prove_normalisation` — ∫_support pdf dμ = 1;
+* :func:`explain` — J, det(JᵀJ) and the simplified product, for the report.
+
+All use only the declared ranges and sound rewrites (see :mod:`.core`), run every
+sympy call in a killed child under the caller's budget, and say PROVED only for a
+literal 0 (or ratio 1); a wrong value at an exact point is FAILED with that point.
+"""
+from .explain import explain
+from .identity import prove_identity
+from .inverse import prove_inverse
+from .normalisation import prove_normalisation
+from .sign import prove_sign
+
+__all__ = ["prove_identity", "prove_sign", "prove_inverse", "prove_normalisation", "explain"]

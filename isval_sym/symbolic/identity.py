@@ -1,0 +1,297 @@
+"""Symbolic proof of the change-of-variables identity.
+
+Preferred, branch-free (squared) form::
+
+    det(JᵀJ) · (w(T(u)) · pdf(T(u)))² − p_in(u)² ≡ 0          on (0,1)^n × params,
+
+which together with the sign check (:mod:`.sign`) gives
+``sqrt(det JᵀJ) · w · pdf = p_in``.  For m == n the direct form
+``|det J| · w · pdf − p_in ≡ 0`` is tried as well.
+
+Rules: the sound strategies and interval substitutions of :mod:`.core` (no forced
+rewrite; PROVED only when a strategy returns the literal 0 or the ratio the
+literal 1); ``sign(a)**k → sign(a)**(k mod 2)`` adds the null set ``a != 0`` to the
+printed assumptions.  Stepwise: J entrywise, then det(JᵀJ); for a map onto the
+unit sphere with |T| = 1 proved, det(JᵀJ) = det[T, ∂₁T, ∂₂T]².  Piecewise
+residuals are proved per branch; a branch whose condition is false on the box
+is vacuous.  A residual that is nonzero at an exact probe point is diagnosed:
+if the ratio A/B simplifies to a constant ≠ 1 on a reachable branch the identity
+is FAILED with that constant (named where possible).
+"""
+from __future__ import annotations
+
+import time
+from typing import Any, Optional
+
+import sympy as sp
+
+from ..budget import Budget
+from ..derive import Derivation, det_explicit
+from ..localise import name_constant
+from ..model import CheckResult, Spec
+from .core import (MIN_SLICE, Context, Runner, apply_strategy, canon, common_factor, decide_rel, fold_job,
+                   is_zero, make_context, mid_params, num_at, sstr, variant_sub)
+
+_NONZERO_REL = 1e-12
+
+# (variant, strategy, max seconds), fast first.  Variants: raw; interval (inputs
+# u = t/(1+t)); interval_all (inputs and finite-range params)
+_ZERO_PLAN: tuple[tuple[str, str, float], ...] = (
+    ("raw", "cancel", 1.0), ("raw", "canon", 1.5), ("interval", "canon", 1.5),
+    ("raw", "trigsimp", 1.5), ("interval_all", "canon", 1.5), ("raw", "simplify", 2.5),
+    ("interval", "simplify", 2.5), ("raw", "rewrite_exp", 2.0),
+)
+_DIRECT_PLAN = (("raw", "cancel", 1.0), ("interval", "canon", 1.5), ("interval", "simplify", 2.0))
+_RATIO_PLAN = (("raw", "cancel", 1.0), ("raw", "canon", 1.5), ("interval", "canon", 1.5),
+               ("raw", "simplify", 2.0), ("interval", "simplify", 2.0))
+
+
+def _sign_assumptions(e: sp.Basic) -> list[str]:
+    """Null sets excluded by sign-power reduction: 'a != 0' for every sign(a) in e."""
+    return sorted({f"{sstr(a.args[0])} != 0 (null set excluded)" for a in e.atoms(sp.sign)})
+
+
+def _free_of_inputs(e: sp.Basic, ctx: Context) -> bool:
+    ins = set(ctx.inputs) | {ctx.fresh[u] for u in ctx.inputs}
+    return not (e.free_symbols & ins)
+
+
+def _back(e: sp.Expr, ctx: Context) -> sp.Expr:
+    """Undo the interval substitution of params in a param-only expression."""
+    inv = {}
+    for p in ctx.params:
+        s = ctx.fresh.get(p)
+        if s is None:
+            continue
+        lo, hi = ctx.ranges[p]
+        inv[s] = (p - lo) / (hi - p) if hi.is_finite else p - lo
+    return sp.simplify(e.xreplace(inv)) if inv and e.free_symbols & set(inv) else e
+
+
+def _probe_job(r: sp.Expr, B: sp.Expr, cond: sp.Basic, probes: list[dict]) -> tuple[int, bool, list[str]]:
+    """(#probes inside cond, nonzero residual seen, [points where nonzero])."""
+    inside, nonzero, where = 0, False, []
+    for pt in probes:
+        c = cond if cond is sp.true else cond.xreplace({k: sp.Float(sp.N(v, 40), 40) for k, v in pt.items()})
+        if c is not sp.true:
+            continue
+        inside += 1
+        rv, bv = num_at(r, pt), num_at(B, pt)
+        if rv is None or bv is None:
+            continue
+        if abs(rv) > _NONZERO_REL * (abs(rv + bv) + abs(bv) + 1e-300):
+            nonzero = True
+            where.append(", ".join(f"{k}={v}" for k, v in pt.items()))
+    return inside, nonzero, where
+
+
+def _stepwise_job(J: sp.Matrix, T: tuple, inputs: tuple, wp: sp.Expr, p_in: sp.Expr, sphere: bool,
+                  sub: dict) -> tuple[str, Any, Any, str]:
+    """Simplify stepwise: J entrywise, then det(JᵀJ), then w·pdf∘T, then the residual and ratio.
+
+    For a map onto the unit sphere (|T| = 1 proved first) ∂₁T × ∂₂T ∥ T, so
+    det(JᵀJ) = det[T, ∂₁T, ∂₂T]²; writing T = h·v (h the factor common to all entries)
+    multilinearity gives det[T, ∂T] = h³ det[v, ∂v].  Returns (verdict, residual, ratio, how).
+    """
+    g, how = None, "gram matrix"
+    Tm = sp.Matrix(T)
+    if sphere and is_zero(canon(sum(x ** 2 for x in Tm.xreplace(sub)) - 1)):
+        h = common_factor(Tm)
+        v = Tm / h if h != 1 else Tm
+        v = v.applyfunc(lambda e: sp.Mul(*sp.Mul.make_args(e)))
+        Jv = v.jacobian(sp.Matrix(inputs))
+        M = sp.Matrix.hstack(v, Jv).xreplace(sub).applyfunc(canon)
+        g = (canon(h.xreplace(sub)) ** 3 * canon(det_explicit(M))) ** 2
+        how = "|T| = 1 proved; det(JᵀJ) = det[T, J]²"
+    if g is None:
+        Jc = J.xreplace(sub).applyfunc(canon)
+        if Jc.shape[0] == Jc.shape[1]:
+            g = canon(det_explicit(Jc)) ** 2
+            how = "det J"
+        else:
+            g = canon(det_explicit((Jc.T * Jc).applyfunc(canon)))
+    f = canon(wp.xreplace(sub))
+    pin = p_in.xreplace(sub)
+    res = canon(g * f ** 2 - pin ** 2)
+    if is_zero(res):
+        return ("zero", res, sp.Integer(1), how)
+    return ("nonzero", res, canon(g * f ** 2 / pin ** 2), how)
+
+
+def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Context,
+                  run: Runner, plan: tuple, tag: str, stepwise: Optional[tuple] = None) -> dict[str, Any]:
+    """Prove branch residual ``r`` (= A − B) ≡ 0; else diagnose a constant ratio.
+
+    ``stepwise`` = (J, T, w·pdf∘T, p_in, sphere) enables the stepwise strategy.
+    """
+    out: dict[str, Any] = {"condition": "True" if cond is sp.true else sstr(cond),
+                           "status": "UNKNOWN", "strategy": None}
+    reachable: Optional[bool] = True if cond is sp.true else None
+    if cond is not sp.true:
+        st, val = run.run(f"{tag}decide condition", 1.0, decide_rel, cond, ctx.interval)
+        if st == "ok" and val is False:
+            out.update(status="PROVED", strategy="vacuous: condition false on the input box")
+            return out
+        reachable = True if (st == "ok" and val is True) else None
+    st, val = run.run(f"{tag}probe", 1.5, _probe_job, r, B, cond, ctx.probes)
+    nonzero = False
+    if st == "ok":
+        inside, nonzero, where = val
+        if inside:
+            reachable = True
+        if nonzero:
+            run.note(f"nonzero at {len(where)} probe point(s)")
+    null_sets = _sign_assumptions(r)
+    best: Optional[sp.Expr] = None
+    ratios: list[tuple[str, str, sp.Expr]] = []
+
+    def proved(label: str, variant: str) -> dict[str, Any]:
+        out.update(status="PROVED", strategy=label, assumptions=ctx.variant_assumptions(variant) + null_sets)
+        return out
+
+    for variant in (("raw", "interval") if stepwise else ()):
+        if nonzero and variant != "raw":
+            break
+        label = f"{tag}{variant}+stepwise"
+        st, val = run.run(label, 3.0, _stepwise_job, *stepwise, variant_sub(variant, ctx.interval, ctx.inputs))
+        if st != "ok":
+            continue
+        verdict, res, ratio, how = val
+        if verdict == "zero":
+            run.note(f"zero ({how})")
+            return proved(f"{label} ({how})", variant)
+        run.note("nonzero: " + sstr(res)[:120])
+        best = res if best is None or sp.count_ops(res) < sp.count_ops(best) else best
+        ratios.append((label, variant, ratio))
+    if not nonzero:
+        for variant, strat, cap in plan:
+            label = f"{tag}{variant}+{strat}"
+            st, val = run.run(label, cap, apply_strategy, r, variant, strat, ctx.interval, ctx.inputs)
+            if run.budget.remaining() < MIN_SLICE and st == "timeout":
+                break
+            if st != "ok":
+                continue
+            if is_zero(val):
+                run.note("zero")
+                return proved(label, variant)
+            run.note("nonzero: " + sstr(val)[:120])
+            if best is None or sp.count_ops(val) < sp.count_ops(best):
+                best = val
+            if val.is_number:
+                break
+    # diagnosis: is the (squared) ratio a constant?
+    q = (r + B) / B
+    candidates = [(label, variant, ratio) for label, variant, ratio in ratios if _free_of_inputs(ratio, ctx)]
+    if not candidates:
+        for variant, strat, cap in _RATIO_PLAN[:3] if stepwise else _RATIO_PLAN:
+            label = f"{tag}ratio:{variant}+{strat}"
+            st, val = run.run(label, cap, apply_strategy, q, variant, strat, ctx.interval, ctx.inputs)
+            if st != "ok":
+                continue
+            if _free_of_inputs(val, ctx):
+                candidates.append((label, variant, val))
+                break
+            run.note("not constant")
+    for label, variant, val in candidates[:1]:
+        if variant == "interval_all":
+            val = _back(val, ctx)
+        k = sp.sqrt(val) if power == 2 else val
+        out["ratio"] = sstr(k)
+        if val == 1:
+            run.note("ratio == 1")
+            return proved(label, variant)
+        kv = num_at(k, mid_params(ctx))
+        if kv is not None and abs(kv - 1) > 1e-9 and reachable:
+            run.note(f"constant ratio {sstr(k)}")
+            out.update(status="FAILED", strategy=label, ratio_value=float(kv.real),
+                       named=name_constant(float(kv.real)) if k.is_number else None)
+            if not k.is_number:
+                out["ratio_at"] = {str(p): sstr(v) for p, v in mid_params(ctx).items()}
+            return out
+    if best is not None:
+        out["residual"] = sstr(best)
+    return out
+
+
+def _prove_form(A: sp.Expr, B: sp.Expr, power: int, ctx: Context, run: Runner,
+                plan: tuple, stepwise: Optional[tuple] = None) -> dict[str, Any]:
+    form = "squared" if power == 2 else "direct"
+    tag0 = "" if power == 2 else "direct:"
+    r = A - B
+    if r.has(sp.Piecewise):
+        st, val = run.run(f"{tag0}piecewise_fold", 2.0, fold_job, r)
+        branches = val if st == "ok" else [(r, sp.true)]
+    else:
+        branches = [(r, sp.true)]
+    results = []
+    for i, (rb, cond) in enumerate(branches):
+        tag = tag0 + (f"branch{i}:" if len(branches) > 1 else "")
+        results.append(_prove_branch(rb, B, cond, power, ctx, run, plan, tag,
+                                     stepwise if len(branches) == 1 else None))
+    stats = [b["status"] for b in results]
+    status = "PROVED" if all(s == "PROVED" for s in stats) else \
+        ("FAILED" if "FAILED" in stats else "UNKNOWN")
+    return {"form": form, "status": status, "branches": results}
+
+
+def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
+    """Prove det(JᵀJ)(w·pdf)² − p_in² ≡ 0 (and, for m == n, |det J|·w·pdf − p_in ≡ 0)."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(budget)
+    b = ctx.base
+    A = (deriv.gram_det * (deriv.weight * deriv.pdf_at_T) ** 2).xreplace(b)
+    B = (deriv.p_in ** 2).xreplace(b)
+    stepwise = None
+    if not A.has(sp.Piecewise) and not B.has(sp.Piecewise):
+        sphere = spec.support.domain == "sphere" and spec.m == 3 and spec.n == 2 and spec.measure.kind == "surface"
+        stepwise = (deriv.J.xreplace(b), tuple(t.xreplace(b) for t in spec.transform), ctx.inputs,
+                    (deriv.weight * deriv.pdf_at_T).xreplace(b), deriv.p_in.xreplace(b), sphere)
+    res = _prove_form(A, B, 2, ctx, run, _ZERO_PLAN, stepwise)
+    if res["status"] != "PROVED" and spec.m == spec.n and budget.remaining() > MIN_SLICE:
+        direct = _prove_form((deriv.abs_det * deriv.weight * deriv.pdf_at_T).xreplace(b),
+                             deriv.p_in.xreplace(b), 1, ctx, run, _DIRECT_PLAN)
+        if direct["status"] == "PROVED" or (direct["status"] == "FAILED" and res["status"] == "UNKNOWN"):
+            res = direct
+    return _identity_result(spec, ctx, run, res, time.monotonic() - t0)
+
+
+def _identity_result(spec: Spec, ctx: Context, run: Runner, res: dict[str, Any],
+                     seconds: float) -> CheckResult:
+    branches = res["branches"]
+    assumptions = list(ctx.assumptions)
+    for br in branches:
+        for a in br.pop("assumptions", []) or []:
+            if a not in assumptions:
+                assumptions.append(a)
+    status = res["status"]
+    strategies = sorted({br["strategy"] for br in branches if br.get("strategy")})
+    ev: dict[str, Any] = {
+        "strategy": "; ".join(strategies) if strategies else None,
+        "form": res["form"],
+        "assumptions": assumptions,
+        "branches": branches,
+        "tried": run.tried,
+    }
+    if res["form"] == "squared":
+        ev["requires"] = "sign check: pdf(T(u)) >= 0, w >= 0, p_in >= 0"
+    form = "det(JᵀJ)·(w·pdf)² = p_in²" if res["form"] == "squared" else "|det J|·w·pdf = p_in"
+    if status == "PROVED":
+        ev["simplified_ratio"] = "1"
+        nb = len(branches)
+        msg = f"{form} proved identically" + (f" on each of {nb} branches" if nb > 1 else "")
+    elif status == "FAILED":
+        bad = next(br for br in branches if br["status"] == "FAILED")
+        ev["simplified_ratio"] = bad.get("ratio")
+        ev["ratio"] = bad.get("ratio_value")
+        ev["named"] = bad.get("named")
+        where = "" if bad["condition"] == "True" else f" on branch {bad['condition']}"
+        msg = (f"|det J|·w·pdf/p_in simplifies to the constant {bad.get('ratio')}"
+               + (f" (= {bad['named']})" if bad.get("named") else "") + f"{where}, not 1")
+    else:
+        res_str = [br.get("residual") for br in branches if br.get("residual")]
+        if res_str:
+            ev["simplified_residual"] = res_str[0]
+        msg = "not proved within budget" + (f"; simplified residual {res_str[0][:200]}" if res_str else "")
+    return CheckResult(check="identity", status=status, method="symbolic (sympy)", message=msg,
+                       evidence=ev, seconds=seconds)

@@ -1,0 +1,196 @@
+"""Symbolic proof of the inverse: T⁻¹(T(u)) − u ≡ 0 on (0,1)^n.
+
+Rules: each ``atan2(Y, X)`` in the composition is recognised as
+``atan2(c·sin φ, c·cos φ)`` with ``c > 0`` proved and φ = α + β·u linear in one
+input; (0,1) is split into cells where φ crosses an odd multiple of π, and on
+each cell ``atan2 = φ − 2πk``.  Piecewise branches are resolved per cell when
+their conditions are decided on it (else proved branch by branch), using the
+interval substitution of :mod:`.core` mapped onto the cell.  PROVED only when
+a sound strategy returns the literal 0 for every residual on every cell; a
+residual nonzero at an exact probe point at 30 and 50 digits is FAILED there.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from typing import Any, Optional
+
+import sympy as sp
+
+from ..budget import Budget
+from ..derive import output_substitution
+from ..model import CheckResult, Spec
+from .core import (Context, Runner, Undecided, apply_strategy, common_factor, decide_rel, factor_sums,
+                   is_zero, make_context, num_at, piecewise_branches, proved_positive, resolve_piecewise, sstr)
+
+
+def _linear_angle(phi: sp.Expr, inputs: tuple[sp.Symbol, ...]) -> Optional[tuple[sp.Symbol, sp.Expr, sp.Expr]]:
+    """phi = alpha + beta*u for one input u and real numbers alpha, beta != 0."""
+    fs = phi.free_symbols
+    if len(fs) != 1 or next(iter(fs)) not in inputs:
+        return None
+    u = next(iter(fs))
+    try:
+        poly = sp.Poly(sp.expand(phi), u)
+    except sp.PolynomialError:
+        return None
+    if poly.degree() != 1:
+        return None
+    beta, alpha = poly.all_coeffs()
+    if not (beta.is_number and alpha.is_number and beta.is_real and alpha.is_real and beta != 0):
+        return None
+    return u, alpha, beta
+
+
+def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict) -> Optional[tuple]:
+    """If atan2(Y, X) = atan2(c sin phi, c cos phi) with c > 0 proved and phi linear in one input."""
+    Y, X = at.args
+    cands = {c.args[0] for c in X.atoms(sp.cos)} | {s.args[0] for s in Y.atoms(sp.sin)}
+    for phi in sorted(cands, key=sstr):
+        lin = _linear_angle(phi, inputs)
+        if lin is None:
+            continue
+        Z = X * sp.sin(phi) - Y * sp.cos(phi)
+        if not (is_zero(sp.cancel(sp.together(Z))) or is_zero(sp.trigsimp(Z))):
+            continue
+        h = common_factor(sp.Matrix([X, Y]))
+        rest = sp.trigsimp(sp.cancel((X * sp.cos(phi) + Y * sp.sin(phi)) / h))
+        sub_in = {k: v for k, v in sub.items() if k in inputs}
+        if all(proved_positive(f, sub) or proved_positive(factor_sums(f.xreplace(sub_in)))
+               or proved_positive(factor_sums(f.xreplace(sub)))
+               for f in (h, rest)):
+            return (phi,) + lin
+    return None
+
+
+def _inverse_setup(spec_inverse: tuple, out_sub: dict, base: dict, inputs: tuple,
+                   sub: dict) -> tuple[list[sp.Expr], list[tuple[sp.Expr, Optional[tuple]]]]:
+    """Composed residuals T⁻¹(T(u))_k − u_k and the analysis of each atan2 in them."""
+    res = [(e.xreplace(base).xreplace(out_sub) - u) for e, u in zip(spec_inverse, inputs)]
+    atans = sorted(set().union(*[r.atoms(sp.atan2) for r in res]), key=sstr)
+    return res, [(a, _atan2_angle(a, inputs, sub)) for a in atans]
+
+
+def _cells(angles: list[tuple], inputs: tuple) -> list[dict[sp.Symbol, tuple[sp.Expr, sp.Expr]]]:
+    """Split (0,1) for each angle input where alpha + beta*u crosses an odd multiple of pi."""
+    cuts: dict[sp.Symbol, set] = {}
+    for _, (phi, u, alpha, beta) in angles:
+        lo, hi = sorted([float(alpha), float(alpha + beta)])
+        for m in range(math.floor((lo - math.pi) / (2 * math.pi)) - 1, math.ceil((hi + math.pi) / (2 * math.pi)) + 1):
+            c = sp.nsimplify(((2 * m + 1) * sp.pi - alpha) / beta)
+            if 0 < float(c) < 1:
+                cuts.setdefault(u, set()).add(c)
+    axes = []
+    for u in inputs:
+        pts = [sp.Integer(0)] + sorted(cuts.get(u, set()), key=float) + [sp.Integer(1)]
+        axes.append([(u, (a, b)) for a, b in zip(pts, pts[1:])])
+    return [dict(c) for c in itertools.product(*axes)]
+
+
+def _cell_sub(cell: dict, ctx: Context) -> dict[sp.Symbol, sp.Expr]:
+    sub = dict(ctx.interval)
+    for u, (a, b) in cell.items():
+        t = ctx.fresh[u]
+        sub[u] = a + (b - a) * t / (1 + t)
+    return sub
+
+
+def _inverse_cell_job(r: sp.Expr, repl: dict, csub: dict, strategies: tuple[str, ...]) -> tuple[str, str]:
+    """('zero', how) | ('nonzero', residual) | ('undecided', cond) for one residual on one cell."""
+    e = r.xreplace(repl)
+    try:
+        pieces = [(resolve_piecewise(e, csub), sp.true)]
+    except Undecided:
+        pieces = [(b, c) for b, c in piecewise_branches(e) if decide_rel(c, csub) is not False]
+    last = ""
+    for b, c in pieces:
+        ok = False
+        for strat in strategies:
+            for variant in ("raw", "interval"):
+                v = apply_strategy(b, variant, strat, csub)
+                if is_zero(v):
+                    ok = True
+                    break
+                last = sstr(v)
+            if ok:
+                break
+        if not ok:
+            return ("nonzero", (last if c is sp.true else f"{last} on {sstr(c)}")[:300])
+    return ("zero", "branches" if len(pieces) > 1 else "resolved")
+
+
+def _inverse_probe_job(res: list[sp.Expr], probes: list[dict], names: list[str]) -> Optional[dict]:
+    for pt in probes:
+        for r, name in zip(res, names):
+            v = num_at(r, pt, 30)
+            if v is None or abs(v) <= 1e-9:
+                continue
+            v2 = num_at(r, pt, 50)
+            if v2 is not None and abs(v2) > 1e-9:
+                return {"point": ", ".join(f"{k}={x}" for k, x in pt.items()), "input": name,
+                        "residual": f"{abs(v2):.6g}"}
+    return None
+
+
+def prove_inverse(spec: Spec, budget: Budget) -> Optional[CheckResult]:
+    """Prove T⁻¹(T(u)) − u ≡ 0 on (0,1)^n (per cell of the atan2 branch cuts, per branch)."""
+    if spec.inverse is None:
+        return None
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(budget)
+    ev: dict[str, Any] = {"assumptions": ctx.assumptions + ctx.interval_assumptions, "tried": run.tried}
+
+    def result(status: str, msg: str, where: Optional[dict] = None, **extra: Any) -> CheckResult:
+        ev.update(extra)
+        return CheckResult(check="inverse", status=status, method="symbolic (sympy)", message=msg,
+                           evidence=ev, where=where, seconds=time.monotonic() - t0)
+
+    st, val = run.run("compose", 3.0, _inverse_setup, spec.inverse, output_substitution(spec),
+                      ctx.base, ctx.inputs, ctx.interval)
+    if st != "ok":
+        return result("UNKNOWN", f"could not compose T⁻¹∘T ({st})")
+    res, atans = val
+    names = [str(u) for u in ctx.inputs]
+    st, bad = run.run("probe", 2.0, _inverse_probe_job, res, ctx.probes, names)
+    if st == "ok" and bad:
+        run.note("nonzero")
+        return result("FAILED", f"T⁻¹(T(u)) != u for {bad['input']} at {bad['point']} "
+                      f"(|residual| {bad['residual']}, 50-digit evaluation)", where=bad,
+                      strategy="exact-point evaluation")
+    angles = [(a, info) for a, info in atans if info is not None]
+    unhandled = [sstr(a) for a, info in atans if info is None]
+    cells = _cells(angles, ctx.inputs)
+    branches = []
+    status = "PROVED"
+    for cell in cells:
+        csub = _cell_sub(cell, ctx)
+        repl = {}
+        for a, (phi, u, alpha, beta) in angles:
+            lo, hi = cell[u]
+            mid = float(alpha + beta * (lo + hi) / 2)
+            repl[a] = phi - 2 * sp.pi * round(mid / (2 * math.pi))
+        cond = " & ".join(f"{lo} < {u} < {hi}" for u, (lo, hi) in sorted(cell.items(), key=lambda kv: str(kv[0]))
+                          if (lo, hi) != (0, 1)) or "True"
+        for r, name in zip(res, names):
+            if cell is not cells[0] and not r.has(sp.Piecewise) and not (r.atoms(sp.atan2) & set(repl)):
+                continue  # cell-independent: proved (or not) once, on the first cell, for the whole box
+            if cell is cells[0] and not r.has(sp.Piecewise) and not (r.atoms(sp.atan2) & set(repl)):
+                label, bcond, bsub = f"{name} on the whole box", "True", dict(ctx.interval)
+            else:
+                label, bcond, bsub = f"{name} on {cond}", cond, csub
+            st, val = run.run(label, 3.0, _inverse_cell_job, r, repl, bsub, ("cancel", "canon", "trigsimp", "simplify"))
+            if st == "ok" and val[0] == "zero":
+                run.note("zero")
+                branches.append({"condition": bcond, "input": name, "status": "PROVED", "strategy": val[1]})
+            else:
+                status = "UNKNOWN"
+                branches.append({"condition": bcond, "input": name, "status": "UNKNOWN",
+                                 "strategy": None, "residual": val[1] if st == "ok" else st})
+    extra = {"branches": branches, "strategy": "per-cell resolution of branches; atan2(c sin phi, c cos phi) "
+             "= phi - 2 pi k with c > 0 proved and phi in (-pi, pi) + 2 pi k on the cell",
+             "unhandled_atan2": unhandled}
+    if status == "PROVED":
+        return result("PROVED", f"T⁻¹(T(u)) = u proved on {len(cells)} cell(s)", **extra)
+    return result("UNKNOWN", "T⁻¹(T(u)) = u not proved symbolically within budget", **extra)

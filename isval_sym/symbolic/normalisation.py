@@ -1,0 +1,228 @@
+"""Symbolic proof of normalisation: ∫_support pdf dμ = 1 for all params in range.
+
+dμ includes a measure density.  Rules: sympy ``integrate`` must return a closed
+form (an unevaluated Integral is not a value).  On the sphere the axis
+coordinates ``a ∈ (lo, hi)``, ``b, c = sqrt(1−a²)·(cos φ, sin φ)``,
+``dA = da dφ`` are used; on a box a disk condition x² + y² < R² proved inside
+the box goes polar (``dA = r dr dφ``); conditions linear in one coordinate
+become integration bounds only when proved to lie within the box.  Piecewise
+values are decided from the parameter ranges (interval substitution of
+:mod:`.core`); PROVED only when every branch is the literal 1.  A value that is
+a number ≠ 1, or ≠ 1 at the parameter midpoint, is FAILED.
+"""
+from __future__ import annotations
+
+import itertools
+import time
+from typing import Any, Optional
+
+import sympy as sp
+
+from ..budget import Budget
+from ..localise import name_constant
+from ..model import CheckResult, Spec
+from .core import (Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params, num_at,
+                   resolve_piecewise, sstr)
+
+
+def _linear_bound(cond: sp.Basic, a: sp.Symbol, sub: dict) -> Optional[tuple[str, sp.Expr]]:
+    """A relation linear in ``a`` alone as ('lo'|'hi', bound), else None."""
+    if not isinstance(cond, (sp.StrictGreaterThan, sp.GreaterThan, sp.StrictLessThan, sp.LessThan)):
+        return None
+    d = sp.expand(cond.lhs - cond.rhs)
+    try:
+        poly = sp.Poly(d, a)
+    except sp.PolynomialError:
+        return None
+    if poly.degree() != 1:
+        return None
+    c1, c0 = poly.all_coeffs()
+    if c1.free_symbols & {a}:
+        return None
+    s1 = True if factor_sums(c1.xreplace(sub)).is_positive else \
+        (False if factor_sums(c1.xreplace(sub)).is_negative else None)
+    if s1 is None:
+        return None
+    bound = sp.cancel(-c0 / c1)
+    greater = isinstance(cond, (sp.StrictGreaterThan, sp.GreaterThan))
+    return ("lo" if greater == s1 else "hi", bound)
+
+
+def _tighten(lo: sp.Expr, hi: sp.Expr, conds: list, a: sp.Symbol, sub: dict,
+             outs: set) -> tuple[sp.Expr, sp.Expr, list]:
+    """Turn conditions linear in ``a`` alone into bounds proved to lie in [lo, hi]; return the rest.
+
+    A condition that provably always holds on [lo, hi] is dropped.
+    """
+    rest = []
+    for c in conds:
+        lb = _linear_bound(c, a, sub) if (c.free_symbols & outs) == {a} else None
+        if lb is None:
+            rest.append(c)
+            continue
+        side, b = lb
+        above_lo = decide_rel(sp.GreaterThan(b, lo, evaluate=False), sub)
+        below_hi = decide_rel(sp.LessThan(b, hi, evaluate=False), sub)
+        if side == "lo" and decide_rel(sp.LessThan(b, lo, evaluate=False), sub) is True:
+            continue
+        if side == "hi" and decide_rel(sp.GreaterThan(b, hi, evaluate=False), sub) is True:
+            continue
+        if above_lo is True and below_hi is True:
+            if side == "lo":
+                lo = b
+            else:
+                hi = b
+        else:
+            rest.append(c)
+    return lo, hi, rest
+
+
+def _is_disk(cond: sp.Basic, x: sp.Symbol, y: sp.Symbol) -> Optional[sp.Expr]:
+    """R² if cond is x² + y² < R² (any orientation/strictness), else None."""
+    if isinstance(cond, (sp.StrictLessThan, sp.LessThan)):
+        d = sp.expand(cond.lhs - cond.rhs)
+    elif isinstance(cond, (sp.StrictGreaterThan, sp.GreaterThan)):
+        d = sp.expand(cond.rhs - cond.lhs)
+    else:
+        return None
+    c = sp.expand(d - x ** 2 - y ** 2)
+    if c.free_symbols & {x, y}:
+        return None
+    return -c
+
+
+def _integrate(f: sp.Expr, *lims: tuple) -> sp.Expr:
+    val = sp.integrate(f, *lims)
+    if val.has(sp.Integral):
+        raise ValueError("integral left unevaluated")
+    return val
+
+
+def _sphere_job(f: sp.Expr, outs: tuple, where: tuple, sub: dict) -> tuple[sp.Expr, str]:
+    """∫_{S²∩where} f dA with the axis a chosen so univariate conditions become bounds."""
+    axis = 2
+    uni = {tuple(sorted((c.free_symbols & set(outs)), key=str)) for c in where}
+    if len(uni) == 1 and len(next(iter(uni))) == 1:
+        axis = outs.index(next(iter(uni))[0])
+    a, b, c = outs[axis], outs[(axis + 1) % 3], outs[(axis + 2) % 3]
+    phi = sp.Symbol("phi_", real=True)
+    lo, hi, rest = _tighten(sp.Integer(-1), sp.Integer(1), list(where), a, sub, set(outs))
+    rho = sp.sqrt(1 - a ** 2)
+    g = f.xreplace({b: rho * sp.cos(phi), c: rho * sp.sin(phi)})
+    if rest:
+        g = sp.Piecewise((g, sp.And(*[r.xreplace({b: rho * sp.cos(phi), c: rho * sp.sin(phi)}) for r in rest])),
+                         (0, True))
+    desc = f"{a} in ({sstr(lo)}, {sstr(hi)}), {b} = sqrt(1-{a}**2)*cos(phi), {c} = sqrt(1-{a}**2)*sin(phi), dA = d{a} dphi"
+    if not g.has(phi):
+        return 2 * sp.pi * _integrate(g, (a, lo, hi)), desc
+    return _integrate(g, (phi, 0, 2 * sp.pi), (a, lo, hi)), desc
+
+
+def _box_job(f: sp.Expr, box: tuple, where: tuple, sub: dict) -> tuple[sp.Expr, str]:
+    """∫ over the box ∩ where; a disk condition x²+y² < R² inside the box goes polar."""
+    lims = {v: (lo, hi) for v, lo, hi in box}
+    outs = [v for v, _, _ in box]
+    where = list(where)
+    for c in where:
+        for x, y in itertools.combinations(outs, 2):
+            R2 = _is_disk(c, x, y)
+            if R2 is None or not factor_sums(R2.xreplace(sub)).is_positive:
+                continue
+            R = sp.sqrt(R2)
+            inside = all(decide_rel(sp.LessThan(lims[v][0], -R, evaluate=False), sub) is True and
+                         decide_rel(sp.GreaterThan(lims[v][1], R, evaluate=False), sub) is True for v in (x, y))
+            if not inside:
+                continue
+            r, phi = sp.Symbol("r_", positive=True), sp.Symbol("phi_", real=True)
+            pol = {x: r * sp.cos(phi), y: r * sp.sin(phi)}
+            rest = [w.xreplace(pol) for w in where if w is not c]
+            g = f.xreplace(pol) * r
+            if rest:
+                g = sp.Piecewise((g, sp.And(*rest)), (0, True))
+            others = [(v, *lims[v]) for v in outs if v not in (x, y)]
+            val = _integrate(g, (phi, 0, 2 * sp.pi), (r, 0, R), *others)
+            return val, f"polar: {x} = r*cos(phi), {y} = r*sin(phi), r in (0, {sstr(R)}), dA = r dr dphi"
+    order = list(reversed(outs))
+    rest = where
+    bounds = []
+    for i, v in enumerate(order):
+        lo, hi, rest = _tighten(lims[v][0], lims[v][1], rest, v, sub, set(outs))
+        bounds.append((v, lo, hi))
+    g = f if not rest else sp.Piecewise((f, sp.And(*rest)), (0, True))
+    return _integrate(g, *bounds), "iterated over the box: " + ", ".join(f"{v} in ({sstr(a)}, {sstr(b)})" for v, a, b in bounds)
+
+
+def _all_branches_one(val: sp.Expr) -> bool:
+    if val == 1:
+        return True
+    if isinstance(val, sp.Piecewise):
+        return val.args[-1][1] is sp.true and all(_all_branches_one(sp.simplify(e)) for e, _ in val.args)
+    return False
+
+
+def _norm_value_job(val: sp.Expr, sub: dict) -> sp.Expr:
+    """Simplify an integral value; Piecewise conditions on params are decided from their
+    ranges where possible; 1 (proved) if every remaining branch is 1."""
+    v = sp.simplify(val)
+    if _all_branches_one(v):
+        return sp.Integer(1)
+    for s in ({}, sub):
+        try:
+            v2 = sp.simplify(resolve_piecewise(v, s))
+        except Undecided:
+            continue
+        if _all_branches_one(v2):
+            return sp.Integer(1)
+        v = v2
+    return v
+
+
+def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
+    """Prove ∫_support pdf dμ = 1 for all params in range (dμ includes a measure density)."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(budget)
+    b = ctx.base
+    f = spec.pdf
+    if spec.measure.kind == "density" and spec.measure.density is not None:
+        f = f * spec.measure.density
+    f = f.xreplace(b)
+    where = tuple(w.xreplace(b) for w in spec.support.where)
+    psub = {p: ctx.interval[p] for p in ctx.params if p in ctx.interval}
+    if spec.support.domain == "sphere":
+        st, val = run.run("integrate (sphere, axis coordinates)", 5.0, _sphere_job, f, tuple(spec.outputs), where, psub)
+    else:
+        box = tuple((v, exact(lo).xreplace(b), exact(hi).xreplace(b)) for v, lo, hi in spec.support.box)
+        st, val = run.run("integrate (box)", 5.0, _box_job, f, box, where, psub)
+    ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
+
+    def result(status: str, msg: str, **extra: Any) -> CheckResult:
+        ev.update(extra)
+        return CheckResult(check="normalisation", status=status, method="symbolic (sympy integrate)",
+                           message=msg, evidence=ev, seconds=time.monotonic() - t0)
+
+    if st != "ok":
+        return result("UNKNOWN", f"integral not evaluated within budget ({st})")
+    value, coords = val
+    run.note("evaluated")
+    if value != 1:
+        st, v2 = run.run("simplify integral", 3.0, _norm_value_job, value, psub)
+        if st == "ok":
+            value = v2
+    ev["coordinates"] = coords
+    ev["integral"] = sstr(value)
+    if value == 1:
+        return result("PROVED", "∫ pdf dμ = 1 over the support, for all params in range",
+                      strategy="sympy integrate + simplify")
+    if value.is_number:
+        v = complex(sp.N(value, 30))
+        return result("FAILED", f"∫ pdf dμ = {sstr(value)} ≈ {v.real:.12g}, not 1",
+                      strategy="sympy integrate", value=v.real, named=name_constant(v.real))
+    if not value.has(sp.Piecewise):
+        mid = mid_params(ctx)
+        v = num_at(value, mid, 30)
+        if v is not None and abs(v - 1) > 1e-9:
+            return result("FAILED", f"∫ pdf dμ = {sstr(value)}, which is {v.real:.12g} at "
+                          + ", ".join(f"{k}={x}" for k, x in mid.items()),
+                          strategy="sympy integrate", value=v.real, at={str(k): sstr(x) for k, x in mid.items()})
+    return result("UNKNOWN", f"integral {sstr(value)[:200]} not simplified to 1")

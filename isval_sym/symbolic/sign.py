@@ -1,0 +1,154 @@
+"""Symbolic sign check: pdf(T(u)) ≥ 0, w(T(u)) ≥ 0 and p_in(u) ≥ 0 on the input box.
+
+Companion of the squared identity (:mod:`.identity`).  Rules: structural sign
+rules (products, sums of nonnegatives, even powers of reals, |·|, exp, and the
+exp/power monotonicity of :func:`.core.proved_positive`) applied after sound
+normalisation (:func:`.core.factor_sums`, optionally after the interval
+substitution, then ``simplify``).  Piecewise quantities are checked per branch;
+a branch whose condition is false on the box is vacuous.  A quantity negative
+at a point of a rational grid over the open box, at both 30 and 50 digits, is
+reported FAILED with that point.
+"""
+from __future__ import annotations
+
+import itertools
+import time
+from typing import Any, Optional
+
+import sympy as sp
+
+from ..budget import Budget
+from ..derive import Derivation
+from ..model import CheckResult, Spec
+from .core import (Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at, proved_positive,
+                   variant_sub)
+
+
+def _nonneg(e: sp.Basic) -> bool:
+    """Structural proof that ``e >= 0`` (True) — False means 'not proved'."""
+    if e.is_nonnegative or proved_positive(e):
+        return True
+    if isinstance(e, sp.Piecewise):
+        return all(_nonneg(b) for b, _ in e.args)
+    if e.is_Mul:
+        nonpos = 0
+        for f in e.args:
+            if f.is_nonpositive:
+                nonpos += 1
+            elif not _nonneg(f):
+                return False
+        return nonpos % 2 == 0
+    if e.is_Add:
+        return all(_nonneg(a) for a in e.args)
+    if e.is_Pow:
+        b, x = e.args
+        if x.is_integer and x.is_even and b.is_extended_real:
+            return True
+        return bool(x.is_extended_real) and _nonneg(b)
+    if isinstance(e, (sp.Abs, sp.exp)):
+        return bool(e.args[0].is_extended_real) or isinstance(e, sp.Abs)
+    return False
+
+
+def _nonneg_job(e: sp.Expr, sub: dict[sp.Symbol, sp.Expr], inputs: tuple) -> Optional[str]:
+    """Which normalisation proves e >= 0 (None if none)."""
+    if _nonneg(e):
+        return "structural"
+    if _nonneg(factor_sums(e)):
+        return "norm"
+    for variant in ("interval", "interval_all"):
+        ei = e.xreplace(variant_sub(variant, sub, inputs))
+        if _nonneg(ei) or _nonneg(factor_sums(ei)):
+            return f"{variant}+norm"
+    return None
+
+
+def _nonneg_simplify_job(e: sp.Expr, sub: dict[sp.Symbol, sp.Expr], inputs: tuple) -> Optional[str]:
+    for variant in ("interval", "interval_all"):
+        if _nonneg(factor_sums(sp.simplify(e.xreplace(variant_sub(variant, sub, inputs))))):
+            return f"{variant}+simplify"
+    return None
+
+
+def _negative_job(e: sp.Expr, points: list[dict]) -> Optional[tuple[str, str]]:
+    """First grid point where e is negative at 30 and at 50 digits: (point, value)."""
+    for pt in points:
+        v = num_at(e, pt, 30)
+        if v is None or abs(v.imag) > 1e-25 or v.real >= -1e-20:
+            continue
+        v2 = num_at(e, pt, 50)
+        if v2 is not None and abs(v2.imag) <= 1e-40 and v2.real < -1e-20:
+            return (", ".join(f"{k}={v}" for k, v in pt.items()), f"{v2.real:.12g}")
+    return None
+
+
+def _grid(ctx: Context, per_axis: int = 5, cap: int = 400) -> list[dict[sp.Symbol, sp.Expr]]:
+    """Rational grid over the open box (inputs and params) plus the probe points."""
+    axes = []
+    fr = [sp.Rational(2 * i + 1, 2 * per_axis) for i in range(per_axis)]
+    fr = [sp.Rational(1, 100)] + fr + [sp.Rational(99, 100)]
+    for v in ctx.variables:
+        if v in ctx.ranges:
+            lo, hi = ctx.ranges[v]
+            axes.append([lo + (hi - lo) * f if hi.is_finite else lo + 1 + 4 * f for f in (fr[1], fr[len(fr) // 2], fr[-2])])
+        else:
+            axes.append(fr)
+    pts = [dict(zip(ctx.variables, c)) for c in itertools.product(*axes)]
+    step = max(1, len(pts) // cap)
+    return pts[::step] + list(ctx.probes)
+
+
+def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
+    """Prove pdf(T(u)) >= 0, w(T(u)) >= 0 and p_in(u) >= 0 on the input box."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(budget)
+    parts = {"pdf": deriv.pdf_at_T, "weight": deriv.weight, "input_pdf": deriv.p_in}
+    details: dict[str, Any] = {}
+    status = "PROVED"
+    where = None
+    for name, q in parts.items():
+        q = q.xreplace(ctx.base)
+        st, brs = run.run(f"{name}:piecewise_fold", 2.0, fold_job, q) if q.has(sp.Piecewise) \
+            else ("ok", [(q, sp.true)])
+        if st != "ok":
+            brs = [(q, sp.true)]
+        ok = True
+        how = []
+        for i, (e, cond) in enumerate(brs):
+            tag = f"{name}:" + (f"branch{i}:" if len(brs) > 1 else "")
+            if cond is not sp.true:
+                st, val = run.run(f"{tag}decide condition", 1.0, decide_rel, cond, ctx.interval)
+                if st == "ok" and val is False:
+                    how.append("vacuous")
+                    continue
+            st, val = run.run(f"{tag}nonneg", 1.5, _nonneg_job, e, ctx.interval, ctx.inputs)
+            if not (st == "ok" and val):
+                st, val = run.run(f"{tag}nonneg simplify", 2.0, _nonneg_simplify_job, e, ctx.interval, ctx.inputs)
+            if st == "ok" and val:
+                run.note(f"nonnegative ({val})")
+                how.append(val)
+            else:
+                ok = False
+                break
+        if ok:
+            details[name] = {"status": "PROVED", "by": how}
+            continue
+        st, neg = run.run(f"{name}:negative search", 3.0, _negative_job, q, _grid(ctx))
+        if st == "ok" and neg:
+            details[name] = {"status": "FAILED", "point": neg[0], "value": neg[1]}
+            status = "FAILED"
+            where = {"point": neg[0], "value": neg[1], "quantity": name}
+            break
+        details[name] = {"status": "UNKNOWN"}
+        status = "UNKNOWN"
+    if status == "PROVED":
+        msg = "pdf(T(u)), w and p_in are nonnegative on the input box"
+    elif status == "FAILED":
+        msg = f"{where['quantity']} is negative at {where['point']} (value {where['value']}, 50-digit evaluation)"
+    else:
+        msg = "sign not proved within budget"
+    ev = {"strategy": "structural sign rules after sound normalisation", "assumptions": ctx.assumptions
+          + ctx.interval_assumptions, "parts": details, "tried": run.tried}
+    return CheckResult(check="sign", status=status, method="symbolic (sympy)", message=msg,
+                       evidence=ev, where=where, seconds=time.monotonic() - t0)
