@@ -137,6 +137,17 @@ def render_driver(symbols: dict[str, str], use_float: bool) -> str:
         inverse=check_symbol(symbols["inverse"]) if symbols.get("inverse") else None)
 
 
+def _compile_error_line(source: str, src: Path, cc: str, code: int, output: str) -> str:
+    """One line: the first compiler diagnostic, located in the user's file (``file:line:col: ...``)."""
+    lines = [ln.strip() for ln in output.splitlines() if ln.strip()]
+    diag = next((ln for ln in lines if ": error:" in ln or ": fatal error:" in ln),
+                next((ln for ln in lines if "error" in ln.lower()), lines[0] if lines else "no output"))
+    diag = diag.replace(str(src.resolve()), source)
+    if diag.startswith(src.name + ":"):
+        diag = source + diag[len(src.name):]
+    return f"{diag} (compiling {source} with {cc}: exit {code})"
+
+
 def compile_c(source: str, symbols: dict[str, str], use_float: bool, workdir: str,
               cflags: Sequence[str] = (), cc: Optional[str] = None,
               timeout: float = 60.0) -> tuple[str, list[str]]:
@@ -161,9 +172,8 @@ def compile_c(source: str, symbols: dict[str, str], use_float: bool, workdir: st
     except subprocess.TimeoutExpired:
         raise ImplLoadError(f"compiling {source} took longer than {timeout:g} s") from None
     if res.returncode != 0:
-        lines = [ln for ln in (res.stderr or res.stdout).splitlines() if ln.strip()]
-        head = "\n".join(ln.replace(str(src.resolve()), src.name) for ln in lines[:8])
-        raise ImplLoadError(f"compiling {source} failed ({compiler[0]} exit {res.returncode}):\n{head}")
+        raise ImplLoadError(_compile_error_line(source, src, compiler[0], res.returncode,
+                                                res.stderr or res.stdout))
     return lib, cmd
 
 

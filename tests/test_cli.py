@@ -124,6 +124,7 @@ def test_check_impl_cli_exit_codes(tmp_path: Path) -> None:
     assert "self-consistency: FAILED" in bad.stdout
     err = isval("check-impl", "specs/cosine_hemisphere.yaml", "--c", "tests/impls/mutants/compile_error.c")
     assert err.returncode == 2
-    assert "Traceback" not in err.stderr and "compile_error.c" in err.stderr
+    assert "Traceback" not in err.stderr and "compile_error.c:5" in err.stderr
+    assert len(err.stderr.strip().splitlines()) == 1, err.stderr
     usage = isval("check-impl", "specs/cosine_hemisphere.yaml")
     assert usage.returncode == 2 and "--c" in usage.stderr
