@@ -101,7 +101,7 @@ def cmd_gen(ns: argparse.Namespace) -> int:
 
 def cmd_check_impl(ns: argparse.Namespace) -> int:
     from .impl import check_impl
-    from .report import write
+    from .report import user_code_faults, write
     if bool(ns.c) == bool(ns.py):
         raise SpecError("<command line>", "--c/--py", "give exactly one of --c FILE or --py FILE_OR_MODULE")
     cflags = list(ns.cflags or []) + [f"-I{d}" for d in (ns.include or [])]
@@ -112,6 +112,11 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
         sys.stderr.write(f"isval: error: {report.error}\n")
         return 2
     write([report], sys.stdout, as_json=ns.json, version=__version__)
+    faults = user_code_faults(report, ns.c or ns.py)
+    for line in faults[:1]:
+        sys.stderr.write(f"isval: error: {line}\n")
+    if faults:
+        return 2
     return 0 if report.verdict in ("PROVED", "VERIFIED") else 1
 
 

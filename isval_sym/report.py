@@ -43,6 +43,27 @@ def exit_code(reports: Iterable[SpecReport]) -> int:
     return code
 
 
+def user_code_faults(report: SpecReport, target: str) -> list[str]:
+    """One line per fault of the user's code itself (crash, time-out, exception, bad output, NaN).
+
+    ``check-impl`` reports these as FAILED checks with where they happened, and also,
+    like any unusable input, exits with status 2 and these lines on stderr.
+    """
+    lines = []
+    for c in report.checks:
+        kind = (c.evidence or {}).get("user_error")
+        if kind:
+            lines.append(f"{target}: {c.evidence.get('symbol') or c.check}: {kind}: {c.message}")
+        elif c.check == "sanity" and c.status == "FAILED" and c.where:
+            for key, field in (("nonfinite_sample", "sample"), ("nonfinite_pdf", "pdf")):
+                if key in c.where:
+                    w = c.where[key]
+                    at = (w.get("worst") or [{}])[0].get("u")
+                    lines.append(f"{target}: {field}: returned NaN/Inf at {w.get('failing')} point(s)"
+                                 + (f", e.g. u={at}" if at else ""))
+    return lines
+
+
 def _fmt_evidence(c: CheckResult) -> str:
     ev = c.evidence or {}
     parts = []
