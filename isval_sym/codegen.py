@@ -1,10 +1,12 @@
 """Reference code generation (``isval gen``): a C99 header and a NumPy module per spec.
 
 For a spec with inputs ``u`` (n), outputs ``x`` (m) and params ``p`` (P) the code
-evaluates three things, each straight from the symbolic spec:
+evaluates three things (four with an inverse), each straight from the symbolic spec:
 
 - ``sample(u, p) = T(u)`` (lets become named locals),
 - ``pdf(x, p)`` as declared,
+- ``inverse(x, p) = T^-1(x)`` as declared, only when the spec has an ``inverse``
+  (C: ``<NAME>_HAS_INVERSE`` is 1 or 0; NumPy: ``HAS_INVERSE``),
 - ``jacobian(u, p) = derive(spec).abs_det``: ``|det J|`` (m == n) or
   ``sqrt(det(JᵀJ))`` (m > n), unsimplified.  Derivatives of step functions
   (``floor``, ``ceiling``, ``sign``, ``Heaviside``: 0; ``Mod(a, b)``:
@@ -69,7 +71,7 @@ FP_ILOGB0 FP_ILOGBNAN MATH_ERRNO MATH_ERREXCEPT M_E M_LOG2E M_LOG10E M_LN2 M_LN1
 M_PI_2 M_PI_4 M_1_PI M_2_PI M_2_SQRTPI M_SQRT2 M_SQRT1_2""".split()
 # names the generated functions use themselves (array arguments, numpy locals)
 _OWN_WORDS = """u x params p out n_pts dtype numpy NAME N_IN N_OUT N_PARAMS PARAMS MEASURE
-SPEC_SHA256 sample pdf jacobian""".split()
+SPEC_SHA256 HAS_INVERSE sample pdf jacobian inverse""".split()
 RESERVED = frozenset(_C_WORDS + _LIBM_WORDS + _OWN_WORDS + keyword.kwlist
                      + keyword.softkwlist)
 
@@ -311,6 +313,7 @@ def _describe(spec: Spec) -> dict[str, object]:
         "input_pdf": sp.sstr(spec.input_pdf),
         "params": params, "measure": _measure_text(spec), "support": _support_text(spec),
         "sample": formulas, "pdf": sp.sstr(spec.pdf), "jacobian_kind": kind,
+        "inverse": [f"{u} = {sp.sstr(e)}" for u, e in zip(spec.inputs, spec.inverse or ())],
         "description": spec.description,
     }
 
@@ -321,13 +324,37 @@ class _Prepared:
     pdf: Block
     jacobian: Block
     names: dict[sp.Symbol, str]
+    inverse: Block | None = None
+
+
+def support_pdf(spec: Spec) -> sp.Expr:
+    """The pdf as a renderer must evaluate it at any x: the spec's pdf on the support, 0 off it.
+
+    The support is the finite box bounds (domain "box") and every ``where`` relation; on
+    a sphere domain the caller's x is taken to be a unit vector.
+    """
+    conds = list(spec.support.where)
+    for v, lo, hi in spec.support.box:
+        lo, hi = (sp.Float(b) if isinstance(b, float) else sp.Integer(b) if isinstance(b, int) else b
+                  for b in (lo, hi))
+        if lo.is_finite is not False:
+            conds.append(sp.Ge(v, lo))
+        if hi.is_finite is not False:
+            conds.append(sp.Le(v, hi))
+    cond = sp.And(*conds)
+    if cond is sp.true:
+        return spec.pdf
+    return sp.Piecewise((spec.pdf, cond), (0, True))
 
 
 def prepare(spec: Spec) -> _Prepared:
-    """Check and CSE the three functions of ``spec``; raises SpecError on what cannot print."""
+    """Check and CSE the functions of ``spec`` (sample, pdf, jacobian and, if declared,
+    inverse); raises SpecError on what cannot print."""
     _check(spec, "let", (e for _, e in spec.lets))
     _check(spec, "output", spec.transform_raw)
     _check(spec, "pdf", [spec.pdf])
+    if spec.inverse is not None:
+        _check(spec, "inverse", spec.inverse)
     jac = real_form(almost_everywhere(derive(spec).abs_det))
     why = unsupported(jac)
     if why is not None:
@@ -337,9 +364,10 @@ def prepare(spec: Spec) -> _Prepared:
     taken = set(names.values()) | set(RESERVED)
     return _Prepared(
         sample=block(spec.transform_raw, taken, spec.lets),
-        pdf=block([spec.pdf], taken),
+        pdf=block([support_pdf(spec)], taken),
         jacobian=block([jac], taken),
         names=names,
+        inverse=block(list(spec.inverse), taken) if spec.inverse is not None else None,
     )
 
 
@@ -379,6 +407,10 @@ def _functions(spec: Spec, prep: _Prepared, printer_for, index_fmt: str) -> dict
                            {"x": spec.outputs, "params": spec.param_symbols}, "pdf", spec, index_fmt)
     out["jacobian"] = _function(prep.jacobian, prep.names, printer_for, inputs, "output", spec,
                                 index_fmt)
+    if prep.inverse is not None:
+        out["inverse"] = _function(prep.inverse, prep.names, printer_for,
+                                   {"x": spec.outputs, "params": spec.param_symbols}, "inverse",
+                                   spec, index_fmt)
     return out
 
 
@@ -407,7 +439,7 @@ def render_c(spec: Spec, prep: _Prepared) -> str:
     ctx = _describe(spec)
     ctx.update(
         comment=lambda text: _comment_safe(text, "c"),
-        NAME=spec.name.upper(), fns=fns, helpers=helpers,
+        NAME=spec.name.upper(), fns=fns, helpers=helpers, has_inverse=prep.inverse is not None,
         param_names=[p.name for p in spec.params],
         param_lo=[_c_literal(p.lo) for p in spec.params],
         param_hi=[_c_literal(p.hi) for p in spec.params],
@@ -423,6 +455,7 @@ def render_numpy(spec: Spec, prep: _Prepared) -> str:
     ctx.update(
         comment=lambda text: _comment_safe(text, "numpy"),
         fns=fns, helpers=helpers, measure_kind=spec.measure.kind,
+        has_inverse=prep.inverse is not None,
         params_py=[(p.name, _py_literal(p.lo), _py_literal(p.hi)) for p in spec.params],
     )
     return _env().get_template("numpy_module.py.j2").render(**ctx)

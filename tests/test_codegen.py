@@ -9,6 +9,8 @@ last-bit differences amplified by cancellation near zeros of a coordinate.
 
 - numpy vs sympy ``lambdify`` (float64): rtol = 1e-12
 - C double vs numpy: rtol = 1e-12
+- round trip (specs with an ``inverse``, bundled correct specs): numpy
+  ``inverse(sample(u))`` = u within 1e-9 absolute (float64)
 - C float (``_f``) vs C double at the same float-rounded inputs: the scaled error,
   in float ulps (2**-24), must be <= 4 * E + 16, where E is the same error of the
   generated NumPy module evaluated entirely in float32 (``dtype=numpy.float32``)
@@ -46,6 +48,7 @@ from isval_sym.codegen import check_generated, generate, write_generated
 from isval_sym.derive import derive
 from isval_sym.errors import SpecError
 from isval_sym.model import Measure, Param, Spec, Support
+from isval_sym.spec import load_spec
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SPEC_DIR = os.path.join(ROOT, "specs")
@@ -64,7 +67,7 @@ CXX_FLAGS = ["-std=c++11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wdouble
 # ---------------------------------------------------------------------------
 # hand-built specs covering the printer's features
 # ---------------------------------------------------------------------------
-def _spec(name, inputs, params, lets, outputs, raw, measure, pdf, support) -> Spec:
+def _spec(name, inputs, params, lets, outputs, raw, measure, pdf, support, inverse=None) -> Spec:
     subs: dict = {}
     for s, e in lets:
         subs[s] = e.xreplace(subs)
@@ -74,24 +77,28 @@ def _spec(name, inputs, params, lets, outputs, raw, measure, pdf, support) -> Sp
                 description=f"hand-built test spec {name} */ ?? \\", inputs=tuple(inputs),
                 input_pdf=sp.S.One, params=tuple(params), lets=tuple(lets),
                 outputs=tuple(outputs), transform_raw=tuple(raw), transform=transform,
-                measure=measure, pdf=pdf, support=support)
+                measure=measure, pdf=pdf, support=support,
+                inverse=None if inverse is None else tuple(sp.sympify(e) for e in inverse))
 
 
 def hand_specs() -> list[Spec]:
     """Specs exercising lets, params (incl. Python/C++ keyword names), Piecewise,
-    Mod, Min/Max, sign, Abs, atan2, floor, erf/erfinv, cbrt, half/large powers."""
+    Mod, Min/Max, sign, Abs, atan2, floor, erf/erfinv, cbrt, half/large powers, and
+    inverses (Mod, atan2, Piecewise, erf, 3/2 powers, params; features_t has none)."""
     u1, u2, u3 = sp.symbols("u1 u2 u3", positive=True)
     x, y, z = sp.symbols("x y z", real=True)
     r, phi = sp.symbols("r phi", real=True)
     out = [_spec("cosine_hemisphere_t", [u1, u2], [], [(r, sp.sqrt(u1)), (phi, 2 * sp.pi * u2)],
                  [x, y, z], [r * sp.cos(phi), r * sp.sin(phi), sp.sqrt(1 - u1)],
-                 Measure("surface"), z / sp.pi, Support("sphere", where=(z > 0,)))]
+                 Measure("surface"), z / sp.pi, Support("sphere", where=(z > 0,)),
+                 inverse=[x ** 2 + y ** 2, sp.Mod(sp.atan2(y, x) / (2 * sp.pi), 1)])]
     lam = sp.Symbol("lambda", positive=True)
     new = sp.Symbol("new", positive=True)   # a C++ keyword
     out.append(_spec("exponential_t", [u1], [Param("lambda", lam, sp.S.Half, sp.Integer(4)),
                                              Param("new", new, sp.Integer(1), sp.Integer(2))], [],
                      [x], [-sp.log(1 - u1) / lam * new / new], Measure("lebesgue"),
-                     lam * sp.exp(-lam * x), Support("box", box=((x, sp.S.Zero, sp.oo),))))
+                     lam * sp.exp(-lam * x), Support("box", box=((x, sp.S.Zero, sp.oo),)),
+                     inverse=[1 - sp.exp(-lam * x)]))
     s = sp.Symbol("s", real=True)
     out.append(_spec(
         "features_t", [u1, u2], [Param("s", s, sp.Integer(-1), sp.Integer(1))], [],
@@ -110,19 +117,25 @@ def hand_specs() -> list[Spec]:
                                     Param("sigma", sigma, sp.S.Half, sp.Integer(2))], [],
         [x], [mu + sigma * sp.sqrt(2) * sp.erfinv(2 * u1 - 1)], Measure("lebesgue"),
         sp.exp(-(x - mu) ** 2 / (2 * sigma ** 2)) / (sigma * sp.sqrt(2 * sp.pi))
-        * (1 + sp.erf(x - mu) - sp.erf(x - mu)), Support("box", box=((x, -sp.oo, sp.oo),))))
+        * (1 + sp.erf(x - mu) - sp.erf(x - mu)), Support("box", box=((x, -sp.oo, sp.oo),)),
+        inverse=[(1 + sp.erf((x - mu) / (sigma * sp.sqrt(2)))) / 2]))
     th = sp.Symbol("th", real=True)
     out.append(_spec(
         "ball_t", [u1, u2, u3], [], [(r, sp.cbrt(u1)), (th, sp.acos(1 - 2 * u2)), (phi, 2 * sp.pi * u3)],
         [x, y, z], [r * sp.sin(th) * sp.cos(phi), r * sp.sin(th) * sp.sin(phi), r * sp.cos(th)],
         Measure("lebesgue"), 3 / (4 * sp.pi) + 0 * x,
-        Support("box", box=((x, -1, 1), (y, -1, 1), (z, -1, 1)), where=(x**2 + y**2 + z**2 < 1,))))
+        Support("box", box=((x, -1, 1), (y, -1, 1), (z, -1, 1)), where=(x**2 + y**2 + z**2 < 1,)),
+        inverse=[(x ** 2 + y ** 2 + z ** 2) ** sp.Rational(3, 2),
+                 (1 - z / sp.sqrt(x ** 2 + y ** 2 + z ** 2)) / 2,
+                 sp.Piecewise((sp.atan2(y, x) / (2 * sp.pi) + 1, sp.atan2(y, x) < 0),
+                              (sp.atan2(y, x) / (2 * sp.pi), True))]))
     # names that collide with generated-code identifiers, macros or keywords
     n_in, dt = sp.Symbol("N_IN", positive=True), sp.Symbol("dtype", positive=True)
     q, linux = sp.Symbol("_q", real=True), sp.Symbol("linux", real=True)
     out.append(_spec("names_t", [n_in], [Param("dtype", dt, sp.Integer(1), sp.Integer(2))],
                      [(q, dt * n_in)], [linux], [q + 0 * n_in], Measure("lebesgue"),
-                     1 / dt + 0 * linux, Support("box", box=((linux, sp.S.Zero, dt),))))
+                     1 / dt + 0 * linux, Support("box", box=((linux, sp.S.Zero, dt),)),
+                     inverse=[linux / dt]))
     return out
 
 
@@ -209,10 +222,21 @@ def _reference(spec: Spec, u: np.ndarray, params: np.ndarray):
         x = np.stack(xs, axis=1)
         pargs = list(spec.outputs) + list(spec.param_symbols)
         pcols = [x[:, i] for i in range(spec.m)] + cols[spec.n:]
-        pdf = np.broadcast_to(sp.lambdify(pargs, spec.pdf, ["scipy", "numpy"])(*pcols), (len(u),))
+        pdf = np.broadcast_to(sp.lambdify(pargs, codegen.support_pdf(spec), ["scipy", "numpy"])(*pcols),
+                              (len(u),))
         jac_expr = codegen.real_form(codegen.almost_everywhere(derive(spec).abs_det))
         jac = np.broadcast_to(sp.lambdify(args, jac_expr, ["scipy", "numpy"])(*cols), (len(u),))
     return x, np.asarray(pdf, float), np.asarray(jac, float)
+
+
+def _reference_inverse(spec: Spec, x: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """sympy lambdify (float64) of the declared inverse at outputs ``x``."""
+    args = list(spec.outputs) + list(spec.param_symbols)
+    cols = [x[:, i] for i in range(spec.m)] + [params[:, j] for j in range(len(spec.params))]
+    with np.errstate(all="ignore"):
+        us = [np.broadcast_to(sp.lambdify(args, e, ["scipy", "numpy"])(*cols), (len(x),)).astype(float)
+              for e in spec.inverse]
+    return np.stack(us, axis=1)
 
 
 def _wrapper_source(specs: list[Spec], headers: list[str]) -> str:
@@ -229,6 +253,12 @@ def _wrapper_source(specs: list[Spec], headers: list[str]) -> str:
             void w_{s.name}_jacobian{sfx}(int N, const {T} *u, const {T} *p, {T} *out)
             {{ int i; for (i = 0; i < N; ++i) out[i] = {s.name}_jacobian{sfx}(u + i * {n}, p + i * {P}); }}
             """))
+            if s.inverse is not None:
+                lines.append(textwrap.dedent(f"""
+                void w_{s.name}_inverse{sfx}(int N, const {T} *x, const {T} *p, {T} *u)
+                {{ int i; for (i = 0; i < N; ++i) {s.name}_inverse{sfx}(x + i * {m}, p + i * {P}, u + i * {n}); }}
+                """))
+        lines.append(f"int w_{s.name}_has_inverse(void) {{ return {s.name.upper()}_HAS_INVERSE; }}")
     return "\n".join(lines)
 
 
@@ -270,6 +300,13 @@ def _check_numpy_vs_sympy(spec: Spec, tmp_path) -> None:
     _agree(mod.sample(u, params), x_ref, RTOL, f"{spec.name} sample")
     _agree(mod.pdf(x_ref, params), pdf_ref, RTOL, f"{spec.name} pdf")
     _agree(mod.jacobian(u, params), jac_ref, RTOL, f"{spec.name} jacobian")
+    assert mod.HAS_INVERSE is (spec.inverse is not None)
+    if spec.inverse is not None:
+        u_inv = mod.inverse(x_ref, params)
+        assert u_inv.shape == (len(u), spec.n) and u_inv.dtype == np.float64
+        _agree(u_inv, _reference_inverse(spec, x_ref, params), RTOL, f"{spec.name} inverse")
+    else:
+        assert not hasattr(mod, "inverse")
     # module constants and shape conventions
     assert mod.NAME == spec.name and mod.N_IN == spec.n and mod.N_OUT == spec.m
     assert [p[0] for p in mod.PARAMS] == [p.name for p in spec.params]
@@ -336,7 +373,7 @@ def c_lib(tmp_path_factory):
 
 def test_c_double_matches_numpy_and_float_within_bound(c_lib, tmp_path):
     lib, specs, _ = c_lib
-    worst_float = 0.0
+    worst_float: dict[str, float] = {}
     for spec in specs:
         mod = _load_module(gen(spec, "numpy"),
                            str(tmp_path / f"{spec.name}.py"))
@@ -349,6 +386,10 @@ def test_c_double_matches_numpy_and_float_within_bound(c_lib, tmp_path):
                mod.pdf(x_np, params), RTOL, f"{spec.name} C pdf")
         _agree(_call(lib, f"w_{spec.name}_jacobian", np.float64, N, u, params, 1),
                mod.jacobian(u, params), RTOL, f"{spec.name} C jacobian")
+        assert getattr(lib, f"w_{spec.name}_has_inverse")() == (spec.inverse is not None)
+        if spec.inverse is not None:
+            _agree(_call(lib, f"w_{spec.name}_inverse", np.float64, N, x_np, params, spec.n),
+                   mod.inverse(x_np, params), RTOL, f"{spec.name} C inverse")
         # float twins vs double at the same float-rounded inputs, against numpy-float32
         uf, pf = u.astype(np.float32), params.astype(np.float32)
         ud, pd = uf.astype(np.float64), pf.astype(np.float64)
@@ -365,13 +406,18 @@ def test_c_double_matches_numpy_and_float_within_bound(c_lib, tmp_path):
                          _call(lib, f"w_{spec.name}_jacobian", np.float64, N, ud, pd, 1),
                          mod.jacobian(uf, pf, dtype=np.float32), mod.jacobian(ud, pd)),
         }
+        if spec.inverse is not None:
+            cases["inverse"] = (_call(lib, f"w_{spec.name}_inverse_f", np.float32, N, x32, pf, spec.n),
+                                _call(lib, f"w_{spec.name}_inverse", np.float64, N, x64, pd, spec.n),
+                                mod.inverse(x32, pf, dtype=np.float32), mod.inverse(x64, pd))
         for fn, (cf, cd, nf, nd) in cases.items():
             assert nf.dtype == np.float32, f"{spec.name} {fn}: numpy float32 run promoted"
             e_np = _agree(nf, nd, 1.0, f"{spec.name} numpy float32 {fn}") / FLOAT_ULP
             bound = (4 * e_np + 16) * FLOAT_ULP
             e_c = _agree(cf, cd, bound, f"{spec.name} C float {fn} (numpy float32: {e_np:.1f} ulp)")
-            worst_float = max(worst_float, e_c / FLOAT_ULP)
-    print(f"worst C float error: {worst_float:.1f} float ulp of scale")
+            worst_float[fn] = max(worst_float.get(fn, 0.0), e_c / FLOAT_ULP)
+    print("worst C float error (float ulp of scale): "
+          + ", ".join(f"{fn} {e:.1f}" for fn, e in worst_float.items()))
 
 
 def test_c_erfinv_helper_accurate(c_lib, tmp_path):
@@ -416,11 +462,13 @@ def test_sanitizers_run_clean(tmp_path):
           double *x = (double *)malloc(sizeof(double) * {m});
           float *uf = (float *)malloc(sizeof(float) * {n}), *pf = (float *)malloc(sizeof(float) * {P});
           float *xf = (float *)malloc(sizeof(float) * {m});
+          double *v = (double *)malloc(sizeof(double) * {n}); float *vf = (float *)malloc(sizeof(float) * {n});
           for (i = 0; i < {n}; ++i) {{ u[i] = (k + 0.5 + 0.37 * i) / 64.0; u[i] -= (int)u[i]; uf[i] = (float)u[i]; }}
           {''.join(f'p[{j}] = {lo[j]!r} + ({hi[j]!r} - {lo[j]!r}) * ((k * 7 % 64) + 0.5) / 64.0; pf[{j}] = (float)p[{j}]; ' for j in range(P))}
           {s.name}_sample(u, p, x); acc += {s.name}_pdf(x, p) + {s.name}_jacobian(u, p);
           {s.name}_sample_f(uf, pf, xf); accf += {s.name}_pdf_f(xf, pf) + {s.name}_jacobian_f(uf, pf);
-          free(u); free(p); free(x); free(uf); free(pf); free(xf);
+          {f"{s.name}_inverse(x, p, v); {s.name}_inverse_f(xf, pf, vf); for (i = 0; i < {n}; ++i) {{ acc += v[i]; accf += vf[i]; }}" if s.inverse is not None else ""}
+          free(u); free(p); free(x); free(uf); free(pf); free(xf); free(v); free(vf);
         }}"""))
     body += ['  printf("%g %g\\n", acc, (double)accf);', "  return 0;", "}"]
     src = tmp_path / "san.c"
@@ -542,3 +590,107 @@ def test_step_function_derivatives_almost_everywhere():
     assert not jac.has(sp.Derivative)
     # d/du Mod(3u, b) = 3 and d/du (floor(u) u) = floor(u) almost everywhere
     assert sp.simplify(jac - (3 + sp.floor(u))) == 0
+
+
+# ---------------------------------------------------------------------------
+# inverse (T^-1 as declared by the spec)
+# ---------------------------------------------------------------------------
+ROUND_TRIP_ATOL = 1e-9
+
+
+def test_numpy_inverse_round_trip_bundled(tmp_path):
+    """inverse(sample(u)) = u (float64, |error| <= 1e-9) for every correct bundled spec."""
+    correct = [s for s, sub in bundled() if sub == ""]
+    with_inverse = [s for s in correct if s.inverse is not None]
+    assert len(with_inverse) >= 10, "bundled specs with an inverse missing"
+    worst = 0.0
+    for spec in with_inverse:
+        mod = _load_module(gen(spec, "numpy"), str(tmp_path / f"{spec.name}.py"))
+        u, params = _points(spec)
+        back = mod.inverse(mod.sample(u, params), params)
+        assert np.all(np.isfinite(back)), f"{spec.name}: non-finite inverse"
+        err = float(np.max(np.abs(back - u)))
+        assert err <= ROUND_TRIP_ATOL, f"{spec.name}: round trip error {err:.3e}"
+        worst = max(worst, err)
+    print(f"worst numpy round-trip error over {len(with_inverse)} specs: {worst:.2e}")
+
+
+def test_round_trip_detects_wrong_inverse(tmp_path):
+    """The round-trip criterion can fail: atan instead of atan2 in cosine_hemisphere_t."""
+    good = HAND[0]
+    x, y, _ = good.outputs
+    bad = Spec(**{**good.__dict__, "name": "bad_inverse_t",
+                  "inverse": (good.inverse[0], sp.Mod(sp.atan(y / x) / (2 * sp.pi), 1))})
+    mod = _load_module(gen(bad, "numpy"), str(tmp_path / "bad_inverse_t.py"))
+    u, params = _points(bad)
+    err = np.max(np.abs(mod.inverse(mod.sample(u, params), params) - u))
+    assert err > 0.1
+
+
+def test_inverse_declared_in_header_and_module():
+    """<NAME>_HAS_INVERSE / HAS_INVERSE, the comment block, Mod/atan2/Piecewise printing."""
+    cos_h, feats = gen(HAND[0], "c"), gen(HAND[2], "c")
+    assert "#define COSINE_HEMISPHERE_T_HAS_INVERSE 1" in cos_h
+    assert "static inline void cosine_hemisphere_t_inverse(const double *x, const double *params, double *u)" in cos_h
+    assert "static inline void cosine_hemisphere_t_inverse_f(const float *x, const float *params, float *u)" in cos_h
+    assert " *   u1 = x**2 + y**2" in cos_h and " *   u2 = Mod(atan2(y, x)/(2*pi), 1)" in cos_h
+    float_part = cos_h[cos_h.index("/* ---- float"):]
+    assert "isval_modf(" in float_part and "atan2f(" in float_part and "ISVAL_PI_F" in float_part
+    ball = gen(HAND[4], "c")
+    assert "? " in ball[ball.index("ball_t_inverse("):]   # Piecewise -> ternary
+    assert "#define FEATURES_T_HAS_INVERSE 0" in feats and "_inverse" not in feats.split("*/", 1)[1]
+    assert "HAS_INVERSE = True" in gen(HAND[0], "numpy")
+    np_feats = gen(HAND[2], "numpy")
+    assert "HAS_INVERSE = False" in np_feats and "def inverse" not in np_feats
+
+
+def test_check_impl_verifies_generated_inverse(tmp_path):
+    """check-impl on a tiny C file exporting the generated cosine_hemisphere functions
+    (renamed on include, re-exported under the default ABI names): inverse VERIFIED."""
+    import isval_sym
+    inc = os.path.join(ROOT, "generated", "c")
+    assert os.path.isfile(os.path.join(inc, "cosine_hemisphere.h"))
+    src = tmp_path / "cosine_hemisphere_ref.c"
+    src.write_text(textwrap.dedent("""\
+        /* The generated reference header's functions are static inline; rename them on
+         * include and export the check-impl ABI under the default names. */
+        #define cosine_hemisphere_sample gen_cosine_hemisphere_sample
+        #define cosine_hemisphere_pdf gen_cosine_hemisphere_pdf
+        #define cosine_hemisphere_inverse gen_cosine_hemisphere_inverse
+        #include "cosine_hemisphere.h"
+        #undef cosine_hemisphere_sample
+        #undef cosine_hemisphere_pdf
+        #undef cosine_hemisphere_inverse
+
+        void cosine_hemisphere_sample(const double *u, const double *params, double *x);
+        double cosine_hemisphere_pdf(const double *x, const double *params);
+        void cosine_hemisphere_inverse(const double *x, const double *params, double *u);
+
+        void cosine_hemisphere_sample(const double *u, const double *params, double *x)
+        { gen_cosine_hemisphere_sample(u, params, x); }
+        /* the generated pdf is the declared formula z/pi everywhere: restrict it to the
+         * support (z > 0), as a renderer's pdf must */
+        double cosine_hemisphere_pdf(const double *x, const double *params)
+        { return x[2] > 0.0 ? gen_cosine_hemisphere_pdf(x, params) : 0.0; }
+        void cosine_hemisphere_inverse(const double *x, const double *params, double *u)
+        { gen_cosine_hemisphere_inverse(x, params, u); }
+        """))
+    rep = isval_sym.check_impl(os.path.join(SPEC_DIR, "cosine_hemisphere.yaml"), c=str(src),
+                               inverse="cosine_hemisphere_inverse", cflags=["-I", inc, *C_FLAGS],
+                               points=2 ** 12)
+    st = {c.check: c.status for c in rep.checks}
+    assert rep.verdict == "VERIFIED", (rep.verdict, rep.error, st)
+    assert st["inverse"] == "VERIFIED", st
+    ev = next(c for c in rep.checks if c.check == "inverse").evidence
+    assert ev["points"] == 2 ** 12
+
+
+def test_generated_pdf_is_zero_off_the_support(tmp_path):
+    """A renderer evaluates pdf(x) anywhere (MIS): off the support the reference says 0."""
+    spec = load_spec(os.path.join(ROOT, "specs", "cosine_hemisphere.yaml"))
+    mod = _load_module(generate(spec, "numpy")["numpy/cosine_hemisphere.py"], str(tmp_path / "ch.py"))
+    x = np.array([[0.0, 0.6, 0.8], [0.0, 0.6, -0.8], [1.0, 0.0, 0.0]])
+    assert np.allclose(mod.pdf(x, None), [0.8 / np.pi, 0.0, 0.0])
+    disk = load_spec(os.path.join(ROOT, "specs", "uniform_disk_polar.yaml"))
+    dmod = _load_module(generate(disk, "numpy")["numpy/uniform_disk_polar.py"], str(tmp_path / "d.py"))
+    assert np.allclose(dmod.pdf(np.array([[0.1, 0.2], [0.9, 0.9]]), None), [1 / np.pi, 0.0])

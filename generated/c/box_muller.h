@@ -21,8 +21,11 @@
  *   x = r*cos(phi)
  *   y = r*sin(phi)
  * pdf:
- *   exp(-x**2/2 - y**2/2)/(2*pi)
+ *   exp(-x**2/2 - y**2/2)/(2*pi)  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (2 x 2)
+ * inverse (u = T^-1(x), as declared; BOX_MULLER_HAS_INVERSE = 1):
+ *   u1 = exp(-x**2/2 - y**2/2)
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -43,6 +46,7 @@
 #define BOX_MULLER_N_IN 2
 #define BOX_MULLER_N_OUT 2
 #define BOX_MULLER_N_PARAMS 0
+#define BOX_MULLER_HAS_INVERSE 1
 
 /* ---- double ---- */
 /* x = T(u): u[BOX_MULLER_N_IN] in [0,1)^n, params[BOX_MULLER_N_PARAMS] -> x[BOX_MULLER_N_OUT]. */
@@ -57,7 +61,7 @@ static inline void box_muller_sample(const double *u, const double *params, doub
     x[1] = r*sin(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[BOX_MULLER_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[BOX_MULLER_N_OUT]; 0 off the support. */
 static inline double box_muller_pdf(const double *x, const double *params)
 {
     (void)params;
@@ -80,6 +84,18 @@ static inline double box_muller_jacobian(const double *u, const double *params)
     return sqrt((t1*t1*t1*t1)*t3 + 8.0*(t1*t1)*t2*(t4*t4) + t3*(t4*t4*t4*t4));
 }
 
+/* u = T^-1(x) as declared by the spec: x[BOX_MULLER_N_OUT], params -> u[BOX_MULLER_N_IN]. */
+static inline void box_muller_inverse(const double *x, const double *params, double *u)
+{
+    (void)params;
+    const double x_ = x[0];
+    const double y = x[1];
+    const double t0 = atan2(y, x_);
+    const double t1 = (1.0/2.0)*t0/ISVAL_PI;
+    u[0] = exp(-1.0/2.0*(x_*x_) - 1.0/2.0*(y*y));
+    u[1] = ((t0 < 0.0) ? t1 + 1.0 : t1);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[BOX_MULLER_N_IN] in [0,1)^n, params[BOX_MULLER_N_PARAMS] -> x[BOX_MULLER_N_OUT]. */
 static inline void box_muller_sample_f(const float *u, const float *params, float *x)
@@ -93,7 +109,7 @@ static inline void box_muller_sample_f(const float *u, const float *params, floa
     x[1] = r*sinf(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[BOX_MULLER_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[BOX_MULLER_N_OUT]; 0 off the support. */
 static inline float box_muller_pdf_f(const float *x, const float *params)
 {
     (void)params;
@@ -114,6 +130,18 @@ static inline float box_muller_jacobian_f(const float *u, const float *params)
     const float t3 = 4.0f*t2;
     const float t4 = cosf(t0);
     return sqrtf((t1*t1*t1*t1)*t3 + 8.0f*(t1*t1)*t2*(t4*t4) + t3*(t4*t4*t4*t4));
+}
+
+/* u = T^-1(x) as declared by the spec: x[BOX_MULLER_N_OUT], params -> u[BOX_MULLER_N_IN]. */
+static inline void box_muller_inverse_f(const float *x, const float *params, float *u)
+{
+    (void)params;
+    const float x_ = x[0];
+    const float y = x[1];
+    const float t0 = atan2f(y, x_);
+    const float t1 = (1.0f/2.0f)*t0/ISVAL_PI_F;
+    u[0] = expf(-1.0f/2.0f*(x_*x_) - 1.0f/2.0f*(y*y));
+    u[1] = ((t0 < 0.0f) ? t1 + 1.0f : t1);
 }
 
 #endif /* ISVAL_GEN_BOX_MULLER_H */

@@ -27,8 +27,11 @@
  *   x = r*cos(phi)
  *   y = r*sin(phi)
  * pdf:
- *   1/pi
+ *   1/pi  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (2 x 2)
+ * inverse (u = T^-1(x), as declared; CONCENTRIC_DISK_HAS_INVERSE = 1):
+ *   u1 = Piecewise((sqrt(x**2 + y**2)*sign(x)/2 + 1/2, Abs(x) > Abs(y)), (2*sqrt(x**2 +
+ *   u2 = Piecewise((2*sqrt(x**2 + y**2)*atan(y/x)*sign(x)/pi + 1/2, Abs(x) > Abs(y)),
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -49,6 +52,7 @@
 #define CONCENTRIC_DISK_N_IN 2
 #define CONCENTRIC_DISK_N_OUT 2
 #define CONCENTRIC_DISK_N_PARAMS 0
+#define CONCENTRIC_DISK_HAS_INVERSE 1
 
 /* ---- double ---- */
 /* x = T(u): u[CONCENTRIC_DISK_N_IN] in [0,1)^n, params[CONCENTRIC_DISK_N_PARAMS] -> x[CONCENTRIC_DISK_N_OUT]. */
@@ -67,12 +71,13 @@ static inline void concentric_disk_sample(const double *u, const double *params,
     x[1] = r*sin(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[CONCENTRIC_DISK_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[CONCENTRIC_DISK_N_OUT]; 0 off the support. */
 static inline double concentric_disk_pdf(const double *x, const double *params)
 {
-    (void)x;
     (void)params;
-    return (1.0/ISVAL_PI);
+    const double x_ = x[0];
+    const double y = x[1];
+    return (((x_ >= -1.0) && (y >= -1.0) && (x_ <= 1.0) && (y <= 1.0) && ((x_*x_) + (y*y) < 1.0)) ? (1.0/ISVAL_PI) : 0.0);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -99,6 +104,22 @@ static inline double concentric_disk_jacobian(const double *u, const double *par
     return fabs(-(-t12*t8 + t3*t9)*(t13*t8 + t14*t9) + (t12*t9 + t3*t8)*(t13*t9 - t14*t8));
 }
 
+/* u = T^-1(x) as declared by the spec: x[CONCENTRIC_DISK_N_OUT], params -> u[CONCENTRIC_DISK_N_IN]. */
+static inline void concentric_disk_inverse(const double *x, const double *params, double *u)
+{
+    (void)params;
+    const double x_ = x[0];
+    const double y = x[1];
+    const double t0 = (x_ > 0.0 ? 1.0 : (x_ < 0.0 ? -1.0 : 0.0));
+    const double t1 = sqrt((x_*x_) + (y*y));
+    const double t2 = (1.0/2.0)*t1;
+    const int t3 = (fabs(x_) > fabs(y));
+    const double t4 = (y > 0.0 ? 1.0 : (y < 0.0 ? -1.0 : 0.0));
+    const double t5 = 2.0*t1/ISVAL_PI;
+    u[0] = (t3 ? t0*t2 + 1.0/2.0 : t4*t5*atan(x_/y) + 1.0/2.0);
+    u[1] = (t3 ? t0*t5*atan(y/x_) + 1.0/2.0 : t2*t4 + 1.0/2.0);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[CONCENTRIC_DISK_N_IN] in [0,1)^n, params[CONCENTRIC_DISK_N_PARAMS] -> x[CONCENTRIC_DISK_N_OUT]. */
 static inline void concentric_disk_sample_f(const float *u, const float *params, float *x)
@@ -116,12 +137,13 @@ static inline void concentric_disk_sample_f(const float *u, const float *params,
     x[1] = r*sinf(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[CONCENTRIC_DISK_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[CONCENTRIC_DISK_N_OUT]; 0 off the support. */
 static inline float concentric_disk_pdf_f(const float *x, const float *params)
 {
-    (void)x;
     (void)params;
-    return (1.0f/ISVAL_PI_F);
+    const float x_ = x[0];
+    const float y = x[1];
+    return (((x_ >= -1.0f) && (y >= -1.0f) && (x_ <= 1.0f) && (y <= 1.0f) && ((x_*x_) + (y*y) < 1.0f)) ? (1.0f/ISVAL_PI_F) : 0.0f);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -146,6 +168,22 @@ static inline float concentric_disk_jacobian_f(const float *u, const float *para
     const float t13 = (t2 ? 2.0f : 0.0f);
     const float t14 = t11*(t2 ? -t1*t10/(t0*t0) : -t10*t6);
     return fabsf(-(-t12*t8 + t3*t9)*(t13*t8 + t14*t9) + (t12*t9 + t3*t8)*(t13*t9 - t14*t8));
+}
+
+/* u = T^-1(x) as declared by the spec: x[CONCENTRIC_DISK_N_OUT], params -> u[CONCENTRIC_DISK_N_IN]. */
+static inline void concentric_disk_inverse_f(const float *x, const float *params, float *u)
+{
+    (void)params;
+    const float x_ = x[0];
+    const float y = x[1];
+    const float t0 = (x_ > 0.0f ? 1.0f : (x_ < 0.0f ? -1.0f : 0.0f));
+    const float t1 = sqrtf((x_*x_) + (y*y));
+    const float t2 = (1.0f/2.0f)*t1;
+    const int t3 = (fabsf(x_) > fabsf(y));
+    const float t4 = (y > 0.0f ? 1.0f : (y < 0.0f ? -1.0f : 0.0f));
+    const float t5 = 2.0f*t1/ISVAL_PI_F;
+    u[0] = (t3 ? t0*t2 + 1.0f/2.0f : t4*t5*atanf(x_/y) + 1.0f/2.0f);
+    u[1] = (t3 ? t0*t5*atanf(y/x_) + 1.0f/2.0f : t2*t4 + 1.0f/2.0f);
 }
 
 #endif /* ISVAL_GEN_CONCENTRIC_DISK_H */

@@ -22,8 +22,11 @@
  *   x = u1*cos(2*pi*u2)
  *   y = u1*sin(2*pi*u2)
  * pdf:
- *   1/pi
+ *   1/pi  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (2 x 2)
+ * inverse (u = T^-1(x), as declared; DISK_FROM_LINEAR_RADIUS_HAS_INVERSE = 1):
+ *   u1 = sqrt(x**2 + y**2)
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -44,6 +47,7 @@
 #define DISK_FROM_LINEAR_RADIUS_N_IN 2
 #define DISK_FROM_LINEAR_RADIUS_N_OUT 2
 #define DISK_FROM_LINEAR_RADIUS_N_PARAMS 0
+#define DISK_FROM_LINEAR_RADIUS_HAS_INVERSE 1
 
 /* ---- double ---- */
 /* x = T(u): u[DISK_FROM_LINEAR_RADIUS_N_IN] in [0,1)^n, params[DISK_FROM_LINEAR_RADIUS_N_PARAMS] -> x[DISK_FROM_LINEAR_RADIUS_N_OUT]. */
@@ -57,12 +61,13 @@ static inline void disk_from_linear_radius_sample(const double *u, const double 
     x[1] = u1*sin(t0);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[DISK_FROM_LINEAR_RADIUS_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[DISK_FROM_LINEAR_RADIUS_N_OUT]; 0 off the support. */
 static inline double disk_from_linear_radius_pdf(const double *x, const double *params)
 {
-    (void)x;
     (void)params;
-    return (1.0/ISVAL_PI);
+    const double x_ = x[0];
+    const double y = x[1];
+    return (((x_ >= -1.0) && (y >= -1.0) && (x_ <= 1.0) && (y <= 1.0) && ((x_*x_) + (y*y) < 1.0)) ? (1.0/ISVAL_PI) : 0.0);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -79,6 +84,18 @@ static inline double disk_from_linear_radius_jacobian(const double *u, const dou
     return t2*(t3*t3) + t2*(t4*t4);
 }
 
+/* u = T^-1(x) as declared by the spec: x[DISK_FROM_LINEAR_RADIUS_N_OUT], params -> u[DISK_FROM_LINEAR_RADIUS_N_IN]. */
+static inline void disk_from_linear_radius_inverse(const double *x, const double *params, double *u)
+{
+    (void)params;
+    const double x_ = x[0];
+    const double y = x[1];
+    const double t0 = atan2(y, x_);
+    const double t1 = (1.0/2.0)*t0/ISVAL_PI;
+    u[0] = sqrt((x_*x_) + (y*y));
+    u[1] = ((t0 < 0.0) ? t1 + 1.0 : t1);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[DISK_FROM_LINEAR_RADIUS_N_IN] in [0,1)^n, params[DISK_FROM_LINEAR_RADIUS_N_PARAMS] -> x[DISK_FROM_LINEAR_RADIUS_N_OUT]. */
 static inline void disk_from_linear_radius_sample_f(const float *u, const float *params, float *x)
@@ -91,12 +108,13 @@ static inline void disk_from_linear_radius_sample_f(const float *u, const float 
     x[1] = u1*sinf(t0);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[DISK_FROM_LINEAR_RADIUS_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[DISK_FROM_LINEAR_RADIUS_N_OUT]; 0 off the support. */
 static inline float disk_from_linear_radius_pdf_f(const float *x, const float *params)
 {
-    (void)x;
     (void)params;
-    return (1.0f/ISVAL_PI_F);
+    const float x_ = x[0];
+    const float y = x[1];
+    return (((x_ >= -1.0f) && (y >= -1.0f) && (x_ <= 1.0f) && (y <= 1.0f) && ((x_*x_) + (y*y) < 1.0f)) ? (1.0f/ISVAL_PI_F) : 0.0f);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -111,6 +129,18 @@ static inline float disk_from_linear_radius_jacobian_f(const float *u, const flo
     const float t3 = cosf(t1);
     const float t4 = sinf(t1);
     return t2*(t3*t3) + t2*(t4*t4);
+}
+
+/* u = T^-1(x) as declared by the spec: x[DISK_FROM_LINEAR_RADIUS_N_OUT], params -> u[DISK_FROM_LINEAR_RADIUS_N_IN]. */
+static inline void disk_from_linear_radius_inverse_f(const float *x, const float *params, float *u)
+{
+    (void)params;
+    const float x_ = x[0];
+    const float y = x[1];
+    const float t0 = atan2f(y, x_);
+    const float t1 = (1.0f/2.0f)*t0/ISVAL_PI_F;
+    u[0] = sqrtf((x_*x_) + (y*y));
+    u[1] = ((t0 < 0.0f) ? t1 + 1.0f : t1);
 }
 
 #endif /* ISVAL_GEN_DISK_FROM_LINEAR_RADIUS_H */

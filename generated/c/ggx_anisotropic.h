@@ -30,8 +30,11 @@
  *   y = alpha_y*sqrt(u1)*sin(phi)/q
  *   z = sqrt(1 - u1)/q
  * pdf:
- *   z/(pi*alpha_x*alpha_y*(z**2 + y**2/alpha_y**2 + x**2/alpha_x**2)**2)
+ *   z/(pi*alpha_x*alpha_y*(z**2 + y**2/alpha_y**2 + x**2/alpha_x**2)**2)  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse (u = T^-1(x), as declared; GGX_ANISOTROPIC_HAS_INVERSE = 1):
+ *   u1 = (y**2/alpha_y**2 + x**2/alpha_x**2)/(z**2 + y**2/alpha_y**2 + x**2/alpha_x**2)
+ *   u2 = Piecewise((atan2(y/alpha_y, x/alpha_x)/(2*pi) + 1, atan2(y/alpha_y, x/alpha_x) <
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -52,6 +55,7 @@
 #define GGX_ANISOTROPIC_N_IN 2
 #define GGX_ANISOTROPIC_N_OUT 3
 #define GGX_ANISOTROPIC_N_PARAMS 2
+#define GGX_ANISOTROPIC_HAS_INVERSE 1
 
 /* Parameter names and closed ranges lo <= params[i] <= hi, in declaration order. */
 static const char *const ggx_anisotropic_param_names[GGX_ANISOTROPIC_N_PARAMS] = { "alpha_x", "alpha_y" };
@@ -77,7 +81,7 @@ static inline void ggx_anisotropic_sample(const double *u, const double *params,
     x[2] = t2*sqrt(1.0 - u1);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[GGX_ANISOTROPIC_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[GGX_ANISOTROPIC_N_OUT]; 0 off the support. */
 static inline double ggx_anisotropic_pdf(const double *x, const double *params)
 {
     const double x_ = x[0];
@@ -86,7 +90,7 @@ static inline double ggx_anisotropic_pdf(const double *x, const double *params)
     const double alpha_x = params[0];
     const double alpha_y = params[1];
     const double t0 = (z*z) + (y*y)/(alpha_y*alpha_y) + (x_*x_)/(alpha_x*alpha_x);
-    return z/(ISVAL_PI*alpha_x*alpha_y*(t0*t0));
+    return ((z > 0.0) ? z/(ISVAL_PI*alpha_x*alpha_y*(t0*t0)) : 0.0);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -128,6 +132,21 @@ static inline double ggx_anisotropic_jacobian(const double *u, const double *par
     return sqrt(-(t28*t28) + ((t15*t15) + (t22*t22) + (t26*t26))*((1.0/4.0)*t0*(t16*t16)*(u1*u1)/(t10*t10*t10) + (t24*t24) + (t27*t27)));
 }
 
+/* u = T^-1(x) as declared by the spec: x[GGX_ANISOTROPIC_N_OUT], params -> u[GGX_ANISOTROPIC_N_IN]. */
+static inline void ggx_anisotropic_inverse(const double *x, const double *params, double *u)
+{
+    const double x_ = x[0];
+    const double y = x[1];
+    const double z = x[2];
+    const double alpha_x = params[0];
+    const double alpha_y = params[1];
+    const double t0 = (y*y)/(alpha_y*alpha_y) + (x_*x_)/(alpha_x*alpha_x);
+    const double t1 = atan2(y/alpha_y, x_/alpha_x);
+    const double t2 = (1.0/2.0)*t1/ISVAL_PI;
+    u[0] = t0/(t0 + (z*z));
+    u[1] = ((t1 < 0.0) ? t2 + 1.0 : t2);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[GGX_ANISOTROPIC_N_IN] in [0,1)^n, params[GGX_ANISOTROPIC_N_PARAMS] -> x[GGX_ANISOTROPIC_N_OUT]. */
 static inline void ggx_anisotropic_sample_f(const float *u, const float *params, float *x)
@@ -147,7 +166,7 @@ static inline void ggx_anisotropic_sample_f(const float *u, const float *params,
     x[2] = t2*sqrtf(1.0f - u1);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[GGX_ANISOTROPIC_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[GGX_ANISOTROPIC_N_OUT]; 0 off the support. */
 static inline float ggx_anisotropic_pdf_f(const float *x, const float *params)
 {
     const float x_ = x[0];
@@ -156,7 +175,7 @@ static inline float ggx_anisotropic_pdf_f(const float *x, const float *params)
     const float alpha_x = params[0];
     const float alpha_y = params[1];
     const float t0 = (z*z) + (y*y)/(alpha_y*alpha_y) + (x_*x_)/(alpha_x*alpha_x);
-    return z/(ISVAL_PI_F*alpha_x*alpha_y*(t0*t0));
+    return ((z > 0.0f) ? z/(ISVAL_PI_F*alpha_x*alpha_y*(t0*t0)) : 0.0f);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -196,6 +215,21 @@ static inline float ggx_anisotropic_jacobian_f(const float *u, const float *para
     const float t27 = 2.0f*ISVAL_PI_F*alpha_y*t11*t19*t5 - t23*t25;
     const float t28 = -t1*t15*t17*u1 + t22*t24 + t26*t27;
     return sqrtf(-(t28*t28) + ((t15*t15) + (t22*t22) + (t26*t26))*((1.0f/4.0f)*t0*(t16*t16)*(u1*u1)/(t10*t10*t10) + (t24*t24) + (t27*t27)));
+}
+
+/* u = T^-1(x) as declared by the spec: x[GGX_ANISOTROPIC_N_OUT], params -> u[GGX_ANISOTROPIC_N_IN]. */
+static inline void ggx_anisotropic_inverse_f(const float *x, const float *params, float *u)
+{
+    const float x_ = x[0];
+    const float y = x[1];
+    const float z = x[2];
+    const float alpha_x = params[0];
+    const float alpha_y = params[1];
+    const float t0 = (y*y)/(alpha_y*alpha_y) + (x_*x_)/(alpha_x*alpha_x);
+    const float t1 = atan2f(y/alpha_y, x_/alpha_x);
+    const float t2 = (1.0f/2.0f)*t1/ISVAL_PI_F;
+    u[0] = t0/(t0 + (z*z));
+    u[1] = ((t1 < 0.0f) ? t2 + 1.0f : t2);
 }
 
 #endif /* ISVAL_GEN_GGX_ANISOTROPIC_H */

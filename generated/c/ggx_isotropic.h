@@ -29,8 +29,11 @@
  *   y = st*sin(phi)
  *   z = ct
  * pdf:
- *   alpha**2*z/(pi*(z**2*(alpha**2 - 1) + 1)**2)
+ *   alpha**2*z/(pi*(z**2*(alpha**2 - 1) + 1)**2)  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse (u = T^-1(x), as declared; GGX_ISOTROPIC_HAS_INVERSE = 1):
+ *   u1 = (1 - z**2)/(z**2*(alpha**2 - 1) + 1)
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -51,6 +54,7 @@
 #define GGX_ISOTROPIC_N_IN 2
 #define GGX_ISOTROPIC_N_OUT 3
 #define GGX_ISOTROPIC_N_PARAMS 1
+#define GGX_ISOTROPIC_HAS_INVERSE 1
 
 /* Parameter names and closed ranges lo <= params[i] <= hi, in declaration order. */
 static const char *const ggx_isotropic_param_names[GGX_ISOTROPIC_N_PARAMS] = { "alpha" };
@@ -74,14 +78,14 @@ static inline void ggx_isotropic_sample(const double *u, const double *params, d
     x[2] = ct;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[GGX_ISOTROPIC_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[GGX_ISOTROPIC_N_OUT]; 0 off the support. */
 static inline double ggx_isotropic_pdf(const double *x, const double *params)
 {
     const double z = x[2];
     const double alpha = params[0];
     const double t0 = (alpha*alpha);
     const double t1 = (z*z)*(t0 - 1.0) + 1.0;
-    return t0*z/(ISVAL_PI*(t1*t1));
+    return ((z > 0.0) ? t0*z/(ISVAL_PI*(t1*t1)) : 0.0);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -114,6 +118,20 @@ static inline double ggx_isotropic_jacobian(const double *u, const double *param
     return sqrt(-(t19*t19) + ((t13*t13)*t17 + t17*(t6*t6))*((t12*t12) + (t16*t16) + (t20*t20)));
 }
 
+/* u = T^-1(x) as declared by the spec: x[GGX_ISOTROPIC_N_OUT], params -> u[GGX_ISOTROPIC_N_IN]. */
+static inline void ggx_isotropic_inverse(const double *x, const double *params, double *u)
+{
+    const double x_ = x[0];
+    const double y = x[1];
+    const double z = x[2];
+    const double alpha = params[0];
+    const double t0 = (z*z);
+    const double t1 = atan2(y, x_);
+    const double t2 = (1.0/2.0)*t1/ISVAL_PI;
+    u[0] = (1.0 - t0)/(t0*((alpha*alpha) - 1.0) + 1.0);
+    u[1] = ((t1 < 0.0) ? t2 + 1.0 : t2);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[GGX_ISOTROPIC_N_IN] in [0,1)^n, params[GGX_ISOTROPIC_N_PARAMS] -> x[GGX_ISOTROPIC_N_OUT]. */
 static inline void ggx_isotropic_sample_f(const float *u, const float *params, float *x)
@@ -131,14 +149,14 @@ static inline void ggx_isotropic_sample_f(const float *u, const float *params, f
     x[2] = ct;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[GGX_ISOTROPIC_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[GGX_ISOTROPIC_N_OUT]; 0 off the support. */
 static inline float ggx_isotropic_pdf_f(const float *x, const float *params)
 {
     const float z = x[2];
     const float alpha = params[0];
     const float t0 = (alpha*alpha);
     const float t1 = (z*z)*(t0 - 1.0f) + 1.0f;
-    return t0*z/(ISVAL_PI_F*(t1*t1));
+    return ((z > 0.0f) ? t0*z/(ISVAL_PI_F*(t1*t1)) : 0.0f);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -169,6 +187,20 @@ static inline float ggx_isotropic_jacobian_f(const float *u, const float *params
     const float t19 = t12*t14*t15 - t15*t16*t7;
     const float t20 = t18*t8 - t3/t18;
     return sqrtf(-(t19*t19) + ((t13*t13)*t17 + t17*(t6*t6))*((t12*t12) + (t16*t16) + (t20*t20)));
+}
+
+/* u = T^-1(x) as declared by the spec: x[GGX_ISOTROPIC_N_OUT], params -> u[GGX_ISOTROPIC_N_IN]. */
+static inline void ggx_isotropic_inverse_f(const float *x, const float *params, float *u)
+{
+    const float x_ = x[0];
+    const float y = x[1];
+    const float z = x[2];
+    const float alpha = params[0];
+    const float t0 = (z*z);
+    const float t1 = atan2f(y, x_);
+    const float t2 = (1.0f/2.0f)*t1/ISVAL_PI_F;
+    u[0] = (1.0f - t0)/(t0*((alpha*alpha) - 1.0f) + 1.0f);
+    u[1] = ((t1 < 0.0f) ? t2 + 1.0f : t2);
 }
 
 #endif /* ISVAL_GEN_GGX_ISOTROPIC_H */

@@ -17,8 +17,10 @@
  * sample:
  *   x = u1**2
  * pdf:
- *   1
+ *   1  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (1 x 1)
+ * inverse (u = T^-1(x), as declared; LINEAR_INPUT_SQUARE_HAS_INVERSE = 1):
+ *   u1 = sqrt(x)
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -39,6 +41,7 @@
 #define LINEAR_INPUT_SQUARE_N_IN 1
 #define LINEAR_INPUT_SQUARE_N_OUT 1
 #define LINEAR_INPUT_SQUARE_N_PARAMS 0
+#define LINEAR_INPUT_SQUARE_HAS_INVERSE 1
 
 /* ---- double ---- */
 /* x = T(u): u[LINEAR_INPUT_SQUARE_N_IN] in [0,1)^n, params[LINEAR_INPUT_SQUARE_N_PARAMS] -> x[LINEAR_INPUT_SQUARE_N_OUT]. */
@@ -49,12 +52,12 @@ static inline void linear_input_square_sample(const double *u, const double *par
     x[0] = (u1*u1);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[LINEAR_INPUT_SQUARE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[LINEAR_INPUT_SQUARE_N_OUT]; 0 off the support. */
 static inline double linear_input_square_pdf(const double *x, const double *params)
 {
-    (void)x;
     (void)params;
-    return 1.0;
+    const double x_ = x[0];
+    return (((x_ >= 0.0) && (x_ <= 1.0)) ? 1.0 : 0.0);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -63,6 +66,14 @@ static inline double linear_input_square_jacobian(const double *u, const double 
     (void)params;
     const double u1 = u[0];
     return 2.0*u1;
+}
+
+/* u = T^-1(x) as declared by the spec: x[LINEAR_INPUT_SQUARE_N_OUT], params -> u[LINEAR_INPUT_SQUARE_N_IN]. */
+static inline void linear_input_square_inverse(const double *x, const double *params, double *u)
+{
+    (void)params;
+    const double x_ = x[0];
+    u[0] = sqrt(x_);
 }
 
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
@@ -74,12 +85,12 @@ static inline void linear_input_square_sample_f(const float *u, const float *par
     x[0] = (u1*u1);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[LINEAR_INPUT_SQUARE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[LINEAR_INPUT_SQUARE_N_OUT]; 0 off the support. */
 static inline float linear_input_square_pdf_f(const float *x, const float *params)
 {
-    (void)x;
     (void)params;
-    return 1.0f;
+    const float x_ = x[0];
+    return (((x_ >= 0.0f) && (x_ <= 1.0f)) ? 1.0f : 0.0f);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -88,6 +99,14 @@ static inline float linear_input_square_jacobian_f(const float *u, const float *
     (void)params;
     const float u1 = u[0];
     return 2.0f*u1;
+}
+
+/* u = T^-1(x) as declared by the spec: x[LINEAR_INPUT_SQUARE_N_OUT], params -> u[LINEAR_INPUT_SQUARE_N_IN]. */
+static inline void linear_input_square_inverse_f(const float *x, const float *params, float *u)
+{
+    (void)params;
+    const float x_ = x[0];
+    u[0] = sqrtf(x_);
 }
 
 #endif /* ISVAL_GEN_LINEAR_INPUT_SQUARE_H */

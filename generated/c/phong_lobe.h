@@ -26,8 +26,11 @@
  *   y = st*sin(phi)
  *   z = ct
  * pdf:
- *   z**e*(e + 1)/(2*pi)
+ *   z**e*(e + 1)/(2*pi)  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse (u = T^-1(x), as declared; PHONG_LOBE_HAS_INVERSE = 1):
+ *   u1 = z**(e + 1)
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -48,6 +51,7 @@
 #define PHONG_LOBE_N_IN 2
 #define PHONG_LOBE_N_OUT 3
 #define PHONG_LOBE_N_PARAMS 1
+#define PHONG_LOBE_HAS_INVERSE 1
 
 /* Parameter names and closed ranges lo <= params[i] <= hi, in declaration order. */
 static const char *const phong_lobe_param_names[PHONG_LOBE_N_PARAMS] = { "e" };
@@ -69,12 +73,12 @@ static inline void phong_lobe_sample(const double *u, const double *params, doub
     x[2] = ct;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[PHONG_LOBE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[PHONG_LOBE_N_OUT]; 0 off the support. */
 static inline double phong_lobe_pdf(const double *x, const double *params)
 {
     const double z = x[2];
     const double e = params[0];
-    return (1.0/2.0)*pow(z, e)*(e + 1.0)/ISVAL_PI;
+    return ((z > 0.0) ? (1.0/2.0)*pow(z, e)*(e + 1.0)/ISVAL_PI : 0.0);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -98,6 +102,19 @@ static inline double phong_lobe_jacobian(const double *u, const double *params)
     return sqrt((t2*t7 + t7*t9)*(t10*t5 + t11*t2 + t11*t9));
 }
 
+/* u = T^-1(x) as declared by the spec: x[PHONG_LOBE_N_OUT], params -> u[PHONG_LOBE_N_IN]. */
+static inline void phong_lobe_inverse(const double *x, const double *params, double *u)
+{
+    const double x_ = x[0];
+    const double y = x[1];
+    const double z = x[2];
+    const double e = params[0];
+    const double t0 = atan2(y, x_);
+    const double t1 = (1.0/2.0)*t0/ISVAL_PI;
+    u[0] = pow(z, e + 1.0);
+    u[1] = ((t0 < 0.0) ? t1 + 1.0 : t1);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[PHONG_LOBE_N_IN] in [0,1)^n, params[PHONG_LOBE_N_PARAMS] -> x[PHONG_LOBE_N_OUT]. */
 static inline void phong_lobe_sample_f(const float *u, const float *params, float *x)
@@ -113,12 +130,12 @@ static inline void phong_lobe_sample_f(const float *u, const float *params, floa
     x[2] = ct;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[PHONG_LOBE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[PHONG_LOBE_N_OUT]; 0 off the support. */
 static inline float phong_lobe_pdf_f(const float *x, const float *params)
 {
     const float z = x[2];
     const float e = params[0];
-    return (1.0f/2.0f)*powf(z, e)*(e + 1.0f)/ISVAL_PI_F;
+    return ((z > 0.0f) ? (1.0f/2.0f)*powf(z, e)*(e + 1.0f)/ISVAL_PI_F : 0.0f);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -140,6 +157,19 @@ static inline float phong_lobe_jacobian_f(const float *u, const float *params)
     const float t10 = 1.0f/((t3*t3)*(u1*u1));
     const float t11 = t10*powf(u1, 4.0f*t4)/t6;
     return sqrtf((t2*t7 + t7*t9)*(t10*t5 + t11*t2 + t11*t9));
+}
+
+/* u = T^-1(x) as declared by the spec: x[PHONG_LOBE_N_OUT], params -> u[PHONG_LOBE_N_IN]. */
+static inline void phong_lobe_inverse_f(const float *x, const float *params, float *u)
+{
+    const float x_ = x[0];
+    const float y = x[1];
+    const float z = x[2];
+    const float e = params[0];
+    const float t0 = atan2f(y, x_);
+    const float t1 = (1.0f/2.0f)*t0/ISVAL_PI_F;
+    u[0] = powf(z, e + 1.0f);
+    u[1] = ((t0 < 0.0f) ? t1 + 1.0f : t1);
 }
 
 #endif /* ISVAL_GEN_PHONG_LOBE_H */

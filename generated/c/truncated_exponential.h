@@ -20,8 +20,10 @@
  * sample:
  *   x = -log(-u1*(1 - exp(-b*lam)) + 1)/lam
  * pdf:
- *   lam*exp(-lam*x)/(1 - exp(-b*lam))
+ *   lam*exp(-lam*x)/(1 - exp(-b*lam))  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (1 x 1)
+ * inverse (u = T^-1(x), as declared; TRUNCATED_EXPONENTIAL_HAS_INVERSE = 1):
+ *   u1 = (1 - exp(-lam*x))/(1 - exp(-b*lam))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -42,6 +44,7 @@
 #define TRUNCATED_EXPONENTIAL_N_IN 1
 #define TRUNCATED_EXPONENTIAL_N_OUT 1
 #define TRUNCATED_EXPONENTIAL_N_PARAMS 2
+#define TRUNCATED_EXPONENTIAL_HAS_INVERSE 1
 
 /* Parameter names and closed ranges lo <= params[i] <= hi, in declaration order. */
 static const char *const truncated_exponential_param_names[TRUNCATED_EXPONENTIAL_N_PARAMS] = { "lam", "b" };
@@ -58,13 +61,13 @@ static inline void truncated_exponential_sample(const double *u, const double *p
     x[0] = -log(-u1*(1.0 - exp(-b*lam)) + 1.0)/lam;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[TRUNCATED_EXPONENTIAL_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[TRUNCATED_EXPONENTIAL_N_OUT]; 0 off the support. */
 static inline double truncated_exponential_pdf(const double *x, const double *params)
 {
     const double x_ = x[0];
     const double lam = params[0];
     const double b = params[1];
-    return lam*exp(-lam*x_)/(1.0 - exp(-b*lam));
+    return (((b >= x_) && (x_ >= 0.0)) ? lam*exp(-lam*x_)/(1.0 - exp(-b*lam)) : 0.0);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -77,6 +80,15 @@ static inline double truncated_exponential_jacobian(const double *u, const doubl
     return fabs(t0/(t0*u1 - 1.0))/lam;
 }
 
+/* u = T^-1(x) as declared by the spec: x[TRUNCATED_EXPONENTIAL_N_OUT], params -> u[TRUNCATED_EXPONENTIAL_N_IN]. */
+static inline void truncated_exponential_inverse(const double *x, const double *params, double *u)
+{
+    const double x_ = x[0];
+    const double lam = params[0];
+    const double b = params[1];
+    u[0] = (1.0 - exp(-lam*x_))/(1.0 - exp(-b*lam));
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[TRUNCATED_EXPONENTIAL_N_IN] in [0,1)^n, params[TRUNCATED_EXPONENTIAL_N_PARAMS] -> x[TRUNCATED_EXPONENTIAL_N_OUT]. */
 static inline void truncated_exponential_sample_f(const float *u, const float *params, float *x)
@@ -87,13 +99,13 @@ static inline void truncated_exponential_sample_f(const float *u, const float *p
     x[0] = -logf(-u1*(1.0f - expf(-b*lam)) + 1.0f)/lam;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[TRUNCATED_EXPONENTIAL_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[TRUNCATED_EXPONENTIAL_N_OUT]; 0 off the support. */
 static inline float truncated_exponential_pdf_f(const float *x, const float *params)
 {
     const float x_ = x[0];
     const float lam = params[0];
     const float b = params[1];
-    return lam*expf(-lam*x_)/(1.0f - expf(-b*lam));
+    return (((b >= x_) && (x_ >= 0.0f)) ? lam*expf(-lam*x_)/(1.0f - expf(-b*lam)) : 0.0f);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -104,6 +116,15 @@ static inline float truncated_exponential_jacobian_f(const float *u, const float
     const float b = params[1];
     const float t0 = 1.0f - expf(-b*lam);
     return fabsf(t0/(t0*u1 - 1.0f))/lam;
+}
+
+/* u = T^-1(x) as declared by the spec: x[TRUNCATED_EXPONENTIAL_N_OUT], params -> u[TRUNCATED_EXPONENTIAL_N_IN]. */
+static inline void truncated_exponential_inverse_f(const float *x, const float *params, float *u)
+{
+    const float x_ = x[0];
+    const float lam = params[0];
+    const float b = params[1];
+    u[0] = (1.0f - expf(-lam*x_))/(1.0f - expf(-b*lam));
 }
 
 #endif /* ISVAL_GEN_TRUNCATED_EXPONENTIAL_H */

@@ -22,8 +22,11 @@
  *   x = r*cos(phi)
  *   y = r*sin(phi)
  * pdf:
- *   1/pi
+ *   1/pi  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (2 x 2)
+ * inverse (u = T^-1(x), as declared; UNIFORM_DISK_POLAR_HAS_INVERSE = 1):
+ *   u1 = x**2 + y**2
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -44,6 +47,7 @@
 #define UNIFORM_DISK_POLAR_N_IN 2
 #define UNIFORM_DISK_POLAR_N_OUT 2
 #define UNIFORM_DISK_POLAR_N_PARAMS 0
+#define UNIFORM_DISK_POLAR_HAS_INVERSE 1
 
 /* ---- double ---- */
 /* x = T(u): u[UNIFORM_DISK_POLAR_N_IN] in [0,1)^n, params[UNIFORM_DISK_POLAR_N_PARAMS] -> x[UNIFORM_DISK_POLAR_N_OUT]. */
@@ -58,12 +62,13 @@ static inline void uniform_disk_polar_sample(const double *u, const double *para
     x[1] = r*sin(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_DISK_POLAR_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_DISK_POLAR_N_OUT]; 0 off the support. */
 static inline double uniform_disk_polar_pdf(const double *x, const double *params)
 {
-    (void)x;
     (void)params;
-    return (1.0/ISVAL_PI);
+    const double x_ = x[0];
+    const double y = x[1];
+    return (((x_ >= -1.0) && (y >= -1.0) && (x_ <= 1.0) && (y <= 1.0) && ((x_*x_) + (y*y) < 1.0)) ? (1.0/ISVAL_PI) : 0.0);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -75,6 +80,18 @@ static inline double uniform_disk_polar_jacobian(const double *u, const double *
     const double t1 = cos(t0);
     const double t2 = sin(t0);
     return ISVAL_PI*(t1*t1) + ISVAL_PI*(t2*t2);
+}
+
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_DISK_POLAR_N_OUT], params -> u[UNIFORM_DISK_POLAR_N_IN]. */
+static inline void uniform_disk_polar_inverse(const double *x, const double *params, double *u)
+{
+    (void)params;
+    const double x_ = x[0];
+    const double y = x[1];
+    const double t0 = atan2(y, x_);
+    const double t1 = (1.0/2.0)*t0/ISVAL_PI;
+    u[0] = (x_*x_) + (y*y);
+    u[1] = ((t0 < 0.0) ? t1 + 1.0 : t1);
 }
 
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
@@ -90,12 +107,13 @@ static inline void uniform_disk_polar_sample_f(const float *u, const float *para
     x[1] = r*sinf(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_DISK_POLAR_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_DISK_POLAR_N_OUT]; 0 off the support. */
 static inline float uniform_disk_polar_pdf_f(const float *x, const float *params)
 {
-    (void)x;
     (void)params;
-    return (1.0f/ISVAL_PI_F);
+    const float x_ = x[0];
+    const float y = x[1];
+    return (((x_ >= -1.0f) && (y >= -1.0f) && (x_ <= 1.0f) && (y <= 1.0f) && ((x_*x_) + (y*y) < 1.0f)) ? (1.0f/ISVAL_PI_F) : 0.0f);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -107,6 +125,18 @@ static inline float uniform_disk_polar_jacobian_f(const float *u, const float *p
     const float t1 = cosf(t0);
     const float t2 = sinf(t0);
     return ISVAL_PI_F*(t1*t1) + ISVAL_PI_F*(t2*t2);
+}
+
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_DISK_POLAR_N_OUT], params -> u[UNIFORM_DISK_POLAR_N_IN]. */
+static inline void uniform_disk_polar_inverse_f(const float *x, const float *params, float *u)
+{
+    (void)params;
+    const float x_ = x[0];
+    const float y = x[1];
+    const float t0 = atan2f(y, x_);
+    const float t1 = (1.0f/2.0f)*t0/ISVAL_PI_F;
+    u[0] = (x_*x_) + (y*y);
+    u[1] = ((t0 < 0.0f) ? t1 + 1.0f : t1);
 }
 
 #endif /* ISVAL_GEN_UNIFORM_DISK_POLAR_H */

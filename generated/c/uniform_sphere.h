@@ -21,8 +21,11 @@
  *   y = r*sin(phi)
  *   z = 1 - 2*u1
  * pdf:
- *   1/(4*pi)
+ *   1/(4*pi)  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse (u = T^-1(x), as declared; UNIFORM_SPHERE_HAS_INVERSE = 1):
+ *   u1 = 1/2 - z/2
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -43,6 +46,7 @@
 #define UNIFORM_SPHERE_N_IN 2
 #define UNIFORM_SPHERE_N_OUT 3
 #define UNIFORM_SPHERE_N_PARAMS 0
+#define UNIFORM_SPHERE_HAS_INVERSE 1
 
 /* ---- double ---- */
 /* x = T(u): u[UNIFORM_SPHERE_N_IN] in [0,1)^n, params[UNIFORM_SPHERE_N_PARAMS] -> x[UNIFORM_SPHERE_N_OUT]. */
@@ -58,7 +62,7 @@ static inline void uniform_sphere_sample(const double *u, const double *params, 
     x[2] = 1.0 - 2.0*u1;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERE_N_OUT]; 0 off the support. */
 static inline double uniform_sphere_pdf(const double *x, const double *params)
 {
     (void)x;
@@ -88,6 +92,19 @@ static inline double uniform_sphere_jacobian(const double *u, const double *para
     return sqrt(-(t12*t12) + ((t1*t1)*t11 + t11*(t2*t2))*((t10*t10) + (t8*t8) + 4.0));
 }
 
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_SPHERE_N_OUT], params -> u[UNIFORM_SPHERE_N_IN]. */
+static inline void uniform_sphere_inverse(const double *x, const double *params, double *u)
+{
+    (void)params;
+    const double x_ = x[0];
+    const double y = x[1];
+    const double z = x[2];
+    const double t0 = atan2(y, x_);
+    const double t1 = (1.0/2.0)*t0/ISVAL_PI;
+    u[0] = 1.0/2.0 - 1.0/2.0*z;
+    u[1] = ((t0 < 0.0) ? t1 + 1.0 : t1);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[UNIFORM_SPHERE_N_IN] in [0,1)^n, params[UNIFORM_SPHERE_N_PARAMS] -> x[UNIFORM_SPHERE_N_OUT]. */
 static inline void uniform_sphere_sample_f(const float *u, const float *params, float *x)
@@ -102,7 +119,7 @@ static inline void uniform_sphere_sample_f(const float *u, const float *params, 
     x[2] = 1.0f - 2.0f*u1;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERE_N_OUT]; 0 off the support. */
 static inline float uniform_sphere_pdf_f(const float *x, const float *params)
 {
     (void)x;
@@ -130,6 +147,19 @@ static inline float uniform_sphere_jacobian_f(const float *u, const float *param
     const float t11 = 16.0f*(ISVAL_PI_F*ISVAL_PI_F)*t3*u1;
     const float t12 = t1*t8*t9 - t10*t2*t9;
     return sqrtf(-(t12*t12) + ((t1*t1)*t11 + t11*(t2*t2))*((t10*t10) + (t8*t8) + 4.0f));
+}
+
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_SPHERE_N_OUT], params -> u[UNIFORM_SPHERE_N_IN]. */
+static inline void uniform_sphere_inverse_f(const float *x, const float *params, float *u)
+{
+    (void)params;
+    const float x_ = x[0];
+    const float y = x[1];
+    const float z = x[2];
+    const float t0 = atan2f(y, x_);
+    const float t1 = (1.0f/2.0f)*t0/ISVAL_PI_F;
+    u[0] = 1.0f/2.0f - 1.0f/2.0f*z;
+    u[1] = ((t0 < 0.0f) ? t1 + 1.0f : t1);
 }
 
 #endif /* ISVAL_GEN_UNIFORM_SPHERE_H */

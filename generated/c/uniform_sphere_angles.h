@@ -20,8 +20,11 @@
  *   theta = acos(1 - 2*u1)
  *   phi = 2*pi*u2
  * pdf:
- *   1/(4*pi)
+ *   1/(4*pi)  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (2 x 2)
+ * inverse (u = T^-1(x), as declared; UNIFORM_SPHERE_ANGLES_HAS_INVERSE = 1):
+ *   u1 = 1/2 - cos(theta)/2
+ *   u2 = phi/(2*pi)
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -42,6 +45,7 @@
 #define UNIFORM_SPHERE_ANGLES_N_IN 2
 #define UNIFORM_SPHERE_ANGLES_N_OUT 2
 #define UNIFORM_SPHERE_ANGLES_N_PARAMS 0
+#define UNIFORM_SPHERE_ANGLES_HAS_INVERSE 1
 
 /* ---- double ---- */
 /* x = T(u): u[UNIFORM_SPHERE_ANGLES_N_IN] in [0,1)^n, params[UNIFORM_SPHERE_ANGLES_N_PARAMS] -> x[UNIFORM_SPHERE_ANGLES_N_OUT]. */
@@ -54,12 +58,13 @@ static inline void uniform_sphere_angles_sample(const double *u, const double *p
     x[1] = 2.0*ISVAL_PI*u2;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERE_ANGLES_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERE_ANGLES_N_OUT]; 0 off the support. */
 static inline double uniform_sphere_angles_pdf(const double *x, const double *params)
 {
-    (void)x;
     (void)params;
-    return (1.0/4.0)/ISVAL_PI;
+    const double theta = x[0];
+    const double phi = x[1];
+    return (((phi >= 0.0) && (theta >= 0.0) && (theta <= ISVAL_PI) && (phi <= 2.0*ISVAL_PI)) ? (1.0/4.0)/ISVAL_PI : 0.0);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -69,6 +74,16 @@ static inline double uniform_sphere_angles_jacobian(const double *u, const doubl
     const double u1 = u[0];
     const double t0 = 1.0 - 2.0*u1;
     return 4.0*ISVAL_PI/fabs(sqrt(1.0 - (t0*t0)));
+}
+
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_SPHERE_ANGLES_N_OUT], params -> u[UNIFORM_SPHERE_ANGLES_N_IN]. */
+static inline void uniform_sphere_angles_inverse(const double *x, const double *params, double *u)
+{
+    (void)params;
+    const double theta = x[0];
+    const double phi = x[1];
+    u[0] = 1.0/2.0 - 1.0/2.0*cos(theta);
+    u[1] = (1.0/2.0)*phi/ISVAL_PI;
 }
 
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
@@ -82,12 +97,13 @@ static inline void uniform_sphere_angles_sample_f(const float *u, const float *p
     x[1] = 2.0f*ISVAL_PI_F*u2;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERE_ANGLES_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERE_ANGLES_N_OUT]; 0 off the support. */
 static inline float uniform_sphere_angles_pdf_f(const float *x, const float *params)
 {
-    (void)x;
     (void)params;
-    return (1.0f/4.0f)/ISVAL_PI_F;
+    const float theta = x[0];
+    const float phi = x[1];
+    return (((phi >= 0.0f) && (theta >= 0.0f) && (theta <= ISVAL_PI_F) && (phi <= 2.0f*ISVAL_PI_F)) ? (1.0f/4.0f)/ISVAL_PI_F : 0.0f);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -97,6 +113,16 @@ static inline float uniform_sphere_angles_jacobian_f(const float *u, const float
     const float u1 = u[0];
     const float t0 = 1.0f - 2.0f*u1;
     return 4.0f*ISVAL_PI_F/fabsf(sqrtf(1.0f - (t0*t0)));
+}
+
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_SPHERE_ANGLES_N_OUT], params -> u[UNIFORM_SPHERE_ANGLES_N_IN]. */
+static inline void uniform_sphere_angles_inverse_f(const float *x, const float *params, float *u)
+{
+    (void)params;
+    const float theta = x[0];
+    const float phi = x[1];
+    u[0] = 1.0f/2.0f - 1.0f/2.0f*cosf(theta);
+    u[1] = (1.0f/2.0f)*phi/ISVAL_PI_F;
 }
 
 #endif /* ISVAL_GEN_UNIFORM_SPHERE_ANGLES_H */

@@ -26,8 +26,11 @@
  *   y = s*cos(phi)
  *   z = s*sin(phi)
  * pdf:
- *   1/(2*pi*h)
+ *   1/(2*pi*h)  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse (u = T^-1(x), as declared; UNIFORM_SPHERICAL_CAP_HAS_INVERSE = 1):
+ *   u1 = (1 - x)/h
+ *   u2 = Piecewise((atan2(z, y)/(2*pi) + 1, atan2(z, y) < 0), (atan2(z, y)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -48,6 +51,7 @@
 #define UNIFORM_SPHERICAL_CAP_N_IN 2
 #define UNIFORM_SPHERICAL_CAP_N_OUT 3
 #define UNIFORM_SPHERICAL_CAP_N_PARAMS 1
+#define UNIFORM_SPHERICAL_CAP_HAS_INVERSE 1
 
 /* Parameter names and closed ranges lo <= params[i] <= hi, in declaration order. */
 static const char *const uniform_spherical_cap_param_names[UNIFORM_SPHERICAL_CAP_N_PARAMS] = { "h" };
@@ -69,12 +73,12 @@ static inline void uniform_spherical_cap_sample(const double *u, const double *p
     x[2] = s*sin(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERICAL_CAP_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERICAL_CAP_N_OUT]; 0 off the support. */
 static inline double uniform_spherical_cap_pdf(const double *x, const double *params)
 {
-    (void)x;
+    const double x_ = x[0];
     const double h = params[0];
-    return (1.0/2.0)/(ISVAL_PI*h);
+    return ((x_ > 1.0 - h) ? (1.0/2.0)/(ISVAL_PI*h) : 0.0);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -102,6 +106,19 @@ static inline double uniform_spherical_cap_jacobian(const double *u, const doubl
     return sqrt(-(t15*t15) + (t14*(t2*t2) + t14*(t3*t3))*((h*h) + (t11*t11) + (t13*t13)));
 }
 
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_SPHERICAL_CAP_N_OUT], params -> u[UNIFORM_SPHERICAL_CAP_N_IN]. */
+static inline void uniform_spherical_cap_inverse(const double *x, const double *params, double *u)
+{
+    const double x_ = x[0];
+    const double y = x[1];
+    const double z = x[2];
+    const double h = params[0];
+    const double t0 = atan2(z, y);
+    const double t1 = (1.0/2.0)*t0/ISVAL_PI;
+    u[0] = (1.0 - x_)/h;
+    u[1] = ((t0 < 0.0) ? t1 + 1.0 : t1);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[UNIFORM_SPHERICAL_CAP_N_IN] in [0,1)^n, params[UNIFORM_SPHERICAL_CAP_N_PARAMS] -> x[UNIFORM_SPHERICAL_CAP_N_OUT]. */
 static inline void uniform_spherical_cap_sample_f(const float *u, const float *params, float *x)
@@ -117,12 +134,12 @@ static inline void uniform_spherical_cap_sample_f(const float *u, const float *p
     x[2] = s*sinf(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERICAL_CAP_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_SPHERICAL_CAP_N_OUT]; 0 off the support. */
 static inline float uniform_spherical_cap_pdf_f(const float *x, const float *params)
 {
-    (void)x;
+    const float x_ = x[0];
     const float h = params[0];
-    return (1.0f/2.0f)/(ISVAL_PI_F*h);
+    return ((x_ > 1.0f - h) ? (1.0f/2.0f)/(ISVAL_PI_F*h) : 0.0f);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -148,6 +165,19 @@ static inline float uniform_spherical_cap_jacobian_f(const float *u, const float
     const float t14 = 4.0f*(ISVAL_PI_F*ISVAL_PI_F)*t7*t8;
     const float t15 = t11*t12*t2 - t12*t13*t3;
     return sqrtf(-(t15*t15) + (t14*(t2*t2) + t14*(t3*t3))*((h*h) + (t11*t11) + (t13*t13)));
+}
+
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_SPHERICAL_CAP_N_OUT], params -> u[UNIFORM_SPHERICAL_CAP_N_IN]. */
+static inline void uniform_spherical_cap_inverse_f(const float *x, const float *params, float *u)
+{
+    const float x_ = x[0];
+    const float y = x[1];
+    const float z = x[2];
+    const float h = params[0];
+    const float t0 = atan2f(z, y);
+    const float t1 = (1.0f/2.0f)*t0/ISVAL_PI_F;
+    u[0] = (1.0f - x_)/h;
+    u[1] = ((t0 < 0.0f) ? t1 + 1.0f : t1);
 }
 
 #endif /* ISVAL_GEN_UNIFORM_SPHERICAL_CAP_H */

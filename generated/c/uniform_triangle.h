@@ -29,8 +29,11 @@
  *   x = b1 + b2*px
  *   y = b2*py
  * pdf:
- *   2/py
+ *   2/py  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (2 x 2)
+ * inverse (u = T^-1(x), as declared; UNIFORM_TRIANGLE_HAS_INVERSE = 1):
+ *   u1 = (-px*y/py + x + y/py)**2
+ *   u2 = (-px*y/py + x)/(-px*y/py + x + y/py)
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -51,6 +54,7 @@
 #define UNIFORM_TRIANGLE_N_IN 2
 #define UNIFORM_TRIANGLE_N_OUT 2
 #define UNIFORM_TRIANGLE_N_PARAMS 2
+#define UNIFORM_TRIANGLE_HAS_INVERSE 1
 
 /* Parameter names and closed ranges lo <= params[i] <= hi, in declaration order. */
 static const char *const uniform_triangle_param_names[UNIFORM_TRIANGLE_N_PARAMS] = { "px", "py" };
@@ -72,12 +76,14 @@ static inline void uniform_triangle_sample(const double *u, const double *params
     x[1] = b2*py;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_TRIANGLE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_TRIANGLE_N_OUT]; 0 off the support. */
 static inline double uniform_triangle_pdf(const double *x, const double *params)
 {
-    (void)x;
+    const double x_ = x[0];
+    const double y = x[1];
+    const double px = params[0];
     const double py = params[1];
-    return 2.0/py;
+    return (((py >= y) && (y >= 0.0) && (y > 0.0) && (x_ >= fmin(0.0, px)) && (x_ <= fmax(1.0, px)) && (px*y - py*x_ < 0.0) && (py*(x_ - 1.0) - y*(px - 1.0) < 0.0)) ? 2.0/py : 0.0);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -91,6 +97,20 @@ static inline double uniform_triangle_jacobian(const double *u, const double *pa
     const double t1 = (1.0/2.0)/t0;
     const double t2 = t1*(1.0 - u2);
     return fabs(py*t0*(px*t2 + t1*u2) - py*t2*(px*t0 - t0));
+}
+
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_TRIANGLE_N_OUT], params -> u[UNIFORM_TRIANGLE_N_IN]. */
+static inline void uniform_triangle_inverse(const double *x, const double *params, double *u)
+{
+    const double x_ = x[0];
+    const double y = x[1];
+    const double px = params[0];
+    const double py = params[1];
+    const double t0 = y/py;
+    const double t1 = px*t0;
+    const double t2 = t0 - t1 + x_;
+    u[0] = (t2*t2);
+    u[1] = (-t1 + x_)/t2;
 }
 
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
@@ -108,12 +128,14 @@ static inline void uniform_triangle_sample_f(const float *u, const float *params
     x[1] = b2*py;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_TRIANGLE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_TRIANGLE_N_OUT]; 0 off the support. */
 static inline float uniform_triangle_pdf_f(const float *x, const float *params)
 {
-    (void)x;
+    const float x_ = x[0];
+    const float y = x[1];
+    const float px = params[0];
     const float py = params[1];
-    return 2.0f/py;
+    return (((py >= y) && (y >= 0.0f) && (y > 0.0f) && (x_ >= fminf(0.0f, px)) && (x_ <= fmaxf(1.0f, px)) && (px*y - py*x_ < 0.0f) && (py*(x_ - 1.0f) - y*(px - 1.0f) < 0.0f)) ? 2.0f/py : 0.0f);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -127,6 +149,20 @@ static inline float uniform_triangle_jacobian_f(const float *u, const float *par
     const float t1 = (1.0f/2.0f)/t0;
     const float t2 = t1*(1.0f - u2);
     return fabsf(py*t0*(px*t2 + t1*u2) - py*t2*(px*t0 - t0));
+}
+
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_TRIANGLE_N_OUT], params -> u[UNIFORM_TRIANGLE_N_IN]. */
+static inline void uniform_triangle_inverse_f(const float *x, const float *params, float *u)
+{
+    const float x_ = x[0];
+    const float y = x[1];
+    const float px = params[0];
+    const float py = params[1];
+    const float t0 = y/py;
+    const float t1 = px*t0;
+    const float t2 = t0 - t1 + x_;
+    u[0] = (t2*t2);
+    u[1] = (-t1 + x_)/t2;
 }
 
 #endif /* ISVAL_GEN_UNIFORM_TRIANGLE_H */

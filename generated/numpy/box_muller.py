@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: box_muller.yaml
 # spec sha256: 3e349cb9e45470398b09ef803bd26c1a27ef5abb75c3424d988445695f35b5c5
@@ -28,7 +29,10 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   x = r*cos(phi)
 #   y = r*sin(phi)
 # pdf:
-#   exp(-x**2/2 - y**2/2)/(2*pi)
+#   exp(-x**2/2 - y**2/2)/(2*pi)  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = exp(-x**2/2 - y**2/2)
+#   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
 import numpy
 
 NAME = "box_muller"
@@ -38,6 +42,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
 SPEC_SHA256 = "3e349cb9e45470398b09ef803bd26c1a27ef5abb75c3424d988445695f35b5c5"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -79,7 +84,7 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 2); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 2), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
@@ -107,3 +112,19 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.sqrt(t1**4*t3 + 8*t1**2*t2*t4**2 + t3*t4**4)
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 2); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    with numpy.errstate(all="ignore"):
+        t0 = numpy.arctan2(y, x_)
+        t1 = (1/2)*t0/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = numpy.exp(-1/2*x_**2 - 1/2*y**2)
+        u[:, 1] = numpy.where((t0 < 0), t1 + 1, t1)
+    return u

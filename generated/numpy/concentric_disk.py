@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: concentric_disk.yaml
 # spec sha256: d3c8070324bd1ac345f890894364c6bc055dcaa074579f97248ebbedfa189af4
@@ -34,7 +35,10 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   x = r*cos(phi)
 #   y = r*sin(phi)
 # pdf:
-#   1/pi
+#   1/pi  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = Piecewise((sqrt(x**2 + y**2)*sign(x)/2 + 1/2, Abs(x) > Abs(y)), (2*sqrt(x**2 +
+#   u2 = Piecewise((2*sqrt(x**2 + y**2)*atan(y/x)*sign(x)/pi + 1/2, Abs(x) > Abs(y)),
 import numpy
 
 NAME = "concentric_disk"
@@ -44,6 +48,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
 SPEC_SHA256 = "d3c8070324bd1ac345f890894364c6bc055dcaa074579f97248ebbedfa189af4"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -89,13 +94,15 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 2); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 2), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/numpy.pi)
+        out[:] = numpy.where(numpy.logical_and((x_ >= -1), numpy.logical_and((y >= -1), numpy.logical_and((x_ <= 1), numpy.logical_and((y <= 1), (x_**2 + y**2 < 1))))), (1/numpy.pi), 0)
     return out
 
 
@@ -125,3 +132,23 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.abs(-(-t12*t8 + t3*t9)*(t13*t8 + t14*t9) + (t12*t9 + t3*t8)*(t13*t9 - t14*t8))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 2); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    with numpy.errstate(all="ignore"):
+        t0 = numpy.sign(x_)
+        t1 = numpy.sqrt(x_**2 + y**2)
+        t2 = (1/2)*t1
+        t3 = (numpy.abs(x_) > numpy.abs(y))
+        t4 = numpy.sign(y)
+        t5 = 2*t1/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = numpy.where(t3, t0*t2 + 1/2, t4*t5*numpy.arctan(x_/y) + 1/2)
+        u[:, 1] = numpy.where(t3, t0*t5*numpy.arctan(y/x_) + 1/2, t2*t4 + 1/2)
+    return u

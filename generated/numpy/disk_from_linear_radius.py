@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: disk_from_linear_radius.yaml
 # spec sha256: 44bb542477751f4af9d4976af1730bf02c87cb936802df44d08fa0e5a0838935
@@ -29,7 +30,10 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   x = u1*cos(2*pi*u2)
 #   y = u1*sin(2*pi*u2)
 # pdf:
-#   1/pi
+#   1/pi  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = sqrt(x**2 + y**2)
+#   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
 import numpy
 
 NAME = "disk_from_linear_radius"
@@ -39,6 +43,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
 SPEC_SHA256 = "44bb542477751f4af9d4976af1730bf02c87cb936802df44d08fa0e5a0838935"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -79,13 +84,15 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 2); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 2), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/numpy.pi)
+        out[:] = numpy.where(numpy.logical_and((x_ >= -1), numpy.logical_and((y >= -1), numpy.logical_and((x_ <= 1), numpy.logical_and((y <= 1), (x_**2 + y**2 < 1))))), (1/numpy.pi), 0)
     return out
 
 
@@ -105,3 +112,19 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = t2*t3**2 + t2*t4**2
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 2); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    with numpy.errstate(all="ignore"):
+        t0 = numpy.arctan2(y, x_)
+        t1 = (1/2)*t0/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = numpy.sqrt(x_**2 + y**2)
+        u[:, 1] = numpy.where((t0 < 0), t1 + 1, t1)
+    return u

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: linear_input_square.yaml
 # spec sha256: 21b41a71ca9ad479db1da584fa77bd6b0bd187a917b634a2dd74ea1532ba9521
@@ -24,7 +25,9 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 # sample:
 #   x = u1**2
 # pdf:
-#   1
+#   1  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = sqrt(x)
 import numpy
 
 NAME = "linear_input_square"
@@ -34,6 +37,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
 SPEC_SHA256 = "21b41a71ca9ad479db1da584fa77bd6b0bd187a917b634a2dd74ea1532ba9521"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -71,13 +75,14 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 1); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 1), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = 1
+        out[:] = numpy.where(numpy.logical_and((x_ >= 0), (x_ <= 1)), 1, 0)
     return out
 
 
@@ -91,3 +96,15 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = 2*u1
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 1); returns (N, 1)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    with numpy.errstate(all="ignore"):
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = numpy.sqrt(x_)
+    return u

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: phong_lobe.yaml
 # spec sha256: 1f73fc1a28149bdbfd3de63b5d625e54d6cc16d14aa97b1b2f44ec18d1d15b46
@@ -33,7 +34,10 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = st*sin(phi)
 #   z = ct
 # pdf:
-#   z**e*(e + 1)/(2*pi)
+#   z**e*(e + 1)/(2*pi)  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = z**(e + 1)
+#   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
 import numpy
 
 NAME = "phong_lobe"
@@ -43,6 +47,7 @@ N_PARAMS = 1
 PARAMS = [("e", 1.0, 100.0)]
 MEASURE = "surface"
 SPEC_SHA256 = "1f73fc1a28149bdbfd3de63b5d625e54d6cc16d14aa97b1b2f44ec18d1d15b46"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -87,7 +92,7 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 3); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 3), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
@@ -95,7 +100,7 @@ def pdf(x, params=None, dtype=numpy.float64):
     e = params[:, 0]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/2)*z**(e)*(e + 1)/numpy.pi
+        out[:] = numpy.where((z > 0), (1/2)*z**(e)*(e + 1)/numpy.pi, 0)
     return out
 
 
@@ -123,3 +128,21 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.sqrt((t2*t7 + t7*t9)*(t10*t5 + t11*t2 + t11*t9))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 3); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    z = x[:, 2]
+    e = params[:, 0]
+    with numpy.errstate(all="ignore"):
+        t0 = numpy.arctan2(y, x_)
+        t1 = (1/2)*t0/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = z**(e + 1)
+        u[:, 1] = numpy.where((t0 < 0), t1 + 1, t1)
+    return u

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: truncated_exponential.yaml
 # spec sha256: d5735f9961c6bdc32f55b132349653febd64a4dab1025d064523e7db5bb5c582
@@ -27,7 +28,9 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 # sample:
 #   x = -log(-u1*(1 - exp(-b*lam)) + 1)/lam
 # pdf:
-#   lam*exp(-lam*x)/(1 - exp(-b*lam))
+#   lam*exp(-lam*x)/(1 - exp(-b*lam))  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = (1 - exp(-lam*x))/(1 - exp(-b*lam))
 import numpy
 
 NAME = "truncated_exponential"
@@ -37,6 +40,7 @@ N_PARAMS = 2
 PARAMS = [("lam", 0.10000000000000001, 10.0), ("b", 0.5, 4.0)]
 MEASURE = "lebesgue"
 SPEC_SHA256 = "d5735f9961c6bdc32f55b132349653febd64a4dab1025d064523e7db5bb5c582"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -76,7 +80,7 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 1); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 1), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
@@ -85,7 +89,7 @@ def pdf(x, params=None, dtype=numpy.float64):
     b = params[:, 1]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = lam*numpy.exp(-lam*x_)/(1 - numpy.exp(-b*lam))
+        out[:] = numpy.where(numpy.logical_and((b >= x_), (x_ >= 0)), lam*numpy.exp(-lam*x_)/(1 - numpy.exp(-b*lam)), 0)
     return out
 
 
@@ -102,3 +106,17 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.abs(t0/(t0*u1 - 1))/lam
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 1); returns (N, 1)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    lam = params[:, 0]
+    b = params[:, 1]
+    with numpy.errstate(all="ignore"):
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = (1 - numpy.exp(-lam*x_))/(1 - numpy.exp(-b*lam))
+    return u

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: uniform_cone.yaml
 # spec sha256: 6fc7c410b9640d49a2812a2fb8f1b4d2dc024f3def6a7cbe2550e94fbeaf9513
@@ -33,7 +34,10 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = st*sin(phi)
 #   z = ct
 # pdf:
-#   1/(2*pi*(1 - cos_theta_max))
+#   1/(2*pi*(1 - cos_theta_max))  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = (1 - z)/(1 - cos_theta_max)
+#   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
 import numpy
 
 NAME = "uniform_cone"
@@ -43,6 +47,7 @@ N_PARAMS = 1
 PARAMS = [("cos_theta_max", 0.050000000000000003, 0.94999999999999996)]
 MEASURE = "surface"
 SPEC_SHA256 = "6fc7c410b9640d49a2812a2fb8f1b4d2dc024f3def6a7cbe2550e94fbeaf9513"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -87,14 +92,15 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 3); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 3), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    z = x[:, 2]
     cos_theta_max = params[:, 0]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/2)/(numpy.pi*(1 - cos_theta_max))
+        out[:] = numpy.where((cos_theta_max < z), (1/2)/(numpy.pi*(1 - cos_theta_max)), 0)
     return out
 
 
@@ -122,3 +128,21 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.sqrt((t2*t6 + t6*t8)*(t10*t2 + t10*t8 + t11**2))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 3); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    z = x[:, 2]
+    cos_theta_max = params[:, 0]
+    with numpy.errstate(all="ignore"):
+        t0 = numpy.arctan2(y, x_)
+        t1 = (1/2)*t0/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = (1 - z)/(1 - cos_theta_max)
+        u[:, 1] = numpy.where((t0 < 0), t1 + 1, t1)
+    return u

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: uniform_disk_polar.yaml
 # spec sha256: d017dd4a6946bcf4dd2a67c2e90e273f96ce1ea17f2892260021ef2b2f49e49e
@@ -29,7 +30,10 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   x = r*cos(phi)
 #   y = r*sin(phi)
 # pdf:
-#   1/pi
+#   1/pi  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = x**2 + y**2
+#   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
 import numpy
 
 NAME = "uniform_disk_polar"
@@ -39,6 +43,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
 SPEC_SHA256 = "d017dd4a6946bcf4dd2a67c2e90e273f96ce1ea17f2892260021ef2b2f49e49e"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -80,13 +85,15 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 2); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 2), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/numpy.pi)
+        out[:] = numpy.where(numpy.logical_and((x_ >= -1), numpy.logical_and((y >= -1), numpy.logical_and((x_ <= 1), numpy.logical_and((y <= 1), (x_**2 + y**2 < 1))))), (1/numpy.pi), 0)
     return out
 
 
@@ -103,3 +110,19 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.pi*t1**2 + numpy.pi*t2**2
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 2); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    with numpy.errstate(all="ignore"):
+        t0 = numpy.arctan2(y, x_)
+        t1 = (1/2)*t0/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = x_**2 + y**2
+        u[:, 1] = numpy.where((t0 < 0), t1 + 1, t1)
+    return u

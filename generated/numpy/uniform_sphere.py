@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: uniform_sphere.yaml
 # spec sha256: 047bf080d7d441164a5554dd5f585548e071de33b72496036a8514a9474eae72
@@ -28,7 +29,10 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = r*sin(phi)
 #   z = 1 - 2*u1
 # pdf:
-#   1/(4*pi)
+#   1/(4*pi)  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = 1/2 - z/2
+#   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
 import numpy
 
 NAME = "uniform_sphere"
@@ -38,6 +42,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "surface"
 SPEC_SHA256 = "047bf080d7d441164a5554dd5f585548e071de33b72496036a8514a9474eae72"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -80,7 +85,7 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 3); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 3), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
@@ -114,3 +119,20 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.sqrt(-t12**2 + (t1**2*t11 + t11*t2**2)*(t10**2 + t8**2 + 4))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 3); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    z = x[:, 2]
+    with numpy.errstate(all="ignore"):
+        t0 = numpy.arctan2(y, x_)
+        t1 = (1/2)*t0/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = 1/2 - 1/2*z
+        u[:, 1] = numpy.where((t0 < 0), t1 + 1, t1)
+    return u

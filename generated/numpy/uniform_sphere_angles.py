@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: uniform_sphere_angles.yaml
 # spec sha256: b5a40fdb3f0363c6dc13f3cff2184417cb8ef101c6a4c6c6096a2ef9e76123af
@@ -27,7 +28,10 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   theta = acos(1 - 2*u1)
 #   phi = 2*pi*u2
 # pdf:
-#   1/(4*pi)
+#   1/(4*pi)  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = 1/2 - cos(theta)/2
+#   u2 = phi/(2*pi)
 import numpy
 
 NAME = "uniform_sphere_angles"
@@ -37,6 +41,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "density"
 SPEC_SHA256 = "b5a40fdb3f0363c6dc13f3cff2184417cb8ef101c6a4c6c6096a2ef9e76123af"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -76,13 +81,15 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 2); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 2), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    theta = x[:, 0]
+    phi = x[:, 1]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/4)/numpy.pi
+        out[:] = numpy.where(numpy.logical_and((phi >= 0), numpy.logical_and((theta >= 0), numpy.logical_and((theta <= numpy.pi), (phi <= 2*numpy.pi)))), (1/4)/numpy.pi, 0)
     return out
 
 
@@ -97,3 +104,17 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = 4*numpy.pi/numpy.abs(numpy.sqrt(1 - t0**2))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 2); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    theta = x[:, 0]
+    phi = x[:, 1]
+    with numpy.errstate(all="ignore"):
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = 1/2 - 1/2*numpy.cos(theta)
+        u[:, 1] = (1/2)*phi/numpy.pi
+    return u

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: uniform_spherical_cap.yaml
 # spec sha256: f714c58a4a0a7045fc95b9dcf4f1ab4fdba81f2e8eb013ece74d60e2898a8dad
@@ -33,7 +34,10 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = s*cos(phi)
 #   z = s*sin(phi)
 # pdf:
-#   1/(2*pi*h)
+#   1/(2*pi*h)  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = (1 - x)/h
+#   u2 = Piecewise((atan2(z, y)/(2*pi) + 1, atan2(z, y) < 0), (atan2(z, y)/(2*pi), True))
 import numpy
 
 NAME = "uniform_spherical_cap"
@@ -43,6 +47,7 @@ N_PARAMS = 1
 PARAMS = [("h", 0.050000000000000003, 1.8999999999999999)]
 MEASURE = "surface"
 SPEC_SHA256 = "f714c58a4a0a7045fc95b9dcf4f1ab4fdba81f2e8eb013ece74d60e2898a8dad"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -87,14 +92,15 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 3); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 3), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
     h = params[:, 0]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/2)/(numpy.pi*h)
+        out[:] = numpy.where((x_ > 1 - h), (1/2)/(numpy.pi*h), 0)
     return out
 
 
@@ -126,3 +132,21 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.sqrt(-t15**2 + (t14*t2**2 + t14*t3**2)*(h**2 + t11**2 + t13**2))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 3); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    z = x[:, 2]
+    h = params[:, 0]
+    with numpy.errstate(all="ignore"):
+        t0 = numpy.arctan2(z, y)
+        t1 = (1/2)*t0/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = (1 - x_)/h
+        u[:, 1] = numpy.where((t0 < 0), t1 + 1, t1)
+    return u

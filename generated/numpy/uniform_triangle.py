@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: uniform_triangle.yaml
 # spec sha256: b4b53d029c60acdb6034a3446a13362d97b871abbb9d27225e0641c1b0a31ce8
@@ -36,7 +37,10 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   x = b1 + b2*px
 #   y = b2*py
 # pdf:
-#   2/py
+#   2/py  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = (-px*y/py + x + y/py)**2
+#   u2 = (-px*y/py + x)/(-px*y/py + x + y/py)
 import numpy
 
 NAME = "uniform_triangle"
@@ -46,6 +50,7 @@ N_PARAMS = 2
 PARAMS = [("px", -1.0, 2.0), ("py", 0.25, 2.0)]
 MEASURE = "lebesgue"
 SPEC_SHA256 = "b4b53d029c60acdb6034a3446a13362d97b871abbb9d27225e0641c1b0a31ce8"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -90,14 +95,17 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 2); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 2), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    px = params[:, 0]
     py = params[:, 1]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = 2/py
+        out[:] = numpy.where(numpy.logical_and((py >= y), numpy.logical_and((y >= 0), numpy.logical_and((y > 0), numpy.logical_and((x_ >= numpy.minimum(0, px)), numpy.logical_and((x_ <= numpy.maximum(1, px)), numpy.logical_and((px*y - py*x_ < 0), (py*(x_ - 1) - y*(px - 1) < 0))))))), 2/py, 0)
     return out
 
 
@@ -117,3 +125,22 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.abs(py*t0*(px*t2 + t1*u2) - py*t2*(px*t0 - t0))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 2); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    px = params[:, 0]
+    py = params[:, 1]
+    with numpy.errstate(all="ignore"):
+        t0 = y/py
+        t1 = px*t0
+        t2 = t0 - t1 + x_
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = t2**2
+        u[:, 1] = (-t1 + x_)/t2
+    return u

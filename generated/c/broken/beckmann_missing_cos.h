@@ -27,8 +27,11 @@
  *   y = st*sin(phi)
  *   z = ct
  * pdf:
- *   exp((z**2 - 1)/(alpha**2*z**2))/(pi*alpha**2*z**4)
+ *   exp((z**2 - 1)/(alpha**2*z**2))/(pi*alpha**2*z**4)  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse (u = T^-1(x), as declared; BECKMANN_MISSING_COS_HAS_INVERSE = 1):
+ *   u1 = 1 - exp((z**2 - 1)/(alpha**2*z**2))
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -49,6 +52,7 @@
 #define BECKMANN_MISSING_COS_N_IN 2
 #define BECKMANN_MISSING_COS_N_OUT 3
 #define BECKMANN_MISSING_COS_N_PARAMS 1
+#define BECKMANN_MISSING_COS_HAS_INVERSE 1
 
 /* Parameter names and closed ranges lo <= params[i] <= hi, in declaration order. */
 static const char *const beckmann_missing_cos_param_names[BECKMANN_MISSING_COS_N_PARAMS] = { "alpha" };
@@ -72,14 +76,14 @@ static inline void beckmann_missing_cos_sample(const double *u, const double *pa
     x[2] = ct;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[BECKMANN_MISSING_COS_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[BECKMANN_MISSING_COS_N_OUT]; 0 off the support. */
 static inline double beckmann_missing_cos_pdf(const double *x, const double *params)
 {
     const double z = x[2];
     const double alpha = params[0];
     const double t0 = (1.0/(alpha*alpha));
     const double t1 = (z*z);
-    return t0*exp(t0*(t1 - 1.0)/t1)/(ISVAL_PI*(z*z*z*z));
+    return ((z > 0.0) ? t0*exp(t0*(t1 - 1.0)/t1)/(ISVAL_PI*(z*z*z*z)) : 0.0);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -113,6 +117,20 @@ static inline double beckmann_missing_cos_jacobian(const double *u, const double
     return sqrt(-(t21*t21) + (4.0*(t17*t17)*t20*t4*t7*t8 + 4.0*t20*(t3*t3)*t4*t7*t8)*((1.0/4.0)*(alpha*alpha*alpha*alpha)/((t0*t0)*(t6*t6*t6)) + (t16*t16) + (t19*t19)));
 }
 
+/* u = T^-1(x) as declared by the spec: x[BECKMANN_MISSING_COS_N_OUT], params -> u[BECKMANN_MISSING_COS_N_IN]. */
+static inline void beckmann_missing_cos_inverse(const double *x, const double *params, double *u)
+{
+    const double x_ = x[0];
+    const double y = x[1];
+    const double z = x[2];
+    const double alpha = params[0];
+    const double t0 = (z*z);
+    const double t1 = atan2(y, x_);
+    const double t2 = (1.0/2.0)*t1/ISVAL_PI;
+    u[0] = 1.0 - exp((t0 - 1.0)/((alpha*alpha)*t0));
+    u[1] = ((t1 < 0.0) ? t2 + 1.0 : t2);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[BECKMANN_MISSING_COS_N_IN] in [0,1)^n, params[BECKMANN_MISSING_COS_N_PARAMS] -> x[BECKMANN_MISSING_COS_N_OUT]. */
 static inline void beckmann_missing_cos_sample_f(const float *u, const float *params, float *x)
@@ -130,14 +148,14 @@ static inline void beckmann_missing_cos_sample_f(const float *u, const float *pa
     x[2] = ct;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[BECKMANN_MISSING_COS_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[BECKMANN_MISSING_COS_N_OUT]; 0 off the support. */
 static inline float beckmann_missing_cos_pdf_f(const float *x, const float *params)
 {
     const float z = x[2];
     const float alpha = params[0];
     const float t0 = (1.0f/(alpha*alpha));
     const float t1 = (z*z);
-    return t0*expf(t0*(t1 - 1.0f)/t1)/(ISVAL_PI_F*(z*z*z*z));
+    return ((z > 0.0f) ? t0*expf(t0*(t1 - 1.0f)/t1)/(ISVAL_PI_F*(z*z*z*z)) : 0.0f);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -169,6 +187,20 @@ static inline float beckmann_missing_cos_jacobian_f(const float *u, const float 
     const float t20 = (ISVAL_PI_F*ISVAL_PI_F);
     const float t21 = -t1*t12*t19 + t1*t16*t18;
     return sqrtf(-(t21*t21) + (4.0f*(t17*t17)*t20*t4*t7*t8 + 4.0f*t20*(t3*t3)*t4*t7*t8)*((1.0f/4.0f)*(alpha*alpha*alpha*alpha)/((t0*t0)*(t6*t6*t6)) + (t16*t16) + (t19*t19)));
+}
+
+/* u = T^-1(x) as declared by the spec: x[BECKMANN_MISSING_COS_N_OUT], params -> u[BECKMANN_MISSING_COS_N_IN]. */
+static inline void beckmann_missing_cos_inverse_f(const float *x, const float *params, float *u)
+{
+    const float x_ = x[0];
+    const float y = x[1];
+    const float z = x[2];
+    const float alpha = params[0];
+    const float t0 = (z*z);
+    const float t1 = atan2f(y, x_);
+    const float t2 = (1.0f/2.0f)*t1/ISVAL_PI_F;
+    u[0] = 1.0f - expf((t0 - 1.0f)/((alpha*alpha)*t0));
+    u[1] = ((t1 < 0.0f) ? t2 + 1.0f : t2);
 }
 
 #endif /* ISVAL_GEN_BECKMANN_MISSING_COS_H */

@@ -22,8 +22,9 @@
  *   x = r*cos(phi)
  *   y = r*sin(phi)
  * pdf:
- *   exp(-x**2/2 - y**2/2)/(2*pi)
+ *   exp(-x**2/2 - y**2/2)/(2*pi)  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (2 x 2)
+ * inverse: none declared (BOX_MULLER_MISSING_TWO_HAS_INVERSE = 0, no _inverse functions)
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -44,6 +45,7 @@
 #define BOX_MULLER_MISSING_TWO_N_IN 2
 #define BOX_MULLER_MISSING_TWO_N_OUT 2
 #define BOX_MULLER_MISSING_TWO_N_PARAMS 0
+#define BOX_MULLER_MISSING_TWO_HAS_INVERSE 0
 
 /* ---- double ---- */
 /* x = T(u): u[BOX_MULLER_MISSING_TWO_N_IN] in [0,1)^n, params[BOX_MULLER_MISSING_TWO_N_PARAMS] -> x[BOX_MULLER_MISSING_TWO_N_OUT]. */
@@ -58,7 +60,7 @@ static inline void box_muller_missing_two_sample(const double *u, const double *
     x[1] = r*sin(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[BOX_MULLER_MISSING_TWO_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[BOX_MULLER_MISSING_TWO_N_OUT]; 0 off the support. */
 static inline double box_muller_missing_two_pdf(const double *x, const double *params)
 {
     (void)params;
@@ -93,7 +95,7 @@ static inline void box_muller_missing_two_sample_f(const float *u, const float *
     x[1] = r*sinf(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[BOX_MULLER_MISSING_TWO_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[BOX_MULLER_MISSING_TWO_N_OUT]; 0 off the support. */
 static inline float box_muller_missing_two_pdf_f(const float *x, const float *params)
 {
     (void)params;

@@ -22,8 +22,11 @@
  *   y = r*sin(phi)
  *   z = sqrt(1 - u1)
  * pdf:
- *   z
+ *   z  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse (u = T^-1(x), as declared; COSINE_HEMISPHERE_MISSING_INV_PI_HAS_INVERSE = 1):
+ *   u1 = x**2 + y**2
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -44,6 +47,7 @@
 #define COSINE_HEMISPHERE_MISSING_INV_PI_N_IN 2
 #define COSINE_HEMISPHERE_MISSING_INV_PI_N_OUT 3
 #define COSINE_HEMISPHERE_MISSING_INV_PI_N_PARAMS 0
+#define COSINE_HEMISPHERE_MISSING_INV_PI_HAS_INVERSE 1
 
 /* ---- double ---- */
 /* x = T(u): u[COSINE_HEMISPHERE_MISSING_INV_PI_N_IN] in [0,1)^n, params[COSINE_HEMISPHERE_MISSING_INV_PI_N_PARAMS] -> x[COSINE_HEMISPHERE_MISSING_INV_PI_N_OUT]. */
@@ -59,12 +63,12 @@ static inline void cosine_hemisphere_missing_inv_pi_sample(const double *u, cons
     x[2] = sqrt(1.0 - u1);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[COSINE_HEMISPHERE_MISSING_INV_PI_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[COSINE_HEMISPHERE_MISSING_INV_PI_N_OUT]; 0 off the support. */
 static inline double cosine_hemisphere_missing_inv_pi_pdf(const double *x, const double *params)
 {
     (void)params;
     const double z = x[2];
-    return z;
+    return ((z > 0.0) ? z : 0.0);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -83,6 +87,18 @@ static inline double cosine_hemisphere_missing_inv_pi_jacobian(const double *u, 
     return sqrt(t2*t3 + t3*t5)*sqrt(t2*t6 + t5*t6 + (1.0/4.0)/(1.0 - u1));
 }
 
+/* u = T^-1(x) as declared by the spec: x[COSINE_HEMISPHERE_MISSING_INV_PI_N_OUT], params -> u[COSINE_HEMISPHERE_MISSING_INV_PI_N_IN]. */
+static inline void cosine_hemisphere_missing_inv_pi_inverse(const double *x, const double *params, double *u)
+{
+    (void)params;
+    const double x_ = x[0];
+    const double y = x[1];
+    const double t0 = atan2(y, x_);
+    const double t1 = (1.0/2.0)*t0/ISVAL_PI;
+    u[0] = (x_*x_) + (y*y);
+    u[1] = ((t0 < 0.0) ? t1 + 1.0 : t1);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[COSINE_HEMISPHERE_MISSING_INV_PI_N_IN] in [0,1)^n, params[COSINE_HEMISPHERE_MISSING_INV_PI_N_PARAMS] -> x[COSINE_HEMISPHERE_MISSING_INV_PI_N_OUT]. */
 static inline void cosine_hemisphere_missing_inv_pi_sample_f(const float *u, const float *params, float *x)
@@ -97,12 +113,12 @@ static inline void cosine_hemisphere_missing_inv_pi_sample_f(const float *u, con
     x[2] = sqrtf(1.0f - u1);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[COSINE_HEMISPHERE_MISSING_INV_PI_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[COSINE_HEMISPHERE_MISSING_INV_PI_N_OUT]; 0 off the support. */
 static inline float cosine_hemisphere_missing_inv_pi_pdf_f(const float *x, const float *params)
 {
     (void)params;
     const float z = x[2];
-    return z;
+    return ((z > 0.0f) ? z : 0.0f);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -119,6 +135,18 @@ static inline float cosine_hemisphere_missing_inv_pi_jacobian_f(const float *u, 
     const float t5 = (t4*t4);
     const float t6 = (1.0f/4.0f)/u1;
     return sqrtf(t2*t3 + t3*t5)*sqrtf(t2*t6 + t5*t6 + (1.0f/4.0f)/(1.0f - u1));
+}
+
+/* u = T^-1(x) as declared by the spec: x[COSINE_HEMISPHERE_MISSING_INV_PI_N_OUT], params -> u[COSINE_HEMISPHERE_MISSING_INV_PI_N_IN]. */
+static inline void cosine_hemisphere_missing_inv_pi_inverse_f(const float *x, const float *params, float *u)
+{
+    (void)params;
+    const float x_ = x[0];
+    const float y = x[1];
+    const float t0 = atan2f(y, x_);
+    const float t1 = (1.0f/2.0f)*t0/ISVAL_PI_F;
+    u[0] = (x_*x_) + (y*y);
+    u[1] = ((t0 < 0.0f) ? t1 + 1.0f : t1);
 }
 
 #endif /* ISVAL_GEN_COSINE_HEMISPHERE_MISSING_INV_PI_H */

@@ -23,8 +23,11 @@
  *   y = r*sin(phi)
  *   z = sqrt(1 - u1)
  * pdf:
- *   Abs(z)/pi
+ *   Abs(z)/pi  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse (u = T^-1(x), as declared; COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_HAS_INVERSE = 1):
+ *   u1 = x**2 + y**2
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -45,6 +48,7 @@
 #define COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_IN 2
 #define COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_OUT 3
 #define COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_PARAMS 0
+#define COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_HAS_INVERSE 1
 
 /* ---- double ---- */
 /* x = T(u): u[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_IN] in [0,1)^n, params[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_PARAMS] -> x[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_OUT]. */
@@ -60,7 +64,7 @@ static inline void cosine_hemisphere_pdf_lower_hemisphere_sample(const double *u
     x[2] = sqrt(1.0 - u1);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_OUT]; 0 off the support. */
 static inline double cosine_hemisphere_pdf_lower_hemisphere_pdf(const double *x, const double *params)
 {
     (void)params;
@@ -84,6 +88,18 @@ static inline double cosine_hemisphere_pdf_lower_hemisphere_jacobian(const doubl
     return sqrt(t2*t3 + t3*t5)*sqrt(t2*t6 + t5*t6 + (1.0/4.0)/(1.0 - u1));
 }
 
+/* u = T^-1(x) as declared by the spec: x[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_OUT], params -> u[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_IN]. */
+static inline void cosine_hemisphere_pdf_lower_hemisphere_inverse(const double *x, const double *params, double *u)
+{
+    (void)params;
+    const double x_ = x[0];
+    const double y = x[1];
+    const double t0 = atan2(y, x_);
+    const double t1 = (1.0/2.0)*t0/ISVAL_PI;
+    u[0] = (x_*x_) + (y*y);
+    u[1] = ((t0 < 0.0) ? t1 + 1.0 : t1);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_IN] in [0,1)^n, params[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_PARAMS] -> x[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_OUT]. */
 static inline void cosine_hemisphere_pdf_lower_hemisphere_sample_f(const float *u, const float *params, float *x)
@@ -98,7 +114,7 @@ static inline void cosine_hemisphere_pdf_lower_hemisphere_sample_f(const float *
     x[2] = sqrtf(1.0f - u1);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_OUT]; 0 off the support. */
 static inline float cosine_hemisphere_pdf_lower_hemisphere_pdf_f(const float *x, const float *params)
 {
     (void)params;
@@ -120,6 +136,18 @@ static inline float cosine_hemisphere_pdf_lower_hemisphere_jacobian_f(const floa
     const float t5 = (t4*t4);
     const float t6 = (1.0f/4.0f)/u1;
     return sqrtf(t2*t3 + t3*t5)*sqrtf(t2*t6 + t5*t6 + (1.0f/4.0f)/(1.0f - u1));
+}
+
+/* u = T^-1(x) as declared by the spec: x[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_OUT], params -> u[COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_N_IN]. */
+static inline void cosine_hemisphere_pdf_lower_hemisphere_inverse_f(const float *x, const float *params, float *u)
+{
+    (void)params;
+    const float x_ = x[0];
+    const float y = x[1];
+    const float t0 = atan2f(y, x_);
+    const float t1 = (1.0f/2.0f)*t0/ISVAL_PI_F;
+    u[0] = (x_*x_) + (y*y);
+    u[1] = ((t0 < 0.0f) ? t1 + 1.0f : t1);
 }
 
 #endif /* ISVAL_GEN_COSINE_HEMISPHERE_PDF_LOWER_HEMISPHERE_H */

@@ -23,8 +23,9 @@
  *   y = r*sin(phi)
  *   z = z0
  * pdf:
- *   1/(4*pi)
+ *   1/(4*pi)  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse: none declared (FOLD_ABS_SPHERE_HAS_INVERSE = 0, no _inverse functions)
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -45,6 +46,7 @@
 #define FOLD_ABS_SPHERE_N_IN 2
 #define FOLD_ABS_SPHERE_N_OUT 3
 #define FOLD_ABS_SPHERE_N_PARAMS 0
+#define FOLD_ABS_SPHERE_HAS_INVERSE 0
 
 /* ---- double ---- */
 /* x = T(u): u[FOLD_ABS_SPHERE_N_IN] in [0,1)^n, params[FOLD_ABS_SPHERE_N_PARAMS] -> x[FOLD_ABS_SPHERE_N_OUT]. */
@@ -61,7 +63,7 @@ static inline void fold_abs_sphere_sample(const double *u, const double *params,
     x[2] = z0;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[FOLD_ABS_SPHERE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[FOLD_ABS_SPHERE_N_OUT]; 0 off the support. */
 static inline double fold_abs_sphere_pdf(const double *x, const double *params)
 {
     (void)x;
@@ -104,7 +106,7 @@ static inline void fold_abs_sphere_sample_f(const float *u, const float *params,
     x[2] = z0;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[FOLD_ABS_SPHERE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[FOLD_ABS_SPHERE_N_OUT]; 0 off the support. */
 static inline float fold_abs_sphere_pdf_f(const float *x, const float *params)
 {
     (void)x;

@@ -26,8 +26,9 @@
  *   theta = acos(zc)
  *   phi = Piecewise((p0 + 2*pi, p0 < 0), (p0, True))
  * pdf:
- *   1/(4*pi)
+ *   1/(4*pi)  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (2 x 2)
+ * inverse: none declared (FOLD_ATAN_FOR_ATAN2_HAS_INVERSE = 0, no _inverse functions)
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -48,6 +49,7 @@
 #define FOLD_ATAN_FOR_ATAN2_N_IN 2
 #define FOLD_ATAN_FOR_ATAN2_N_OUT 2
 #define FOLD_ATAN_FOR_ATAN2_N_PARAMS 0
+#define FOLD_ATAN_FOR_ATAN2_HAS_INVERSE 0
 
 /* ---- double ---- */
 /* x = T(u): u[FOLD_ATAN_FOR_ATAN2_N_IN] in [0,1)^n, params[FOLD_ATAN_FOR_ATAN2_N_PARAMS] -> x[FOLD_ATAN_FOR_ATAN2_N_OUT]. */
@@ -67,12 +69,13 @@ static inline void fold_atan_for_atan2_sample(const double *u, const double *par
     x[1] = ((p0 < 0.0) ? p0 + t0 : p0);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[FOLD_ATAN_FOR_ATAN2_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[FOLD_ATAN_FOR_ATAN2_N_OUT]; 0 off the support. */
 static inline double fold_atan_for_atan2_pdf(const double *x, const double *params)
 {
-    (void)x;
     (void)params;
-    return (1.0/4.0)/ISVAL_PI;
+    const double theta = x[0];
+    const double phi = x[1];
+    return (((phi >= 0.0) && (theta >= 0.0) && (theta <= ISVAL_PI) && (phi <= 2.0*ISVAL_PI)) ? (1.0/4.0)/ISVAL_PI : 0.0);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -108,12 +111,13 @@ static inline void fold_atan_for_atan2_sample_f(const float *u, const float *par
     x[1] = ((p0 < 0.0f) ? p0 + t0 : p0);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[FOLD_ATAN_FOR_ATAN2_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[FOLD_ATAN_FOR_ATAN2_N_OUT]; 0 off the support. */
 static inline float fold_atan_for_atan2_pdf_f(const float *x, const float *params)
 {
-    (void)x;
     (void)params;
-    return (1.0f/4.0f)/ISVAL_PI_F;
+    const float theta = x[0];
+    const float phi = x[1];
+    return (((phi >= 0.0f) && (theta >= 0.0f) && (theta <= ISVAL_PI_F) && (phi <= 2.0f*ISVAL_PI_F)) ? (1.0f/4.0f)/ISVAL_PI_F : 0.0f);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */

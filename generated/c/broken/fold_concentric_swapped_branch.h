@@ -26,8 +26,9 @@
  *   x = r*cos(phi)
  *   y = r*sin(phi)
  * pdf:
- *   1/pi
+ *   1/pi  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (2 x 2)
+ * inverse: none declared (FOLD_CONCENTRIC_SWAPPED_BRANCH_HAS_INVERSE = 0, no _inverse functions)
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -48,6 +49,7 @@
 #define FOLD_CONCENTRIC_SWAPPED_BRANCH_N_IN 2
 #define FOLD_CONCENTRIC_SWAPPED_BRANCH_N_OUT 2
 #define FOLD_CONCENTRIC_SWAPPED_BRANCH_N_PARAMS 0
+#define FOLD_CONCENTRIC_SWAPPED_BRANCH_HAS_INVERSE 0
 
 /* ---- double ---- */
 /* x = T(u): u[FOLD_CONCENTRIC_SWAPPED_BRANCH_N_IN] in [0,1)^n, params[FOLD_CONCENTRIC_SWAPPED_BRANCH_N_PARAMS] -> x[FOLD_CONCENTRIC_SWAPPED_BRANCH_N_OUT]. */
@@ -66,12 +68,13 @@ static inline void fold_concentric_swapped_branch_sample(const double *u, const 
     x[1] = r*sin(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[FOLD_CONCENTRIC_SWAPPED_BRANCH_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[FOLD_CONCENTRIC_SWAPPED_BRANCH_N_OUT]; 0 off the support. */
 static inline double fold_concentric_swapped_branch_pdf(const double *x, const double *params)
 {
-    (void)x;
     (void)params;
-    return (1.0/ISVAL_PI);
+    const double x_ = x[0];
+    const double y = x[1];
+    return (((x_ >= -1.0) && (y >= -1.0) && (x_ <= 1.0) && (y <= 1.0) && ((x_*x_) + (y*y) < 1.0)) ? (1.0/ISVAL_PI) : 0.0);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -115,12 +118,13 @@ static inline void fold_concentric_swapped_branch_sample_f(const float *u, const
     x[1] = r*sinf(phi);
 }
 
-/* pdf(x) w.r.t. the declared measure, x[FOLD_CONCENTRIC_SWAPPED_BRANCH_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[FOLD_CONCENTRIC_SWAPPED_BRANCH_N_OUT]; 0 off the support. */
 static inline float fold_concentric_swapped_branch_pdf_f(const float *x, const float *params)
 {
-    (void)x;
     (void)params;
-    return (1.0f/ISVAL_PI_F);
+    const float x_ = x[0];
+    const float y = x[1];
+    return (((x_ >= -1.0f) && (y >= -1.0f) && (x_ <= 1.0f) && (y <= 1.0f) && ((x_*x_) + (y*y) < 1.0f)) ? (1.0f/ISVAL_PI_F) : 0.0f);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */

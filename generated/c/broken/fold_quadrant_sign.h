@@ -25,8 +25,9 @@
  *   x = c*r
  *   y = r*s
  * pdf:
- *   1/pi
+ *   1/pi  (on the support; 0 elsewhere)
  * jacobian: |det J|, J = dx/du (2 x 2)
+ * inverse: none declared (FOLD_QUADRANT_SIGN_HAS_INVERSE = 0, no _inverse functions)
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -47,6 +48,7 @@
 #define FOLD_QUADRANT_SIGN_N_IN 2
 #define FOLD_QUADRANT_SIGN_N_OUT 2
 #define FOLD_QUADRANT_SIGN_N_PARAMS 0
+#define FOLD_QUADRANT_SIGN_HAS_INVERSE 0
 
 /* ---- double ---- */
 /* x = T(u): u[FOLD_QUADRANT_SIGN_N_IN] in [0,1)^n, params[FOLD_QUADRANT_SIGN_N_PARAMS] -> x[FOLD_QUADRANT_SIGN_N_OUT]. */
@@ -64,12 +66,13 @@ static inline void fold_quadrant_sign_sample(const double *u, const double *para
     x[1] = r*s;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[FOLD_QUADRANT_SIGN_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[FOLD_QUADRANT_SIGN_N_OUT]; 0 off the support. */
 static inline double fold_quadrant_sign_pdf(const double *x, const double *params)
 {
-    (void)x;
     (void)params;
-    return (1.0/ISVAL_PI);
+    const double x_ = x[0];
+    const double y = x[1];
+    return (((x_ >= -1.0) && (y >= -1.0) && (x_ <= 1.0) && (y <= 1.0) && ((x_*x_) + (y*y) < 1.0)) ? (1.0/ISVAL_PI) : 0.0);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */
@@ -104,12 +107,13 @@ static inline void fold_quadrant_sign_sample_f(const float *u, const float *para
     x[1] = r*s;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[FOLD_QUADRANT_SIGN_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[FOLD_QUADRANT_SIGN_N_OUT]; 0 off the support. */
 static inline float fold_quadrant_sign_pdf_f(const float *x, const float *params)
 {
-    (void)x;
     (void)params;
-    return (1.0f/ISVAL_PI_F);
+    const float x_ = x[0];
+    const float y = x[1];
+    return (((x_ >= -1.0f) && (y >= -1.0f) && (x_ <= 1.0f) && (y <= 1.0f) && ((x_*x_) + (y*y) < 1.0f)) ? (1.0f/ISVAL_PI_F) : 0.0f);
 }
 
 /* |det J| of T at u (symbolic, unsimplified). */

@@ -28,8 +28,11 @@
  *   y = st*sin(phi)
  *   z = ct
  * pdf:
- *   alpha**2*z/(pi*(z**2*(alpha - 1) + 1)**2)
+ *   alpha**2*z/(pi*(z**2*(alpha - 1) + 1)**2)  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse (u = T^-1(x), as declared; GGX_ALPHA_SQUARED_CONFUSION_HAS_INVERSE = 1):
+ *   u1 = (1 - z**2)/(z**2*(alpha**2 - 1) + 1)
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -50,6 +53,7 @@
 #define GGX_ALPHA_SQUARED_CONFUSION_N_IN 2
 #define GGX_ALPHA_SQUARED_CONFUSION_N_OUT 3
 #define GGX_ALPHA_SQUARED_CONFUSION_N_PARAMS 1
+#define GGX_ALPHA_SQUARED_CONFUSION_HAS_INVERSE 1
 
 /* Parameter names and closed ranges lo <= params[i] <= hi, in declaration order. */
 static const char *const ggx_alpha_squared_confusion_param_names[GGX_ALPHA_SQUARED_CONFUSION_N_PARAMS] = { "alpha" };
@@ -73,13 +77,13 @@ static inline void ggx_alpha_squared_confusion_sample(const double *u, const dou
     x[2] = ct;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[GGX_ALPHA_SQUARED_CONFUSION_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[GGX_ALPHA_SQUARED_CONFUSION_N_OUT]; 0 off the support. */
 static inline double ggx_alpha_squared_confusion_pdf(const double *x, const double *params)
 {
     const double z = x[2];
     const double alpha = params[0];
     const double t0 = (z*z)*(alpha - 1.0) + 1.0;
-    return (alpha*alpha)*z/(ISVAL_PI*(t0*t0));
+    return ((z > 0.0) ? (alpha*alpha)*z/(ISVAL_PI*(t0*t0)) : 0.0);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -116,6 +120,20 @@ static inline double ggx_alpha_squared_confusion_jacobian(const double *u, const
     return sqrt(-(t23*t23) + ((t16*t16)*t20 + (t2*t2)*t20)*((t15*t15) + (t19*t19) + t22*(t24*t24)*t6/t21));
 }
 
+/* u = T^-1(x) as declared by the spec: x[GGX_ALPHA_SQUARED_CONFUSION_N_OUT], params -> u[GGX_ALPHA_SQUARED_CONFUSION_N_IN]. */
+static inline void ggx_alpha_squared_confusion_inverse(const double *x, const double *params, double *u)
+{
+    const double x_ = x[0];
+    const double y = x[1];
+    const double z = x[2];
+    const double alpha = params[0];
+    const double t0 = (z*z);
+    const double t1 = atan2(y, x_);
+    const double t2 = (1.0/2.0)*t1/ISVAL_PI;
+    u[0] = (1.0 - t0)/(t0*((alpha*alpha) - 1.0) + 1.0);
+    u[1] = ((t1 < 0.0) ? t2 + 1.0 : t2);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[GGX_ALPHA_SQUARED_CONFUSION_N_IN] in [0,1)^n, params[GGX_ALPHA_SQUARED_CONFUSION_N_PARAMS] -> x[GGX_ALPHA_SQUARED_CONFUSION_N_OUT]. */
 static inline void ggx_alpha_squared_confusion_sample_f(const float *u, const float *params, float *x)
@@ -133,13 +151,13 @@ static inline void ggx_alpha_squared_confusion_sample_f(const float *u, const fl
     x[2] = ct;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[GGX_ALPHA_SQUARED_CONFUSION_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[GGX_ALPHA_SQUARED_CONFUSION_N_OUT]; 0 off the support. */
 static inline float ggx_alpha_squared_confusion_pdf_f(const float *x, const float *params)
 {
     const float z = x[2];
     const float alpha = params[0];
     const float t0 = (z*z)*(alpha - 1.0f) + 1.0f;
-    return (alpha*alpha)*z/(ISVAL_PI_F*(t0*t0));
+    return ((z > 0.0f) ? (alpha*alpha)*z/(ISVAL_PI_F*(t0*t0)) : 0.0f);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -174,6 +192,20 @@ static inline float ggx_alpha_squared_confusion_jacobian_f(const float *u, const
     const float t23 = -t0*t12*t19 + t0*t15*t18;
     const float t24 = (1.0f/2.0f)*t21*t7/t22 - t8;
     return sqrtf(-(t23*t23) + ((t16*t16)*t20 + (t2*t2)*t20)*((t15*t15) + (t19*t19) + t22*(t24*t24)*t6/t21));
+}
+
+/* u = T^-1(x) as declared by the spec: x[GGX_ALPHA_SQUARED_CONFUSION_N_OUT], params -> u[GGX_ALPHA_SQUARED_CONFUSION_N_IN]. */
+static inline void ggx_alpha_squared_confusion_inverse_f(const float *x, const float *params, float *u)
+{
+    const float x_ = x[0];
+    const float y = x[1];
+    const float z = x[2];
+    const float alpha = params[0];
+    const float t0 = (z*z);
+    const float t1 = atan2f(y, x_);
+    const float t2 = (1.0f/2.0f)*t1/ISVAL_PI_F;
+    u[0] = (1.0f - t0)/(t0*((alpha*alpha) - 1.0f) + 1.0f);
+    u[1] = ((t1 < 0.0f) ? t2 + 1.0f : t2);
 }
 
 #endif /* ISVAL_GEN_GGX_ALPHA_SQUARED_CONFUSION_H */

@@ -24,8 +24,9 @@
  *   y = r*sin(phi)
  *   z = 1 - u1
  * pdf:
- *   1/(2*pi)
+ *   1/(2*pi)  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse: none declared (HEMISPHERE_TWO_TO_ONE_HAS_INVERSE = 0, no _inverse functions)
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -46,6 +47,7 @@
 #define HEMISPHERE_TWO_TO_ONE_N_IN 2
 #define HEMISPHERE_TWO_TO_ONE_N_OUT 3
 #define HEMISPHERE_TWO_TO_ONE_N_PARAMS 0
+#define HEMISPHERE_TWO_TO_ONE_HAS_INVERSE 0
 
 /* ---- double ---- */
 /* x = T(u): u[HEMISPHERE_TWO_TO_ONE_N_IN] in [0,1)^n, params[HEMISPHERE_TWO_TO_ONE_N_PARAMS] -> x[HEMISPHERE_TWO_TO_ONE_N_OUT]. */
@@ -61,12 +63,12 @@ static inline void hemisphere_two_to_one_sample(const double *u, const double *p
     x[2] = 1.0 - u1;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[HEMISPHERE_TWO_TO_ONE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[HEMISPHERE_TWO_TO_ONE_N_OUT]; 0 off the support. */
 static inline double hemisphere_two_to_one_pdf(const double *x, const double *params)
 {
-    (void)x;
     (void)params;
-    return (1.0/2.0)/ISVAL_PI;
+    const double z = x[2];
+    return ((z > 0.0) ? (1.0/2.0)/ISVAL_PI : 0.0);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -106,12 +108,12 @@ static inline void hemisphere_two_to_one_sample_f(const float *u, const float *p
     x[2] = 1.0f - u1;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[HEMISPHERE_TWO_TO_ONE_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[HEMISPHERE_TWO_TO_ONE_N_OUT]; 0 off the support. */
 static inline float hemisphere_two_to_one_pdf_f(const float *x, const float *params)
 {
-    (void)x;
     (void)params;
-    return (1.0f/2.0f)/ISVAL_PI_F;
+    const float z = x[2];
+    return ((z > 0.0f) ? (1.0f/2.0f)/ISVAL_PI_F : 0.0f);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */

@@ -24,8 +24,11 @@
  *   y = st*sin(phi)
  *   z = ct
  * pdf:
- *   1/(2*pi*(cos_theta_max - 1))
+ *   1/(2*pi*(cos_theta_max - 1))  (on the support; 0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
+ * inverse (u = T^-1(x), as declared; UNIFORM_CONE_SIGN_FLIP_HAS_INVERSE = 1):
+ *   u1 = (1 - z)/(1 - cos_theta_max)
+ *   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
@@ -46,6 +49,7 @@
 #define UNIFORM_CONE_SIGN_FLIP_N_IN 2
 #define UNIFORM_CONE_SIGN_FLIP_N_OUT 3
 #define UNIFORM_CONE_SIGN_FLIP_N_PARAMS 1
+#define UNIFORM_CONE_SIGN_FLIP_HAS_INVERSE 1
 
 /* Parameter names and closed ranges lo <= params[i] <= hi, in declaration order. */
 static const char *const uniform_cone_sign_flip_param_names[UNIFORM_CONE_SIGN_FLIP_N_PARAMS] = { "cos_theta_max" };
@@ -67,12 +71,12 @@ static inline void uniform_cone_sign_flip_sample(const double *u, const double *
     x[2] = ct;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_CONE_SIGN_FLIP_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_CONE_SIGN_FLIP_N_OUT]; 0 off the support. */
 static inline double uniform_cone_sign_flip_pdf(const double *x, const double *params)
 {
-    (void)x;
+    const double z = x[2];
     const double cos_theta_max = params[0];
-    return (1.0/2.0)/(ISVAL_PI*(cos_theta_max - 1.0));
+    return ((cos_theta_max < z) ? (1.0/2.0)/(ISVAL_PI*(cos_theta_max - 1.0)) : 0.0);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -96,6 +100,19 @@ static inline double uniform_cone_sign_flip_jacobian(const double *u, const doub
     return sqrt((t2*t6 + t6*t8)*(t10*t2 + t10*t8 + (t11*t11)));
 }
 
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_CONE_SIGN_FLIP_N_OUT], params -> u[UNIFORM_CONE_SIGN_FLIP_N_IN]. */
+static inline void uniform_cone_sign_flip_inverse(const double *x, const double *params, double *u)
+{
+    const double x_ = x[0];
+    const double y = x[1];
+    const double z = x[2];
+    const double cos_theta_max = params[0];
+    const double t0 = atan2(y, x_);
+    const double t1 = (1.0/2.0)*t0/ISVAL_PI;
+    u[0] = (1.0 - z)/(1.0 - cos_theta_max);
+    u[1] = ((t0 < 0.0) ? t1 + 1.0 : t1);
+}
+
 /* ---- float: every operation in float (f literals, f-suffixed libm) ---- */
 /* x = T(u): u[UNIFORM_CONE_SIGN_FLIP_N_IN] in [0,1)^n, params[UNIFORM_CONE_SIGN_FLIP_N_PARAMS] -> x[UNIFORM_CONE_SIGN_FLIP_N_OUT]. */
 static inline void uniform_cone_sign_flip_sample_f(const float *u, const float *params, float *x)
@@ -111,12 +128,12 @@ static inline void uniform_cone_sign_flip_sample_f(const float *u, const float *
     x[2] = ct;
 }
 
-/* pdf(x) w.r.t. the declared measure, x[UNIFORM_CONE_SIGN_FLIP_N_OUT]. */
+/* pdf(x) w.r.t. the declared measure, x[UNIFORM_CONE_SIGN_FLIP_N_OUT]; 0 off the support. */
 static inline float uniform_cone_sign_flip_pdf_f(const float *x, const float *params)
 {
-    (void)x;
+    const float z = x[2];
     const float cos_theta_max = params[0];
-    return (1.0f/2.0f)/(ISVAL_PI_F*(cos_theta_max - 1.0f));
+    return ((cos_theta_max < z) ? (1.0f/2.0f)/(ISVAL_PI_F*(cos_theta_max - 1.0f)) : 0.0f);
 }
 
 /* sqrt(det(J^T J)) of T at u (symbolic, unsimplified). */
@@ -138,6 +155,19 @@ static inline float uniform_cone_sign_flip_jacobian_f(const float *u, const floa
     const float t10 = (1.0f/4.0f)*t4*(t9*t9)/t5;
     const float t11 = cos_theta_max - 1.0f;
     return sqrtf((t2*t6 + t6*t8)*(t10*t2 + t10*t8 + (t11*t11)));
+}
+
+/* u = T^-1(x) as declared by the spec: x[UNIFORM_CONE_SIGN_FLIP_N_OUT], params -> u[UNIFORM_CONE_SIGN_FLIP_N_IN]. */
+static inline void uniform_cone_sign_flip_inverse_f(const float *x, const float *params, float *u)
+{
+    const float x_ = x[0];
+    const float y = x[1];
+    const float z = x[2];
+    const float cos_theta_max = params[0];
+    const float t0 = atan2f(y, x_);
+    const float t1 = (1.0f/2.0f)*t0/ISVAL_PI_F;
+    u[0] = (1.0f - z)/(1.0f - cos_theta_max);
+    u[1] = ((t0 < 0.0f) ? t1 + 1.0f : t1);
 }
 
 #endif /* ISVAL_GEN_UNIFORM_CONE_SIGN_FLIP_H */

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: beckmann_missing_cos.yaml
 # spec sha256: 8af3bc208571ba2b7a8d7439bc199873061bd6dffb0190dabc1bb71fd70aa1dd
@@ -34,7 +35,10 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = st*sin(phi)
 #   z = ct
 # pdf:
-#   exp((z**2 - 1)/(alpha**2*z**2))/(pi*alpha**2*z**4)
+#   exp((z**2 - 1)/(alpha**2*z**2))/(pi*alpha**2*z**4)  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = 1 - exp((z**2 - 1)/(alpha**2*z**2))
+#   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
 import numpy
 
 NAME = "beckmann_missing_cos"
@@ -44,6 +48,7 @@ N_PARAMS = 1
 PARAMS = [("alpha", 0.050000000000000003, 1.0)]
 MEASURE = "surface"
 SPEC_SHA256 = "8af3bc208571ba2b7a8d7439bc199873061bd6dffb0190dabc1bb71fd70aa1dd"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -90,7 +95,7 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 3); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 3), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
@@ -100,7 +105,7 @@ def pdf(x, params=None, dtype=numpy.float64):
         t0 = alpha**(-2)
         t1 = z**2
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = t0*numpy.exp(t0*(t1 - 1)/t1)/(numpy.pi*z**4)
+        out[:] = numpy.where((z > 0), t0*numpy.exp(t0*(t1 - 1)/t1)/(numpy.pi*z**4), 0)
     return out
 
 
@@ -138,3 +143,22 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.sqrt(-t21**2 + (4*t17**2*t20*t4*t7*t8 + 4*t20*t3**2*t4*t7*t8)*((1/4)*alpha**4/(t0**2*t6**3) + t16**2 + t19**2))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 3); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    z = x[:, 2]
+    alpha = params[:, 0]
+    with numpy.errstate(all="ignore"):
+        t0 = z**2
+        t1 = numpy.arctan2(y, x_)
+        t2 = (1/2)*t1/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = 1 - numpy.exp((t0 - 1)/(alpha**2*t0))
+        u[:, 1] = numpy.where((t1 < 0), t2 + 1, t2)
+    return u

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 """
 # spec file: box_muller_missing_two.yaml
 # spec sha256: a8869c412e63e246e148d9063313d38d35b576c792a9611650dda24925d5b8c3
@@ -29,7 +30,8 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   x = r*cos(phi)
 #   y = r*sin(phi)
 # pdf:
-#   exp(-x**2/2 - y**2/2)/(2*pi)
+#   exp(-x**2/2 - y**2/2)/(2*pi)  (on the support; 0 elsewhere)
+# inverse: none declared
 import numpy
 
 NAME = "box_muller_missing_two"
@@ -39,6 +41,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
 SPEC_SHA256 = "a8869c412e63e246e148d9063313d38d35b576c792a9611650dda24925d5b8c3"
+HAS_INVERSE = False
 
 
 def _points(a, width, what, dtype):
@@ -80,7 +83,7 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 2); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 2), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)

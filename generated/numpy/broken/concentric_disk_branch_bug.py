@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 """
 # spec file: concentric_disk_branch_bug.yaml
 # spec sha256: 0d8c7c7278f3c6c467b8c28e95c062a71b3798e3113bd0b26c31ad238b3a8960
@@ -33,7 +34,8 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   x = r*cos(phi)
 #   y = r*sin(phi)
 # pdf:
-#   1/pi
+#   1/pi  (on the support; 0 elsewhere)
+# inverse: none declared
 import numpy
 
 NAME = "concentric_disk_branch_bug"
@@ -43,6 +45,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
 SPEC_SHA256 = "0d8c7c7278f3c6c467b8c28e95c062a71b3798e3113bd0b26c31ad238b3a8960"
+HAS_INVERSE = False
 
 
 def _points(a, width, what, dtype):
@@ -87,13 +90,15 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 2); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 2), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/numpy.pi)
+        out[:] = numpy.where(numpy.logical_and((x_ >= -1), numpy.logical_and((y >= -1), numpy.logical_and((x_ <= 1), numpy.logical_and((y <= 1), (x_**2 + y**2 < 1))))), (1/numpy.pi), 0)
     return out
 
 

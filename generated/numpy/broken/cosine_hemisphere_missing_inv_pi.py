@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: cosine_hemisphere_missing_inv_pi.yaml
 # spec sha256: 2749514788684e41ea00ea25a6b2a02d3d863a0537f67ae8a3116c0275ebc539
@@ -29,7 +30,10 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = r*sin(phi)
 #   z = sqrt(1 - u1)
 # pdf:
-#   z
+#   z  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = x**2 + y**2
+#   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
 import numpy
 
 NAME = "cosine_hemisphere_missing_inv_pi"
@@ -39,6 +43,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "surface"
 SPEC_SHA256 = "2749514788684e41ea00ea25a6b2a02d3d863a0537f67ae8a3116c0275ebc539"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -81,14 +86,14 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 3); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 3), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
     z = x[:, 2]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = z
+        out[:] = numpy.where((z > 0), z, 0)
     return out
 
 
@@ -110,3 +115,19 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.sqrt(t2*t3 + t3*t5)*numpy.sqrt(t2*t6 + t5*t6 + (1/4)/(1 - u1))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 3); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    with numpy.errstate(all="ignore"):
+        t0 = numpy.arctan2(y, x_)
+        t1 = (1/2)*t0/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = x_**2 + y**2
+        u[:, 1] = numpy.where((t0 < 0), t1 + 1, t1)
+    return u

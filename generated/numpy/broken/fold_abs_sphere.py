@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 """
 # spec file: fold_abs_sphere.yaml
 # spec sha256: a499d46516723f3023b3d95a04d1bc54c088f83c7275e520141954c8cb9a95b8
@@ -30,7 +31,8 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = r*sin(phi)
 #   z = z0
 # pdf:
-#   1/(4*pi)
+#   1/(4*pi)  (on the support; 0 elsewhere)
+# inverse: none declared
 import numpy
 
 NAME = "fold_abs_sphere"
@@ -40,6 +42,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "surface"
 SPEC_SHA256 = "a499d46516723f3023b3d95a04d1bc54c088f83c7275e520141954c8cb9a95b8"
+HAS_INVERSE = False
 
 
 def _points(a, width, what, dtype):
@@ -83,7 +86,7 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 3); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 3), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 """
 # spec file: fold_atan_for_atan2.yaml
 # spec sha256: 501005ff1b535999ef510951ee3aa60ae84f95b3fd94ddb7a43e9e70987963a8
@@ -33,7 +34,8 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   theta = acos(zc)
 #   phi = Piecewise((p0 + 2*pi, p0 < 0), (p0, True))
 # pdf:
-#   1/(4*pi)
+#   1/(4*pi)  (on the support; 0 elsewhere)
+# inverse: none declared
 import numpy
 
 NAME = "fold_atan_for_atan2"
@@ -43,6 +45,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "density"
 SPEC_SHA256 = "501005ff1b535999ef510951ee3aa60ae84f95b3fd94ddb7a43e9e70987963a8"
+HAS_INVERSE = False
 
 
 def _points(a, width, what, dtype):
@@ -89,13 +92,15 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 2); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 2), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    theta = x[:, 0]
+    phi = x[:, 1]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/4)/numpy.pi
+        out[:] = numpy.where(numpy.logical_and((phi >= 0), numpy.logical_and((theta >= 0), numpy.logical_and((theta <= numpy.pi), (phi <= 2*numpy.pi)))), (1/4)/numpy.pi, 0)
     return out
 
 

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is |det J| with J = dx/du.
+The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 """
 # spec file: fold_quadrant_sign.yaml
 # spec sha256: a913992ab430e5e6c4af80d7b0dc9432fd890319b84205ec2292866652525c0b
@@ -32,7 +33,8 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   x = c*r
 #   y = r*s
 # pdf:
-#   1/pi
+#   1/pi  (on the support; 0 elsewhere)
+# inverse: none declared
 import numpy
 
 NAME = "fold_quadrant_sign"
@@ -42,6 +44,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
 SPEC_SHA256 = "a913992ab430e5e6c4af80d7b0dc9432fd890319b84205ec2292866652525c0b"
+HAS_INVERSE = False
 
 
 def _points(a, width, what, dtype):
@@ -86,13 +89,15 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 2); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 2), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/numpy.pi)
+        out[:] = numpy.where(numpy.logical_and((x_ >= -1), numpy.logical_and((y >= -1), numpy.logical_and((x_ <= 1), numpy.logical_and((y <= 1), (x_**2 + y**2 < 1))))), (1/numpy.pi), 0)
     return out
 
 

@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: ggx_alpha_squared_confusion.yaml
 # spec sha256: 26f2531b21d28f7abf3fda0c405c83db0de062c5471e20abce7d1855a18b89b2
@@ -35,7 +36,10 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = st*sin(phi)
 #   z = ct
 # pdf:
-#   alpha**2*z/(pi*(z**2*(alpha - 1) + 1)**2)
+#   alpha**2*z/(pi*(z**2*(alpha - 1) + 1)**2)  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = (1 - z**2)/(z**2*(alpha**2 - 1) + 1)
+#   u2 = Piecewise((atan2(y, x)/(2*pi) + 1, atan2(y, x) < 0), (atan2(y, x)/(2*pi), True))
 import numpy
 
 NAME = "ggx_alpha_squared_confusion"
@@ -45,6 +49,7 @@ N_PARAMS = 1
 PARAMS = [("alpha", 0.050000000000000003, 1.0)]
 MEASURE = "surface"
 SPEC_SHA256 = "26f2531b21d28f7abf3fda0c405c83db0de062c5471e20abce7d1855a18b89b2"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -91,7 +96,7 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 3); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 3), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
@@ -100,7 +105,7 @@ def pdf(x, params=None, dtype=numpy.float64):
     with numpy.errstate(all="ignore"):
         t0 = z**2*(alpha - 1) + 1
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = alpha**2*z/(numpy.pi*t0**2)
+        out[:] = numpy.where((z > 0), alpha**2*z/(numpy.pi*t0**2), 0)
     return out
 
 
@@ -141,3 +146,22 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.sqrt(-t23**2 + (t16**2*t20 + t2**2*t20)*(t15**2 + t19**2 + t22*t24**2*t6/t21))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 3); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    z = x[:, 2]
+    alpha = params[:, 0]
+    with numpy.errstate(all="ignore"):
+        t0 = z**2
+        t1 = numpy.arctan2(y, x_)
+        t2 = (1/2)*t1/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = (1 - t0)/(t0*(alpha**2 - 1) + 1)
+        u[:, 1] = numpy.where((t1 < 0), t2 + 1, t2)
+    return u

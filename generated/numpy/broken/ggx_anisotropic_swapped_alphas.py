@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: ggx_anisotropic_swapped_alphas.yaml
 # spec sha256: 3402e43d2742b8ef5821d83d894a7134846b3eecb6b480f71926e991669c009e
@@ -34,7 +35,10 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = alpha_y*sqrt(u1)*sin(phi)/q
 #   z = sqrt(1 - u1)/q
 # pdf:
-#   z/(pi*alpha_x*alpha_y*(z**2 + x**2/alpha_y**2 + y**2/alpha_x**2)**2)
+#   z/(pi*alpha_x*alpha_y*(z**2 + x**2/alpha_y**2 + y**2/alpha_x**2)**2)  (on the support; 0 elsewhere)
+# inverse (u = T^-1(x), as declared):
+#   u1 = (y**2/alpha_y**2 + x**2/alpha_x**2)/(z**2 + y**2/alpha_y**2 + x**2/alpha_x**2)
+#   u2 = Piecewise((atan2(y/alpha_y, x/alpha_x)/(2*pi) + 1, atan2(y/alpha_y, x/alpha_x) <
 import numpy
 
 NAME = "ggx_anisotropic_swapped_alphas"
@@ -44,6 +48,7 @@ N_PARAMS = 2
 PARAMS = [("alpha_x", 0.050000000000000003, 1.0), ("alpha_y", 0.050000000000000003, 1.0)]
 MEASURE = "surface"
 SPEC_SHA256 = "3402e43d2742b8ef5821d83d894a7134846b3eecb6b480f71926e991669c009e"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -92,7 +97,7 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 3); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 3), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
@@ -104,7 +109,7 @@ def pdf(x, params=None, dtype=numpy.float64):
     with numpy.errstate(all="ignore"):
         t0 = z**2 + x_**2/alpha_y**2 + y**2/alpha_x**2
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = z/(numpy.pi*alpha_x*alpha_y*t0**2)
+        out[:] = numpy.where((z > 0), z/(numpy.pi*alpha_x*alpha_y*t0**2), 0)
     return out
 
 
@@ -150,3 +155,23 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.sqrt(-t28**2 + (t15**2 + t22**2 + t26**2)*((1/4)*t0*t16**2*u1**2/t10**3 + t24**2 + t27**2))
     return out
+
+
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 3); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    z = x[:, 2]
+    alpha_x = params[:, 0]
+    alpha_y = params[:, 1]
+    with numpy.errstate(all="ignore"):
+        t0 = y**2/alpha_y**2 + x_**2/alpha_x**2
+        t1 = numpy.arctan2(y/alpha_y, x_/alpha_x)
+        t2 = (1/2)*t1/numpy.pi
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = t0/(t0 + z**2)
+        u[:, 1] = numpy.where((t1 < 0), t2 + 1, t2)
+    return u

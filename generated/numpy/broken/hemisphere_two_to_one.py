@@ -7,6 +7,7 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
 ``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 """
 # spec file: hemisphere_two_to_one.yaml
 # spec sha256: 86fe3f623b0e0eb173f43fc2b8ee0acb538dee8749df28f53ed9778efb777b58
@@ -31,7 +32,8 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = r*sin(phi)
 #   z = 1 - u1
 # pdf:
-#   1/(2*pi)
+#   1/(2*pi)  (on the support; 0 elsewhere)
+# inverse: none declared
 import numpy
 
 NAME = "hemisphere_two_to_one"
@@ -41,6 +43,7 @@ N_PARAMS = 0
 PARAMS = []
 MEASURE = "surface"
 SPEC_SHA256 = "86fe3f623b0e0eb173f43fc2b8ee0acb538dee8749df28f53ed9778efb777b58"
+HAS_INVERSE = False
 
 
 def _points(a, width, what, dtype):
@@ -83,13 +86,14 @@ def sample(u, params=None, dtype=numpy.float64):
 
 
 def pdf(x, params=None, dtype=numpy.float64):
-    """pdf(x) w.r.t. the declared measure for x of shape (N, 3); returns (N,)."""
+    """pdf(x) w.r.t. the declared measure for x of shape (N, 3), 0 off the support; returns (N,)."""
     x = _points(x, N_OUT, "x", dtype)
     n_pts = x.shape[0]
     params = _params(params, n_pts, dtype)
+    z = x[:, 2]
     with numpy.errstate(all="ignore"):
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = (1/2)/numpy.pi
+        out[:] = numpy.where((z > 0), (1/2)/numpy.pi, 0)
     return out
 
 
