@@ -99,6 +99,11 @@ def cmd_gen(ns: argparse.Namespace) -> int:
     return 0
 
 
+def _check_progress(name: str) -> None:
+    sys.stderr.write(f"checking {name} ...\n")
+    sys.stderr.flush()
+
+
 def cmd_check_impl(ns: argparse.Namespace) -> int:
     from .impl import check_impl
     from .report import user_code_faults, write
@@ -107,7 +112,8 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     cflags = list(ns.cflags or []) + [f"-I{d}" for d in (ns.include or [])]
     report = check_impl(ns.spec, c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
                         use_float=ns.float, compare_samples=ns.compare_samples, cflags=cflags,
-                        points=ns.points, seed=ns.seed, timeout=ns.timeout, chi2=ns.chi2)
+                        points=ns.points, seed=ns.seed, timeout=ns.timeout, chi2=ns.chi2,
+                        progress=None if ns.quiet else _check_progress)
     if report.verdict == "ERROR":
         sys.stderr.write(f"isval: error: {report.error}\n")
         return 2
@@ -162,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--timeout", type=float, default=30.0, help="time limit for user code, seconds")
     c.add_argument("--chi2", action="store_true", help="also run a Pearson chi-square test (informational)")
     c.add_argument("--json", action="store_true")
+    c.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
     c.set_defaults(func=cmd_check_impl)
     return ap
 

@@ -12,8 +12,8 @@ from typing import Any, Iterable, Optional, TextIO
 
 from .model import CheckResult, SpecReport
 
-CHECK_ORDER = ("identity", "sign", "normalisation", "inverse", "coverage",
-               "self-consistency", "pdf-vs-reference", "sample-vs-reference", "sanity", "chi2")
+CHECK_ORDER = ("identity", "sign", "self-consistency", "pdf-vs-reference", "sample-vs-reference",
+               "normalisation", "sanity", "inverse", "coverage", "chi2")
 
 
 def expectation_met(report: SpecReport) -> Optional[bool]:
@@ -152,7 +152,8 @@ def format_table(reports: list[SpecReport], *, explain: bool = False) -> str:
     n_bad = sum(r.verdict in ("FAILED", "UNKNOWN") for r in reports) - n_exp
     n_err = sum(r.verdict == "ERROR" for r in reports)
     n_proved = sum(r.verdict == "PROVED" for r in reports)
-    out.append(f"{len(reports)} specs: {n_ok} hold ({n_proved} PROVED), {n_exp} failed as expected, "
+    out.append(f"{len(reports)} spec{'s' if len(reports) != 1 else ''}: {n_ok} hold ({n_proved} PROVED), "
+               f"{n_exp} failed as expected, "
                f"{n_bad} failed, {n_err} errors")
     return "\n".join(out)
 
