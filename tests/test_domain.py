@@ -10,17 +10,10 @@ from isval_sym.errors import SpecError
 from isval_sym.model import Measure, Param, Spec, Support
 from isval_sym.qmc import replicate_seeds
 
+from specbuild import mk
+
 U1, U2, U3 = sp.symbols("u1 u2 u3", positive=True)
 X, Y, Z = sp.symbols("x y z", real=True)
-
-
-def mk(inputs, outputs, transform, pdf, *, measure="surface", density=None, domain="sphere",
-       box=(), where=(), params=()):
-    return Spec(path="<test>", source_sha256="0" * 64, name="t", description="t",
-                inputs=tuple(inputs), input_pdf=sp.Integer(1), params=tuple(params), lets=(),
-                outputs=tuple(outputs), transform_raw=tuple(transform), transform=tuple(transform),
-                measure=Measure(measure, density), pdf=pdf,
-                support=Support(domain, tuple(box), tuple(where)))
 
 
 def sphere_spec(where=()):

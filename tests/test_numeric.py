@@ -12,18 +12,11 @@ from isval_sym.spec import load_spec
 from isval_sym.numeric import (FAIL, OK, ROUNDOFF, SINGULAR, check_identity, check_normalisation,
                                identity_at, lambdify_outputs, lambdify_pdf)
 
+from specbuild import mk
+
 U1, U2 = sp.symbols("u1 u2", positive=True)
 X, Y, Z = sp.symbols("x y z", real=True)
 HALF = sp.Rational(1, 2)
-
-
-def mk(inputs, outputs, transform, pdf, *, measure="surface", density=None, domain="sphere",
-       box=(), where=(), params=()):
-    return Spec(path="<test>", source_sha256="0" * 64, name="t", description="t",
-                inputs=tuple(inputs), input_pdf=sp.Integer(1), params=tuple(params), lets=(),
-                outputs=tuple(outputs), transform_raw=tuple(transform), transform=tuple(transform),
-                measure=Measure(measure, density), pdf=pdf,
-                support=Support(domain, tuple(box), tuple(where)))
 
 
 def cosine(pdf=Z / sp.pi, where=(Z > 0,)):
