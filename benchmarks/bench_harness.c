@@ -6,38 +6,9 @@
 #include <time.h>
 
 #include "isval_check.h"
+#include "test_samplers.h"
 
-#define PI 3.14159265358979323846
 
-static void cos_hemi(const double *u, const double *p, double *x)
-{
-    const double r = sqrt(u[0]), phi = 2.0 * PI * u[1];
-    (void)p;
-    x[0] = r * cos(phi);
-    x[1] = r * sin(phi);
-    x[2] = sqrt(1.0 - u[0]);
-}
-static double cos_hemi_pdf(const double *x, const double *p) { (void)p; return x[2] / PI; }
-static void cos_hemi_f(const float *u, const float *p, float *x)
-{
-    const float r = sqrtf(u[0]), phi = 6.28318531f * u[1];
-    (void)p;
-    x[0] = r * cosf(phi);
-    x[1] = r * sinf(phi);
-    x[2] = sqrtf(1.0f - u[0]);
-}
-static float cos_hemi_pdf_f(const float *x, const float *p) { (void)p; return x[2] / 3.14159265f; }
-static void concentric(const double *u, const double *p, double *x)
-{
-    const double a = 2.0 * u[0] - 1.0, b = 2.0 * u[1] - 1.0;
-    double r, phi;
-    (void)p;
-    if (fabs(a) > fabs(b)) { r = a; phi = PI / 4.0 * (b / a); }
-    else { r = b; phi = PI / 2.0 - PI / 4.0 * (a / b); }
-    x[0] = r * cos(phi);
-    x[1] = r * sin(phi);
-}
-static double disk_pdf(const double *x, const double *p) { (void)x; (void)p; return 1.0 / PI; }
 /* GGX (Trowbridge-Reitz) normal sampling, pdf D(m) cos(theta_m) per steradian; p[0] = alpha */
 static void ggx(const double *u, const double *p, double *x)
 {

@@ -32,6 +32,7 @@ def run(points: int, repeat: int, cc: str = "cc") -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         exe = os.path.join(tmp, "bench_harness")
         cmd = [cc, "-std=c99", "-O2", "-I" + os.path.join(ROOT, "isval_sym", "data"),
+               "-I" + os.path.join(ROOT, "tests", "harness_c"),  # the shared test samplers
                os.path.join(HERE, "bench_harness.c"), "-o", exe, "-lm"]
         subprocess.run(cmd, check=True)
         out = subprocess.run([exe, str(points), str(repeat)], check=True, capture_output=True, text=True)

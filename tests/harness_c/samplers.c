@@ -7,41 +7,11 @@
 #include <string.h>
 
 #include "isval_check.h"
+#include "test_samplers.h"
 
-#define PI 3.14159265358979323846
-#define PI_F 3.14159265f
 
 /* ---- correct samplers ---- */
-static void cos_hemi(const double *u, const double *p, double *x)
-{
-    const double r = sqrt(u[0]), phi = 2.0 * PI * u[1];
-    (void)p;
-    x[0] = r * cos(phi);
-    x[1] = r * sin(phi);
-    x[2] = sqrt(1.0 - u[0]);
-}
-static double cos_hemi_pdf(const double *x, const double *p) { (void)p; return x[2] / PI; }
-static void cos_hemi_f(const float *u, const float *p, float *x)
-{
-    const float r = sqrtf(u[0]), phi = 2.0f * PI_F * u[1];
-    (void)p;
-    x[0] = r * cosf(phi);
-    x[1] = r * sinf(phi);
-    x[2] = sqrtf(1.0f - u[0]);
-}
-static float cos_hemi_pdf_f(const float *x, const float *p) { (void)p; return x[2] / PI_F; }
 
-static void concentric(const double *u, const double *p, double *x)
-{
-    const double a = 2.0 * u[0] - 1.0, b = 2.0 * u[1] - 1.0;
-    double r, phi;
-    (void)p;
-    if (fabs(a) > fabs(b)) { r = a; phi = PI / 4.0 * (b / a); }
-    else { r = b; phi = PI / 2.0 - PI / 4.0 * (a / b); }
-    x[0] = r * cos(phi);
-    x[1] = r * sin(phi);
-}
-static double disk_pdf(const double *x, const double *p) { (void)p; return x[0] * x[0] + x[1] * x[1] <= 1.0 ? 1.0 / PI : 0.0; }
 static void concentric_f(const float *u, const float *p, float *x)
 {
     const float a = 2.0f * u[0] - 1.0f, b = 2.0f * u[1] - 1.0f;
@@ -65,15 +35,6 @@ static void conc_hemi_f(const float *u, const float *p, float *x)
 }
 
 /* uniform sphere in float: r = sqrt(1 - z^2) loses digits near the poles */
-static void sphere_f(const float *u, const float *p, float *x)
-{
-    const float z = 1.0f - 2.0f * u[0], r = sqrtf(fmaxf(0.0f, 1.0f - z * z)), phi = 2.0f * PI_F * u[1];
-    (void)p;
-    x[0] = r * cosf(phi);
-    x[1] = r * sinf(phi);
-    x[2] = z;
-}
-static float sphere_pdf_f(const float *x, const float *p) { (void)x; (void)p; return 1.0f / (4.0f * PI_F); }
 
 /* sphere in angles with the explicit measure density sin(theta) */
 static void angles(const double *u, const double *p, double *x) { (void)p; x[0] = acos(1.0 - 2.0 * u[0]); x[1] = 2.0 * PI * u[1]; }
@@ -115,16 +76,6 @@ static void box_muller(const double *u, const double *p, double *x)
 static double gauss_pdf(const double *x, const double *p) { (void)p; return exp(-(x[0] * x[0] + x[1] * x[1]) / 2.0) / (2.0 * PI); }
 
 /* ---- broken samplers ---- */
-static void concentric_branch_bug(const double *u, const double *p, double *x)
-{
-    const double a = 2.0 * u[0] - 1.0, b = 2.0 * u[1] - 1.0;
-    double r, phi;
-    (void)p;
-    if (fabs(a) > fabs(b)) { r = a; phi = PI / 4.0 * (b / a); }
-    else { r = b; phi = PI / 2.0 - PI / 2.0 * (a / b); } /* bug: pi/2 for pi/4 */
-    x[0] = r * cos(phi);
-    x[1] = r * sin(phi);
-}
 static double cos_hemi_pdf_no_pi(const double *x, const double *p) { (void)p; return x[2]; }
 static float cos_hemi_pdf_twice_f(const float *x, const float *p) { (void)p; return 2.0f * x[2] / PI_F; }
 static double cone_pdf_bug(const double *x, const double *p)
