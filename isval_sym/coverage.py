@@ -112,10 +112,14 @@ def _r(v: float, digits: int = 6) -> float:
 # ----------------------------------------------------------------------------- test family
 
 def _moment_scales(spec: Spec, theta: np.ndarray) -> np.ndarray:
-    """Per output: max(|lo|, |hi|) of its support interval at the params (1 on the sphere),
-    or 0 for an infinite axis (then squashed by x/(1+|x|)); so every moment has |g| <= 1."""
+    """Per output: max(|lo|, |hi|) of its support interval at the params (1 on the sphere;
+    on a triangle the largest |coordinate| of a vertex, 1 if all are 0), or 0 for an
+    infinite axis (then squashed by x/(1+|x|)); so every moment has |g| <= 1."""
     if spec.support.domain == "sphere":
         return np.ones(spec.m)
+    if spec.support.domain == "triangle":
+        big = np.max(np.abs(domain.triangle(spec, theta).vertices), axis=0)
+        return np.where(big > 0, big, 1.0)
     sub = {sym: sp.Float(float(v), 30) for sym, v in zip(spec.param_symbols, np.ravel(theta))}
     bounds = {sym: (lo, hi) for sym, lo, hi in spec.support.box}
     scales = np.zeros(spec.m)

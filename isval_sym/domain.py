@@ -18,6 +18,18 @@ measure), from one scrambled Sobol set (``qmc.sobol``):
   distance from the finite end), falling back to c = 0, s = 1; they affect only the
   variance and the cells, never the value of the integral.  Cells: ``k`` equal
   intervals of each ``t_i``, joint (``k**m`` cells), first output most significant.
+- ``triangle`` (outputs x, y, z; corners v0, v1, v2 from ``support.vertices`` at the
+  params; e1 = v1 - v0, e2 = v2 - v0, area A = |e1 × e2| / 2): ``x = v0 + s e1 + t e2``
+  for (s, t) in the unit square, with (s, t) -> (1 - s, 1 - t) when s + t > 1 (a
+  measure-preserving bijection of the upper half-square onto the lower one, so the
+  square covers the triangle twice at Jacobian |e1 × e2| = 2A), weight A/N.
+  Barycentric coordinates (b0, b1, b2) = (1 - s - t, s, t).  Cells: the triangle cut
+  by ``k - 1`` lines parallel to each edge into ``k²`` congruent sub-triangles of
+  area A/k² (for k = 2^j: j rounds of midpoint subdivision); row ``r = floor(k b2)``,
+  column ``i = floor(k b1)``, ``cell = 2 k r - r² + 2 i + down`` (down: the inverted
+  sub-triangle of that parallelogram).  A point is on the triangle when it lies within
+  ``TRIANGLE_TOL · scale`` of the plane (scale = max(longest edge, largest |v_i|)) and
+  its barycentric coordinates are >= ``-TRIANGLE_TOL · scale / longest edge``.
 
 The Sobol coordinates are t directly, or with ``warp=True`` t = s(v) for Sobol v,
 s the septic smoothstep 35v⁴ - 84v⁵ + 70v⁶ - 20v⁷ (weight factor 140 v³(1-v)³): an
@@ -45,6 +57,7 @@ from .model import Spec
 from .qmc import sobol
 
 _SPHERE_TOL = 1e-6
+TRIANGLE_TOL = 1e-6
 _SCALE_POINTS = 256
 
 
@@ -138,6 +151,11 @@ def _check_support(spec: Spec) -> None:
             raise SpecError(spec.path, "support",
                             "domain sphere needs measure surface (area) or a density, not lebesgue")
         return
+    if sup.domain == "triangle":
+        if spec.m != 3 or kind != "surface" or len(sup.vertices) != 3:
+            raise SpecError(spec.path, "support",
+                            "domain triangle needs outputs (x, y, z), measure surface and three vertices")
+        return
     if sup.domain != "box":
         raise SpecError(spec.path, "support", f"unknown domain {sup.domain!r}")
     if kind == "surface":
@@ -183,6 +201,110 @@ def _scale(spec: Spec, params: np.ndarray, k: int, lo: float, hi: float) -> tupl
     return c, s
 
 
+@dataclass(frozen=True)
+class Triangle:
+    """A triangle support at fixed params: corner ``v0``, edges ``e1 = v1 - v0``,
+    ``e2 = v2 - v0`` (each (3,)), ``area = |e1 × e2| / 2``, ``longest`` edge length and
+    ``scale = max(longest, max_i |v_i|)`` (the round-off yardstick of ``cell_of``)."""
+
+    v0: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
+    area: float
+    longest: float
+    scale: float
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """(3, 3): v0, v1, v2 as rows."""
+        return np.vstack([self.v0, self.v0 + self.e1, self.v0 + self.e2])
+
+
+def _real_at(spec: Spec, e: sp.Basic, params: np.ndarray, what: str) -> float:
+    """A params-only expression evaluated at ``params`` (30 digits), as a finite float."""
+    sub = {s: sp.Float(float(v), 30) for s, v in zip(spec.param_symbols, np.ravel(params))}
+    val = sp.sympify(e).xreplace(sub)
+    if val.free_symbols:
+        raise SpecError(spec.path, "support", f"{what} {e} depends on {sorted(map(str, val.free_symbols))}")
+    v = complex(sp.N(val, 30))
+    if abs(v.imag) > 0 or not math.isfinite(v.real):
+        raise SpecError(spec.path, "support", f"{what} {e} is not a finite real number at params {list(params)}")
+    return float(v.real)
+
+
+@functools.lru_cache(maxsize=256)
+def _triangle_at(spec: Spec, params: tuple[float, ...]) -> Triangle:
+    P = np.array(params, dtype=float)
+    V = np.array([[_real_at(spec, c, P, "triangle vertex coordinate") for c in vert]
+                  for vert in spec.support.vertices], dtype=float)
+    e1, e2 = V[1] - V[0], V[2] - V[0]
+    area = 0.5 * float(np.linalg.norm(np.cross(e1, e2)))
+    longest = float(max(np.linalg.norm(e1), np.linalg.norm(e2), np.linalg.norm(e2 - e1)))
+    if not (area > 1e-14 * longest * longest and area > 0):
+        raise SpecError(spec.path, "support.vertices", f"degenerate triangle (zero area) at params {list(params)}")
+    scale = max(longest, float(np.max(np.linalg.norm(V, axis=1))))
+    return Triangle(v0=V[0], e1=e1, e2=e2, area=area, longest=longest, scale=scale)
+
+
+def triangle(spec: Spec, params: np.ndarray) -> Triangle:
+    """The ``triangle`` support of ``spec`` at ``params`` (p,); SpecError if degenerate there."""
+    if spec.support.domain != "triangle":
+        raise SpecError(spec.path, "support", f"domain {spec.support.domain!r} is not a triangle")
+    return _triangle_at(spec, tuple(float(v) for v in np.ravel(params)))
+
+
+def barycentric(spec: Spec, x: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Barycentric coordinates (N, 3) = (b0, b1, b2) of the orthogonal projection of x (N, 3)
+    onto the triangle's plane, and the distance (N,) of x from that plane divided by
+    ``Triangle.scale``.  Non-finite x gives nan."""
+    tri = triangle(spec, params)
+    x = np.asarray(x, dtype=float).reshape(-1, 3)
+    G = np.array([[tri.e1 @ tri.e1, tri.e1 @ tri.e2], [tri.e1 @ tri.e2, tri.e2 @ tri.e2]])
+    with np.errstate(all="ignore"):
+        d = x - tri.v0
+        rhs = np.column_stack([d @ tri.e1, d @ tri.e2])
+        st = np.linalg.solve(G, rhs.T).T
+        r = d - st[:, :1] * tri.e1 - st[:, 1:] * tri.e2
+        off = np.sqrt(np.sum(r * r, axis=1)) / tri.scale
+    b = np.column_stack([1.0 - st[:, 0] - st[:, 1], st[:, 0], st[:, 1]])
+    return b, off
+
+
+def _triangle_cells(spec: Spec, x: np.ndarray, params: np.ndarray, k: int) -> np.ndarray:
+    """Sub-triangle index of x (N, 3) (module doc), -1 off the triangle."""
+    tri = triangle(spec, params)
+    b, off = barycentric(spec, x, params)
+    btol = TRIANGLE_TOL * tri.scale / tri.longest
+    with np.errstate(invalid="ignore"):
+        ok = np.all(np.isfinite(x), axis=1) & (off <= TRIANGLE_TOL) & np.all(b >= -btol, axis=1)
+    s = np.clip(np.nan_to_num(b[:, 1]), 0.0, 1.0)
+    t = np.clip(np.nan_to_num(b[:, 2]), 0.0, 1.0)
+    tot = s + t
+    s, t = np.where(tot > 1, s / np.where(tot > 0, tot, 1.0), s), np.where(tot > 1, t / np.where(tot > 0, tot, 1.0), t)
+    a, c = s * k, t * k
+    i = np.clip(np.floor(a), 0, k - 1).astype(int)
+    j = np.clip(np.floor(c), 0, k - 1).astype(int)
+    over = i + j > k - 1                        # a corner on the far edge: the up cell below it
+    dec_i = over & (i > 0)
+    i = np.where(dec_i, i - 1, i)
+    j = np.where(over & ~dec_i, j - 1, j)
+    down = ((a - i) + (c - j) > 1.0) & (i + j <= k - 2)
+    cell = 2 * k * j - j * j + 2 * i + down.astype(int)
+    return np.where(ok, cell, -1)
+
+
+def _triangle_cell_names(k: int) -> list[str]:
+    names = []
+    for j in range(k):
+        for i in range(k - j):
+            for down in ((0, 1) if i + j <= k - 2 else (0,)):
+                s0 = i + j + down                  # b1 + b2 in [s0, s0 + 1]/k
+                lo_b0, hi_b0 = 1 - (s0 + 1) / k, 1 - s0 / k
+                names.append(f"sub-triangle {len(names)} (barycentric b0∈[{_fmt(lo_b0)},{_fmt(hi_b0)}], "
+                             f"b1∈[{_fmt(i / k)},{_fmt((i + 1) / k)}], b2∈[{_fmt(j / k)},{_fmt((j + 1) / k)}])")
+    return names
+
+
 @functools.lru_cache(maxsize=256)
 def _box_axes(spec: Spec, params: tuple[float, ...]) -> tuple[tuple[str, float, float, float, float], ...]:
     """Per output (in output order): (kind, lo, hi, c, s); kind finite|both|upper|lower."""
@@ -222,6 +344,8 @@ def _fmt_pi(v: float) -> str:
 
 
 def _cell_names(spec: Spec, params: np.ndarray, k: int) -> list[str]:
+    if spec.support.domain == "triangle":
+        return _triangle_cell_names(k)
     if spec.support.domain == "sphere":
         zn = spec.outputs[2].name
         return [f"{zn}∈[{_fmt(-1 + 2 * i / k)},{_fmt(-1 + 2 * (i + 1) / k)}), "
@@ -271,10 +395,13 @@ def _t_of_x(ax: tuple[str, float, float, float, float], x: np.ndarray) -> np.nda
 
 def cell_of(spec: Spec, x: np.ndarray, params: np.ndarray, cells_per_axis: int = 4) -> np.ndarray:
     """(N,) int cell index (as in ``sample_support``) of points x (N, m) at ``params`` (p,);
-    -1 outside the domain (off the unit sphere by > 1e-6, outside the box, non-finite)."""
+    -1 outside the domain (off the unit sphere by > 1e-6, outside the box, off the triangle
+    (module doc), non-finite)."""
     _check_support(spec)
     k = int(cells_per_axis)
     x = np.asarray(x, dtype=float).reshape(-1, spec.m)
+    if spec.support.domain == "triangle":
+        return _triangle_cells(spec, x, params, k)
     if spec.support.domain == "sphere":
         with np.errstate(all="ignore"):
             r = np.sqrt(np.sum(x * x, axis=1))
@@ -320,6 +447,15 @@ def sample_support(spec: Spec, params: np.ndarray, n: int, seed: int,
         r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
         x = np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
         weight = 4.0 * np.pi / N * np.prod(dt, axis=1)
+        n_cells = k * k
+    elif spec.support.domain == "triangle":
+        tri = triangle(spec, params)
+        t, dt = _warp(sobol(2, n, seed), warp)
+        N = len(t)
+        flip = t[:, 0] + t[:, 1] > 1.0
+        st = np.where(flip[:, None], 1.0 - t, t)
+        x = tri.v0 + st[:, :1] * tri.e1 + st[:, 1:] * tri.e2
+        weight = tri.area / N * np.prod(dt, axis=1)
         n_cells = k * k
     else:
         t, dt = _warp(sobol(spec.m, n, seed), warp)

@@ -40,7 +40,7 @@ from . import chi2 as chi2_mod
 from . import coverage as coverage_mod
 from . import fd as fd_mod
 from . import inverse as inverse_mod
-from .domain import sample_support, vectorise
+from .domain import barycentric, sample_support, vectorise
 from .errors import SpecError
 from .isolate import ImplLoadError, Isolated, UserCodeError, open_c, open_py
 from .localise import constant_ratio, localise
@@ -152,8 +152,10 @@ def support_margin(spec: Spec, x: np.ndarray, P: np.ndarray, band: float) -> np.
 
     Minimum over the where relations of (a - b)/(1 + |a| + |b|) (for a > b) and over
     the finite box bounds likewise; for a sphere domain a point off the unit sphere
-    by more than ``band`` gets -| |x| - 1 |.  Non-finite x: -inf; a relation that is
-    not an inequality: +-1.
+    by more than ``band`` gets -| |x| - 1 |; for a triangle domain min(b0, b1, b2) of
+    the barycentric coordinates of x's projection onto the plane, and a point farther
+    than ``band`` (relative, ``domain.barycentric``) from the plane gets minus that
+    distance.  Non-finite x: -inf; a relation that is not an inequality: +-1.
     """
     x = np.asarray(x, dtype=float)
     N = len(x)
@@ -170,11 +172,26 @@ def support_margin(spec: Spec, x: np.ndarray, P: np.ndarray, band: float) -> np.
         if spec.support.domain == "sphere":
             dev = np.abs(np.sqrt(np.sum(x * x, axis=1)) - 1.0)
             marg = np.minimum(marg, np.where(dev <= band, np.inf, -dev))
+        if spec.support.domain == "triangle":
+            marg = np.minimum(marg, _triangle_margin(spec, x, P, band))
         for k, bfn, sign in bounds:
             bv = bfn(P)
             marg = np.minimum(marg, sign * (x[:, k] - bv) / (1 + np.abs(x[:, k]) + np.abs(bv)))
     marg[~np.all(np.isfinite(x), axis=1)] = -np.inf
     return np.where(np.isnan(marg), -np.inf, marg)
+
+
+def _triangle_margin(spec: Spec, x: np.ndarray, P: np.ndarray, band: float) -> np.ndarray:
+    """(N,) min barycentric coordinate of x, or minus its relative distance from the plane
+    when that exceeds ``band``; params grouped by distinct rows of P (N, p)."""
+    out = np.empty(len(x))
+    rows, inv = (np.unique(P, axis=0, return_inverse=True) if P.shape[1]
+                 else (np.zeros((1, 0)), np.zeros(len(x), dtype=int)))
+    for r, pv in enumerate(rows):
+        sel = np.ravel(inv) == r
+        b, off = barycentric(spec, x[sel], pv)
+        out[sel] = np.where(off <= band, np.min(b, axis=1), -off)
+    return out
 
 
 def _edge_points(spec: Spec, precision: str) -> tuple[np.ndarray, np.ndarray]:

@@ -51,6 +51,8 @@ CLASS_NAMES = {OK: "ok", FAIL: "fail", ROUNDOFF: "roundoff", SINGULAR: "singular
 _CHUNK = 1024
 _QUADRATURE = {
     "sphere": "z = 1-2t1, φ = 2πt2; t = v (plain) and t = smoothstep7(v) (warped), v scrambled Sobol",
+    "triangle": ("x = v0 + s e1 + t e2, (s, t) -> (1-s, 1-t) when s+t > 1; (s, t) = v (plain) and "
+                 "smoothstep7(v) (warped), v scrambled Sobol"),
     "box": ("x = a + (b-a)t, tan maps on infinite axes; t = v (plain) and t = smoothstep7(v) "
             "(warped), v scrambled Sobol"),
 }

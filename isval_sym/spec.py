@@ -25,7 +25,7 @@ MAX_DIM = 8
 TOP_KEYS = ("name", "description", "inputs", "input_pdf", "params", "let", "output",
             "measure", "pdf", "support", "inverse", "expect")
 REQUIRED = ("name", "description", "inputs", "output", "measure", "pdf", "support")
-SUPPORT_KEYS = ("domain", "box", "where")
+SUPPORT_KEYS = ("domain", "box", "where", "vertices")
 EXPECT_KEYS = ("verdict", "check", "diagnosis", "ratio")
 VERDICTS = ("PROVED", "VERIFIED", "FAILED")
 CHECKS = ("identity", "sign", "normalisation", "coverage", "inverse")
@@ -182,7 +182,7 @@ class _Loader:
         out_names = {str(o): o for o in outputs} | {p.name: p.symbol for p in params}
         measure = self.measure(out_names, n, m)
         pdf = self.output_expr(doc["pdf"], out_names, "pdf")
-        support = self.support(out_names, outputs, m, measure)
+        support = self.support(out_names, outputs, m, measure, n)
         inverse = self.inverse(inputs, out_names) if "inverse" in doc else None
         expect = self.expect() if "expect" in doc else None
         return Spec(path=self.path, source_sha256=self.sha, name=name, description=description.strip(),
@@ -242,26 +242,36 @@ class _Loader:
         return Measure(kind=kind, density=density)
 
     def support(self, out_names: Mapping[str, sp.Basic], outputs: list[sp.Symbol], m: int,
-                measure: Measure) -> Support:
+                measure: Measure, n: int) -> Support:
         raw = self.doc["support"]
         if not isinstance(raw, dict):
-            raise self.fail("support", "expected a map with 'domain' and optional 'box', 'where'")
+            raise self.fail("support", "expected a map with 'domain' and optional 'box', 'vertices', 'where'")
         unknown = sorted(set(map(str, raw)) - set(SUPPORT_KEYS))
         if unknown:
             raise self.fail(f"support.{unknown[0]}", f"unknown key (allowed: {', '.join(SUPPORT_KEYS)})")
         domain = raw.get("domain")
-        if domain not in ("box", "sphere"):
-            raise self.fail("support.domain", "expected 'box' or 'sphere'")
+        if domain not in ("box", "sphere", "triangle"):
+            raise self.fail("support.domain", "expected 'box', 'sphere' or 'triangle'")
         box: list[tuple[sp.Symbol, sp.Expr, sp.Expr]] = []
+        vertices: tuple[tuple[sp.Expr, sp.Expr, sp.Expr], ...] = ()
         pnames = {k: v for k, v in out_names.items() if v not in outputs}
+        if domain != "triangle" and "vertices" in raw:
+            raise self.fail("support.vertices", f"a {domain} domain takes no vertices")
         if domain == "sphere":
             if m != 3 or measure.kind != "surface":
                 raise self.fail("support.domain", "sphere needs 3 output coordinates and measure surface")
             if "box" in raw:
                 raise self.fail("support.box", "a sphere domain takes no box")
+        elif domain == "triangle":
+            if m != 3 or n != 2 or measure.kind != "surface":
+                raise self.fail("support.domain",
+                                "triangle needs 2 inputs, 3 output coordinates and measure surface")
+            if "box" in raw:
+                raise self.fail("support.box", "a triangle domain takes no box")
+            vertices = self.vertices(raw.get("vertices"), pnames)
         else:
             if measure.kind == "surface":
-                raise self.fail("support.domain", "measure surface needs domain sphere")
+                raise self.fail("support.domain", "measure surface needs domain sphere or triangle")
             braw = raw.get("box")
             if not isinstance(braw, dict):
                 raise self.fail("support.box", "expected a map coord: [lo, hi] for every output")
@@ -284,7 +294,35 @@ class _Loader:
             raise self.fail("support.where", "expected a list of conditions")
         where = tuple(self.output_expr(w, out_names, f"support.where[{k}]", condition=True)
                       for k, w in enumerate(where_raw))
-        return Support(domain=domain, box=tuple(box), where=where)
+        return Support(domain=domain, box=tuple(box), where=where, vertices=vertices)
+
+    def vertices(self, raw: Any, pnames: Mapping[str, sp.Basic]) -> tuple[tuple[sp.Expr, sp.Expr, sp.Expr], ...]:
+        """Three (x, y, z) corners, expressions in params only; a constant triangle must have area > 0."""
+        if not isinstance(raw, list) or len(raw) != 3:
+            raise self.fail("support.vertices", "expected three vertices [[x0, y0, z0], [x1, y1, z1], [x2, y2, z2]]")
+        out = []
+        for i, vert in enumerate(raw):
+            if not isinstance(vert, list) or len(vert) != 3:
+                raise self.fail(f"support.vertices[{i}]", "expected three coordinates [x, y, z]")
+            coords = []
+            for j, text in enumerate(vert):
+                field = f"support.vertices[{i}][{j}]"
+                try:
+                    value = self.constant(text, field, names=pnames)
+                except SpecError as err:
+                    bad = err.message.startswith("unknown name ")
+                    name = err.message[len("unknown name "):].strip("'") if bad else ""
+                    if bad and name in self.taken:
+                        raise self.fail(field, f"uses {name!r}; vertices may use params only") from None
+                    raise
+                coords.append(value)
+            out.append(tuple(coords))
+        v0, v1, v2 = (sp.Matrix(v) for v in out)
+        cross = (v1 - v0).cross(v2 - v0)
+        area2 = sp.expand(cross.dot(cross))
+        if not area2.free_symbols and (abs(sp.N(area2, 30)) < 1e-24 or sp.simplify(area2) == 0):
+            raise self.fail("support.vertices", "degenerate triangle: the three vertices are collinear (zero area)")
+        return tuple(out)
 
     def inverse(self, inputs: tuple[sp.Symbol, ...], out_names: Mapping[str, sp.Basic]) -> tuple[sp.Expr, ...]:
         raw = self.doc["inverse"]

@@ -106,10 +106,16 @@ def support_points(spec: Spec, p: np.ndarray, n: int = N_QMC,
     """Scrambled-Sobol points uniform over the support's bounding set, and its volume.
 
     sphere: z uniform on [-1, 1], azimuth uniform (Archimedes: uniform in area, 4 pi);
+    triangle: v0 + a e1 + b e2 with (a, b) uniform on the unit square, reflected to
+    (1 - a, 1 - b) when a + b > 1, volume |e1 x e2| / 2;
     box: the box at params ``p`` (one row), +-oo cut at +-INF_CAP.
     """
-    dim = 2 if spec.support.domain == "sphere" else spec.m
+    dim = 2 if spec.support.domain in ("sphere", "triangle") else spec.m
     s = qmc.Sobol(dim, scramble=True, seed=seed).random(n)
+    if spec.support.domain == "triangle":
+        v0, e1, e2 = triangle_frame(spec, p)
+        ab = np.where((s[:, 0] + s[:, 1] > 1)[:, None], 1 - s, s)
+        return v0 + ab[:, :1] * e1 + ab[:, 1:] * e2, float(np.linalg.norm(np.cross(e1, e2))) / 2
     if spec.support.domain == "sphere":
         z = 2 * s[:, 0] - 1
         ph = 2 * math.pi * s[:, 1]
@@ -124,6 +130,13 @@ def support_points(spec: Spec, p: np.ndarray, n: int = N_QMC,
         hi.append(min(b, INF_CAP))
     lo_a, hi_a = np.array(lo), np.array(hi)
     return lo_a + (hi_a - lo_a) * s, float(np.prod(hi_a - lo_a))
+
+
+def triangle_frame(spec: Spec, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """v0, e1 = v1 - v0, e2 = v2 - v0 of a triangle support at params ``p`` (one row)."""
+    pvals = {sym: float(v) for sym, v in zip(spec.param_symbols, p[0])}
+    V = np.array([[float(sp.sympify(c).subs(pvals)) for c in v] for v in spec.support.vertices])
+    return V[0], V[1] - V[0], V[2] - V[0]
 
 
 def support_density(spec: Spec, x: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -160,6 +173,9 @@ def cell_of(spec: Spec, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         a = (x[:, 2] + 1) / 2
         b = (np.arctan2(x[:, 1], x[:, 0]) + math.pi) / (2 * math.pi)
         coords = np.stack([a, b], axis=1)
+    elif spec.support.domain == "triangle":   # barycentric (b1, b2) by least squares
+        v0, e1, e2 = triangle_frame(spec, p)
+        coords = np.linalg.lstsq(np.stack([e1, e2], axis=1), (x - v0).T, rcond=None)[0].T
     else:
         lo, hi = [], []
         pvals = {sym: float(v) for sym, v in zip(spec.param_symbols, p[0])}
@@ -178,7 +194,7 @@ def cell_mismatch(spec: Spec) -> tuple[np.ndarray, np.ndarray, float]:
     p = mid_params(spec)
     x, vol = support_points(spec, p)
     mass = np.bincount(cell_of(spec, x, p), weights=vol * support_density(spec, x, p) / len(x),
-                       minlength=BINS ** (2 if spec.support.domain == "sphere" else spec.m))
+                       minlength=BINS ** (2 if spec.support.domain in ("sphere", "triangle") else spec.m))
     u = qmc.Sobol(spec.n, scramble=True, seed=SEED + 1).random(N_QMC)
     u = np.clip(u, 1e-12, 1 - 1e-12)
     X = outputs_at(spec, u, np.repeat(p, len(u), axis=0))
@@ -263,6 +279,8 @@ def region_rules() -> dict[str, Callable[[np.ndarray, np.ndarray, np.ndarray], n
         "beckmann_missing_cos": lambda u, p, x: 1 / x[:, 2],
         "box_muller_missing_two": lambda u, p, x: 1 / (2 * np.sqrt(u[:, 0])),
         "ggx_anisotropic_swapped_alphas": aniso_swap,
+        # pdf 1/(xy-projected area) = 2 instead of 2/sqrt(1 + h^2)
+        "triangle_3d_projected_area": lambda u, p, x: np.sqrt(1 + p[:, 0] ** 2),
     }
 
 

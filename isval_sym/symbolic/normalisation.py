@@ -5,7 +5,10 @@ form (an unevaluated Integral is not a value).  On the sphere the axis
 coordinates ``a ∈ (lo, hi)``, ``b, c = sqrt(1−a²)·(cos φ, sin φ)``,
 ``dA = da dφ`` are used; on a box a disk condition x² + y² < R² proved inside
 the box goes polar (``dA = r dr dφ``); conditions linear in one coordinate
-become integration bounds only when proved to lie within the box.  Piecewise
+become integration bounds only when proved to lie within the box.  On a triangle
+with corners v0, v1, v2 (e1 = v1 - v0, e2 = v2 - v0, params positive/nonnegative per
+their ranges): ∫ f dA = ∫_0^1 ∫_0^(1-s) f(v0 + s e1 + t e2) |e1 × e2| dt ds, with the
+``where`` relations as a Piecewise indicator of the integrand.  Piecewise
 values are decided from the parameter ranges (interval substitution of
 :mod:`.core`); PROVED only when every branch is the literal 1.  A value that is
 a number ≠ 1, or ≠ 1 at the parameter midpoint, is FAILED.
@@ -118,6 +121,23 @@ def _sphere_job(f: sp.Expr, outs: tuple, where: tuple, sub: dict) -> tuple[sp.Ex
     return _integrate(g, (phi, 0, 2 * sp.pi), (a, lo, hi)), desc
 
 
+def _triangle_job(f: sp.Expr, outs: tuple, verts: tuple, where: tuple) -> tuple[sp.Expr, str]:
+    """∫_triangle f dA over the barycentric parametrisation x = v0 + s e1 + t e2, s, t >= 0, s + t <= 1."""
+    s_, t_ = sp.Symbol("s_", nonnegative=True), sp.Symbol("t_", nonnegative=True)
+    v0, v1, v2 = (sp.Matrix(v) for v in verts)
+    e1, e2 = v1 - v0, v2 - v0
+    cross = e1.cross(e2)
+    jac = sp.sqrt(sp.factor(sp.expand(cross.dot(cross))))
+    point = v0 + s_ * e1 + t_ * e2
+    sub = dict(zip(outs, point))
+    g = f.xreplace(sub) * jac
+    if where:
+        g = sp.Piecewise((g, sp.And(*[w.xreplace(sub) for w in where])), (0, True))
+    desc = (f"triangle: x = v0 + s*e1 + t*e2, s in (0, 1), t in (0, 1 - s), "
+            f"dA = |e1 x e2| ds dt = {sstr(jac)} ds dt")
+    return _integrate(g, (t_, 0, 1 - s_), (s_, 0, 1)), desc
+
+
 def _box_job(f: sp.Expr, box: tuple, where: tuple, sub: dict) -> tuple[sp.Expr, str]:
     """∫ over the box ∩ where; a disk condition x²+y² < R² inside the box goes polar."""
     lims = {v: (lo, hi) for v, lo, hi in box}
@@ -191,6 +211,10 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
     psub = {p: ctx.interval[p] for p in ctx.params if p in ctx.interval}
     if spec.support.domain == "sphere":
         st, val = run.run("integrate (sphere, axis coordinates)", 5.0, _sphere_job, f, tuple(spec.outputs), where, psub)
+    elif spec.support.domain == "triangle":
+        verts = tuple(tuple(exact(c).xreplace(b) for c in v) for v in spec.support.vertices)
+        st, val = run.run("integrate (triangle, barycentric coordinates)", 5.0, _triangle_job, f,
+                          tuple(spec.outputs), verts, where)
     else:
         box = tuple((v, exact(lo).xreplace(b), exact(hi).xreplace(b)) for v, lo, hi in spec.support.box)
         st, val = run.run("integrate (box)", 5.0, _box_job, f, box, where, psub)
