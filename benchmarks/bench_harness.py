@@ -4,10 +4,10 @@ of N plain sample+pdf calls (both through the same function pointers, -O2).
 The driver benchmarks/bench_harness.c checks a cosine hemisphere (n = 2, m = 3) and
 GGX normal sampling (n = 2, m = 3, alpha in [0.05, 1], a costlier sampler) in
 float64 and float32 and a concentric disk (n = 2, m = 2), best of ``--repeat`` runs.
-A point that stage 1 passes costs 1 + 5n = 11 sampler evaluations (n = 2: u, u ± t/2,
-u ± t, u + 2t per axis); any other point 1 + 6n + 2 = 15 (the full stencil and two
-diagonal probes), and a refined one (DISCONTINUITY/UNRESOLVED at t = h) 15 more at
-t = h/4.  So the ratio cannot go below ~11 x (cost of sample) / (cost of sample + pdf).
+A point that stage 1 passes costs 1 + 4n = 9 sampler evaluations (n = 2: u, u ± t/2,
+u ± t per axis); any other point 1 + 6n + 2 = 15 (the full stencil and two diagonal
+probes), and a refined one (DISCONTINUITY/UNRESOLVED at t = h) 15 more at t = h/4.  So
+the ratio cannot go below ~9 x (cost of sample) / (cost of sample + pdf).
 Goal: <= 12 x.  Writes benchmarks/results/harness.json and benchmarks/results/harness.md.
 
     python benchmarks/bench_harness.py [--points 262144] [--repeat 5]
@@ -56,10 +56,12 @@ def markdown(rows: list[dict], meta: dict) -> str:
     head = rows[0]
     lines += ["", f"Headline (n = 2, float64, Richardson): **{head['ratio']:.1f}x** "
                   f"({'meets' if head['ratio'] <= GOAL else 'misses'} the {GOAL:g}x goal). "
-                  "A point passed by stage 1 costs 11 sampler calls (1 + 5n), any other 15 "
-                  "(1 + 6n + 2 diagonal probes) and a refined one 15 more, so the evaluation "
-                  "count alone bounds the ratio from below by ~10x for a sampler that dominates "
-                  "its pdf; the rest is the per-point linear algebra and tests.  Stage 1 passes "
+                  "A point passed by stage 1 costs 9 sampler calls (1 + 4n: u, u ± t/2, u ± t), "
+                  "any other 15 (1 + 6n + 2 diagonal probes) and a refined one 15 more, so the "
+                  "evaluation count alone bounds the ratio from below by ~8x for a sampler that "
+                  "dominates its pdf (9 bare cosine-hemisphere calls measured ~185 ns vs 22 ns "
+                  "for sample+pdf); the rest (~70 ns/point, mostly the 5-point columns, two 2x2 "
+                  "Gram determinants and the tests) is the harness.  Stage 1 passes "
                   "only points it resolves to tol_1 <= 1e-3 |p_in|, so in float32 (typical "
                   "tol ~1e-3) fewer points take the shortcut and the points near the poles "
                   "also take the refined stencil; there the cheap sampler makes the per-point "

@@ -32,9 +32,13 @@ original shared brief are marked **[change]**):
   estimates from the right and left half of the central stencil; edge axes
   ``F = K = D_σ(t/2)`` (plain second order).  They guard against a coincidence
   ``R(t) ≈ R(2t)`` at a kink or singularity (three levels have no redundancy).
-- jac_X = vol(J_X) for X in {A, B, F, K}.  In units of r, with wp = |w·pdf|:
+  **[change]** And ``E± = A ± (2/3)·δ⁴/t`` on interior axes with the fourth difference
+  ``δ⁴ = T(u+t) − 4T(u+t/2) + 6T(u) − 4T(u−t/2) + T(u−t) ≈ (t/2)⁴ T⁽⁴⁾``, so
+  ``E± ≈ A ± t³/24·T⁽⁴⁾``, the leading terms of F and K, from u ± t/2, u ± t alone
+  (edge axes: ``E± = D_σ(t/2)``); the stage-1 estimate uses E+.
+- jac_X = vol(J_X) for X in {A, B, F, K, E+, E−}.  In units of r, with wp = |w·pdf|:
 
-      est   = wp · ( max(|jac_A − jac_B|, |jac_A − jac_F|, |jac_A − jac_K|)      [truncation]
+      est   = wp · ( max_X |jac_A − jac_X| over X in {B, F, K, E+, E−}          [truncation]
                      + 64·eps·κ·jac_A )                                          [output round-off]
       noise = wp · Σ_k vol(J_A without column k) · δA_k                          [FD round-off bound]
       err   = est + noise
@@ -66,29 +70,35 @@ original shared brief are marked **[change]**):
   ``tol > 0.05·|p_in|`` (on tol, not err: a PASS certifies the identity to 5%);
   FAIL if ``|r| > tol``; else PASS.
 - **[change]** Two stages at t = h (the classes above are the full method).  Stage 1
-  evaluates only u, u ± t/2, u ± t and u + 2t on central axes (σ(t/2, t, 2t) on edge
-  axes; 1 + 5n points), enough for A, F and jac_F.  The point is PASS at once
-  (``evidence["cheap_pass"]``) iff x, the stage-1 values, pdf, w, jac_A and err_1 are
-  finite, pdf ≠ 0, ``tol_1 <= 1e-3·|p_in|`` and ``|r| <= tol_1``, and no kink shows on
-  the stage-1 stencil: on central axes ``||D+(t/2) − D−(t/2)||`` and ``||F_k − A_k||``
-  are ``<= 0.05·||A_k|| + ν_1`` (``D±(t/2) = ±(−3T(u) + 4T(u ± t/2) − T(u ± t))/t``), and
-  ``||T(u+t) − T(u−t)||`` (edge: ``||T(u+2σt) − T(u)||``) ``<= 10·||A_k||·2t + 2t·ν_1``.
-  Here ``tol_1 = 8·est_1 + wp·noise_1 + 64·eps·max(1,|p_in|)·n``,
-  ``est_1 = wp·(|jac_A − jac_F| + 64·eps·κ·jac_A)``, ``noise_1`` the noise bound with
+  evaluates only u, u ± t/2 and u ± t on central axes (σ(t/2, t, 2t) on edge axes;
+  1 + 4n points when all axes are central, 9 for n = 2), enough for A and E+.  The
+  point is PASS at once (``evidence["cheap_pass"]``) iff x, the stage-1 values, pdf,
+  w, jac_A and err_1 are finite, pdf ≠ 0, ``tol_1 <= 1e-3·|p_in|`` and
+  ``|r| <= tol_1``, and no kink shows on the stage-1 stencil: on every axis
+  ``||D(t) − D(t/2)|| <= 0.05·||A_k|| + ν_1`` (the two levels agree), on central axes
+  ``||δ⁴_k|| <= t·(0.05·||A_k|| + ν_1)`` (``||δ⁴||/t = ||D+(t/2) − D−(t/2)||``,
+  ``D±(t/2) = ±(−3T(u) + 4T(u ± t/2) − T(u ± t))/t``), and ``||T(u+t) − T(u−t)||``
+  (edge: ``||T(u+2σt) − T(u)||``) ``<= 10·||A_k||·2t + 2t·ν_1``.  A kink at distance
+  t/3 makes δ⁴ = 0 but ``D(t) − D(t/2)`` ≈ slope jump/6: the levels test closes that
+  blind spot of the 5-point stencil (the concentric disk's anti-diagonal at t/3 keeps
+  jac exact, so |r| <= tol_1 alone would pass it).  Here
+  ``tol_1 = 8·est_1 + wp·noise_1 + 64·eps·max(1,|p_in|)·n``,
+  ``est_1 = wp·(|jac_A − jac_E+| + 64·eps·κ·jac_A)``, ``noise_1`` the noise bound with
   ρ_k = 0, and η_1, ν_1 use s over the stage-1 values.  Otherwise the remaining points
-  (u − 2t, or u + 4σt, and the diagonal probes) are evaluated and the point is
-  classified by the full method.  ``tol_1 <= tol`` term by term (same A, κ and
-  jac_A; ``|jac_A − jac_F|`` is one of the three terms of the truncation max; ρ_k ≥ 0;
-  s_1 ≤ s), so a stage-1 PASS has ``|r| <= tol``: the full method would not call it
-  FAIL or PDF_ZERO at t = h, only PASS, DISCONTINUITY or UNRESOLVED (then refine), or
-  NONFINITE if just a skipped probe is non-finite.  Every point stage 1 does not pass
-  gets exactly the full method's class.  The bound 1e-3 (50× below the UNRESOLVED
-  threshold) keeps stage 1 off barely resolved points near poles: there the full
-  method may find ``tol > 5%`` from u − 2t (K, B), call the point UNRESOLVED and
-  resolve it, e.g. as FAIL, at h/4 (with 0.05 instead, a 1% pdf error lost 16 of
+  (u ± 2t, or u + 4σt, and the diagonal probes) are evaluated and the point is
+  classified by the full method.  ``tol_1 <= tol`` term by term (same A, κ and jac_A;
+  ``|jac_A − jac_E+|`` is one of the five terms of the truncation max; ρ_k ≥ 0;
+  s_1 ≤ s), so a stage-1 PASS has ``|r| <= tol_1 <= min(tol, 1e-3·|p_in|)``: the full
+  method would not call it FAIL or PDF_ZERO at t = h, only PASS, DISCONTINUITY (e.g.
+  a kink 1–2 steps away, outside the stage-1 stencil) or UNRESOLVED (then refine),
+  or NONFINITE if just a skipped point is non-finite.  Every point stage 1 does not
+  pass gets exactly the full method's class.  The bound 1e-3 (50× below the
+  UNRESOLVED threshold) keeps stage 1 off barely resolved points near poles: there
+  the full method may find ``tol > 5%`` from u ± 2t (K, B), call the point UNRESOLVED
+  and resolve it, e.g. as FAIL, at h/4 (with 0.05 instead, a 1% pdf error lost 16 of
   4076 FAIL points near u1 = 0 this way; tests/test_fd.py compares both schemes on
-  correct samplers and mutants).  Stage 1 saves n + 2 of 1 + 6n + 2 evaluations (4
-  of 15 for n = 2).
+  correct samplers and mutants).  Stage 1 saves 2n + 2 of 1 + 6n + 2 evaluations
+  (6 of 15 for n = 2).
 - **[change]** One refinement pass: points that are DISCONTINUITY or UNRESOLVED
   at t = h, or NONFINITE only on the stencil (x and pdf finite at the sample), are
   recomputed with t = h/4 and the full stencil (no stage 1); the refined class
@@ -139,7 +149,8 @@ NAME_REL_MAX = 1e-4
 METHOD = "finite differences (Richardson)"
 GENERATOR = "scrambled Sobol (scipy.stats.qmc.Sobol)"
 TOLERANCE = ("tol = 8*est + noise + 64*eps*max(1,|p_in|)*n; est = |w*pdf|*(max(|jac_A-jac_B|,"
-             "|jac_A-jac_F|,|jac_A-jac_K|) + 64*eps*max(1,cond J_A)*jac_A); noise = |w*pdf|*sum_k "
+             "|jac_A-jac_F|,|jac_A-jac_K|,|jac_A-jac_E+|,|jac_A-jac_E-|) + 64*eps*max(1,cond J_A)*jac_A); "
+             "noise = |w*pdf|*sum_k "
              "vol(J_A without col k)*(sqrt(m)*4*eps*(max|x| + sum_j |A_j|)/t + 3*roughness_k); "
              "UNRESOLVED if tol > 0.05*|p_in|")
 _CHUNK_EVALS = 2 ** 18
@@ -227,7 +238,7 @@ def _offsets(u: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
     return off, side
 
 
-_STAGE1_CENTRAL = np.array([True, True, True, True, True, False])    # ±t/2, ±t, +2t
+_STAGE1_CENTRAL = np.array([True, True, False, True, True, False])   # ±t/2, ±t
 _STAGE1_ONESIDED = np.array([True, True, True, False, False, False])  # σ(t/2, t, 2t)
 _ONESIDED_EVAL = np.array([True, True, True, True, False, False])     # σ(t/2, t, 2t, 4t)
 
@@ -292,8 +303,22 @@ def _half(x0: np.ndarray, g3: np.ndarray, sgn: float, t: float) -> np.ndarray:
     return (4 * d1 - d2) * _THIRD
 
 
+def _pm(x0: np.ndarray, S: np.ndarray, side: np.ndarray, A: np.ndarray, D0: np.ndarray,
+        t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """E± = A ± (2/3)·δ⁴/t on central axes (D(t/2) on edge axes) and δ⁴ (N, n, m).
+
+    δ⁴ = T(u+t) − 4T(u+t/2) + 6T(u) − 4T(u−t/2) + T(u−t) ≈ (t/2)⁴ T⁽⁴⁾, so E± ≈ A ± t³/24·T⁽⁴⁾,
+    the leading terms of F and K, from the stage-1 points alone.
+    """
+    f0 = x0[:, None, :]
+    q = S[:, :, 1] - 4 * S[:, :, 0] + 6 * f0 - 4 * S[:, :, 3] + S[:, :, 4]
+    dl = q * (2 / (3 * t))
+    c2 = (side == 0)[..., None]
+    return np.where(c2, A + dl, D0), np.where(c2, A - dl, D0), q
+
+
 def _columns(x0: np.ndarray, S: np.ndarray, side: np.ndarray, t: float) -> dict[str, np.ndarray]:
-    """Column estimates A, B, F, K (N, n, m) and the three D levels (N, n, 3, m)."""
+    """Column estimates A, B, F, K, E± (P, M) (N, n, m) and the three D levels (N, n, 3, m)."""
     f0 = x0[:, None, :]
     fp, fm = S[:, :, 0:3, :], S[:, :, 3:6, :]
     D = _levels(x0, S, side, t)
@@ -302,12 +327,13 @@ def _columns(x0: np.ndarray, S: np.ndarray, side: np.ndarray, t: float) -> dict[
     c2 = (side == 0)[..., None]
     F = np.where(c2, _half(x0, fp, 1.0, t), D[:, :, 0])
     K = np.where(c2, _half(x0, fm, -1.0, t), D[:, :, 0])
+    P, M, _ = _pm(x0, S, side, A, D[:, :, 0], t)
     far = np.where(c2, S[:, :, 2] - S[:, :, 5], S[:, :, 3] - f0)
     vals = np.concatenate([S, np.broadcast_to(f0[:, :, None, :], S[:, :, :1].shape)], axis=2)
     resid = np.einsum("ij,knjm->knim", _ROUGH, vals)                          # (N, n, 7, m)
     rough = np.sqrt((resid ** 2).sum(axis=(2, 3)) / _ROUGH_DOF) * _RICH_NORM / t
     rough = np.where(side == 0, rough, 0.0)                                   # (N, n): noise of A_k
-    return {"A": A, "B": B, "F": F, "K": K, "D": D, "far": far, "rough": rough}
+    return {"A": A, "B": B, "F": F, "K": K, "P": P, "M": M, "D": D, "far": far, "rough": rough}
 
 
 def _kappa(JA: np.ndarray) -> np.ndarray:
@@ -347,24 +373,25 @@ def _stage1(x0: np.ndarray, S: np.ndarray, side: np.ndarray, pdf: np.ndarray, w:
     Ss = np.where(first[..., None] & np.isfinite(S), S, 0.0)
     D = _levels(x0s, Ss, side, t)
     A = (4 * D[:, :, 0] - D[:, :, 1]) * _THIRD
-    F = np.where((side == 0)[..., None], _half(x0s, Ss[:, :, 0:3], 1.0, t), D[:, :, 0])
+    P, _, q = _pm(x0s, Ss, side, A, D[:, :, 0], t)
     JA = np.swapaxes(A, 1, 2)
     jA = _vol(JA)
+    trunc = np.abs(jA - _vol(np.swapaxes(P, 1, 2)))
     kappa = _kappa(JA)
     s = np.maximum(np.abs(x0s).max(axis=1), np.abs(Ss).max(axis=(1, 2, 3)))
     colnorm = np.linalg.norm(A, axis=2)                                       # (N, n)
     eta = NOISE_C * eps * (s + colnorm.sum(axis=1)) / t
     noise = _noise(JA, math.sqrt(m) * eta[:, None] * np.ones((1, n)))
     wp = np.abs(w * pdf)
-    err, tol = _tolerance(wp, np.abs(jA - _vol(np.swapaxes(F, 1, 2))), kappa, jA, noise, eps, p_in, n)
+    err, tol = _tolerance(wp, trunc, kappa, jA, noise, eps, p_in, n)
     val = jA * w * pdf
     residual = val - p_in
     nu = (JUMP_NOISE_C * eps * s / t)[:, None]                                # (N, 1)
     f0 = x0s[:, None, :]
-    fk = (-3 * f0 + 4 * Ss[:, :, 0] - Ss[:, :, 1]) / t + (-3 * f0 + 4 * Ss[:, :, 3] - Ss[:, :, 4]) / t
     far = np.where((side == 0)[..., None], Ss[:, :, 1] - Ss[:, :, 4], Ss[:, :, 2] - f0)
     lim = FK_REL * colnorm + nu
-    kink = (side == 0) & ~((np.linalg.norm(fk, axis=2) <= lim) & (np.linalg.norm(F - A, axis=2) <= lim))
+    kink = ~(np.linalg.norm(D[:, :, 1] - D[:, :, 0], axis=2) <= lim)                  # levels disagree
+    kink |= (side == 0) & ~(np.linalg.norm(q, axis=2) <= lim * t)                    # ||D+(t/2) − D−(t/2)||·t
     kink |= ~(np.linalg.norm(far, axis=2) <= 10 * colnorm * 2 * t + 2 * t * nu)
     clean = (finite & np.isfinite(pdf) & np.isfinite(w) & np.isfinite(jA) & np.isfinite(err) & (pdf != 0)
              & (tol <= STAGE1_REL * np.abs(p_in)) & (np.abs(residual) <= tol) & ~kink.any(axis=1))
@@ -383,9 +410,9 @@ def _classify(x0: np.ndarray, S: np.ndarray, G: np.ndarray, side: np.ndarray, pd
     Ss = np.where(used[..., None], Ss, Ss[:, :, [0, 1, 2, 3, 0, 1]])           # one-sided 4, 5 := 0, 1
     Gs = np.where(np.isfinite(G), G, 0.0)
     c = _columns(x0s, Ss, side, t)
-    JA, JB, JF, JK = (np.swapaxes(c[k], 1, 2) for k in "ABFK")            # (N, m, n)
-    jA, jB, jF, jK = _vol(JA), _vol(JB), _vol(JF), _vol(JK)
-    trunc = np.maximum.reduce([np.abs(jA - jB), np.abs(jA - jF), np.abs(jA - jK)])
+    JA, JB, JF, JK, JP, JM = (np.swapaxes(c[k], 1, 2) for k in "ABFKPM")  # (N, m, n)
+    jA = _vol(JA)
+    trunc = np.maximum.reduce([np.abs(jA - _vol(J)) for J in (JB, JF, JK, JP, JM)])
     kappa = _kappa(JA)
     s = np.maximum(np.abs(x0s).max(axis=1), np.abs(Ss).max(axis=(1, 2, 3)))
     colnorm = np.linalg.norm(c["A"], axis=2)                                  # (N, n)

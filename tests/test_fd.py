@@ -393,3 +393,45 @@ def test_stage1_shortcut_against_full_stencil(case, prec):
         assert np.all(lazy.tol[cheap] <= fd.STAGE1_REL * np.abs(lazy.p_in[cheap]))
     if case in ("pdf_times_1_01", "area_not_solid_angle"):
         assert lc["FAIL"] > 0.5 * len(u)
+
+
+def test_stage1_costs_1_plus_4n_calls_on_central_axes():
+    """A point passed by stage 1 costs T(u) and T(u ± t/2 e_k), T(u ± t e_k): 1 + 4n rows."""
+    sf, pf = cosine_hemisphere(np.float64)
+    rows = []
+
+    def counted(u, P):
+        rows.append(len(u))
+        return sf(u, P)
+
+    u = 0.1 + 0.8 * qmc.Sobol(2, scramble=True, seed=2).random(256)     # every axis central
+    res = fd.fd_identity(counted, pf, u, np.zeros((len(u), 0)), m=3, measure="surface")
+    assert res.stage1.all() and res.evidence["refined"] == 0
+    assert sum(rows) == 9 * len(u)
+
+
+def test_stage1_sees_a_kink_at_a_third_of_the_step():
+    """A kink at distance t/3 leaves δ⁴ = 0 (the 5-point stencil's blind spot); the levels test
+    ||D(t) − D(t/2)|| <= 0.05·||A|| + ν must send such points to the full method.  The
+    concentric disk's diagonal kink keeps jac exact there, so |r| <= tol_1 would pass them."""
+    h = fd.base_step("float64")
+    d = round(h / 3 / fd.GRID) * fd.GRID
+    a = np.concatenate([np.linspace(0.05, 0.45, 16), np.linspace(0.55, 0.95, 16)])
+    u = np.concatenate([np.stack([a, 1 - a - d], 1), np.stack([a, 1 - a + d], 1)])  # u1 + u2 = 1 ± t/3
+    sf, pf = concentric(np.float64)
+    res = fd.fd_identity(sf, pf, u, np.zeros((len(u), 0)), m=2)
+    assert not res.stage1.any()          # without the levels test stage 1 passes all 64
+    assert np.all(res.status == fd.DISCONTINUITY)
+
+
+def test_full_method_trunc_includes_stage1_term():
+    """tol_1 <= tol: on points the full method passes at t = h, the full tol bounds the
+    stage-1 tol (the full truncation max contains |jac_A − jac_E+|)."""
+    sf, pf = ggx(np.float64)
+    X = qmc.Sobol(3, scramble=True, seed=4).random(2048)
+    u, P = X[:, :2], 0.05 + 0.95 * X[:, 2:]
+    lazy = fd.fd_identity(sf, pf, u, P, m=3, measure="surface")
+    full = fd.fd_identity(sf, pf, u, P, m=3, measure="surface", stage1=False)
+    same = lazy.stage1 & (full.status == fd.PASS) & (full.jac == lazy.jac)
+    assert same.mean() > 0.9
+    assert np.all(lazy.tol[same] <= full.tol[same])

@@ -108,7 +108,7 @@ def test_correct_samplers_pass_with_zero_failures(samplers, name):
 
 
 def test_stage1_shortcut_counts(samplers):
-    """Smooth correct samplers are mostly passed by stage 1 (11 of 15 sampler calls); a
+    """Smooth correct samplers are mostly passed by stage 1 (9 of 15 sampler calls); a
     sampler that is wrong everywhere never is; stage-1 passes are PASS points."""
     for name in ("cos_hemi", "concentric", "angles", "cone", "box_muller"):
         r = samplers[name]
@@ -352,3 +352,25 @@ def test_every_broken_identity_reference_fails(spec_results):
             assert r["verdict"] == "FAIL" and r["failing"] > 0, (s.name, prec, r["message"])
             if s.expect.ratio is not None and prec == "double" and r["worst"][0]["status"] == "FAIL":
                 assert r["worst"][0]["ratio"] == pytest.approx(s.expect.ratio, rel=1e-4), s.name
+
+
+def test_stage1_pass_costs_nine_sampler_calls(tmp_path):
+    """n = 2, interior point, smooth correct sampler: stage 1 decides with T(u) and T(u ± t/2 e_k),
+    T(u ± t e_k) (1 + 4n = 9 calls); a point near the concentric disk's anti-diagonal kink
+    (distance t/3, where the 4th difference vanishes) takes the full stencil (> 9 calls)."""
+    src = tmp_path / "calls.c"
+    src.write_text(
+        '#include <stdio.h>\n#include "isval_check.h"\n#include "test_samplers.h"\n'
+        "static long calls;\n"
+        "static void hemi(const double *u, const double *p, double *x) { ++calls; cos_hemi(u, p, x); }\n"
+        "static void disk(const double *u, const double *p, double *x) { ++calls; concentric(u, p, x); }\n"
+        "int main(void) { isval_config c; isval_point pt; double u[2] = {0.3, 0.6};\n"
+        "  double v[2] = {0.25, 0.75 - 0x1.55p-13};  /* u1 + u2 = 1 - 1.33 * 2^-13 ~ 1 - t/3 */\n"
+        "  int s; isval_config_init(&c, 2, 3); c.sample = hemi; c.pdf = cos_hemi_pdf;\n"
+        "  s = isval_check_point(&c, u, NULL, &pt); printf(\"%d %ld\\n\", s, calls);\n"
+        "  isval_config_init(&c, 2, 2); c.sample = disk; c.pdf = disk_pdf; calls = 0;\n"
+        "  s = isval_check_point(&c, v, NULL, &pt); printf(\"%d %ld\\n\", s, calls); return 0; }\n")
+    exe = _build(str(tmp_path / "calls"), [str(src)], STRICT_C, includes=[HERE])
+    out = subprocess.run([exe], capture_output=True, text=True).stdout.split()
+    assert out[:2] == ["0", "9"]
+    assert int(out[2]) == fd.DISCONTINUITY and int(out[3]) > 9

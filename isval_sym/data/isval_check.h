@@ -49,15 +49,20 @@
  *    u_k - 2t > 0 and u_k + 2t < 1, else the one-sided second-order
  *    D(s) = sg*(-3T(u) + 4T(u+sg*s) - T(u+2sg*s))/2s into the cube (sg = +1 near 0,
  *    -1 near 1; points up to u +- 4t).  Columns A = R(t) = (4D(t/2) - D(t))/3 (the
- *    Jacobian used), B = R(2t) = (4D(t) - D(2t))/3, and one-sided Richardson columns
+ *    Jacobian used), B = R(2t) = (4D(t) - D(2t))/3, one-sided Richardson columns
  *    from the right/left half of a central stencil, F = (4D+(t/2) - D+(t))/3 and
- *    K (mirrored); at edge axes F = K = D(t/2).
- *  - jac_X = vol(J_X) = |det J_X| (m == n) or sqrt(det(J_X^T J_X)) (m > n), X in A,B,F,K.
- *      est   = |w*pdf| * ( max(|jac_A-jac_B|, |jac_A-jac_F|, |jac_A-jac_K|)
+ *    K (mirrored), and E+- = A +- (2/3)*delta4/t with the fourth difference
+ *    delta4 = T(u+t) - 4T(u+t/2) + 6T(u) - 4T(u-t/2) + T(u-t) ~ (t/2)^4 T^(4), so
+ *    E+- ~ A +- t^3/24 T^(4), the leading terms of F and K, from u +- t/2, u +- t
+ *    alone; at edge axes F = K = E+ = E- = D(t/2).
+ *  - jac_X = vol(J_X) = |det J_X| (m == n) or sqrt(det(J_X^T J_X)) (m > n),
+ *    X in A, B, F, K, E+, E-.
+ *      est   = |w*pdf| * ( max |jac_A - jac_X| over X in B, F, K, E+, E-
  *                          + 64*eps*kappa*jac_A ),
  *      noise = sum_k vol(J_A without column k) * (sqrt(m)*eta + 3*rough_k),
  *      tol   = 8*est + |w*pdf|*noise + 64*eps*max(1,|p_in|)*n,   r = jac_A*w*pdf - p_in,
- *    kappa = max(1, sigma_max/sigma_min of J_A) (one-sided Jacobi SVD);
+ *    kappa = max(1, sigma_max/sigma_min of J_A) (one-sided Jacobi SVD; for n = 2
+ *    kappa*jac_A is computed as max(jac_A, sigma_max^2), the same number);
  *    eta = 4*eps*(s + sum_j ||A_j||)/t, s = max |x| over the point and its axis stencils;
  *    rough_k = sqrt(||(I - V V^+) [T at u+t/2, u+t, u+2t, u-t/2, u-t, u-2t, u]||^2 / 2)
  *              * sqrt(2 (4/3)^2 + 2 (1/6)^2) / t on central axes (V: degree-4
@@ -81,28 +86,33 @@
  *      FAIL=1          not (|r| <= tol);
  *      PASS=0          otherwise.
  *  - Two stages at t = h (the classes above are the full method).  Stage 1 evaluates
- *    only T(u), u +- t/2, u +- t and u + 2t on central axes (sg*(t/2, t, 2t) on edge
- *    axes): 1 + 5n calls, enough for A, F and jac_F.  The point is a PASS right there
- *    (isval_result.cheap_pass) iff every stage-1 value, pdf, w, p_in, jac_A and err_1
- *    is finite, pdf != 0, and
+ *    only T(u), u +- t/2 and u +- t on central axes (sg*(t/2, t, 2t) on edge axes):
+ *    1 + 4n calls when all n axes are central (9 for n = 2), enough for A and E+.  The
+ *    point is a PASS right there (isval_result.cheap_pass) iff every stage-1 value,
+ *    pdf, w, p_in, jac_A and err_1 is finite, pdf != 0, and
  *        tol_1 <= 1e-3*|p_in|  and  |r| <= tol_1,
  *        tol_1 = 8*est_1 + |w*pdf|*noise_1 + 64*eps*max(1,|p_in|)*n,
- *        est_1 = |w*pdf|*(|jac_A - jac_F| + 64*eps*kappa*jac_A),
+ *        est_1 = |w*pdf|*(|jac_A - jac_E+| + 64*eps*kappa*jac_A),
  *        noise_1 = sum_k vol(J_A without column k)*sqrt(m)*eta_1,
  *    (eta_1, nu_1: eta, nu with s over the stage-1 values), and no kink shows on the
- *    stage-1 stencil: on central axes ||D+(t/2) - D-(t/2)|| and ||F_k - A_k|| are
- *    <= 0.05*||A_k|| + nu_1 (D+-(t/2) = +-(-3T(u) + 4T(u+-t/2) - T(u+-t))/t), and
- *    ||T(u+t) - T(u-t)|| (edge: ||T(u+2sg t) - T(u)||) <= 10*||A_k||*2t + 2t*nu_1.
- *    Otherwise stage 2 evaluates u - 2t (edge: u + 4sg t) and the diagonal probes and
- *    the point gets the full classification.  tol_1 <= tol term by term (the same
- *    A, kappa and jac_A; trunc_1 = |jac_A - jac_F| is one of the three terms of trunc;
- *    rough_k >= 0; s_1 <= s), so a stage-1 PASS has |r| <= tol: the full method would
- *    not call it FAIL at t = h (nor PDF_ZERO).  It would call it PASS, DISCONTINUITY or
- *    UNRESOLVED (then refine), or NONFINITE if only a skipped probe is non-finite.
- *    Every point that stage 1 does not pass gets exactly the full method's class.
- *    The 1e-3 (50 times below the UNRESOLVED threshold) keeps stage 1 away from
- *    barely resolved points (near poles), where the full method may find tol > 5%
- *    from u - 2t, call the point UNRESOLVED and resolve it (e.g. as FAIL) at h/4.
+ *    stage-1 stencil: on every axis ||D(t) - D(t/2)|| <= 0.05*||A_k|| + nu_1 (the two
+ *    levels agree); on central axes also ||delta4_k|| <= t*(0.05*||A_k|| + nu_1)
+ *    (||delta4||/t = ||D+(t/2) - D-(t/2)||, D+-(t/2) = +-(-3T(u) + 4T(u+-t/2) -
+ *    T(u+-t))/t); and ||T(u+t) - T(u-t)|| (edge: ||T(u+2sg t) - T(u)||) <=
+ *    10*||A_k||*2t + 2t*nu_1.  (A kink at distance t/3 gives delta4 = 0 but
+ *    D(t) - D(t/2) ~ slope jump/6: the levels test closes that blind spot of the
+ *    5-point stencil.)  Otherwise stage 2 evaluates u +- 2t (edge: u + 4sg t) and the
+ *    diagonal probes and the point gets the full classification.  tol_1 <= tol term
+ *    by term (the same A, kappa*jac_A and jac_A; |jac_A - jac_E+| is one of the five
+ *    terms of the full truncation max; rough_k >= 0; s_1 <= s), so a stage-1 PASS has
+ *    |r| <= tol_1 <= min(tol, 1e-3*|p_in|): the full method would not call it FAIL at
+ *    t = h (nor PDF_ZERO).  It would call it PASS, DISCONTINUITY (e.g. a kink 1-2
+ *    steps away, outside the stage-1 stencil) or UNRESOLVED (then refine), or
+ *    NONFINITE if only a skipped point is non-finite.  Every point that stage 1 does
+ *    not pass gets exactly the full method's class.  The 1e-3 (50 times below the
+ *    UNRESOLVED threshold) keeps stage 1 away from barely resolved points (near
+ *    poles), where the full method may find tol > 5% from u +- 2t, call the point
+ *    UNRESOLVED and resolve it (e.g. as FAIL) at h/4.
  *    Refinement: a DISCONTINUITY or UNRESOLVED point, or a NONFINITE one whose sample
  *    and pdf are finite (non-finite on the stencil only), is recomputed with t = h/4
  *    and the full stencil (no stage 1); the refined class replaces the first one when
@@ -115,8 +125,9 @@
  *    marginal bin of each param range, the bounding box of the failing set, and the
  *    worst points ranked by |r|/tol (PDF_ZERO/NONFINITE rank first).
  *
- * Cost per point: 1 + 5n sample calls for a stage-1 PASS (11 for n = 2; the
- * common case for a smooth sampler), else 1 + 6n (+2 diagonal probes if n >= 2),
+ * Cost per point: 1 + 4n sample calls for a stage-1 PASS off the edges (9 for
+ * n = 2, the common case for a smooth sampler; 3 instead of 4 per edge axis), else
+ * 1 + 6n (+2 diagonal probes if n >= 2),
  * plus as many again for a refined point; 1 pdf call; small n x n linear algebra
  * (closed forms for n = 2).
  *
@@ -302,6 +313,12 @@ static inline int isval_i_finite(double v)
     return (v - v) == 0.0; /* NaN - NaN and inf - inf are NaN */
 }
 
+/* max(a, b) for non-NaN a, b */
+static inline double isval_i_max(double a, double b)
+{
+    return a > b ? a : b;
+}
+
 static inline uint64_t isval_i_splitmix(uint64_t *state)
 {
     uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
@@ -338,7 +355,7 @@ static inline uint32_t isval_i_sobol_v(int dim, int bit)
 typedef struct isval_i_ctx {
     const isval_config *c;
     int n, m, np;
-    double eps, h;
+    double eps, h, sqrt_m;
     double p[ISVAL_MAX_DIM];
     float pf[ISVAL_MAX_DIM];
 } isval_i_ctx;
@@ -548,6 +565,47 @@ static inline double isval_i_vol_cond(double J[ISVAL_MAX_DIM][ISVAL_MAX_DIM], in
     return vol;
 }
 
+/* n = 2: jac_A (as isval_i_vol_cond), kj = kappa*jac_A and the vol of P (as
+ * isval_i_vol) in one pass over the m rows.  kappa*jac_A = max(1, s_max/s_min) s_max s_min
+ * = s_max^2 = lmax, the largest eigenvalue of A^T A, when A has full rank (no division);
+ * else HUGE_VAL*jac_A or NaN as in isval_i_cond. */
+static inline void isval_i_gram2(double A[ISVAL_MAX_DIM][ISVAL_MAX_DIM],
+                                 double P[ISVAL_MAX_DIM][ISVAL_MAX_DIM], int m, double *jA,
+                                 double *kj, double *jP)
+{
+    double a11 = 0.0, a12 = 0.0, a22 = 0.0, p11 = 0.0, p12 = 0.0, p22 = 0.0, det, tr, gp;
+    int i;
+    for (i = 0; i < m; ++i) {
+        a11 += A[i][0] * A[i][0];
+        a12 += A[i][0] * A[i][1];
+        a22 += A[i][1] * A[i][1];
+        p11 += P[i][0] * P[i][0];
+        p12 += P[i][0] * P[i][1];
+        p22 += P[i][1] * P[i][1];
+    }
+    if (m == 2) {
+        det = A[0][0] * A[1][1] - A[0][1] * A[1][0];
+        *jA = fabs(det);
+        det = det * det;
+        *jP = fabs(P[0][0] * P[1][1] - P[0][1] * P[1][0]);
+    } else {
+        det = a11 * a22 - a12 * a12;
+        *jA = (det != det) ? det : det > 0.0 ? sqrt(det) : 0.0;
+        gp = p11 * p22 - p12 * p12;
+        *jP = (gp != gp) ? gp : gp > 0.0 ? sqrt(gp) : 0.0;
+    }
+    tr = a11 + a22;
+    if (det != det || tr != tr) {
+        *kj = NAN;
+    } else if (!(det > 0.0)) {
+        *kj = HUGE_VAL * *jA;
+    } else {
+        const double disc = tr * tr - 4.0 * det;
+        const double lmax = 0.5 * (tr + sqrt(disc > 0.0 ? disc : 0.0));
+        *kj = lmax > *jA ? lmax : *jA;
+    }
+}
+
 static inline double isval_i_norm(const double *v, int len)
 {
     double s = 0.0;
@@ -576,30 +634,30 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
 {
     static const double offc[6] = {0.5, 1.0, 2.0, -0.5, -1.0, -2.0};
     static const double offs[4] = {0.5, 1.0, 2.0, 4.0};
-    /* stage-1 slots: central +t/2, +t, +2t, -t/2, -t; one-sided sg*(t/2, t, 2t) */
-    static const int slot1c[5] = {0, 1, 2, 3, 4};
     /* ||weights of R(t)|| * t for the central stencil: sqrt(2 (4/3)^2 + 2 (1/6)^2) */
     const double rich_norm = sqrt(2.0 * (16.0 / 9.0) + 2.0 / 36.0);
     const int n = k->n, m = k->m;
-    const double eps = k->eps, sqrt_m = sqrt((double)m);
+    const double eps = k->eps, sqrt_m = k->sqrt_m;
     const double third = 1.0 / 3.0; /* Richardson weight (4 D(s/2) - D(s)) / 3 */
     /* 1/(2s) for s = t/2, t, 2t: exact (t is a power of two) */
     const double inv2s[3] = {1.0 / t, 0.5 / t, 0.25 / t};
+    const double c23 = 2.0 / (3.0 * t); /* E+- = A +- (2/3) delta4 / t */
     /* S[a][slot][i]: central slots +t/2, +t, +2t, -t/2, -t, -2t; one-sided
      * sg*(t/2, t, 2t, 4t) */
     double S[ISVAL_MAX_DIM][6][ISVAL_MAX_DIM];
     double D[ISVAL_MAX_DIM][3][ISVAL_MAX_DIM]; /* D(t/2), D(t), D(2t) per axis */
     double JA[ISVAL_MAX_DIM][ISVAL_MAX_DIM], JB[ISVAL_MAX_DIM][ISVAL_MAX_DIM];
     double JF[ISVAL_MAX_DIM][ISVAL_MAX_DIM], JK[ISVAL_MAX_DIM][ISVAL_MAX_DIM];
+    double JP[ISVAL_MAX_DIM][ISVAL_MAX_DIM], JM[ISVAL_MAX_DIM][ISVAL_MAX_DIM];
     double G[2][ISVAL_MAX_DIM]; /* diagonal probes T(u + t d), T(u + 2t d) */
     double x0[ISVAL_MAX_DIM], up[ISVAL_MAX_DIM], colnorm[ISVAL_MAX_DIM], side[ISVAL_MAX_DIM];
-    double rough[ISVAL_MAX_DIM];
-    double pdf, w, pin, jA, jB, jF, jK, trunc, kappa, s = 0.0, sumcol = 0.0, eta, noise = 0.0;
-    double wp, est, err, tol, val, r, nu, pin_term;
+    double rough[ISVAL_MAX_DIM], kink2[ISVAL_MAX_DIM], far2[ISVAL_MAX_DIM], lev2[ISVAL_MAX_DIM];
+    double pdf, w, pin, jA, jB, jF, jK, jP, jM, trunc, kappa, kj, s = 0.0, sumcol = 0.0, eta;
+    double noise = 0.0, wp, est, err, tol, val, r, nu, pin_term;
     int i, a, j, clean;
 
     *cheap = 0;
-    for (i = 0; i < ISVAL_MAX_DIM; ++i) up[i] = (i < n) ? u[i] : 0.0;
+    for (i = 0; i < ISVAL_MAX_DIM; ++i) up[i] = (i < n) ? u[i] : 0.0; /* no memcpy call */
     isval_i_eval(k, up, x0);
     pt->pdf = pt->weight = pt->p_in = pt->jac = pt->ratio = pt->residual = pt->tol = NAN;
     pt->score = HUGE_VAL;
@@ -623,95 +681,114 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
     wp = fabs(w * pdf);
     pin_term = 64.0 * eps * (fabs(pin) > 1.0 ? fabs(pin) : 1.0) * (double)n;
 
-    /* ---- stage 1: the points A = R(t) and F need (5 per central axis, 3 per edge axis) */
+    /* ---- stage 1: T at u +- t/2, u +- t (central axes) or u + sg*(t/2, t, 2t) (edge
+     * axes): 4 or 3 calls per axis, enough for A = R(t) and E+- */
     for (a = 0; a < n; ++a) {
-        const double sg = (u[a] - 2.0 * t <= 0.0) ? 1.0 : (u[a] + 2.0 * t >= 1.0) ? -1.0 : 0.0;
-        const int ns = sg == 0.0 ? 5 : 3;
+        const double ua = u[a];
+        const double sg = (ua - 2.0 * t <= 0.0) ? 1.0 : (ua + 2.0 * t >= 1.0) ? -1.0 : 0.0;
         side[a] = sg;
-        for (j = 0; j < ns; ++j) {
-            const int slot = sg == 0.0 ? slot1c[j] : j;
-            up[a] = u[a] + (sg == 0.0 ? offc[slot] * t : sg * offs[slot] * t);
-            isval_i_eval(k, up, S[a][slot]);
+        if (sg == 0.0) {
+            up[a] = ua + 0.5 * t;
+            isval_i_eval(k, up, S[a][0]);
+            up[a] = ua + t;
+            isval_i_eval(k, up, S[a][1]);
+            up[a] = ua - 0.5 * t;
+            isval_i_eval(k, up, S[a][3]);
+            up[a] = ua - t;
+            isval_i_eval(k, up, S[a][4]);
+        } else {
+            up[a] = ua + sg * 0.5 * t;
+            isval_i_eval(k, up, S[a][0]);
+            up[a] = ua + sg * t;
+            isval_i_eval(k, up, S[a][1]);
+            up[a] = ua + sg * 2.0 * t;
+            isval_i_eval(k, up, S[a][2]);
         }
-        up[a] = u[a];
+        up[a] = ua;
     }
-    /* finiteness and s = max |x| after all calls (no dependency chain between them) */
-    for (a = 0; a < n; ++a) {
-        const int ns = side[a] == 0.0 ? 5 : 3;
+    /* columns A, E+ (JP), E- (JM); finiteness and s = max |x| over the stage-1 values;
+     * per axis ||delta4||^2 (kink) and ||far||^2 (jump) for the stage-1 tests */
+    {
         double bad = 0.0;
-        for (j = 0; j < ns; ++j) {
-            const int slot = side[a] == 0.0 ? slot1c[j] : j;
-            for (i = 0; i < m; ++i) {
-                const double v = S[a][slot][i];
-                bad += v - v; /* NaN iff some v is NaN or infinite */
-                if (fabs(v) > s) s = fabs(v);
+        for (a = 0; a < n; ++a) {
+            double c2 = 0.0, q2 = 0.0, r2 = 0.0, l2 = 0.0, sa = 0.0;
+            if (side[a] == 0.0) {
+                for (i = 0; i < m; ++i) {
+                    const double f0 = x0[i], p1 = S[a][0][i], p2 = S[a][1][i];
+                    const double m1 = S[a][3][i], m2 = S[a][4][i];
+                    const double d0 = (p1 - m1) * inv2s[0], d1 = (p2 - m2) * inv2s[1];
+                    const double q = p2 - 4.0 * p1 + 6.0 * f0 - 4.0 * m1 + m2; /* delta4 */
+                    const double dl = q * c23, ac = (4.0 * d0 - d1) * third, fr = p2 - m2;
+                    /* trees, not chains: s and bad are off the critical path */
+                    const double s0 = isval_i_max(fabs(p1), fabs(p2));
+                    const double s1 = isval_i_max(fabs(m1), fabs(m2));
+                    sa = isval_i_max(sa, isval_i_max(s0, s1));
+                    bad += ((p1 - p1) + (p2 - p2)) + ((m1 - m1) + (m2 - m2));
+                    JA[i][a] = ac;
+                    JP[i][a] = ac + dl;
+                    c2 += ac * ac;
+                    q2 += q * q;
+                    r2 += fr * fr;
+                    l2 += (d1 - d0) * (d1 - d0);
+                }
+            } else {
+                const double sg = side[a];
+                for (i = 0; i < m; ++i) {
+                    const double f0 = x0[i], p1 = S[a][0][i], p2 = S[a][1][i], p3 = S[a][2][i];
+                    const double d0 = sg * (-3.0 * f0 + 4.0 * p1 - p2) * inv2s[0];
+                    const double d1 = sg * (-3.0 * f0 + 4.0 * p2 - p3) * inv2s[1];
+                    const double ac = (4.0 * d0 - d1) * third, fr = p3 - f0;
+                    sa = isval_i_max(sa, isval_i_max(fabs(p1), isval_i_max(fabs(p2), fabs(p3))));
+                    bad += ((p1 - p1) + (p2 - p2)) + (p3 - p3);
+                    JA[i][a] = ac;
+                    JP[i][a] = d0;
+                    c2 += ac * ac;
+                    r2 += fr * fr;
+                    l2 += (d1 - d0) * (d1 - d0);
+                }
             }
+            colnorm[a] = sqrt(c2);
+            sumcol += colnorm[a];
+            s = isval_i_max(s, sa);
+            kink2[a] = q2;
+            lev2[a] = l2;
+            far2[a] = r2;
         }
         if (bad != 0.0) return pt->status = ISVAL_NONFINITE;
     }
-    for (a = 0; a < n; ++a) {
-        const double sg = side[a];
-        double c2 = 0.0;
-        for (i = 0; i < m; ++i) {
-            const double f0 = x0[i];
-            double d0, d1;
-            if (sg == 0.0) {
-                d0 = (S[a][0][i] - S[a][3][i]) * inv2s[0];
-                d1 = (S[a][1][i] - S[a][4][i]) * inv2s[1];
-                JF[i][a] = (4.0 * ((-3.0 * f0 + 4.0 * S[a][0][i] - S[a][1][i]) * inv2s[0]) -
-                            (-3.0 * f0 + 4.0 * S[a][1][i] - S[a][2][i]) * inv2s[1]) * third;
-            } else {
-                d0 = sg * (-3.0 * f0 + 4.0 * S[a][0][i] - S[a][1][i]) * inv2s[0];
-                d1 = sg * (-3.0 * f0 + 4.0 * S[a][1][i] - S[a][2][i]) * inv2s[1];
-                JF[i][a] = d0;
-            }
-            JA[i][a] = (4.0 * d0 - d1) * third;
-            c2 += JA[i][a] * JA[i][a];
-        }
-        colnorm[a] = sqrt(c2);
-        sumcol += colnorm[a];
+    if (n == 2) {
+        isval_i_gram2(JA, JP, m, &jA, &kj, &jP);
+    } else {
+        jA = isval_i_vol_cond(JA, m, n, &kappa);
+        kj = kappa * jA;
+        jP = isval_i_vol(JP, m, n, -1);
     }
-    jA = isval_i_vol_cond(JA, m, n, &kappa);
     val = jA * w * pdf;
     r = val - pin;
     pt->jac = jA;
     pt->ratio = pin == 1.0 ? val : val / pin;
     pt->residual = r;
-    /* stage-1 tolerance: the full tol with trunc = |jac_A - jac_F| (one of the three
+    /* stage-1 tolerance: the full tol with trunc = |jac_A - jac_E+| (one of the five
      * terms of the full max), rough = 0 and s over the stage-1 points: a lower bound of
      * the full tol term by term */
-    jF = isval_i_vol(JF, m, n, -1);
+    trunc = fabs(jA - jP);
     eta = 4.0 * eps * (s + sumcol) * inv2s[0];
     for (a = 0; a < n; ++a) /* n = 2: vol(J_A without column a) is the other column's norm */
         noise += (n == 2 ? colnorm[1 - a] : isval_i_vol(JA, m, n, a)) * sqrt_m * eta;
-    est = wp * (fabs(jA - jF) + 64.0 * eps * kappa * jA);
+    est = wp * (trunc + 64.0 * eps * kj);
     err = est + wp * noise;
     tol = 8.0 * est + wp * noise + pin_term;
     clean = lazy && isval_i_finite(jA) && isval_i_finite(err) && pdf != 0.0 &&
             tol <= 1e-3 * fabs(pin) && fabs(r) <= tol;
-    if (clean) { /* no kink or jump visible on the stage-1 stencil */
+    if (clean) { /* no kink or jump visible on the stage-1 stencil (squared norms) */
         nu = 1e3 * eps * s * inv2s[0];
         for (a = 0; a < n && clean; ++a) {
-            double fk2 = 0.0, fa2 = 0.0, far2 = 0.0, lim;
-            for (i = 0; i < m; ++i) {
-                const double f0 = x0[i];
-                double fr;
-                if (side[a] == 0.0) {
-                    const double fk = (-3.0 * f0 + 4.0 * S[a][0][i] - S[a][1][i]) * inv2s[0] +
-                                      (-3.0 * f0 + 4.0 * S[a][3][i] - S[a][4][i]) * inv2s[0];
-                    const double fa = JF[i][a] - JA[i][a];
-                    fk2 += fk * fk;
-                    fa2 += fa * fa;
-                    fr = S[a][1][i] - S[a][4][i];
-                } else {
-                    fr = S[a][2][i] - f0;
-                }
-                far2 += fr * fr;
-            }
-            lim = 10.0 * colnorm[a] * 2.0 * t + 2.0 * t * nu; /* squared norms: no sqrt */
-            if (!(far2 <= lim * lim)) clean = 0;
+            double lim = 10.0 * colnorm[a] * 2.0 * t + 2.0 * t * nu;
+            if (!(far2[a] <= lim * lim)) clean = 0;
             lim = 0.05 * colnorm[a] + nu;
-            if (side[a] == 0.0 && !(fk2 <= lim * lim && fa2 <= lim * lim)) clean = 0;
+            if (!(lev2[a] <= lim * lim)) clean = 0;
+            lim *= t;
+            if (side[a] == 0.0 && !(kink2[a] <= lim * lim)) clean = 0;
         }
     }
     if (clean) {
@@ -723,13 +800,16 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
 
     /* ---- stage 2: the rest of the stencil (-2t; sg*4t) and the diagonal probes */
     for (a = 0; a < n; ++a) {
-        const int slot = side[a] == 0.0 ? 5 : 3;
-        up[a] = u[a] + (side[a] == 0.0 ? offc[slot] * t : side[a] * offs[slot] * t);
-        isval_i_eval(k, up, S[a][slot]);
-        for (i = 0; i < m; ++i) {
-            const double v = S[a][slot][i];
-            if (!isval_i_finite(v)) return pt->status = ISVAL_NONFINITE;
-            if (fabs(v) > s) s = fabs(v);
+        const int nslot = side[a] == 0.0 ? 2 : 1;
+        for (j = 0; j < nslot; ++j) {
+            const int slot = side[a] == 0.0 ? (j ? 5 : 2) : 3;
+            up[a] = u[a] + (side[a] == 0.0 ? offc[slot] * t : side[a] * offs[slot] * t);
+            isval_i_eval(k, up, S[a][slot]);
+            for (i = 0; i < m; ++i) {
+                const double v = S[a][slot][i];
+                if (!isval_i_finite(v)) return pt->status = ISVAL_NONFINITE;
+                if (fabs(v) > s) s = fabs(v);
+            }
         }
         up[a] = u[a];
     }
@@ -764,12 +844,16 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
                 for (j = 0; j < 6; ++j) vals[j] = S[a][j][i];
                 vals[6] = f0;
                 rough2 += isval_i_rough2(vals);
+                JA[i][a] = (4.0 * D[a][0][i] - D[a][1][i]) * third;
+                d1 = (S[a][1][i] - 4.0 * S[a][0][i] + 6.0 * f0 - 4.0 * S[a][3][i] + S[a][4][i]) * c23;
+                JP[i][a] = JA[i][a] + d1;
+                JM[i][a] = JA[i][a] - d1;
             } else {
                 for (j = 0; j < 3; ++j)
                     D[a][j][i] = sg * (-3.0 * f0 + 4.0 * S[a][j][i] - S[a][j + 1][i]) * inv2s[j];
-                JF[i][a] = JK[i][a] = D[a][0][i];
+                JF[i][a] = JK[i][a] = JP[i][a] = JM[i][a] = D[a][0][i];
+                JA[i][a] = (4.0 * D[a][0][i] - D[a][1][i]) * third;
             }
-            JA[i][a] = (4.0 * D[a][0][i] - D[a][1][i]) * third;
             JB[i][a] = (4.0 * D[a][1][i] - D[a][2][i]) * third;
             c2 += JA[i][a] * JA[i][a];
         }
@@ -778,19 +862,28 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
         sumcol += colnorm[a];
     }
 
-    /* error estimate and tolerance */
-    jA = isval_i_vol_cond(JA, m, n, &kappa);
+    /* error estimate and tolerance (kj = kappa*jac_A exactly as in stage 1) */
+    if (n == 2) {
+        isval_i_gram2(JA, JP, m, &jA, &kj, &jP);
+    } else {
+        jA = isval_i_vol_cond(JA, m, n, &kappa);
+        kj = kappa * jA;
+        jP = isval_i_vol(JP, m, n, -1);
+    }
     jB = isval_i_vol(JB, m, n, -1);
     jF = isval_i_vol(JF, m, n, -1);
     jK = isval_i_vol(JK, m, n, -1);
+    jM = isval_i_vol(JM, m, n, -1);
     trunc = fabs(jA - jB);
     if (fabs(jA - jF) > trunc) trunc = fabs(jA - jF);
     if (fabs(jA - jK) > trunc) trunc = fabs(jA - jK);
+    if (fabs(jA - jP) > trunc) trunc = fabs(jA - jP);
+    if (fabs(jA - jM) > trunc) trunc = fabs(jA - jM);
     eta = 4.0 * eps * (s + sumcol) * inv2s[0];
     noise = 0.0;
     for (a = 0; a < n; ++a)
         noise += isval_i_vol(JA, m, n, a) * (sqrt_m * eta + 3.0 * rough[a]);
-    est = wp * (trunc + 64.0 * eps * kappa * jA);
+    est = wp * (trunc + 64.0 * eps * kj);
     err = est + wp * noise;
     tol = 8.0 * est + wp * noise + pin_term;
     val = jA * w * pdf;
@@ -946,6 +1039,7 @@ static inline void isval_i_setup(const isval_config *c, isval_i_ctx *k)
     k->n = c->n;
     k->m = c->m;
     k->np = c->n_params;
+    k->sqrt_m = sqrt((double)c->m);
     /* h = 2^floor(log2(eps^(1/5))), clamped to 1/64 in float */
     if (c->precision == ISVAL_FLOAT) {
         k->eps = 1.1920928955078125e-07; /* 2^-23 */
