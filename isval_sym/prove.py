@@ -168,17 +168,16 @@ def _injectivity(spec: Spec, opts: ProveOptions, budget: Budget) -> list[CheckRe
 def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
     """All checks on ``spec``; never raises for a valid spec (internal errors become ERROR checks)."""
     t0 = time.perf_counter()
-    total = Budget(opts.timeout)
-
     def share(fraction: float) -> Budget:
-        """A sub-budget: at most ``fraction`` of --timeout, never beyond what is left of it."""
-        return Budget(max(0.0, min(fraction * opts.timeout, total.remaining())))
+        """A fixed slice of --timeout.  The slices sum to the whole budget, so each check's
+        budget is independent of how long the others took (more reproducible verdicts)."""
+        return Budget(fraction * opts.timeout)
 
     deriv = derive(spec)
     checks: list[CheckResult] = []
-    checks += _identity(spec, deriv, opts, share(0.55))
-    checks.append(_normalisation(spec, opts, share(0.5)))
-    checks += _injectivity(spec, opts, share(0.5))
+    checks += _identity(spec, deriv, opts, share(0.45))
+    checks.append(_normalisation(spec, opts, share(0.3)))
+    checks += _injectivity(spec, opts, share(0.25))
     if opts.chi2:
         from . import chi2
         res = chi2.chi2_test(spec, samples=opts.chi2_samples, seed=opts.seed)
