@@ -119,6 +119,10 @@ def detect(s, sample_fn, pdf_fn) -> dict:
             "fold_pair_search_evals": pair_evals if first is not None else None}
 
 
+# the two-sided tail of z = 6, the per-row false-alarm level coverage is built for
+ALPHA_MATCHED = 2 * float(__import__("scipy.stats", fromlist=["norm"]).norm.sf(6.0))
+
+
 def power_rows() -> list[dict]:
     rows = []
     for path in sorted((ROOT / "specs" / "broken").glob("fold_*.yaml")):
@@ -127,6 +131,7 @@ def power_rows() -> list[dict]:
         row = {"bug": s.name, "kind": "spec"}
         row.update(detect(s, sf, pf))
         row["chi2_samples"] = chi2.chi2_samples_to_detect(s, sf, pf, alpha=1e-3, start=2 ** 4)
+        row["chi2_samples_matched"] = chi2.chi2_samples_to_detect(s, sf, pf, alpha=ALPHA_MATCHED, start=2 ** 4)
         rows.append(row)
     for bug, name in sorted(FOLD_IMPLS.items()):
         s = load_spec(str(ROOT / "specs" / f"{name}.yaml"))
@@ -134,6 +139,8 @@ def power_rows() -> list[dict]:
         row = {"bug": f"{bug} (numpy impl vs {name})", "kind": "impl"}
         row.update(detect(s, mod.sample, mod.pdf))
         row["chi2_samples"] = chi2.chi2_samples_to_detect(s, mod.sample, mod.pdf, alpha=1e-3, start=2 ** 4)
+        row["chi2_samples_matched"] = chi2.chi2_samples_to_detect(s, mod.sample, mod.pdf, alpha=ALPHA_MATCHED,
+                                                                  start=2 ** 4)
         rows.append(row)
     return rows
 
@@ -186,14 +193,16 @@ def main() -> int:
     lines += ["", "## (b) Power: sample evaluations to detect each fold", "",
               f"Detected within 2^14 points: {summary['folds_detected_within_2^14']}/{len(power)}.", "",
               "| fold | coverage points (smallest failing power of two) | coverage sample evals | "
-              "χ² samples at p < 1e-3 |", "|---|---|---|---|"]
+              "χ² samples at p < 1e-3 | χ² samples at p < 2e-9 (coverage's false-alarm level) |",
+              "|---|---|---|---|---|"]
     for r in power:
         lines.append(f"| {r['bug']} | {r['coverage_points']} | {r['coverage_sample_evals']} | "
-                     f"{r['chi2_samples']} |")
+                     f"{r['chi2_samples']} | {r['chi2_samples_matched']} |")
     lines += ["", "χ² uses 8 equal-measure cells per axis and i.i.d. samples; coverage uses 4 cells per axis, "
-              "8 RQMC replicates and a Student-t threshold at the tail of z = 6 with lattice floors, so it "
-              "needs 2-8x more points than χ² for these gross folds, but says where (cells, u regions, "
-              "fold pairs).", "",
+              "8 RQMC replicates and a Student-t threshold at the tail of z = 6 with lattice floors. At "
+              "p < 1e-3 χ² accepts a false alarm in one correct sampler in a thousand; at the same "
+              "false-alarm level as coverage (two-sided z = 6, 2e-9 per test) the two need comparable "
+              "sample counts. Coverage also says where (cells, u regions, fold pairs).", "",
               "## (c) Soundness at small point counts", "",
               f"Correct specs at points = 2^4 .. 2^11, seeds 0-1: {small['runs']} runs, "
               f"{len(small['false_failures'])} false failures, largest |z| {small['max_z']:.3g}.", ""]
