@@ -181,7 +181,8 @@ def main() -> int:
              f"Coverage/identity time ratio: total {summary['coverage_over_identity_total']:.2f}, median "
              f"{summary['coverage_over_identity_median']:.2f}, max {summary['coverage_over_identity_max']:.2f} "
              "(goal <= 2; the max is on specs whose identity check takes < 30 ms, where coverage's "
-             "~0.1 s is mostly fixed cost: 2x8 scrambled Sobol constructions per param vector). "
+             "few tens of ms are mostly fixed cost: 8 scrambled Sobol constructions per param vector "
+             "on the support side). "
              "Correct specs VERIFIED at all "
              f"{len(SEEDS)} seeds: {summary['correct_specs_verified_all_seeds']}/{len(cost)}; largest |z| "
              f"{summary['max_z_correct']:.3g} (thresholds z_eff >= 13.5).", "",

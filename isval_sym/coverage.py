@@ -14,7 +14,10 @@ for g = the indicators of the coarse equal-measure cells of the support's domain
 and low-order moments s_i, s_i s_j of the scaled outputs (s_i = x_i / max(|lo_i|, |hi_i|)
 on bounded axes, x_i / (1 + |x_i|) on infinite ones, so |g| <= 1).
 
-Each side is estimated from ``replicates`` independent scrambles; with means
+Each side is estimated from ``replicates`` independent scrambles (u side:
+``qmc.lms_replicates``, i.i.d. LMS + digital-shift scrambles of one Sobol generator
+built at once; support side: ``domain.sample_support`` per replicate seed); all
+replicates of a side are evaluated as one batch.  With means
 ``S, P`` and standard errors ``se_s, se_p`` a row fails when
 
     |S - P| > z_eff · sqrt(se_s² + se_p²) + FLOOR.
@@ -45,13 +48,14 @@ mapped back to the u points that land in them (``localise``), and
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 import sympy as sp
-from scipy import stats
+from scipy import special
 from scipy.spatial import cKDTree
 
 from . import domain, qmc
@@ -67,8 +71,10 @@ METHOD = "rqmc cell test"
 
 # ----------------------------------------------------------------------------- spec functions
 
+@functools.lru_cache(maxsize=64)
 def spec_sample_fn(spec: Spec) -> SampleFn:
-    """The spec's own T as ``sample_fn(u (K, n), params (K, p)) -> x (K, m)`` (float64)."""
+    """The spec's own T as ``sample_fn(u (K, n), params (K, p)) -> x (K, m)`` (float64;
+    compiled once per spec)."""
     fns = [domain.vectorise(t, tuple(spec.inputs) + spec.param_symbols) for t in spec.transform]
 
     def sample(u: np.ndarray, params: np.ndarray) -> np.ndarray:
@@ -79,8 +85,10 @@ def spec_sample_fn(spec: Spec) -> SampleFn:
     return sample
 
 
+@functools.lru_cache(maxsize=64)
 def spec_pdf_fn(spec: Spec) -> PdfFn:
-    """The spec's pdf as ``pdf_fn(x (K, m), params (K, p)) -> (K,)`` (float64)."""
+    """The spec's pdf as ``pdf_fn(x (K, m), params (K, p)) -> (K,)`` (float64; compiled once
+    per spec)."""
     fn = domain.vectorise(spec.pdf, tuple(spec.outputs) + spec.param_symbols)
 
     def pdf(x: np.ndarray, params: np.ndarray) -> np.ndarray:
@@ -90,6 +98,7 @@ def spec_pdf_fn(spec: Spec) -> PdfFn:
     return pdf
 
 
+@functools.lru_cache(maxsize=64)
 def input_density_fn(spec: Spec) -> Optional[Callable[[np.ndarray], np.ndarray]]:
     """p_in(u) as ``f(u (K, n)) -> (K,)``, or None when p_in = 1."""
     if sp.sympify(spec.input_pdf) == 1:
@@ -111,24 +120,40 @@ def _r(v: float, digits: int = 6) -> float:
 
 # ----------------------------------------------------------------------------- test family
 
-def _moment_scales(spec: Spec, theta: np.ndarray) -> np.ndarray:
-    """Per output: max(|lo|, |hi|) of its support interval at the params (1 on the sphere;
-    on a triangle the largest |coordinate| of a vertex, 1 if all are 0), or 0 for an
-    infinite axis (then squashed by x/(1+|x|)); so every moment has |g| <= 1."""
+@functools.lru_cache(maxsize=64)
+def _moment_scale_fn(spec: Spec) -> Callable[[np.ndarray], np.ndarray]:
+    """``theta -> scales`` (m,): per output max(|lo|, |hi|) of its support interval at the
+    params (1 on the sphere; on a triangle the largest |coordinate| of a vertex, 1 if all
+    are 0), or 0 for an infinite axis (then squashed by x/(1+|x|)); so every moment has
+    |g| <= 1.  Bounds without params are evaluated once, the others at each theta."""
     if spec.support.domain == "sphere":
-        return np.ones(spec.m)
+        return lambda theta: np.ones(spec.m)
     if spec.support.domain == "triangle":
-        big = np.max(np.abs(domain.triangle(spec, theta).vertices), axis=0)
-        return np.where(big > 0, big, 1.0)
-    sub = {sym: sp.Float(float(v), 30) for sym, v in zip(spec.param_symbols, np.ravel(theta))}
+        def tri(theta: np.ndarray) -> np.ndarray:
+            big = np.max(np.abs(domain.triangle(spec, theta).vertices), axis=0)
+            return np.where(big > 0, big, 1.0)
+        return tri
     bounds = {sym: (lo, hi) for sym, lo, hi in spec.support.box}
-    scales = np.zeros(spec.m)
-    for i, o in enumerate(spec.outputs):
-        vals = [complex(sp.N(sp.sympify(b).xreplace(sub))) for b in bounds.get(o, (sp.oo, sp.oo))]
+    exprs = [[sp.sympify(b) for b in bounds.get(o, (sp.oo, sp.oo))] for o in spec.outputs]
+    psyms = set(spec.param_symbols)
+
+    def value(e: sp.Basic, sub: dict) -> complex:
+        return complex(sp.N(e.xreplace(sub)))
+
+    fixed = [None if any(e.free_symbols & psyms for e in pair) else [value(e, {}) for e in pair]
+             for pair in exprs]
+
+    def scale(vals: list[complex]) -> float:
         if all(abs(v.imag) == 0 and math.isfinite(v.real) for v in vals):
             s = max(abs(v.real) for v in vals)
-            scales[i] = s if s > 0 else 1.0
-    return scales
+            return s if s > 0 else 1.0
+        return 0.0
+
+    def box(theta: np.ndarray) -> np.ndarray:
+        sub = {sym: sp.Float(float(v), 30) for sym, v in zip(spec.param_symbols, np.ravel(theta))}
+        return np.array([scale(f if f is not None else [value(e, sub) for e in pair])
+                         for f, pair in zip(fixed, exprs)], dtype=float)
+    return box
 
 
 def _moment_names(spec: Spec) -> list[str]:
@@ -143,9 +168,8 @@ def _moments(x: np.ndarray, scales: np.ndarray) -> np.ndarray:
     with np.errstate(all="ignore"):
         s = np.where(scales > 0, x / np.where(scales > 0, scales, 1.0), x / (1.0 + np.abs(x)))
     s = np.where(np.isfinite(s), s, 0.0)
-    m = x.shape[1]
-    cols = [s[:, i] for i in range(m)] + [s[:, i] * s[:, j] for i in range(m) for j in range(i, m)]
-    return np.column_stack(cols)
+    i, j = np.triu_indices(x.shape[1])                # (0,0), (0,1), ..., (1,1), ... as _moment_names
+    return np.hstack([s, s[:, i] * s[:, j]])
 
 
 def _family(spec: Spec, x: np.ndarray, params: np.ndarray, k: int, n_cells: int,
@@ -162,75 +186,66 @@ def _family(spec: Spec, x: np.ndarray, params: np.ndarray, k: int, n_cells: int,
 
 # ----------------------------------------------------------------------------- the two sides
 
-def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, U: Sequence[np.ndarray],
+def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, U: np.ndarray,
                  k: int, n_cells: int, scales: np.ndarray, p_in) -> dict[str, Any]:
-    """Per replicate: cell masses (R, n_cells), outside mass (R,), moments (R, q); plus u, x, cell."""
-    cells, outside, moms, us, xs, cs = [], [], [], [], [], []
-    dtypes: set[str] = set()
-    wmax = 0.0
-    for u in U:
-        K = len(u)
-        P = _params_rows(theta, K, len(spec.params)).copy()
-        raw = np.asarray(sample_fn(u, P))
-        dtypes.add(str(raw.dtype))
-        x = raw.astype(float).reshape(K, spec.m)
-        w = np.ones(K) if p_in is None else p_in(u)
-        wmax = max(wmax, float(np.max(np.abs(w), initial=0.0)))
-        cell, inside, mom = _family(spec, x, theta, k, n_cells, scales)
-        cells.append(np.bincount(cell[inside], weights=w[inside], minlength=n_cells) / K)
-        outside.append(float(np.sum(w[~inside])) / K)
-        moms.append((w[:, None] * mom).sum(axis=0) / K)
-        us.append(u)
-        xs.append(x)
-        cs.append(cell)
-    return {"cells": np.array(cells), "outside": np.array(outside), "moments": np.array(moms),
-            "gran": wmax / min(len(u) for u in U), "u": np.vstack(us), "x": np.vstack(xs),
-            "cell": np.concatenate(cs), "dtypes": dtypes}
+    """Per replicate of U (R, N, n), evaluated as one batch: cell masses (R, n_cells),
+    outside mass (R,), moments (R, q); plus u, x, cell of all R·N points."""
+    R, N = U.shape[0], U.shape[1]
+    u = U.reshape(R * N, spec.n)
+    raw = np.asarray(sample_fn(u, _params_rows(theta, R * N, len(spec.params)).copy()))
+    x = raw.astype(float).reshape(R * N, spec.m)
+    w = np.ones(R * N) if p_in is None else np.asarray(p_in(u), dtype=float).reshape(R * N)
+    wmax = float(np.max(np.abs(w), initial=0.0))
+    cell, inside, mom = _family(spec, x, theta, k, n_cells, scales)
+    rep = np.repeat(np.arange(R), N)
+    wi = np.where(inside, w, 0.0)
+    cells = np.bincount(rep * n_cells + np.where(inside, cell, 0), weights=wi,
+                        minlength=R * n_cells).reshape(R, n_cells) / N
+    outside = np.bincount(rep, weights=np.where(inside, 0.0, w), minlength=R) / N
+    moms = (w[:, None] * mom).reshape(R, N, -1).sum(axis=1) / N
+    return {"cells": cells, "outside": outside, "moments": moms, "gran": wmax / N,
+            "u": u, "x": x, "cell": cell, "dtypes": {str(raw.dtype)}}
 
 
 def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, sups: Sequence[domain.SupportSample],
-              k: int, n_cells: int, scales: np.ndarray, peak: np.ndarray) -> dict[str, Any]:
+              k: int, n_cells: int, scales: np.ndarray, S: dict[str, Any]) -> dict[str, Any]:
     """Per replicate: ∫_cell pdf dμ (R, n_cells) and ∫ g pdf dμ for the moments (R, q).
 
     Also the granularity of each row (largest single-point contribution): the largest
     weight·pdf seen at a support point, or ``peak[c]`` (the largest pdf the *sampler*
-    reached in cell c) times the largest support weight in c, whichever is larger: a
-    sharp peak that no support point hit still counts as one point's worth of mass.
+    reached in cell c, at the sample side's points S) times the largest support weight
+    in c, whichever is larger: a sharp peak that no support point hit still counts as
+    one point's worth of mass.  One pdf_fn call covers the support points and S's points.
     """
-    cells, moms, nonfinite = [], [], 0
+    R, N = len(sups), len(sups[0].x)
+    X = np.vstack([Sp.x for Sp in sups])
+    wt = np.concatenate([Sp.weight for Sp in sups])
+    cell = np.concatenate([Sp.cell for Sp in sups])
+    ok = np.concatenate([Sp.inside for Sp in sups]) & (cell >= 0)
+    sx, scell = S["x"], S["cell"]
+    sok = scell >= 0
+    xs = np.vstack([X, sx[sok]])
+    pdf_all = np.asarray(pdf_fn(xs, _params_rows(theta, len(xs), len(spec.params)).copy()),
+                         dtype=float).reshape(len(xs))
+    pdf, spdf = pdf_all[: R * N], pdf_all[R * N:]
+    peak = np.zeros(n_cells)
+    np.maximum.at(peak, scell[sok], np.where(np.isfinite(spdf), np.abs(spdf), 0.0))
+    nonfinite = int((ok & ~np.isfinite(pdf)).sum())
+    c = np.where(ok & np.isfinite(pdf), wt * pdf, 0.0)
+    cz = np.where(ok, cell, 0)
+    rep = np.repeat(np.arange(R), N)
+    cells = np.bincount(rep * n_cells + cz, weights=c, minlength=R * n_cells).reshape(R, n_cells)
     gran_c = np.zeros(n_cells)
+    np.maximum.at(gran_c, cz, np.abs(c))
     wmax_c = np.zeros(n_cells)
-    for S in sups:
-        K = len(S.x)
-        P = _params_rows(theta, K, len(spec.params)).copy()
-        pdf = np.asarray(pdf_fn(S.x, P), dtype=float).reshape(K)
-        ok = S.inside & (S.cell >= 0)
-        bad = ok & ~np.isfinite(pdf)
-        nonfinite += int(bad.sum())
-        c = np.where(ok & np.isfinite(pdf), S.weight * pdf, 0.0)
-        cells.append(np.bincount(np.where(ok, S.cell, 0), weights=c, minlength=n_cells))
-        np.maximum.at(gran_c, np.where(ok, S.cell, 0), np.abs(c))
-        dom = S.cell >= 0                    # quadrature weights of the domain, inside or not
-        np.maximum.at(wmax_c, S.cell[dom], np.where(np.isfinite(S.weight[dom]), np.abs(S.weight[dom]), 0.0))
-        x0 = np.where(ok[:, None], S.x, 0.0)
-        moms.append((c[:, None] * _moments(x0, scales)).sum(axis=0))
+    dom = cell >= 0                          # quadrature weights of the domain, inside or not
+    np.maximum.at(wmax_c, cell[dom], np.where(np.isfinite(wt[dom]), np.abs(wt[dom]), 0.0))
+    moms = (c[:, None] * _moments(np.where(ok[:, None], X, 0.0), scales)).reshape(R, N, -1).sum(axis=1)
     wmax_c = np.where(wmax_c > 0, wmax_c, np.max(wmax_c, initial=0.0))
     gran_c = np.maximum(gran_c, peak * wmax_c)
-    gran_m = np.full(len(moms[0]), float(np.max(gran_c, initial=0.0)))
-    return {"cells": np.array(cells), "moments": np.array(moms), "pdf_nonfinite": nonfinite,
+    gran_m = np.full(moms.shape[1], float(np.max(gran_c, initial=0.0)))
+    return {"cells": cells, "moments": moms, "pdf_nonfinite": nonfinite,
             "gran_cells": gran_c, "gran_moments": gran_m}
-
-
-def _peak(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, S: dict[str, Any], n_cells: int) -> np.ndarray:
-    """Largest pdf(T(u)) over the sampled points of each cell, (n_cells,)."""
-    x, cell = S["x"], S["cell"]
-    ok = cell >= 0
-    peak = np.zeros(n_cells)
-    if ok.any():
-        pdf = np.asarray(pdf_fn(x[ok], _params_rows(theta, int(ok.sum()), len(spec.params)).copy()),
-                         dtype=float).reshape(-1)
-        np.maximum.at(peak, cell[ok], np.where(np.isfinite(pdf), np.abs(pdf), 0.0))
-    return peak
 
 
 def _compare(s: np.ndarray, p: np.ndarray, z: float, gran_s: Optional[np.ndarray] = None,
@@ -238,7 +253,8 @@ def _compare(s: np.ndarray, p: np.ndarray, z: float, gran_s: Optional[np.ndarray
     """Row-wise test of replicate arrays s, p (R, q): means, errors, z_eff, fail mask.
 
     ``gran_*`` (q,) is the largest single-point contribution to one replicate's estimate
-    of a row; each replicate variance is floored at gran²/4 (see ``lattice_floor``).
+    of a row; each replicate variance is floored at gran²/4 (see ``lattice_floor``; a
+    gran of 0 means no floor).
     """
     Rs, Rp = s.shape[0], p.shape[0]
     ms, mp = s.mean(axis=0), p.mean(axis=0)
@@ -254,7 +270,7 @@ def _compare(s: np.ndarray, p: np.ndarray, z: float, gran_s: Optional[np.ndarray
         denom = vs ** 2 / max(Rs - 1, 1) + vp ** 2 / max(Rp - 1, 1)
         dof = np.where(denom > 0, (vs + vp) ** 2 / np.where(denom > 0, denom, 1.0), float(Rs + Rp - 2))
     dof = np.clip(np.nan_to_num(dof, nan=min(Rs, Rp) - 1.0), min(Rs, Rp) - 1.0, Rs + Rp - 2.0)
-    z_eff = stats.t.isf(stats.norm.sf(z), dof)
+    z_eff = -special.stdtrit(dof, special.ndtr(-z))     # = scipy.stats.t.isf(norm.sf(z), dof)
     diff = ms - mp
     fail = np.abs(diff) > z_eff * se + FLOOR
     with np.errstate(all="ignore"):
@@ -402,25 +418,29 @@ def _rows(names: Sequence[str], cmp: dict[str, np.ndarray], idx: Sequence[int]) 
 
 def _test_param_vector(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, theta: np.ndarray, *,
                        u_seed: int, support_seed: int, n_rep: int, R: int, k: int, z: float,
-                       p_in) -> dict[str, Any]:
+                       p_in, scale_fn: Callable[[np.ndarray], np.ndarray]) -> dict[str, Any]:
     """Both sides at one param vector and the row-wise comparison (cells, outside, moments)."""
     sups = [domain.sample_support(spec, theta, n_rep, s, k) for s in qmc.replicate_seeds(support_seed, R)]
     n_cells = sups[0].n_cells
-    scales = _moment_scales(spec, theta)
-    S = _sample_side(spec, sample_fn, theta, qmc.replicates(spec.n, n_rep, u_seed, R), k, n_cells,
+    scales = scale_fn(theta)
+    S = _sample_side(spec, sample_fn, theta, qmc.lms_replicates(spec.n, n_rep, u_seed, R), k, n_cells,
                      scales, p_in)
-    Pd = _pdf_side(spec, pdf_fn, theta, sups, k, n_cells, scales, _peak(spec, pdf_fn, theta, S, n_cells))
-    q = len(_moment_names(spec))
-    cc = _compare(S["cells"], Pd["cells"], z, np.full(n_cells, S["gran"]), Pd["gran_cells"])
-    oc = _compare(S["outside"][:, None], np.zeros((R, 1)), z)
-    mc = _compare(S["moments"], Pd["moments"], z, np.full(q, S["gran"]), Pd["gran_moments"])
+    Pd = _pdf_side(spec, pdf_fn, theta, sups, k, n_cells, scales, S)
+    q = Pd["moments"].shape[1]
+    # one comparison for all rows: cells, moments, then the outside row (pdf side exactly 0, no floor)
+    allc = _compare(np.hstack([S["cells"], S["moments"], S["outside"][:, None]]),
+                    np.hstack([Pd["cells"], Pd["moments"], np.zeros((R, 1))]), z,
+                    np.concatenate([np.full(n_cells + q, S["gran"]), [0.0]]),
+                    np.concatenate([Pd["gran_cells"], Pd["gran_moments"], [0.0]]))
+    cc, mc, oc = ({key: v[sl] for key, v in allc.items()}
+                  for sl in (slice(0, n_cells), slice(n_cells, n_cells + q), slice(n_cells + q, None)))
     over = [i for i in range(n_cells) if cc["fail"][i] and cc["diff"][i] > 0]
     under = [i for i in range(n_cells) if cc["fail"][i] and cc["diff"][i] < 0]
     mom_fail = [i for i in range(q) if mc["fail"][i]]
     return {"theta": theta, "S": S, "cc": cc, "oc": oc, "mc": mc, "over": over, "under": under,
             "mom_fail": mom_fail, "names": list(sups[0].cell_names), "n_cells": n_cells,
             "n_fail": len(over) + len(under) + len(mom_fail) + int(oc["fail"][0]),
-            "max_z": float(np.max(np.concatenate([cc["score"], mc["score"], oc["score"]]))),
+            "max_z": float(np.max(allc["score"])),
             "pdf_nonfinite": Pd["pdf_nonfinite"]}
 
 
@@ -442,8 +462,10 @@ def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points
     p_in = input_density_fn(spec)
     pnames = [p.name for p in spec.params]
     mnames = _moment_names(spec)
+    scale_fn = _moment_scale_fn(spec)
     results = [_test_param_vector(spec, sample_fn, pdf_fn, theta, u_seed=seeds[2 * i],
-                                  support_seed=seeds[2 * i + 1], n_rep=n_rep, R=R, k=k, z=z, p_in=p_in)
+                                  support_seed=seeds[2 * i + 1], n_rep=n_rep, R=R, k=k, z=z, p_in=p_in,
+                                  scale_fn=scale_fn)
                for i, theta in enumerate(thetas)]
     per_theta = []
     for res in results:
@@ -454,8 +476,10 @@ def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points
     n_cells = results[0]["n_cells"]
     evidence: dict[str, Any] = {
         "points": int(n_rep * R), "points_per_replicate": int(n_rep), "replicates": R,
-        "generator": "scrambled Sobol (RQMC), u side and support side", "seed": seed,
-        "seed_scheme": "qmc.replicate_seeds(seed, 2·K): [2k] -> u replicates, [2k+1] -> support replicates",
+        "generator": ("scrambled Sobol (RQMC, LMS + digital shift, 53 bits): u side "
+                      "qmc.lms_replicates, support side domain.sample_support"), "seed": seed,
+        "seed_scheme": ("qmc.replicate_seeds(seed, 2·K): [2k] -> u replicates (lms_replicates), "
+                        "[2k+1] -> support replicates (replicate_seeds of it, one per replicate)"),
         "support_points_per_replicate": int(n_rep), "z": z,
         "z_eff_range": [_r(min(z_effs), 4), _r(max(z_effs), 4)],
         "floor": FLOOR, "cells_per_axis": k, "n_cells": int(n_cells), "moments": mnames,

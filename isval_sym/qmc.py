@@ -8,6 +8,15 @@ with scipy's default 30 bits every point is a multiple of 2**-30 and a scrambled
 net's mean is biased by ~2**-30 identically in every replicate, invisible to
 randomised-QMC error bars.  Randomised QMC error bars use ``replicates``: ``r`` independent
 scrambles whose seeds are spawned from ``seed`` by ``numpy.random.SeedSequence``.
+
+``lms_replicates`` draws the same kind of replicates (independent linear matrix
+scramble + uniform digital shift of the 53-bit Sobol digits, as scipy's ``scramble=True``)
+vectorised over replicates: with the first m generator columns v_j of the unscrambled
+sequence (v_j = the point of index 2^(j+1) - 1, Gray-code order), replicate r uses
+v'_j = L_r v_j over GF(2) (L_r random lower unit-triangular 53x53 per dimension) and
+points ⊕_{j: bit j of i} v'_j ⊕ D_r (D_r a uniform 53-bit shift), i = 0 .. 2^m - 1.
+The (L_r, D_r) are i.i.d., so the replicate estimates are i.i.d. (not bit-identical to
+``replicates``; one unscrambled construction instead of r scrambled ones).
 """
 from __future__ import annotations
 
@@ -43,6 +52,33 @@ def replicate_seeds(seed: int, r: int) -> list[int]:
 def replicates(dim: int, n: int, seed: int, r: int) -> list[np.ndarray]:
     """``r`` independently scrambled Sobol sets (each as ``sobol(dim, n, .)``)."""
     return [sobol(dim, n, s) for s in replicate_seeds(seed, r)]
+
+
+_BITS = 53
+
+
+def lms_replicates(dim: int, n: int, seed: int, r: int) -> np.ndarray:
+    """``r`` independent LMS+shift scrambled Sobol sets (module doc), shape (r, N, dim),
+    N = ``pow2_at_least(n)``, in (0, 1) like ``sobol``; the scrambles come from ``seed``."""
+    N = pow2_at_least(n)
+    m = int(math.log2(N))
+    if dim == 0:
+        return np.zeros((r, N, 0))
+    base = qmc.Sobol(d=dim, scramble=False, bits=_BITS).random_base2(m)
+    ints = np.ldexp(base, _BITS).astype(np.uint64)         # exact: points are k·2**-53, k < 2**53
+    cols = ints[(1 << np.arange(1, m + 1)) - 1]             # (m, dim) generator columns v_j
+    sh = np.arange(_BITS - 1, -1, -1, dtype=np.uint64)       # digit k (k = 0 most significant)
+    vbits = ((cols.T[:, :, None] >> sh) & np.uint64(1)).astype(float)      # (dim, m, 53)
+    rng = np.random.default_rng(seed)
+    L = np.tril(rng.integers(0, 2, size=(r, dim, _BITS, _BITS), dtype=np.uint8), -1).astype(float)
+    L[..., np.arange(_BITS), np.arange(_BITS)] = 1.0
+    vb = (L @ vbits.transpose(0, 2, 1)[None]).astype(np.uint64) & np.uint64(1)  # (r, dim, 53, m), exact
+    v = np.bitwise_or.reduce(vb << sh[None, None, :, None], axis=2)          # (r, dim, m): L v_j
+    pts = np.zeros((r, N, dim), dtype=np.uint64)
+    for j in range(m):
+        pts[:, 1 << j: 2 << j] = pts[:, : 1 << j] ^ v[:, None, :, j]
+    pts ^= rng.integers(0, 1 << _BITS, size=(r, 1, dim), dtype=np.uint64)
+    return np.clip(np.ldexp(pts.astype(float), -_BITS), _NUDGE, 1.0 - _NUDGE)
 
 
 def param_bounds(spec: Spec) -> tuple[np.ndarray, np.ndarray]:
