@@ -606,6 +606,22 @@ static inline void isval_i_gram2(double A[ISVAL_MAX_DIM][ISVAL_MAX_DIM],
     }
 }
 
+/* jac_A = vol(A), kj = kappa(A)*jac_A and jac_P = vol(P): the n = 2 single pass, else
+ * the general routines (the same numbers, as the comment above explains). */
+static inline void isval_i_jac_cond(double A[ISVAL_MAX_DIM][ISVAL_MAX_DIM],
+                                    double P[ISVAL_MAX_DIM][ISVAL_MAX_DIM], int m, int n,
+                                    double *jA, double *kj, double *jP)
+{
+    double kappa;
+    if (n == 2) {
+        isval_i_gram2(A, P, m, jA, kj, jP);
+        return;
+    }
+    *jA = isval_i_vol_cond(A, m, n, &kappa);
+    *kj = kappa * *jA;
+    *jP = isval_i_vol(P, m, n, -1);
+}
+
 static inline double isval_i_norm(const double *v, int len)
 {
     double s = 0.0;
@@ -652,7 +668,7 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
     double G[2][ISVAL_MAX_DIM]; /* diagonal probes T(u + t d), T(u + 2t d) */
     double x0[ISVAL_MAX_DIM], up[ISVAL_MAX_DIM], colnorm[ISVAL_MAX_DIM], side[ISVAL_MAX_DIM];
     double rough[ISVAL_MAX_DIM], kink2[ISVAL_MAX_DIM], far2[ISVAL_MAX_DIM], lev2[ISVAL_MAX_DIM];
-    double pdf, w, pin, jA, jB, jF, jK, jP, jM, trunc, kappa, kj, s = 0.0, sumcol = 0.0, eta;
+    double pdf, w, pin, jA, jB, jF, jK, jP, jM, trunc, kj, s = 0.0, sumcol = 0.0, eta;
     double noise = 0.0, wp, est, err, tol, val, r, nu, pin_term;
     int i, a, j, clean;
 
@@ -756,13 +772,7 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
         }
         if (bad != 0.0) return pt->status = ISVAL_NONFINITE;
     }
-    if (n == 2) {
-        isval_i_gram2(JA, JP, m, &jA, &kj, &jP);
-    } else {
-        jA = isval_i_vol_cond(JA, m, n, &kappa);
-        kj = kappa * jA;
-        jP = isval_i_vol(JP, m, n, -1);
-    }
+    isval_i_jac_cond(JA, JP, m, n, &jA, &kj, &jP);
     val = jA * w * pdf;
     r = val - pin;
     pt->jac = jA;
@@ -863,13 +873,7 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
     }
 
     /* error estimate and tolerance (kj = kappa*jac_A exactly as in stage 1) */
-    if (n == 2) {
-        isval_i_gram2(JA, JP, m, &jA, &kj, &jP);
-    } else {
-        jA = isval_i_vol_cond(JA, m, n, &kappa);
-        kj = kappa * jA;
-        jP = isval_i_vol(JP, m, n, -1);
-    }
+    isval_i_jac_cond(JA, JP, m, n, &jA, &kj, &jP);
     jB = isval_i_vol(JB, m, n, -1);
     jF = isval_i_vol(JF, m, n, -1);
     jK = isval_i_vol(JK, m, n, -1);
