@@ -58,7 +58,7 @@ import sympy as sp
 from scipy import special
 from scipy.spatial import cKDTree
 
-from . import domain, qmc
+from . import domain, numeric, qmc
 from .localise import localise
 from .model import CheckResult, Spec
 
@@ -71,46 +71,18 @@ METHOD = "rqmc cell test"
 
 # ----------------------------------------------------------------------------- spec functions
 
-@functools.lru_cache(maxsize=64)
-def spec_sample_fn(spec: Spec) -> SampleFn:
-    """The spec's own T as ``sample_fn(u (K, n), params (K, p)) -> x (K, m)`` (float64;
-    compiled once per spec)."""
-    fns = [domain.vectorise(t, tuple(spec.inputs) + spec.param_symbols) for t in spec.transform]
-
-    def sample(u: np.ndarray, params: np.ndarray) -> np.ndarray:
-        u = np.asarray(u, dtype=float).reshape(-1, spec.n)
-        cols = np.hstack([u, _params_rows(params, len(u), len(spec.params))])
-        return np.column_stack([f(cols) for f in fns])
-
-    return sample
-
-
-@functools.lru_cache(maxsize=64)
-def spec_pdf_fn(spec: Spec) -> PdfFn:
-    """The spec's pdf as ``pdf_fn(x (K, m), params (K, p)) -> (K,)`` (float64; compiled once
-    per spec)."""
-    fn = domain.vectorise(spec.pdf, tuple(spec.outputs) + spec.param_symbols)
-
-    def pdf(x: np.ndarray, params: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=float).reshape(-1, spec.m)
-        return fn(np.hstack([x, _params_rows(params, len(x), len(spec.params))]))
-
-    return pdf
+# The spec's own T and pdf as vectorised callables (params (p,) or (K, p)); numeric
+# compiles them once per spec.
+spec_sample_fn: Callable[[Spec], SampleFn] = numeric.lambdify_outputs
+spec_pdf_fn: Callable[[Spec], PdfFn] = numeric.lambdify_pdf
 
 
 @functools.lru_cache(maxsize=64)
 def input_density_fn(spec: Spec) -> Optional[Callable[[np.ndarray], np.ndarray]]:
     """p_in(u) as ``f(u (K, n)) -> (K,)``, or None when p_in = 1."""
-    if sp.sympify(spec.input_pdf) == 1:
+    if spec.input_pdf == 1:
         return None
     return domain.vectorise(spec.input_pdf, tuple(spec.inputs))
-
-
-def _params_rows(params: np.ndarray, K: int, p: int) -> np.ndarray:
-    P = np.asarray(params, dtype=float)
-    if P.ndim <= 1:
-        return np.broadcast_to(P.reshape(1, p), (K, p))
-    return P.reshape(K, p)
 
 
 def _r(v: float, digits: int = 6) -> float:
@@ -192,7 +164,7 @@ def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, U: np.ndarr
     outside mass (R,), moments (R, q); plus u, x, cell of all R·N points."""
     R, N = U.shape[0], U.shape[1]
     u = U.reshape(R * N, spec.n)
-    raw = np.asarray(sample_fn(u, _params_rows(theta, R * N, len(spec.params)).copy()))
+    raw = np.asarray(sample_fn(u, domain.param_cols(spec, theta, R * N).copy()))
     x = raw.astype(float).reshape(R * N, spec.m)
     w = np.ones(R * N) if p_in is None else np.asarray(p_in(u), dtype=float).reshape(R * N)
     wmax = float(np.max(np.abs(w), initial=0.0))
@@ -225,7 +197,7 @@ def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, sups: Sequence[domai
     sx, scell = S["x"], S["cell"]
     sok = scell >= 0
     xs = np.vstack([X, sx[sok]])
-    pdf_all = np.asarray(pdf_fn(xs, _params_rows(theta, len(xs), len(spec.params)).copy()),
+    pdf_all = np.asarray(pdf_fn(xs, domain.param_cols(spec, theta, len(xs)).copy()),
                          dtype=float).reshape(len(xs))
     pdf, spdf = pdf_all[: R * N], pdf_all[R * N:]
     peak = np.zeros(n_cells)
@@ -294,12 +266,12 @@ def lattice_floor(gran: np.ndarray) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- fold pairs
 
-def _refine(sample_fn: SampleFn, theta: np.ndarray, p: int, u0: np.ndarray, target: np.ndarray,
+def _refine(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, u0: np.ndarray, target: np.ndarray,
             margin: float, iters: int = 25, h: float = 1e-6) -> np.ndarray:
     """Gauss-Newton on u (K, n) to minimise |T(u) - target| (FD Jacobian, steps <= 0.05)."""
     u = u0.copy()
     K, n = u.shape
-    P = _params_rows(theta, K, p).copy()
+    P = domain.param_cols(spec, theta, K).copy()
     for _ in range(iters):
         x = np.asarray(sample_fn(u, P), dtype=float).reshape(K, -1)
         cols = []
@@ -339,13 +311,12 @@ def find_fold_pairs(spec: Spec, over_cells: Sequence[int], *, sample_fn: Optiona
     sample_fn = sample_fn or spec_sample_fn(spec)
     theta = (qmc.param_grid(spec, 1, seed)[0] if params is None
              else np.asarray(params, dtype=float).reshape(len(spec.params)))
-    p = len(spec.params)
     if u is None:
         u = qmc.sobol(spec.n, points, seed)
         x = None
     u = np.asarray(u, dtype=float)
     if x is None:
-        x = np.asarray(sample_fn(u, _params_rows(theta, len(u), p).copy()), dtype=float)
+        x = np.asarray(sample_fn(u, domain.param_cols(spec, theta, len(u)).copy()), dtype=float)
     x = np.asarray(x, dtype=float).reshape(len(u), -1)
     cell = domain.cell_of(spec, np.where(np.isfinite(x), x, np.nan), theta, cells_per_axis)
     margin = 1e-3
@@ -373,8 +344,8 @@ def find_fold_pairs(spec: Spec, over_cells: Sequence[int], *, sample_fn: Optiona
         return []
     ia = np.array([c[1] for c in cand])
     ib = np.array([c[2] for c in cand])
-    ub = _refine(sample_fn, theta, p, u[ib], x[ia], margin)
-    xb = np.asarray(sample_fn(ub, _params_rows(theta, len(ub), p).copy()), dtype=float).reshape(len(ub), -1)
+    ub = _refine(spec, sample_fn, theta, u[ib], x[ia], margin)
+    xb = np.asarray(sample_fn(ub, domain.param_cols(spec, theta, len(ub)).copy()), dtype=float).reshape(len(ub), -1)
     names = [s.name for s in spec.inputs]
     out, seen = [], []
     for j in range(len(cand)):

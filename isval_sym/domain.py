@@ -106,7 +106,7 @@ def vectorise(expr: sp.Basic, symbols: Sequence[sp.Symbol],
     return call
 
 
-def _param_cols(spec: Spec, params: np.ndarray, N: int) -> np.ndarray:
+def param_cols(spec: Spec, params: np.ndarray, N: int) -> np.ndarray:
     """Params as (N, p) columns from a (p,) vector or an (N, p) array."""
     P = np.asarray(params, dtype=float)
     p = len(spec.params)
@@ -134,7 +134,7 @@ def where_mask(spec: Spec, x: np.ndarray, params: np.ndarray) -> np.ndarray:
     ((p,) or (N, p))."""
     x = np.asarray(x, dtype=float).reshape(-1, spec.m)
     N = x.shape[0]
-    cols = np.hstack([x, _param_cols(spec, params, N)])
+    cols = np.hstack([x, param_cols(spec, params, N)])
     ok = np.all(np.isfinite(x), axis=1)
     for fn in _compiled(spec)["where"]:
         ok &= fn(cols)
@@ -184,7 +184,7 @@ def _bound(spec: Spec, e: sp.Expr, params: np.ndarray) -> float:
 def _scale(spec: Spec, params: np.ndarray, k: int, lo: float, hi: float) -> tuple[float, float]:
     """Centre c and scale s for an infinite axis k (see module doc)."""
     u = sobol(spec.n, _SCALE_POINTS, 0)
-    cols = np.hstack([u, _param_cols(spec, params, len(u))])
+    cols = np.hstack([u, param_cols(spec, params, len(u))])
     t = _compiled(spec)["transform"][k](cols)
     t = t[np.isfinite(t)]
     if len(t) < _SCALE_POINTS // 4:
@@ -475,7 +475,7 @@ def sample_support(spec: Spec, params: np.ndarray, n: int, seed: int,
         n_cells = k ** spec.m
     dens = _compiled(spec)["density"]
     if dens is not None:
-        weight = weight * dens(np.hstack([x, _param_cols(spec, params, N)]))
+        weight = weight * dens(np.hstack([x, param_cols(spec, params, N)]))
     return SupportSample(x=x, weight=weight, inside=where_mask(spec, x, params),
                          cell=cell_of(spec, x, params, k), n_cells=n_cells,
                          cell_names=_cell_names(spec, params, k))

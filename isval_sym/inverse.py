@@ -31,13 +31,10 @@ def spec_inverse_fn(spec: Spec) -> Optional[InverseFn]:
         return None
     syms = tuple(spec.outputs) + spec.param_symbols
     fns = [domain.vectorise(e, syms) for e in spec.inverse]
-    p = len(spec.params)
 
     def inverse(x: np.ndarray, params: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=float).reshape(-1, spec.m)
-        P = np.asarray(params, dtype=float)
-        P = np.broadcast_to(P.reshape(1, p), (len(x), p)) if P.ndim <= 1 else P.reshape(len(x), p)
-        cols = np.hstack([x, P])
+        cols = np.hstack([x, domain.param_cols(spec, params, len(x))])
         return np.column_stack([f(cols) for f in fns])
 
     return inverse

@@ -25,6 +25,7 @@ mpmath set is known (float phase: N; then N + number re-evaluated).
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -36,7 +37,7 @@ import sympy as sp
 from scipy import stats
 
 from .derive import Derivation
-from .domain import sample_support, vectorise
+from .domain import param_cols, sample_support, vectorise
 from .localise import constant_ratio, localise, name_constant
 from .model import CheckResult, Spec
 from .qmc import input_param_points, param_grid, replicate_seeds
@@ -59,25 +60,28 @@ _QUADRATURE = {
 _NEIGHBOUR_STEP = 1e-6
 
 
+@functools.lru_cache(maxsize=64)
 def lambdify_outputs(spec: Spec) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """``T(u (N, n), P (N, p)) -> x (N, m)`` in float64 (numpy)."""
+    """``T(u (N, n), P) -> x (N, m)`` in float64 (numpy); P is (p,) or (N, p); compiled once per spec."""
     syms = tuple(spec.inputs) + spec.param_symbols
     fns = [vectorise(t, syms) for t in spec.transform]
 
     def T(u: np.ndarray, P: np.ndarray) -> np.ndarray:
-        cols = np.hstack([np.asarray(u, float).reshape(len(u), -1), np.asarray(P, float).reshape(len(u), -1)])
+        u = np.asarray(u, dtype=float).reshape(-1, spec.n)
+        cols = np.hstack([u, param_cols(spec, P, len(u))])
         return np.column_stack([f(cols) for f in fns]) if fns else np.zeros((len(u), 0))
 
     return T
 
 
+@functools.lru_cache(maxsize=64)
 def lambdify_pdf(spec: Spec) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """``pdf(x (N, m), P (N, p)) -> (N,)`` in float64 (numpy), the spec's claimed pdf."""
+    """``pdf(x (N, m), P) -> (N,)`` in float64 (numpy), the spec's claimed pdf; P is (p,) or (N, p)."""
     f = vectorise(spec.pdf, tuple(spec.outputs) + spec.param_symbols)
 
     def pdf(x: np.ndarray, P: np.ndarray) -> np.ndarray:
-        N = len(x)
-        return f(np.hstack([np.asarray(x, float).reshape(N, -1), np.asarray(P, float).reshape(N, -1)]))
+        x = np.asarray(x, dtype=float).reshape(-1, spec.m)
+        return f(np.hstack([x, param_cols(spec, P, len(x))]))
 
     return pdf
 

@@ -7,7 +7,7 @@ import sympy as sp
 
 from isval_sym.domain import cell_of, sample_support, where_mask
 from isval_sym.errors import SpecError
-from isval_sym.model import Measure, Param, Spec, Support
+from isval_sym.model import Param
 from isval_sym.qmc import replicate_seeds
 
 from specbuild import mk

@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 from isval_sym.derive import derive
-from isval_sym.model import Measure, Param, Spec, Support
+from isval_sym.model import Param
 from isval_sym.spec import load_spec
 from isval_sym.numeric import (FAIL, OK, ROUNDOFF, SINGULAR, check_identity, check_normalisation,
                                identity_at, lambdify_outputs, lambdify_pdf)
