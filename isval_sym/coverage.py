@@ -59,7 +59,7 @@ from scipy import special
 from scipy.spatial import cKDTree
 
 from . import domain, numeric, qmc
-from .localise import localise
+from .localise import localise, rounded
 from .model import CheckResult, Spec
 
 SampleFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -83,11 +83,6 @@ def input_density_fn(spec: Spec) -> Optional[Callable[[np.ndarray], np.ndarray]]
     if spec.input_pdf == 1:
         return None
     return domain.vectorise(spec.input_pdf, tuple(spec.inputs))
-
-
-def _r(v: float, digits: int = 6) -> float:
-    v = float(v)
-    return v if not math.isfinite(v) else float(f"{v:.{digits}g}")
 
 
 # ----------------------------------------------------------------------------- test family
@@ -357,10 +352,10 @@ def find_fold_pairs(spec: Spec, over_cells: Sequence[int], *, sample_fn: Optiona
         if any(np.max(np.abs(u[ia[j]] - s)) < 0.02 for s in seen):
             continue
         seen.append(u[ia[j]])
-        out.append({"u": {nm: _r(v, 6) for nm, v in zip(names, u[ia[j]])},
-                    "u_prime": {nm: _r(v, 6) for nm, v in zip(names, ub[j])},
-                    "x": [_r(v, 6) for v in x[ia[j]]],
-                    "distance": _r(d, 3)})
+        out.append({"u": {nm: rounded(v, 6) for nm, v in zip(names, u[ia[j]])},
+                    "u_prime": {nm: rounded(v, 6) for nm, v in zip(names, ub[j])},
+                    "x": [rounded(v, 6) for v in x[ia[j]]],
+                    "distance": rounded(d, 3)})
     out.sort(key=lambda c: c["distance"])
     return out[:max_pairs]
 
@@ -379,10 +374,10 @@ def _rows(names: Sequence[str], cmp: dict[str, np.ndarray], idx: Sequence[int]) 
     for i in idx:
         s, p = float(cmp["sample"][i]), float(cmp["pdf"][i])
         out.append({"cell": int(i) if i < len(names) else None, "name": names[i],
-                    "sample": _r(s), "pdf": _r(p),
-                    "ratio": _r(s / p, 4) if p > FLOOR else (None if s <= FLOOR else math.inf),
-                    "se": _r(float(cmp["se"][i]), 3), "z": _r(float(cmp["score"][i]), 4),
-                    "z_eff": _r(float(cmp["z_eff"][i]), 4)})
+                    "sample": rounded(s), "pdf": rounded(p),
+                    "ratio": rounded(s / p, 4) if p > FLOOR else (None if s <= FLOOR else math.inf),
+                    "se": rounded(float(cmp["se"][i]), 3), "z": rounded(float(cmp["score"][i]), 4),
+                    "z_eff": rounded(float(cmp["z_eff"][i]), 4)})
     out.sort(key=lambda r: -r["z"] if math.isfinite(r["z"]) else -math.inf)
     return out
 
@@ -440,8 +435,8 @@ def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points
                for i, theta in enumerate(thetas)]
     per_theta = []
     for res in results:
-        res["pv"] = {nm: _r(v, 8) for nm, v in zip(pnames, res["theta"])}
-        per_theta.append({"params": res["pv"], "failing_rows": res["n_fail"], "max_z": _r(res["max_z"], 4)})
+        res["pv"] = {nm: rounded(v, 8) for nm, v in zip(pnames, res["theta"])}
+        per_theta.append({"params": res["pv"], "failing_rows": res["n_fail"], "max_z": rounded(res["max_z"], 4)})
     z_effs = [float(v) for res in results for v in np.concatenate([res["cc"]["z_eff"], res["mc"]["z_eff"]])]
     dtypes = set().union(*(res["S"]["dtypes"] for res in results))
     n_cells = results[0]["n_cells"]
@@ -452,7 +447,7 @@ def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points
         "seed_scheme": ("qmc.replicate_seeds(seed, 2·K): [2k] -> u replicates (lms_replicates), "
                         "[2k+1] -> support replicates (replicate_seeds of it, one per replicate)"),
         "support_points_per_replicate": int(n_rep), "z": z,
-        "z_eff_range": [_r(min(z_effs), 4), _r(max(z_effs), 4)],
+        "z_eff_range": [rounded(min(z_effs), 4), rounded(max(z_effs), 4)],
         "floor": FLOOR, "cells_per_axis": k, "n_cells": int(n_cells), "moments": mnames,
         "param_vectors": [row["params"] for row in per_theta], "per_param": per_theta,
         "precision": "float64" if dtypes <= {"float64"} else ",".join(sorted(dtypes)),
@@ -499,8 +494,8 @@ def _where(spec: Spec, sample_fn: SampleFn, w: dict[str, Any], seed: int, k: int
     where["over_covered"] = over_rows
     where["under_covered"] = under_rows
     if oc["fail"][0]:
-        where["outside"] = {"sample": _r(float(oc["sample"][0])), "pdf": 0.0,
-                            "z": _r(float(oc["score"][0]), 4)}
+        where["outside"] = {"sample": rounded(float(oc["sample"][0])), "pdf": 0.0,
+                            "z": rounded(float(oc["score"][0]), 4)}
     where["moments"] = mom_rows
     cells = w["over"] if w["over"] else list(range(len(names)))
     where["fold_pairs"] = find_fold_pairs(spec, cells, sample_fn=sample_fn, params=w["theta"],

@@ -43,7 +43,7 @@ from . import inverse as inverse_mod
 from .domain import barycentric, sample_support, vectorise
 from .errors import SpecError
 from .isolate import ImplLoadError, Isolated, UserCodeError, open_c, open_py
-from .localise import constant_ratio, localise
+from .localise import constant_ratio, localise, rounded
 from .model import CheckResult, Spec, SpecReport
 from .numeric import check_normalisation, lambdify_outputs, lambdify_pdf
 from .qmc import input_param_points, param_bounds, param_grid
@@ -89,10 +89,6 @@ class Tolerance:
 
 
 # ----------------------------------------------------------------------------- helpers
-
-def _r(v: float, d: int = 8) -> float:
-    return float(f"{float(v):.{d}g}")
-
 
 def _user_failure(check: str, method: str, err: UserCodeError, t0: float,
                   evidence: Optional[dict[str, Any]] = None) -> CheckResult:
@@ -349,7 +345,7 @@ def check_pdf_vs_reference(ctx: _Context) -> CheckResult:
                          p_ranges=ctx.p_ranges, score=rel,
                          values={"x": xc, "pdf_impl": fc, "pdf_ref": rc})
             w.pop("u_cells", None)
-            w["x_bbox"] = {nm: [_r(xc[bad_c, k].min(), 6), _r(xc[bad_c, k].max(), 6)]
+            w["x_bbox"] = {nm: [rounded(xc[bad_c, k].min(), 6), rounded(xc[bad_c, k].max(), 6)]
                            for k, nm in enumerate(ctx.x_names)}
             w["support_cells"] = _cell_counts(cell_c, bad_c, names)
             n_out = int((bad_c & outside).sum())
@@ -382,7 +378,7 @@ def _cell_counts(cell: np.ndarray, bad: np.ndarray, names: Sequence[str]) -> lis
         inside = cell == c
         out.append({"cell": names[c] if 0 <= c < len(names) else "outside the domain",
                     "failing": int((inside & bad).sum()), "count": int(inside.sum()),
-                    "fail_fraction": _r((inside & bad).sum() / inside.sum(), 4)})
+                    "fail_fraction": rounded((inside & bad).sum() / inside.sum(), 4)})
     out.sort(key=lambda d: (-d["fail_fraction"], -d["failing"]))
     return out
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import domain, qmc
 from .coverage import SampleFn, spec_sample_fn
-from .localise import localise
+from .localise import localise, rounded
 from .model import CheckResult, Spec
 
 InverseFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -38,11 +38,6 @@ def spec_inverse_fn(spec: Spec) -> Optional[InverseFn]:
         return np.column_stack([f(cols) for f in fns])
 
     return inverse
-
-
-def _r(v: float, digits: int = 6) -> float:
-    v = float(v)
-    return v if not math.isfinite(v) else float(f"{v:.{digits}g}")
 
 
 def check_inverse_numeric(spec: Spec, *, inverse_fn: Optional[InverseFn] = None,
@@ -77,7 +72,7 @@ def check_inverse_numeric(spec: Spec, *, inverse_fn: Optional[InverseFn] = None,
         "points": int(len(u)), "generator": "scrambled Sobol over u x params", "seed": seed,
         "tolerance": tol_used, "tolerance_rule": "max_i |T^-1(T(u))_i - u_i| <= tol; default sqrt(eps)",
         "precision": str(dtype), "excluded_u_rounded_to_1": int((~valid).sum()),
-        "max_error": _r(float(np.max(np.where(valid & ~nonfinite, err, 0.0), initial=0.0)), 4),
+        "max_error": rounded(float(np.max(np.where(valid & ~nonfinite, err, 0.0), initial=0.0)), 4),
         "nonfinite": int((valid & nonfinite).sum()),
     }
     if not bad.any():

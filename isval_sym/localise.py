@@ -21,9 +21,10 @@ from typing import Any, Mapping, Optional, Sequence
 import numpy as np
 
 
-def _r(v: float, digits: int = 6) -> float:
-    """Round for stable, readable output."""
+def rounded(v: float, digits: int = 6) -> float:
+    """``v`` to ``digits`` significant digits, for stable, readable reports (inf/nan kept)."""
     return float(f"{float(v):.{digits}g}")
+
 
 
 def _cells(coords: np.ndarray, bad: np.ndarray, names: Sequence[str],
@@ -40,10 +41,10 @@ def _cells(coords: np.ndarray, bad: np.ndarray, names: Sequence[str],
         nbad = int((inside & bad).sum())
         if nbad == 0:
             continue
-        box = {name: [_r(lo[k] + width[k] * c / bins), _r(lo[k] + width[k] * (c + 1) / bins)]
+        box = {name: [rounded(lo[k] + width[k] * c / bins), rounded(lo[k] + width[k] * (c + 1) / bins)]
                for k, (name, c) in enumerate(zip(names, cell))}
         out.append({"cell": box, "failing": nbad, "count": total,
-                    "fail_fraction": _r(nbad / total, 4)})
+                    "fail_fraction": rounded(nbad / total, 4)})
     out.sort(key=lambda c: (-c["fail_fraction"], -c["failing"], str(c["cell"])))
     return out
 
@@ -80,9 +81,9 @@ def localise(u: np.ndarray, bad: np.ndarray, *, u_names: Sequence[str],
     out["param_cells"] = pcells
     bbox = {}
     for k, name in enumerate(u_names):
-        bbox[name] = [_r(u[bad, k].min()), _r(u[bad, k].max())]
+        bbox[name] = [rounded(u[bad, k].min()), rounded(u[bad, k].max())]
     for k, name in enumerate(p_names):
-        bbox[name] = [_r(P[bad, k].min()), _r(P[bad, k].max())]
+        bbox[name] = [rounded(P[bad, k].min()), rounded(P[bad, k].max())]
     out["bbox"] = bbox
     idx = np.flatnonzero(bad)
     if score is not None:
@@ -91,12 +92,12 @@ def localise(u: np.ndarray, bad: np.ndarray, *, u_names: Sequence[str],
         idx = idx[np.argsort(-s, kind="stable")]
     pts = []
     for i in idx[:worst]:
-        pt: dict[str, Any] = {"u": {nm: _r(u[i, k], 8) for k, nm in enumerate(u_names)}}
+        pt: dict[str, Any] = {"u": {nm: rounded(u[i, k], 8) for k, nm in enumerate(u_names)}}
         if len(p_names):
-            pt["params"] = {nm: _r(P[i, k], 8) for k, nm in enumerate(p_names)}
+            pt["params"] = {nm: rounded(P[i, k], 8) for k, nm in enumerate(p_names)}
         for name, arr in (values or {}).items():
             v = np.asarray(arr)[i]
-            pt[name] = [_r(x, 8) for x in np.ravel(v)] if np.ndim(v) else _r(v, 8)
+            pt[name] = [rounded(x, 8) for x in np.ravel(v)] if np.ndim(v) else rounded(v, 8)
         pts.append(pt)
     out["worst"] = pts
     return out
@@ -135,7 +136,7 @@ def constant_ratio(ratio: np.ndarray, rel_spread: float = 1e-6,
     med = float(np.median(r))
     if r.max() - r.min() > rel_spread * abs(med) or abs(med - 1.0) <= rel_spread:
         return None
-    return {"ratio": _r(med, 10), "named": name_constant(med, rel=1e-4),
+    return {"ratio": rounded(med, 10), "named": name_constant(med, rel=1e-4),
             "meaning": ("the pdf is this factor too large for the density T produces: a missing "
                         "normalisation constant, or a k-to-1 map with a pdf normalised over its image")
             if med > 1 else
