@@ -44,9 +44,11 @@ def _combine(checks: list[CheckResult]) -> str:
     by = {c.check: c for c in checks}
     if any(c.status in ("FAILED", "ERROR") for c in checks):
         return "FAILED"
-    ident = by.get("identity")
+    ident, sign = by.get("identity"), by.get("sign")
     if ident is None or ident.status not in ("PROVED", "VERIFIED"):
         return "UNKNOWN"
+    if sign is None or sign.status not in ("PROVED", "VERIFIED"):
+        return "UNKNOWN"   # the squared identity says nothing about the sign of the pdf
     norm = by.get("normalisation")
     if norm is None or norm.status not in ("PROVED", "VERIFIED"):
         return "UNKNOWN"
@@ -85,8 +87,8 @@ def _identity(spec: Spec, deriv, opts: ProveOptions, budget: Budget) -> list[Che
         sym.seconds += num.seconds
         if sign.status == "PROVED" or sym.evidence.get("form") == "direct":
             return [sym, sign]
-        # the squared identity is proved, but pdf >= 0 only holds numerically
-        sym.status = "VERIFIED"
+        # the squared identity is proved, but pdf >= 0 only holds numerically (if at all)
+        sym.status = "VERIFIED" if num.status == "VERIFIED" else "UNKNOWN"
         sym.message = ("squared identity det(JᵀJ)·(w·pdf)² = p_in² proved symbolically; "
                        "the sign pdf(T(u)) >= 0 holds numerically only")
         return [sym, _numeric_sign(num)]
