@@ -135,7 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("paths", nargs="+", help="spec files or directories")
     p.add_argument("--timeout", type=float, default=8.0, help="symbolic budget per spec in seconds (default 8)")
     p.add_argument("--points", type=int, default=4096, help="QMC points for the identity check (default 4096)")
-    p.add_argument("--coverage-points", type=int, default=2 ** 14, help="u points for the coverage check")
+    p.add_argument("--coverage-points", type=int, default=2 ** 12,
+                   help="jittered u points per param vector for the coverage check (default 4096)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", "-j", type=int, default=0, help="specs proved in parallel (default: cores)")
     p.add_argument("--explain", action="store_true", help="show J, det(JᵀJ) and the simplified product")

@@ -3,47 +3,50 @@
 The local identity ``sqrt(det JᵀJ)·w·pdf(T(u)) = p_in(u)`` and ``∫ pdf dμ = 1`` both
 hold for a k-to-1 fold (a sign error in one quadrant, ``z = |1 - 2u|``, ``atan`` for
 ``atan2``): the image is covered k times and the rest of the support never.  This
-check compares, for a family of test functions g,
+check compares, for a family of test functions g, the two sides of
 
-    sample side  E_u[g(T(u))] = ∫ g(T(u)) p_in(u) du      (RQMC over u),
-    pdf side     ∫_support g(x) pdf(x) dμ(x)               (RQMC over the support,
-                                                             ``domain.sample_support``),
+    E_u[p_in(u) g(T(u))]  =  ∫_support g(x) pdf(x) dμ(x)        (true iff T covers as claimed)
 
-for g = the indicators of the coarse equal-measure cells of the support's domain
-(``domain.cell_of``), the indicator of "outside the support" (pdf side exactly 0),
-and low-order moments s_i, s_i s_j of the scaled outputs (s_i = x_i / max(|lo_i|, |hi_i|)
-on bounded axes, x_i / (1 + |x_i|) on infinite ones, so |g| <= 1).
+for g = the indicators of the regions of ``regions.family`` (intervals of each unit
+coordinate of the domain, rectangles of two, the coarse cells), the indicator of
+"outside the support" (pdf side exactly 0), and the moments s_i, s_i s_j of the scaled
+outputs (s_i = x_i / max(|lo_i|, |hi_i|) on bounded axes, x_i / (1 + |x_i|) on infinite
+ones, so |g| <= 1).
 
-Each side is estimated from ``replicates`` independent scrambles (u side:
-``qmc.lms_replicates``, i.i.d. LMS + digital-shift scrambles of one Sobol generator
-built at once; support side: ``domain.sample_support`` per replicate seed); all
-replicates of a side are evaluated as one batch.  With means
-``S, P`` and standard errors ``se_s, se_p`` a row fails when
+**Sample side, exact bounds.**  u are N jittered points (``qmc.stratified``): one
+independent uniform point per box of a grid of N congruent boxes.  With weights
+w = p_in(u) <= B (B = 1 for uniform inputs) the terms Y_i = w_i g(T(u_i)) / B are
+independent, in [0, 1] for an indicator and in [-1, 1] for a moment, and under the
+hypothesis "T is correct" their sum has mean N·μ/B, μ = ∫ g pdf dμ, and variance at most
+N·(E_pdf[g²]/B - μ²/B²) (stratification never adds variance; Y² <= w g²/B).  So, with
+p̂ = ΣY/N:
 
-    |S - P| > z_eff · sqrt(se_s² + se_p²) + FLOOR.
+- indicator rows (Chernoff-Hoeffding, independent [0, 1] terms):
+  P(p̂ >= a) <= exp(-N·KL(a ‖ μ/B)) for a > μ/B, and the mirror bound below;
+- moment rows (Bernstein, |Y - EY| <= 2): P(|ΣY - Nμ/B| >= t) <= exp(-t² / (2(V + 2t/3)))
+  per tail, V the variance bound;
+- the outside row: any sample outside the support fails (its pdf side is 0).
 
-Three things keep a correct sampler from ever failing:
+A row fails when a bound is below δ = ``ALPHA`` / (2·rows): by Bonferroni, a correct
+sampler fails the check at one param vector with probability at most ``ALPHA`` (given
+the pdf side below).  These bounds assume nothing about T, need no variance estimate
+and no replicates; a fold of mass m that is one of the regions is caught once
+(1 - m)^N < δ, e.g. N = 37 when half the sphere is never hit.
 
-- ``z_eff`` is the Student-t quantile (Welch-Satterthwaite dof of the two replicate
-  variances) with the same two-sided tail probability as a normal ``z``: with 8
-  replicates the variance estimate has only 7-14 degrees of freedom, and the plain
-  normal threshold would fail a correct sampler with probability ~5e-4 per row.
-- Each replicate variance is floored at gran²/4 (``lattice_floor``), gran the largest
-  contribution one point can make to the row: scrambled Sobol counts in a cell take
-  one value (or two adjacent ones) in almost every replicate, so 8 identical
-  replicates (43, 43, ..., 43 when the expectation is 43.08) say nothing about the
-  spread.  On the pdf side gran is also at least (largest pdf(T(u)) the sampler reached
-  in the cell) x (largest support weight in the cell): a sharp peak that no support
-  point hit still counts as one point's worth of uncertainty (a Phong lobe at 16 points).
-- ``FLOOR`` (1e-9) absorbs summation round-off on rows whose two sides are exact (a
-  cell outside the image, both sides exactly 0; the outside row, whose pdf side is 0
-  and which has no lattice floor): round-off is at most ~N·eps·Σ|terms| <= 2^22 ·
-  2.2e-16 ≈ 1e-9 for estimators of at most 2^22 terms of total magnitude <= 1.  A fold
-  moves a whole region's mass (>= 1e-3 of the total for any visible fold), so the floor
-  hides nothing.
+**Pdf side, randomised QMC.**  μ (and E_pdf[g²]) come from ``PDF_REPLICATES`` i.i.d.
+scrambled Sobol quadratures of the support (``domain.support_replicates``, pdf
+evaluations only, no sample evaluations).  Each is used as an interval: mean ±
+(z·se + FLOOR), z the Student-t quantile at the same tail δ, each replicate variance
+floored at gran²/4 (``lattice_floor``; gran = the largest contribution one support
+point can make to the row, or the largest pdf(T(u)) the sampler reached in the region
+times the largest support weight there: a sharp peak no support point hit still counts
+as one point's worth).  The bounds above are taken at the worst end of the interval.
+This interval is the one approximate ingredient (Student-t on 32 replicates); it only
+widens with more doubt, so it costs power, never soundness beyond its own tail.
+``FLOOR`` (1e-9) absorbs summation round-off on rows whose two sides are exact.
 
-Over-covered cells (sample side > pdf side; the ratio is ≈ k for a k-to-1 fold) are
-mapped back to the u points that land in them (``localise``), and
+Over-covered regions (sample side above the pdf side; the ratio is ≈ k for a k-to-1
+fold) are mapped back to the u points that land in them (``localise``), and
 ``find_fold_pairs`` exhibits u ≠ u' with T(u) = T(u').
 """
 from __future__ import annotations
@@ -58,7 +61,7 @@ import sympy as sp
 from scipy import special
 from scipy.spatial import cKDTree
 
-from . import domain, numeric, qmc
+from . import domain, numeric, qmc, regions
 from .localise import localise, rounded
 from .model import CheckResult, Spec
 
@@ -66,7 +69,10 @@ SampleFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 PdfFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 FLOOR = 1e-9
-METHOD = "rqmc cell test"
+ALPHA = 1e-7
+PDF_REPLICATES = 32
+PDF_POINTS = 512
+METHOD = "exact stratified region test"
 
 
 # ----------------------------------------------------------------------------- spec functions
@@ -139,126 +145,6 @@ def _moments(x: np.ndarray, scales: np.ndarray) -> np.ndarray:
     return np.hstack([s, s[:, i] * s[:, j]])
 
 
-def _family(spec: Spec, x: np.ndarray, params: np.ndarray, k: int, n_cells: int,
-            scales: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """g(x) for every point: (cells (K,), inside (K,), moments (K, q)); moments are 0 outside."""
-    x = np.asarray(x, dtype=float)
-    finite = np.all(np.isfinite(x), axis=1)
-    xc = np.where(finite[:, None], x, np.nan)
-    cell = domain.cell_of(spec, xc, params, k)
-    inside = finite & (cell >= 0) & domain.where_mask(spec, xc, params)
-    mom = _moments(np.where(inside[:, None], xc, 0.0), scales)
-    return np.where(inside, cell, -1), inside, mom * inside[:, None]
-
-
-# ----------------------------------------------------------------------------- the two sides
-
-def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, U: np.ndarray,
-                 k: int, n_cells: int, scales: np.ndarray, p_in) -> dict[str, Any]:
-    """Per replicate of U (R, N, n), evaluated as one batch: cell masses (R, n_cells),
-    outside mass (R,), moments (R, q); plus u, x, cell of all R·N points."""
-    R, N = U.shape[0], U.shape[1]
-    u = U.reshape(R * N, spec.n)
-    raw = np.asarray(sample_fn(u, domain.param_cols(spec, theta, R * N).copy()))
-    x = raw.astype(float).reshape(R * N, spec.m)
-    w = np.ones(R * N) if p_in is None else np.asarray(p_in(u), dtype=float).reshape(R * N)
-    wmax = float(np.max(np.abs(w), initial=0.0))
-    cell, inside, mom = _family(spec, x, theta, k, n_cells, scales)
-    rep = np.repeat(np.arange(R), N)
-    wi = np.where(inside, w, 0.0)
-    cells = np.bincount(rep * n_cells + np.where(inside, cell, 0), weights=wi,
-                        minlength=R * n_cells).reshape(R, n_cells) / N
-    outside = np.bincount(rep, weights=np.where(inside, 0.0, w), minlength=R) / N
-    moms = (w[:, None] * mom).reshape(R, N, -1).sum(axis=1) / N
-    return {"cells": cells, "outside": outside, "moments": moms, "gran": wmax / N,
-            "u": u, "x": x, "cell": cell, "dtypes": {str(raw.dtype)}}
-
-
-def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, sups: Sequence[domain.SupportSample],
-              k: int, n_cells: int, scales: np.ndarray, S: dict[str, Any]) -> dict[str, Any]:
-    """Per replicate: ∫_cell pdf dμ (R, n_cells) and ∫ g pdf dμ for the moments (R, q).
-
-    Also the granularity of each row (largest single-point contribution): the largest
-    weight·pdf seen at a support point, or ``peak[c]`` (the largest pdf the *sampler*
-    reached in cell c, at the sample side's points S) times the largest support weight
-    in c, whichever is larger: a sharp peak that no support point hit still counts as
-    one point's worth of mass.  One pdf_fn call covers the support points and S's points.
-    """
-    R, N = len(sups), len(sups[0].x)
-    X = np.vstack([Sp.x for Sp in sups])
-    wt = np.concatenate([Sp.weight for Sp in sups])
-    cell = np.concatenate([Sp.cell for Sp in sups])
-    ok = np.concatenate([Sp.inside for Sp in sups]) & (cell >= 0)
-    sx, scell = S["x"], S["cell"]
-    sok = scell >= 0
-    xs = np.vstack([X, sx[sok]])
-    pdf_all = np.asarray(pdf_fn(xs, domain.param_cols(spec, theta, len(xs)).copy()),
-                         dtype=float).reshape(len(xs))
-    pdf, spdf = pdf_all[: R * N], pdf_all[R * N:]
-    peak = np.zeros(n_cells)
-    np.maximum.at(peak, scell[sok], np.where(np.isfinite(spdf), np.abs(spdf), 0.0))
-    nonfinite = int((ok & ~np.isfinite(pdf)).sum())
-    c = np.where(ok & np.isfinite(pdf), wt * pdf, 0.0)
-    cz = np.where(ok, cell, 0)
-    rep = np.repeat(np.arange(R), N)
-    cells = np.bincount(rep * n_cells + cz, weights=c, minlength=R * n_cells).reshape(R, n_cells)
-    gran_c = np.zeros(n_cells)
-    np.maximum.at(gran_c, cz, np.abs(c))
-    wmax_c = np.zeros(n_cells)
-    dom = cell >= 0                          # quadrature weights of the domain, inside or not
-    np.maximum.at(wmax_c, cell[dom], np.where(np.isfinite(wt[dom]), np.abs(wt[dom]), 0.0))
-    moms = (c[:, None] * _moments(np.where(ok[:, None], X, 0.0), scales)).reshape(R, N, -1).sum(axis=1)
-    wmax_c = np.where(wmax_c > 0, wmax_c, np.max(wmax_c, initial=0.0))
-    gran_c = np.maximum(gran_c, peak * wmax_c)
-    gran_m = np.full(moms.shape[1], float(np.max(gran_c, initial=0.0)))
-    return {"cells": cells, "moments": moms, "pdf_nonfinite": nonfinite,
-            "gran_cells": gran_c, "gran_moments": gran_m}
-
-
-def _compare(s: np.ndarray, p: np.ndarray, z: float, gran_s: Optional[np.ndarray] = None,
-             gran_p: Optional[np.ndarray] = None) -> dict[str, np.ndarray]:
-    """Row-wise test of replicate arrays s, p (R, q): means, errors, z_eff, fail mask.
-
-    ``gran_*`` (q,) is the largest single-point contribution to one replicate's estimate
-    of a row; each replicate variance is floored at gran²/4 (see ``lattice_floor``; a
-    gran of 0 means no floor).
-    """
-    Rs, Rp = s.shape[0], p.shape[0]
-    ms, mp = s.mean(axis=0), p.mean(axis=0)
-    vs = s.var(axis=0, ddof=1) if Rs > 1 else np.full(ms.shape, np.inf)
-    vp = p.var(axis=0, ddof=1) if Rp > 1 else np.full(mp.shape, np.inf)
-    if gran_s is not None:
-        vs = np.maximum(vs, lattice_floor(gran_s))
-    if gran_p is not None:
-        vp = np.maximum(vp, lattice_floor(gran_p))
-    vs, vp = vs / Rs, vp / Rp
-    se = np.sqrt(vs + vp)
-    with np.errstate(all="ignore"):
-        denom = vs ** 2 / max(Rs - 1, 1) + vp ** 2 / max(Rp - 1, 1)
-        dof = np.where(denom > 0, (vs + vp) ** 2 / np.where(denom > 0, denom, 1.0), float(Rs + Rp - 2))
-    dof = np.clip(np.nan_to_num(dof, nan=min(Rs, Rp) - 1.0), min(Rs, Rp) - 1.0, Rs + Rp - 2.0)
-    z_eff = -special.stdtrit(dof, special.ndtr(-z))     # = scipy.stats.t.isf(norm.sf(z), dof)
-    diff = ms - mp
-    fail = np.abs(diff) > z_eff * se + FLOOR
-    with np.errstate(all="ignore"):
-        score = np.where(se > 0, np.abs(diff) / se, np.where(np.abs(diff) > FLOOR, np.inf, 0.0))
-    return {"sample": ms, "pdf": mp, "diff": diff, "se": se, "z_eff": z_eff, "fail": fail,
-            "score": score}
-
-
-def lattice_floor(gran: np.ndarray) -> np.ndarray:
-    """Variance floor gran²/4 for one replicate's estimate whose points contribute <= gran each.
-
-    A scrambled Sobol count in a cell takes one value, or two adjacent values, in almost
-    every replicate, so identical replicates say nothing about its spread; an estimate
-    confined to two values gran apart has variance f(1-f)·gran² <= gran²/4 whatever its
-    mean.  Flooring at the maximum keeps a correct sampler from failing on a count that
-    is 43 in all 8 replicates while its expectation is 43.08.
-    """
-    g = np.asarray(gran, dtype=float)
-    return np.where(np.isfinite(g), g * g / 4.0, np.inf)
-
-
 # ----------------------------------------------------------------------------- fold pairs
 
 def _refine(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, u0: np.ndarray, target: np.ndarray,
@@ -293,11 +179,12 @@ def find_fold_pairs(spec: Spec, over_cells: Sequence[int], *, sample_fn: Optiona
                     params: Optional[np.ndarray] = None, points: int = 4096, seed: int = 0,
                     cells_per_axis: int = 4, u: Optional[np.ndarray] = None,
                     x: Optional[np.ndarray] = None, min_separation: float = 0.1,
-                    max_pairs: int = 3) -> list[dict[str, Any]]:
+                    max_pairs: int = 3, mask: Optional[np.ndarray] = None) -> list[dict[str, Any]]:
     """Injectivity counter-examples: u ≠ u' (sup-distance >= ``min_separation``) with T(u) = T(u').
 
     Candidates are nearest neighbours in x (``cKDTree``) among the points ``u`` (default:
-    ``points`` scrambled Sobol points, ``seed``) whose T(u) lies in ``over_cells``; u' is
+    ``points`` scrambled Sobol points, ``seed``) whose T(u) lies in ``over_cells`` (or, if
+    given, the points selected by ``mask`` (N,) instead); u' is
     then refined by Gauss-Newton towards T(u) inside [1e-3, 1 - 1e-3]^n (so wrap-around
     seams at the edge of the unit square are not reported), and a pair is kept only if
     |T(u) - T(u')| <= 1e-5 · max(1, |T(u)|).  Returns dicts
@@ -315,7 +202,8 @@ def find_fold_pairs(spec: Spec, over_cells: Sequence[int], *, sample_fn: Optiona
     x = np.asarray(x, dtype=float).reshape(len(u), -1)
     cell = domain.cell_of(spec, np.where(np.isfinite(x), x, np.nan), theta, cells_per_axis)
     margin = 1e-3
-    sel = np.isin(cell, np.asarray(list(over_cells), dtype=int)) & np.all(np.isfinite(x), axis=1)
+    chosen = np.isin(cell, np.asarray(list(over_cells), dtype=int)) if mask is None else np.asarray(mask, bool)
+    sel = chosen & np.all(np.isfinite(x), axis=1)
     sel &= np.all((u > margin) & (u < 1 - margin), axis=1)
     idx = np.flatnonzero(sel)
     if len(idx) < 2:
@@ -369,103 +257,240 @@ def _pair_text(pair: dict[str, Any]) -> str:
 
 # ----------------------------------------------------------------------------- the check
 
-def _rows(names: Sequence[str], cmp: dict[str, np.ndarray], idx: Sequence[int]) -> list[dict[str, Any]]:
-    out = []
-    for i in idx:
-        s, p = float(cmp["sample"][i]), float(cmp["pdf"][i])
-        out.append({"cell": int(i) if i < len(names) else None, "name": names[i],
-                    "sample": rounded(s), "pdf": rounded(p),
-                    "ratio": rounded(s / p, 4) if p > FLOOR else (None if s <= FLOOR else math.inf),
-                    "se": rounded(float(cmp["se"][i]), 3), "z": rounded(float(cmp["score"][i]), 4),
-                    "z_eff": rounded(float(cmp["z_eff"][i]), 4)})
-    out.sort(key=lambda r: -r["z"] if math.isfinite(r["z"]) else -math.inf)
-    return out
+# ----------------------------------------------------------------------------- exact tail bounds
 
+def kl_bernoulli(a: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """KL(a ‖ p) = a ln(a/p) + (1-a) ln((1-a)/(1-p)) for a, p in [0, 1] (inf where undefined)."""
+    a = np.clip(np.asarray(a, dtype=float), 0.0, 1.0)
+    p = np.clip(np.asarray(p, dtype=float), 0.0, 1.0)
+    with np.errstate(all="ignore"):
+        out = special.xlogy(a, a) - special.xlogy(a, p) + special.xlogy(1 - a, 1 - a) - special.xlogy(1 - a, 1 - p)
+    return np.where(np.isnan(out), np.inf, out)
+
+
+def chernoff_log_p(phat: np.ndarray, lo: np.ndarray, hi: np.ndarray, N: int) -> np.ndarray:
+    """ln of the Chernoff-Hoeffding bound on the tail that p̂ (the mean of N independent
+    [0, 1] terms) lies in, when their mean is anywhere in [lo, hi]: -N·KL(p̂ ‖ hi) above hi,
+    -N·KL(p̂ ‖ lo) below lo, 0 inside."""
+    lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
+    up = np.where(phat > hi, -N * kl_bernoulli(phat, hi), 0.0)
+    down = np.where(phat < lo, -N * kl_bernoulli(phat, lo), 0.0)
+    return np.minimum(up, down)
+
+
+def bernstein_log_p(shat: np.ndarray, lo: np.ndarray, hi: np.ndarray, var: np.ndarray, N: int,
+                    b: float = 2.0) -> np.ndarray:
+    """ln of Bernstein's bound exp(-t² / (2(V + b t/3))) on one tail of a sum of N independent
+    terms with |term - mean| <= b and total variance <= V = N·var, its mean N·μ for some μ in
+    [lo, hi], at distance t = N·dist(ŝ, [lo, hi])."""
+    t = N * np.maximum(0.0, np.maximum(shat - hi, lo - shat))
+    V = N * np.maximum(var, 0.0)
+    with np.errstate(all="ignore"):
+        out = -t * t / (2.0 * (V + b * t / 3.0))
+    return np.where(t > 0, out, 0.0)
+
+
+# ----------------------------------------------------------------------------- the two sides
+
+def _input_weight_bound(spec: Spec, p_in, u: np.ndarray, w: np.ndarray) -> float:
+    """B >= p_in: 1 for uniform inputs, else 1.25 × the largest p_in at 4096 Sobol points and
+    at the sample points (an assumption the evidence states)."""
+    if p_in is None:
+        return 1.0
+    probe = np.asarray(p_in(qmc.sobol(spec.n, 4096, 0)), dtype=float)
+    big = max(float(np.nanmax(probe, initial=0.0)), float(np.nanmax(w, initial=0.0)))
+    return 1.25 * big if big > 0 else 1.0
+
+
+def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, N: int, seed: int, k: int,
+                 scales: np.ndarray, p_in) -> dict[str, Any]:
+    """N jittered u, T(u), unit coordinates, cells, and the weighted terms Y = w/B."""
+    u = qmc.stratified(spec.n, N, seed)
+    raw = np.asarray(sample_fn(u, domain.param_cols(spec, theta, N).copy()))
+    x = raw.astype(float).reshape(N, spec.m)
+    w = np.ones(N) if p_in is None else np.asarray(p_in(u), dtype=float).reshape(N)
+    B = _input_weight_bound(spec, p_in, u, w)
+    finite = np.all(np.isfinite(x), axis=1)
+    xc = np.where(finite[:, None], x, np.nan)
+    cell = domain.cell_of(spec, xc, theta, k)
+    inside = finite & (cell >= 0) & domain.where_mask(spec, xc, theta)
+    t, axes, d = domain.unit_coords(spec, xc, theta)
+    t = np.where(inside[:, None], t, np.nan)
+    cell = np.where(inside, cell, -1)
+    mom = _moments(np.where(inside[:, None], xc, 0.0), scales) * inside[:, None]
+    Y = np.where(np.isfinite(w), w, 0.0) / B
+    return {"u": u, "x": x, "t": t, "cell": cell, "inside": inside, "axes": axes, "d": d,
+            "Y": Y, "w": w, "B": B, "mom": mom, "outside": w > 0, "dtypes": {str(raw.dtype)}}
+
+
+def lattice_floor(gran: np.ndarray) -> np.ndarray:
+    """Variance floor gran²/4 for one replicate's estimate whose points contribute <= gran each.
+
+    A randomised-QMC estimate of a region's mass often takes one value, or two adjacent
+    ones, in almost every replicate, so identical replicates say nothing about its spread;
+    an estimate confined to two values gran apart has variance f(1-f)·gran² <= gran²/4
+    whatever its mean.
+    """
+    g = np.asarray(gran, dtype=float)
+    return np.where(np.isfinite(g), g * g / 4.0, np.inf)
+
+
+def _band(reps: np.ndarray, gran: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean, half-width z·se + FLOOR and se of replicate estimates (R, q), variances floored."""
+    R = reps.shape[0]
+    var = np.maximum(reps.var(axis=0, ddof=1), lattice_floor(gran))
+    se = np.sqrt(var / R)
+    return reps.mean(axis=0), z * se + FLOOR, se
+
+
+def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, fam: regions.Family, sup: domain.SupportSample,
+              R: int, scales: np.ndarray, S: dict[str, Any], z: float) -> dict[str, Any]:
+    """Bands for ∫_A pdf dμ (every region A), ∫ g pdf dμ and ∫ g² pdf dμ (every moment g).
+
+    One pdf_fn call covers the support points and the sample side's points (whose pdf
+    values give each region's peak for the granularity floor, see the module doc).
+    """
+    N = len(sup.x) // R
+    rep = np.repeat(np.arange(R), N)
+    ok = sup.inside & (sup.cell >= 0)
+    sok = S["cell"] >= 0
+    xs = np.vstack([sup.x, S["x"][sok]])
+    pdf_all = np.asarray(pdf_fn(xs, domain.param_cols(spec, theta, len(xs)).copy()),
+                         dtype=float).reshape(len(xs))
+    pdf, spdf = pdf_all[: R * N], pdf_all[R * N:]
+    nonfinite = int((ok & ~np.isfinite(pdf)).sum())
+    c = np.where(ok & np.isfinite(pdf), sup.weight * pdf, 0.0)
+    t_dom, _, _ = domain.unit_coords(spec, sup.x, theta)
+    t_in = np.where(ok[:, None], t_dom, np.nan)
+    cell_in = np.where(ok, sup.cell, -1)
+    masses = regions.sums(fam, t_in, cell_in, c, rep, R)                       # (R, M)
+    peak = regions.maxima(fam, S["t"][sok], S["cell"][sok], spdf)
+    wmax = regions.maxima(fam, t_dom, sup.cell, np.where(np.isfinite(sup.weight), sup.weight, 0.0))
+    gran = np.maximum(regions.maxima(fam, t_in, cell_in, c), peak * wmax)
+    g = _moments(np.where(ok[:, None], sup.x, 0.0), scales)
+    mom = (c[:, None] * g).reshape(R, N, -1).sum(axis=1)
+    mom2 = (c[:, None] * g * g).reshape(R, N, -1).sum(axis=1)
+    gran_m = np.full(g.shape[1], float(np.max(gran, initial=0.0)))
+    m_mean, m_half, m_se = _band(masses, gran, z)
+    g_mean, g_half, _ = _band(mom, gran_m, z)
+    g2_mean, g2_half, _ = _band(mom2, gran_m, z)
+    return {"mass": m_mean, "mass_half": m_half, "mass_se": m_se, "mom": g_mean, "mom_half": g_half,
+            "mom2_hi": g2_mean + g2_half, "pdf_nonfinite": nonfinite}
+
+
+# ----------------------------------------------------------------------------- the check
 
 def _test_param_vector(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, theta: np.ndarray, *,
-                       u_seed: int, support_seed: int, n_rep: int, R: int, k: int, z: float,
-                       p_in, scale_fn: Callable[[np.ndarray], np.ndarray]) -> dict[str, Any]:
-    """Both sides at one param vector and the row-wise comparison (cells, outside, moments)."""
-    sups = [domain.sample_support(spec, theta, n_rep, s, k) for s in qmc.replicate_seeds(support_seed, R)]
-    n_cells = sups[0].n_cells
+                       u_seed: int, support_seed: int, N: int, k: int, alpha: float, p_in,
+                       scale_fn: Callable[[np.ndarray], np.ndarray]) -> dict[str, Any]:
+    """Both sides at one param vector and every row's tail bound (module doc)."""
     scales = scale_fn(theta)
-    S = _sample_side(spec, sample_fn, theta, qmc.lms_replicates(spec.n, n_rep, u_seed, R), k, n_cells,
-                     scales, p_in)
-    Pd = _pdf_side(spec, pdf_fn, theta, sups, k, n_cells, scales, S)
-    q = Pd["moments"].shape[1]
-    # one comparison for all rows: cells, moments, then the outside row (pdf side exactly 0, no floor)
-    allc = _compare(np.hstack([S["cells"], S["moments"], S["outside"][:, None]]),
-                    np.hstack([Pd["cells"], Pd["moments"], np.zeros((R, 1))]), z,
-                    np.concatenate([np.full(n_cells + q, S["gran"]), [0.0]]),
-                    np.concatenate([Pd["gran_cells"], Pd["gran_moments"], [0.0]]))
-    cc, mc, oc = ({key: v[sl] for key, v in allc.items()}
-                  for sl in (slice(0, n_cells), slice(n_cells, n_cells + q), slice(n_cells + q, None)))
-    over = [i for i in range(n_cells) if cc["fail"][i] and cc["diff"][i] > 0]
-    under = [i for i in range(n_cells) if cc["fail"][i] and cc["diff"][i] < 0]
-    mom_fail = [i for i in range(q) if mc["fail"][i]]
-    return {"theta": theta, "S": S, "cc": cc, "oc": oc, "mc": mc, "over": over, "under": under,
-            "mom_fail": mom_fail, "names": list(sups[0].cell_names), "n_cells": n_cells,
-            "n_fail": len(over) + len(under) + len(mom_fail) + int(oc["fail"][0]),
-            "max_z": float(np.max(allc["score"])),
+    S = _sample_side(spec, sample_fn, theta, N, u_seed, k, scales, p_in)
+    sup = domain.support_replicates(spec, theta, PDF_POINTS, support_seed, PDF_REPLICATES, k)
+    fam = regions.family(S["axes"], S["d"], tuple(sup.cell_names))
+    q = S["mom"].shape[1]
+    rows = fam.size + q
+    delta = alpha / (2.0 * rows)                       # per tail; the outside row is exact
+    z = float(-special.stdtrit(PDF_REPLICATES - 1, delta))
+    Pd = _pdf_side(spec, pdf_fn, theta, fam, sup, PDF_REPLICATES, scales, S, z)
+    B = S["B"]
+    phat = regions.sums(fam, S["t"], S["cell"], S["Y"])[0] / N
+    lo, hi = (Pd["mass"] - Pd["mass_half"]) / B, (Pd["mass"] + Pd["mass_half"]) / B
+    log_p_reg = chernoff_log_p(phat, lo, hi, N)
+    shat = (S["Y"][:, None] * S["mom"]).sum(axis=0) / N
+    mlo, mhi = (Pd["mom"] - Pd["mom_half"]) / B, (Pd["mom"] + Pd["mom_half"]) / B
+    min_sq = np.where((mlo <= 0) & (mhi >= 0), 0.0, np.minimum(mlo * mlo, mhi * mhi))
+    var = Pd["mom2_hi"] / B - min_sq
+    log_p_mom = bernstein_log_p(shat, mlo, mhi, var, N)
+    n_out = int((~S["inside"] & S["outside"]).sum())
+    log_delta = math.log(delta)
+    fail_reg = log_p_reg < log_delta
+    fail_mom = log_p_mom < log_delta
+    return {"theta": theta, "S": S, "fam": fam, "Pd": Pd, "phat": phat * B, "log_p_reg": log_p_reg,
+            "shat": shat * B, "log_p_mom": log_p_mom, "fail_reg": fail_reg, "fail_mom": fail_mom,
+            "n_out": n_out, "delta": delta, "z_pdf": z, "rows": rows + 1,
+            "n_fail": int(fail_reg.sum() + fail_mom.sum() + (n_out > 0)),
+            "min_log10_p": float(min(np.min(log_p_reg, initial=0.0), np.min(log_p_mom, initial=0.0))
+                                 / math.log(10) if n_out == 0 else -math.inf),
             "pdf_nonfinite": Pd["pdf_nonfinite"]}
 
 
-def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points: int = 2 ** 14,
-                       seed: int = 0, replicates: int = 8, param_sets: int = 3,
-                       cells_per_axis: int = 4, z: float = 6.0) -> CheckResult:
-    """RQMC cell test of ``sample_fn`` against ``pdf_fn`` on ``spec``'s support (module doc).
+def _region_row(res: dict[str, Any], i: int) -> dict[str, Any]:
+    fam, Pd = res["fam"], res["Pd"]
+    s, p = float(res["phat"][i]), float(Pd["mass"][i])
+    return {"cell": fam.cells[i] if fam.cells[i] >= 0 else None, "name": fam.names[i],
+            "kind": fam.kinds[i], "sample": rounded(s), "pdf": rounded(p),
+            "pdf_band": rounded(float(Pd["mass_half"][i]), 3),
+            "ratio": rounded(s / p, 4) if p > FLOOR else (None if s <= FLOOR else math.inf),
+            "log10_p": rounded(float(res["log_p_reg"][i]) / math.log(10), 4)}
 
-    ``points`` sample evaluations per param vector (``qmc.param_grid(spec, param_sets,
-    seed)``), split over ``replicates`` scrambles (each rounded up to a power of two); the
-    pdf side uses as many support points per replicate.
-    """
+
+def _failing(res: dict[str, Any], kind: Optional[str], over: bool) -> list[dict[str, Any]]:
+    """Failing region rows (cells if kind == "cell", else the other kinds), most significant first."""
+    fam = res["fam"]
+    idx = [i for i in np.flatnonzero(res["fail_reg"])
+           if (fam.kinds[i] == "cell") == (kind == "cell")
+           and (res["phat"][i] > res["Pd"]["mass"][i]) == over]
+    idx.sort(key=lambda i: (res["log_p_reg"][i], i))
+    return [_region_row(res, i) for i in idx]
+
+
+def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points: int = 2 ** 12,
+                       seed: int = 0, param_sets: int = 3, cells_per_axis: int = 4,
+                       alpha: float = ALPHA) -> CheckResult:
+    """Exact stratified region test of ``sample_fn`` against ``pdf_fn`` on ``spec``'s support
+    (module doc): ``points`` sample evaluations per param vector (``qmc.param_grid(spec,
+    param_sets, seed)``), false-alarm probability at most ``alpha`` per param vector."""
     t0 = time.perf_counter()
-    R = max(2, int(replicates))
-    n_rep = qmc.pow2_at_least(max(1, points // R))
+    N = max(1, int(points))
     k = int(cells_per_axis)
     thetas = qmc.param_grid(spec, param_sets, seed)
     seeds = qmc.replicate_seeds(seed, 2 * len(thetas))
     p_in = input_density_fn(spec)
     pnames = [p.name for p in spec.params]
-    mnames = _moment_names(spec)
     scale_fn = _moment_scale_fn(spec)
     results = [_test_param_vector(spec, sample_fn, pdf_fn, theta, u_seed=seeds[2 * i],
-                                  support_seed=seeds[2 * i + 1], n_rep=n_rep, R=R, k=k, z=z, p_in=p_in,
+                                  support_seed=seeds[2 * i + 1], N=N, k=k, alpha=alpha, p_in=p_in,
                                   scale_fn=scale_fn)
                for i, theta in enumerate(thetas)]
     per_theta = []
     for res in results:
         res["pv"] = {nm: rounded(v, 8) for nm, v in zip(pnames, res["theta"])}
-        per_theta.append({"params": res["pv"], "failing_rows": res["n_fail"], "max_z": rounded(res["max_z"], 4)})
-    z_effs = [float(v) for res in results for v in np.concatenate([res["cc"]["z_eff"], res["mc"]["z_eff"]])]
+        per_theta.append({"params": res["pv"], "failing_rows": res["n_fail"],
+                          "min_log10_p": rounded(res["min_log10_p"], 4)})
     dtypes = set().union(*(res["S"]["dtypes"] for res in results))
-    n_cells = results[0]["n_cells"]
+    r0 = results[0]
     evidence: dict[str, Any] = {
-        "points": int(n_rep * R), "points_per_replicate": int(n_rep), "replicates": R,
-        "generator": ("scrambled Sobol (RQMC, LMS + digital shift, 53 bits): u side "
-                      "qmc.lms_replicates, support side domain.sample_support"), "seed": seed,
-        "seed_scheme": ("qmc.replicate_seeds(seed, 2·K): [2k] -> u replicates (lms_replicates), "
-                        "[2k+1] -> support replicates (replicate_seeds of it, one per replicate)"),
-        "support_points_per_replicate": int(n_rep), "z": z,
-        "z_eff_range": [rounded(min(z_effs), 4), rounded(max(z_effs), 4)],
-        "floor": FLOOR, "cells_per_axis": k, "n_cells": int(n_cells), "moments": mnames,
+        "points": N, "generator": ("jittered (qmc.stratified: one independent uniform point per box "
+                                   f"of a {'x'.join(map(str, qmc.grid_shape(spec.n, N)))} grid)"),
+        "seed": seed,
+        "seed_scheme": "qmc.replicate_seeds(seed, 2·K): [2k] -> u points, [2k+1] -> support replicates",
+        "alpha": alpha, "rows": r0["rows"], "regions": r0["fam"].size, "cells_per_axis": k,
+        "n_cells": r0["fam"].n_cells, "moments": _moment_names(spec), "tail_bound": rounded(r0["delta"], 4),
+        "pdf_side": {"generator": "scrambled Sobol (LMS + digital shift, 53 bits), domain.support_replicates",
+                     "replicates": PDF_REPLICATES, "points_per_replicate": PDF_POINTS,
+                     "z": rounded(r0["z_pdf"], 4), "floor": FLOOR},
+        "input_weight_bound": rounded(r0["S"]["B"], 6),
         "param_vectors": [row["params"] for row in per_theta], "per_param": per_theta,
         "precision": "float64" if dtypes <= {"float64"} else ",".join(sorted(dtypes)),
         "pdf_nonfinite_support_points": sum(res["pdf_nonfinite"] for res in results),
-        "rule": ("fail if |S-P| > z_eff*sqrt(se_s^2+se_p^2) + floor; se from the replicate "
-                 "variances, each floored at gran^2/4 (gran = largest single-point contribution, "
-                 "on the pdf side max(weight*pdf at support points, max pdf(T(u)) in the cell * "
-                 "max support weight in the cell); not for the outside row, whose pdf side is "
-                 "exactly 0); z_eff = Student-t quantile (Welch dof) at the two-sided tail of normal z"),
+        "rule": ("fail if a row's bound < tail_bound = alpha/(2·rows): Chernoff-Hoeffding "
+                 "exp(-N·KL(p̂‖m)) for region indicators, Bernstein for moments, taken at the worst "
+                 "end of the pdf-side band mean ± (z·se + floor) (32 RQMC replicates, variances "
+                 "floored at gran²/4); any sample outside the support fails"),
     }
+    if p_in is not None:
+        evidence["input_weight_bound_rule"] = ("assumed p_in <= B = 1.25 × the largest p_in at 4096 "
+                                               "Sobol points and at the sample points")
     failing = [res for res in results if res["n_fail"]]
     if not failing:
         return CheckResult(check="coverage", status="VERIFIED", method=METHOD,
-                           message=(f"sample side matches pdf side on {n_cells} cells, the outside "
-                                    f"indicator and {len(mnames)} moments at {len(thetas)} param "
-                                    f"vector(s)"),
+                           message=(f"sample side matches pdf side on {r0['fam'].size} regions, the "
+                                    f"outside indicator and {len(evidence['moments'])} moments at "
+                                    f"{len(thetas)} param vector(s), N = {N}, false-alarm "
+                                    f"probability <= {alpha:g} per param vector"),
                            evidence=evidence, seconds=time.perf_counter() - t0)
-    worst = max(failing, key=lambda res: res["n_fail"])
+    worst = min(failing, key=lambda res: (res["min_log10_p"], -res["n_fail"]))
     where = _where(spec, sample_fn, worst, seed, k)
     evidence["failing_param_vectors"] = [res["pv"] for res in failing]
     return CheckResult(check="coverage", status="FAILED", method=METHOD, message=_message(worst, where),
@@ -473,52 +498,64 @@ def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points
 
 
 def _where(spec: Spec, sample_fn: SampleFn, w: dict[str, Any], seed: int, k: int) -> dict[str, Any]:
-    """Localisation of the worst param vector's failure: cells, moments, u regions, fold pairs."""
-    names = w["names"]
-    S = w["S"]
-    over_rows = _rows(names, w["cc"], w["over"])
-    under_rows = _rows(names, w["cc"], w["under"])
-    mom_rows = [dict(r, cell=None, ratio=None) for r in _rows(_moment_names(spec), w["mc"], w["mom_fail"])]
-    oc = w["oc"]
+    """Localisation of the worst param vector's failure: cells, regions, moments, u regions,
+    fold pairs."""
+    S, fam = w["S"], w["fam"]
+    over_cells, under_cells = _failing(w, "cell", True), _failing(w, "cell", False)
+    over_reg, under_reg = _failing(w, None, True), _failing(w, None, False)
     where: dict[str, Any] = {}
     u_names = [s.name for s in spec.inputs]
-    if w["over"]:
-        bad = np.isin(S["cell"], w["over"])
+    if over_cells:
+        bad = np.isin(S["cell"], [r["cell"] for r in over_cells])
+        meaning = "u points whose T(u) lands in an over-covered cell"
+    elif over_reg:
+        bad = regions.contains(fam, fam.names.index(over_reg[0]["name"]), S["t"], S["cell"])
+        meaning = f"u points whose T(u) lands in the over-covered region {over_reg[0]['name']}"
+    elif w["n_out"]:
+        bad = ~S["inside"] & S["outside"]
+        meaning = "u points whose T(u) lands outside the support"
+    else:
+        bad = None
+    if bad is not None:
         where.update(localise(S["u"], bad, u_names=u_names, values={"x": S["x"]}))
-        where["u_regions_meaning"] = "u points whose T(u) lands in an over-covered cell"
-    elif oc["fail"][0]:
-        bad = S["cell"] < 0
-        where.update(localise(S["u"], bad, u_names=u_names, values={"x": S["x"]}))
-        where["u_regions_meaning"] = "u points whose T(u) lands outside the support"
+        where["u_regions_meaning"] = meaning
     where["params"] = w["pv"]
-    where["over_covered"] = over_rows
-    where["under_covered"] = under_rows
-    if oc["fail"][0]:
-        where["outside"] = {"sample": rounded(float(oc["sample"][0])), "pdf": 0.0,
-                            "z": rounded(float(oc["score"][0]), 4)}
-    where["moments"] = mom_rows
-    cells = w["over"] if w["over"] else list(range(len(names)))
-    where["fold_pairs"] = find_fold_pairs(spec, cells, sample_fn=sample_fn, params=w["theta"],
-                                          seed=seed, cells_per_axis=k, u=S["u"], x=S["x"])
+    where["over_covered"] = over_cells
+    where["under_covered"] = under_cells
+    where["regions"] = {"over_covered": over_reg[:5], "under_covered": under_reg[:5],
+                        "failing": int(len(over_reg) + len(under_reg))}
+    if w["n_out"]:
+        where["outside"] = {"sample": rounded(float(w["n_out"]) / len(S["u"])), "pdf": 0.0,
+                            "count": w["n_out"]}
+    names = _moment_names(spec)
+    Pd = w["Pd"]
+    where["moments"] = [{"name": names[i], "sample": rounded(float(w["shat"][i])),
+                         "pdf": rounded(float(Pd["mom"][i])), "pdf_band": rounded(float(Pd["mom_half"][i]), 3),
+                         "log10_p": rounded(float(w["log_p_mom"][i]) / math.log(10), 4)}
+                        for i in np.flatnonzero(w["fail_mom"])]
+    mask = bad if bad is not None and not w["n_out"] else None
+    where["fold_pairs"] = find_fold_pairs(spec, [], sample_fn=sample_fn, params=w["theta"], seed=seed,
+                                          cells_per_axis=k, u=S["u"], x=S["x"],
+                                          mask=mask if mask is not None else S["cell"] >= 0)
     return where
 
 
 def _message(w: dict[str, Any], where: dict[str, Any]) -> str:
     parts = []
     pv = f" at params {w['pv']}" if w["pv"] else ""
-    if where["over_covered"]:
-        parts.append("over-covered: " + "; ".join(
-            f"{r['name']} (sample/pdf = {r['ratio']})" for r in where["over_covered"][:3]))
-    if where["under_covered"]:
-        parts.append("under-covered: " + "; ".join(
-            f"{r['name']} (sample/pdf = {r['ratio']})" for r in where["under_covered"][:3]))
+    reg = where["regions"]
+    for key, label in (("over_covered", "over-covered"), ("under_covered", "under-covered")):
+        rows = where[key] or reg[key]
+        if rows:
+            parts.append(f"{label}: " + "; ".join(f"{r['name']} (sample/pdf = {r['ratio']})" for r in rows[:3]))
     if "outside" in where:
         parts.append(f"{where['outside']['sample']:.3g} of the samples land outside the support")
     if where["moments"] and not parts:
         parts.append("moments differ: " + ", ".join(r["name"] for r in where["moments"][:3]))
     if where["fold_pairs"]:
         parts.append(_pair_text(where["fold_pairs"][0]))
-    return f"sampler does not cover the support as the pdf claims{pv}: " + "; ".join(parts)
+    return (f"sampler does not cover the support as the pdf claims{pv} (N = {len(w['S']['u'])}, "
+            f"bound p <= 10^{w['min_log10_p']:.3g}): " + "; ".join(parts))
 
 
 def check_coverage(spec: Spec, **kw: Any) -> CheckResult:

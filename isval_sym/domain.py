@@ -54,7 +54,7 @@ import sympy as sp
 
 from .errors import SpecError
 from .model import Spec
-from .qmc import sobol
+from .qmc import lms_replicates, sobol
 
 _SPHERE_TOL = 1e-6
 TRIANGLE_TOL = 1e-6
@@ -431,17 +431,16 @@ def _warp(v: np.ndarray, on: bool) -> tuple[np.ndarray, np.ndarray]:
     return t, 140.0 * (a * (1.0 - a)) ** 3
 
 
-def sample_support(spec: Spec, params: np.ndarray, n: int, seed: int,
-                   cells_per_axis: int = 4, *, warp: bool = False) -> SupportSample:
-    """Quadrature points of the support at ``params`` (p,): ``pow2_at_least(n)`` Sobol
-    points (``seed``), smoothstep-warped if ``warp``, through the domain map of the
-    module doc."""
-    _check_support(spec)
-    params = np.asarray(params, dtype=float).reshape(len(spec.params))
-    k = int(cells_per_axis)
+def _support_dim(spec: Spec) -> int:
+    """Dimension of the unit-cube parametrisation of the support's domain."""
+    return 2 if spec.support.domain in ("sphere", "triangle") else spec.m
+
+
+def _from_unit(spec: Spec, params: np.ndarray, v: np.ndarray, k: int, warp: bool) -> SupportSample:
+    """Quadrature points from unit-cube points ``v`` (N, d) through the domain map (module doc)."""
+    t, dt = _warp(v, warp)
+    N = len(t)
     if spec.support.domain == "sphere":
-        t, dt = _warp(sobol(2, n, seed), warp)
-        N = len(t)
         z = 1.0 - 2.0 * t[:, 0]
         phi = 2.0 * np.pi * t[:, 1]
         r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
@@ -450,16 +449,12 @@ def sample_support(spec: Spec, params: np.ndarray, n: int, seed: int,
         n_cells = k * k
     elif spec.support.domain == "triangle":
         tri = triangle(spec, params)
-        t, dt = _warp(sobol(2, n, seed), warp)
-        N = len(t)
         flip = t[:, 0] + t[:, 1] > 1.0
         st = np.where(flip[:, None], 1.0 - t, t)
         x = tri.v0 + st[:, :1] * tri.e1 + st[:, 1:] * tri.e2
         weight = tri.area / N * np.prod(dt, axis=1)
         n_cells = k * k
     else:
-        t, dt = _warp(sobol(spec.m, n, seed), warp)
-        N = len(t)
         x = np.empty_like(t)
         jac = np.prod(dt, axis=1)
         for j, ax in enumerate(_axes(spec, params)):
@@ -479,3 +474,98 @@ def sample_support(spec: Spec, params: np.ndarray, n: int, seed: int,
     return SupportSample(x=x, weight=weight, inside=where_mask(spec, x, params),
                          cell=cell_of(spec, x, params, k), n_cells=n_cells,
                          cell_names=_cell_names(spec, params, k))
+
+
+def sample_support(spec: Spec, params: np.ndarray, n: int, seed: int,
+                   cells_per_axis: int = 4, *, warp: bool = False) -> SupportSample:
+    """Quadrature points of the support at ``params`` (p,): ``pow2_at_least(n)`` Sobol
+    points (``seed``), smoothstep-warped if ``warp``, through the domain map of the
+    module doc."""
+    _check_support(spec)
+    params = np.asarray(params, dtype=float).reshape(len(spec.params))
+    return _from_unit(spec, params, sobol(_support_dim(spec), n, seed), int(cells_per_axis), warp)
+
+
+def support_replicates(spec: Spec, params: np.ndarray, n: int, seed: int, replicates: int,
+                       cells_per_axis: int = 4) -> SupportSample:
+    """``replicates`` independent randomised-QMC quadratures of the support at once: the
+    ``qmc.lms_replicates`` sets (each ``pow2_at_least(n)`` points) through the domain map,
+    stacked replicate after replicate; each replicate's weights sum as in ``sample_support``
+    (so replicate r is rows ``r·N .. (r+1)·N - 1``)."""
+    _check_support(spec)
+    params = np.asarray(params, dtype=float).reshape(len(spec.params))
+    V = lms_replicates(_support_dim(spec), n, seed, replicates)
+    R, N = V.shape[0], V.shape[1]
+    out = _from_unit(spec, params, V.reshape(R * N, -1), int(cells_per_axis), False)
+    out.weight = out.weight * R              # _from_unit normalised by all R·N points
+    return out
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One coordinate of ``unit_coords``: its ``name``, whether it wraps around (``periodic``)
+    and how a unit value t is printed: ``scale = ("affine", a, b)`` prints a + b·t,
+    ``("angle",)`` prints 2πt and ``("half-angle",)`` πt as multiples of π, ``("box", axis)``
+    the box axis value x(t)."""
+
+    name: str
+    periodic: bool
+    scale: tuple
+
+    def at(self, t: float) -> str:
+        """The coordinate value at unit value ``t``, printed."""
+        kind = self.scale[0]
+        if kind == "angle":
+            return _fmt_pi(2 * math.pi * t)
+        if kind == "half-angle":
+            return _fmt_pi(math.pi * t)
+        if kind == "box":
+            return _fmt(float(_inv_t(self.scale[1], t)))
+        return _fmt(self.scale[1] + self.scale[2] * t)
+
+
+def unit_coords(spec: Spec, x: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, tuple[Axis, ...], int]:
+    """Coordinates of points x (N, m) in [0, 1] in which the domain's cells are boxes, plus
+    derived ones: ``(t (N, d'), axes (d',), d)``, nan off the domain (as ``cell_of``).
+
+    The first d columns are the domain's own coordinates (products of their intervals are
+    regions of the domain; ``cell_of``'s cells are such products at ``k`` per axis):
+    sphere (z+1)/2 and φ/2π (periodic); box the t_i of each output (module doc); triangle
+    the barycentric b1, b2.  Derived: on a 2-D box the polar angle α of (t_1 - ½, t_2 - ½)
+    over 2π (periodic: sectors about the box centre) and α mod π over π (pairs of opposite
+    sectors: the wedges a symmetric map's branches cover, as in the concentric map); on the
+    sphere φ mod π likewise; on a triangle b0 (strips parallel to the third edge).  Equal intervals of t have equal measure on the sphere and the box
+    (Lebesgue in t), not on a triangle (strips) or for sectors; the tests that use them
+    take each region's mass from the pdf side, so that only affects power.
+    """
+    _check_support(spec)
+    x = np.asarray(x, dtype=float).reshape(-1, spec.m)
+    ok = cell_of(spec, x, params, 1) >= 0
+    if spec.support.domain == "sphere":
+        with np.errstate(all="ignore"):
+            r = np.sqrt(np.sum(x * x, axis=1))
+            z = np.clip(x[:, 2] / np.where(ok, r, 1.0), -1.0, 1.0)
+            phi = np.mod(np.arctan2(x[:, 1], x[:, 0]), 2 * np.pi) / (2 * np.pi)
+        t = np.column_stack([(z + 1.0) / 2.0, phi, np.mod(2.0 * phi, 1.0)])
+        axes = (Axis(spec.outputs[2].name, False, ("affine", -1.0, 2.0)), Axis("φ", True, ("angle",)),
+                Axis("φ mod π", True, ("half-angle",)))
+        d = 2
+    elif spec.support.domain == "triangle":
+        b, _ = barycentric(spec, x, params)
+        t = np.clip(np.column_stack([b[:, 1], b[:, 2], b[:, 0]]), 0.0, 1.0)
+        axes = tuple(Axis(nm, False, ("affine", 0.0, 1.0)) for nm in ("b1", "b2", "b0"))
+        d = 2
+    else:
+        box = _axes(spec, params)
+        t = np.column_stack([_t_of_x(ax, x[:, j]) for j, ax in enumerate(box)])
+        axes = tuple(Axis(o.name, False, ("box", ax)) for o, ax in zip(spec.outputs, box))
+        d = spec.m
+        if spec.m == 2:
+            with np.errstate(all="ignore"):
+                ang = np.mod(np.arctan2(t[:, 1] - 0.5, t[:, 0] - 0.5), 2 * np.pi) / (2 * np.pi)
+            t = np.column_stack([t, ang, np.mod(2.0 * ang, 1.0)])
+            names = ", ".join(o.name for o in spec.outputs)
+            axes = axes + (Axis(f"angle about the centre of the ({names}) box", True, ("angle",)),
+                           Axis(f"angle mod π about the centre of the ({names}) box", True, ("half-angle",)))
+    t = np.where(ok[:, None], t, np.nan)
+    return t, axes, d

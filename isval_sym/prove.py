@@ -33,7 +33,7 @@ class ProveOptions:
 
     timeout: float = 8.0          # symbolic budget per spec, seconds (wall clock, enforced)
     points: int = 4096            # QMC points for the identity check
-    coverage_points: int = 2 ** 14
+    coverage_points: int = 2 ** 12
     seed: int = 0
     explain: bool = False
     chi2: bool = False

@@ -17,6 +17,13 @@ v'_j = L_r v_j over GF(2) (L_r random lower unit-triangular 53x53 per dimension)
 points ⊕_{j: bit j of i} v'_j ⊕ D_r (D_r a uniform 53-bit shift), i = 0 .. 2^m - 1.
 The (L_r, D_r) are i.i.d., so the replicate estimates are i.i.d. (not bit-identical to
 ``replicates``; one unscrambled construction instead of r scrambled ones).
+
+``stratified`` is jittered sampling, for tests that need *independent* points: the unit
+cube is cut into N congruent boxes and each holds one uniform point, independent of the
+others.  A sum over the points is then a sum of independent terms, so Chernoff-Hoeffding
+and Bernstein bounds hold for it exactly, and each term's variance is at most the
+i.i.d. one (stratification never hurts).  Scrambled Sobol points are dependent, and
+no such bound is known for counts in arbitrary sets.
 """
 from __future__ import annotations
 
@@ -79,6 +86,38 @@ def lms_replicates(dim: int, n: int, seed: int, r: int) -> np.ndarray:
         pts[:, 1 << j: 2 << j] = pts[:, : 1 << j] ^ v[:, None, :, j]
     pts ^= rng.integers(0, 1 << _BITS, size=(r, 1, dim), dtype=np.uint64)
     return np.clip(np.ldexp(pts.astype(float), -_BITS), _NUDGE, 1.0 - _NUDGE)
+
+
+def grid_shape(dim: int, n: int) -> tuple[int, ...]:
+    """Strata per axis for ``n`` jittered points in ``dim`` dimensions: the prime factors
+    of n, largest first, each given to the axis with the fewest strata so far (the grid is
+    as square as n allows; product = n)."""
+    shape = [1] * dim
+    rest, f, primes = int(n), 2, []
+    while rest > 1:
+        while rest % f == 0:
+            primes.append(f)
+            rest //= f
+        f += 1 if f == 2 else 2
+        if f * f > rest and rest > 1:
+            primes.append(rest)
+            break
+    for q in sorted(primes, reverse=True):
+        j = int(np.argmin(shape))
+        shape[j] *= q
+    return tuple(shape)
+
+
+def stratified(dim: int, n: int, seed: int) -> np.ndarray:
+    """``n`` jittered points in (0, 1)^dim, shape (n, dim): one independent uniform point in
+    each box of the ``grid_shape(dim, n)`` grid (numpy ``default_rng(seed)``), in grid order."""
+    n = max(int(n), 1)
+    if dim == 0:
+        return np.zeros((n, 0))
+    shape = np.array(grid_shape(dim, n))
+    idx = np.stack(np.unravel_index(np.arange(n), tuple(shape)), axis=1)
+    pts = (idx + np.random.default_rng(seed).random((n, dim))) / shape
+    return np.clip(pts, _NUDGE, 1.0 - _NUDGE)
 
 
 def param_bounds(spec: Spec) -> tuple[np.ndarray, np.ndarray]:

@@ -1,4 +1,4 @@
-"""Coverage (RQMC cell test), fold pairs, numeric inverse and χ²: folds fail, correct samplers pass."""
+"""Coverage (exact stratified region test), fold pairs, numeric inverse and χ²: folds fail, correct samplers pass."""
 import dataclasses
 import glob
 import math
@@ -70,8 +70,10 @@ def assert_fold(res, s, over_pred, under_pred, sample_fn=None):
         assert np.linalg.norm(sf(u, P) - sf(v, P)) < 1e-4
     assert "both map to x=(" in res.message
     ev = res.evidence
-    for key in ("points", "replicates", "seed", "z", "floor", "param_vectors", "generator"):
+    for key in ("points", "seed", "alpha", "tail_bound", "pdf_side", "regions", "param_vectors",
+                "generator", "precision"):
         assert key in ev
+    assert ev["pdf_side"]["replicates"] == 32 and ev["pdf_side"]["z"] > 6
 
 
 def sphere_band(cell, k=4):
@@ -178,8 +180,10 @@ def test_correct_spec_passes_coverage(path):
     res = check_coverage(s)
     assert res.status == "VERIFIED", res.message
     assert res.where is None
-    assert res.evidence["points"] == 2 ** 14 and res.evidence["replicates"] == 8
-    assert max(p["max_z"] for p in res.evidence["per_param"]) < 8.0
+    ev = res.evidence
+    assert ev["points"] == 2 ** 12 and ev["alpha"] == 1e-7 and ev["regions"] >= 100
+    # far from failing: every row's tail bound is >= 1000 x the failing threshold
+    assert min(p["min_log10_p"] for p in ev["per_param"]) > math.log10(ev["tail_bound"]) + 3
 
 
 def _float32_sample_fn(s):
