@@ -71,7 +71,7 @@ PdfFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 FLOOR = 1e-9
 ALPHA = 1e-7
 PDF_REPLICATES = 32
-PDF_POINTS = 512
+PDF_POINTS = 256
 METHOD = "exact stratified region test"
 
 
@@ -314,7 +314,7 @@ def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, N: int, see
     xc = np.where(finite[:, None], x, np.nan)
     cell = domain.cell_of(spec, xc, theta, k)
     inside = finite & (cell >= 0) & domain.where_mask(spec, xc, theta)
-    t, axes, d = domain.unit_coords(spec, xc, theta)
+    t, axes, d = domain.unit_coords(spec, xc, theta, cell)
     t = np.where(inside[:, None], t, np.nan)
     cell = np.where(inside, cell, -1)
     mom = _moments(np.where(inside[:, None], xc, 0.0), scales) * inside[:, None]
@@ -359,14 +359,15 @@ def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, fam: regions.Family,
                          dtype=float).reshape(len(xs))
     pdf, spdf = pdf_all[: R * N], pdf_all[R * N:]
     nonfinite = int((ok & ~np.isfinite(pdf)).sum())
-    c = np.where(ok & np.isfinite(pdf), sup.weight * pdf, 0.0)
-    t_dom, _, _ = domain.unit_coords(spec, sup.x, theta)
-    t_in = np.where(ok[:, None], t_dom, np.nan)
-    cell_in = np.where(ok, sup.cell, -1)
-    masses = regions.sums(fam, t_in, cell_in, c, rep, R)                       # (R, M)
-    peak = regions.maxima(fam, S["t"][sok], S["cell"][sok], spdf)
-    wmax = regions.maxima(fam, t_dom, sup.cell, np.where(np.isfinite(sup.weight), sup.weight, 0.0))
-    gran = np.maximum(regions.maxima(fam, t_in, cell_in, c), peak * wmax)
+    c = np.where(ok & np.isfinite(pdf), sup.weight * pdf, 0.0)              # 0 off the support
+    t_dom, _, _ = domain.unit_coords(spec, sup.x, theta, sup.cell)
+    dom = regions.bin_points(fam, t_dom, sup.cell)
+    masses = regions.sums(fam, dom, c, rep, R)                                 # (R, M)
+    speak = np.zeros(len(S["x"]))                    # pdf(T(u)) at the sample points on the support
+    speak[sok] = spdf
+    peak = regions.maxima(fam, S["binned"], speak)
+    wmax = regions.maxima(fam, dom, np.where(np.isfinite(sup.weight), sup.weight, 0.0))
+    gran = np.maximum(regions.maxima(fam, dom, c), peak * wmax)
     g = _moments(np.where(ok[:, None], sup.x, 0.0), scales)
     mom = (c[:, None] * g).reshape(R, N, -1).sum(axis=1)
     mom2 = (c[:, None] * g * g).reshape(R, N, -1).sum(axis=1)
@@ -388,13 +389,14 @@ def _test_param_vector(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, theta: np
     S = _sample_side(spec, sample_fn, theta, N, u_seed, k, scales, p_in)
     sup = domain.support_replicates(spec, theta, PDF_POINTS, support_seed, PDF_REPLICATES, k)
     fam = regions.family(S["axes"], S["d"], tuple(sup.cell_names))
+    S["binned"] = regions.bin_points(fam, S["t"], S["cell"])
     q = S["mom"].shape[1]
     rows = fam.size + q
     delta = alpha / (2.0 * rows)                       # per tail; the outside row is exact
     z = float(-special.stdtrit(PDF_REPLICATES - 1, delta))
     Pd = _pdf_side(spec, pdf_fn, theta, fam, sup, PDF_REPLICATES, scales, S, z)
     B = S["B"]
-    phat = regions.sums(fam, S["t"], S["cell"], S["Y"])[0] / N
+    phat = regions.sums(fam, S["binned"], S["Y"])[0] / N
     lo, hi = (Pd["mass"] - Pd["mass_half"]) / B, (Pd["mass"] + Pd["mass_half"]) / B
     log_p_reg = chernoff_log_p(phat, lo, hi, N)
     shat = (S["Y"][:, None] * S["mom"]).sum(axis=0) / N

@@ -259,11 +259,12 @@ def barycentric(spec: Spec, x: np.ndarray, params: np.ndarray) -> tuple[np.ndarr
     ``Triangle.scale``.  Non-finite x gives nan."""
     tri = triangle(spec, params)
     x = np.asarray(x, dtype=float).reshape(-1, 3)
-    G = np.array([[tri.e1 @ tri.e1, tri.e1 @ tri.e2], [tri.e1 @ tri.e2, tri.e2 @ tri.e2]])
+    a, b, c = tri.e1 @ tri.e1, tri.e1 @ tri.e2, tri.e2 @ tri.e2      # Gram matrix [[a, b], [b, c]]
+    det = a * c - b * b                                               # > 0: the triangle is not degenerate
     with np.errstate(all="ignore"):
         d = x - tri.v0
-        rhs = np.column_stack([d @ tri.e1, d @ tri.e2])
-        st = np.linalg.solve(G, rhs.T).T
+        p, q = d @ tri.e1, d @ tri.e2
+        st = np.column_stack([(c * p - b * q) / det, (a * q - b * p) / det])
         r = d - st[:, :1] * tri.e1 - st[:, 1:] * tri.e2
         off = np.sqrt(np.sum(r * r, axis=1)) / tri.scale
     b = np.column_stack([1.0 - st[:, 0] - st[:, 1], st[:, 0], st[:, 1]])
@@ -524,7 +525,8 @@ class Axis:
         return _fmt(self.scale[1] + self.scale[2] * t)
 
 
-def unit_coords(spec: Spec, x: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, tuple[Axis, ...], int]:
+def unit_coords(spec: Spec, x: np.ndarray, params: np.ndarray,
+                cell: np.ndarray | None = None) -> tuple[np.ndarray, tuple[Axis, ...], int]:
     """Coordinates of points x (N, m) in [0, 1] in which the domain's cells are boxes, plus
     derived ones: ``(t (N, d'), axes (d',), d)``, nan off the domain (as ``cell_of``).
 
@@ -536,11 +538,12 @@ def unit_coords(spec: Spec, x: np.ndarray, params: np.ndarray) -> tuple[np.ndarr
     sectors: the wedges a symmetric map's branches cover, as in the concentric map); on the
     sphere φ mod π likewise; on a triangle b0 (strips parallel to the third edge).  Equal intervals of t have equal measure on the sphere and the box
     (Lebesgue in t), not on a triangle (strips) or for sectors; the tests that use them
-    take each region's mass from the pdf side, so that only affects power.
+    take each region's mass from the pdf side, so that only affects power.  ``cell``: the
+    points' ``cell_of`` at any k, if already known (it says which are on the domain).
     """
     _check_support(spec)
     x = np.asarray(x, dtype=float).reshape(-1, spec.m)
-    ok = cell_of(spec, x, params, 1) >= 0
+    ok = (cell_of(spec, x, params, 1) if cell is None else np.asarray(cell)) >= 0
     if spec.support.domain == "sphere":
         with np.errstate(all="ignore"):
             r = np.sqrt(np.sum(x * x, axis=1))

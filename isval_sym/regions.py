@@ -16,7 +16,8 @@ ones a fold that moves a little; the coverage check pays for the family's size w
 Bonferroni share of its false-alarm budget, which grows only like log(regions) in the
 samples needed.  A point's bin along an axis is floor(t·RES), clipped to RES - 1, so
 every sum over the family comes from per-bin histograms and prefix sums, and every
-maximum from range-maximum tables: O(points + regions).
+maximum from range-maximum tables: O(points + regions).  Points are binned once
+(``bin_points``) and then summed or maximised with any weights.
 """
 from __future__ import annotations
 
@@ -112,26 +113,45 @@ def _bins(t: np.ndarray, res: int) -> np.ndarray:
     return np.where(ok, np.clip(np.floor(np.nan_to_num(t) * res), 0, res - 1), -1).astype(int)
 
 
-def sums(fam: Family, t: np.ndarray, cell: np.ndarray, w: np.ndarray,
-         rep: Optional[np.ndarray] = None, R: int = 1) -> np.ndarray:
-    """(R, M): Σ w over the points of each region, per replicate (``rep`` (N,) in [0, R),
-    default all 0).  Points with t = nan (or cell < 0 for the cell rows) count nowhere."""
+@dataclass(frozen=True)
+class Binned:
+    """Points binned once for a family (``bin_points``): per interval axis the bin at RES,
+    per rectangle pair the joint bin at RES_RECT (row-major), the cell; -1 for none."""
+
+    axis_bins: tuple[np.ndarray, ...]
+    pair_bins: tuple[np.ndarray, ...]
+    cell: np.ndarray
+
+
+def bin_points(fam: Family, t: np.ndarray, cell: np.ndarray) -> Binned:
+    """Bin points (unit coordinates t (N, d'), cells (N,)) for ``sums`` and ``maxima``."""
     t = np.asarray(t, dtype=float)
+    lay = fam._layout
+    axis_bins = tuple(_bins(t[:, a], RES) for a, _, _ in lay["intervals"])
+    pair_bins = []
+    for i, j, *_ in lay["rects"]:
+        bi, bj = _bins(t[:, i], RES_RECT), _bins(t[:, j], RES_RECT)
+        pair_bins.append(np.where((bi >= 0) & (bj >= 0), bi * RES_RECT + bj, -1))
+    return Binned(axis_bins=axis_bins, pair_bins=tuple(pair_bins), cell=np.asarray(cell, dtype=int))
+
+
+def sums(fam: Family, pts: Binned, w: np.ndarray, rep: Optional[np.ndarray] = None, R: int = 1) -> np.ndarray:
+    """(R, M): Σ w over the binned points ``pts`` of each region, per replicate (``rep`` (N,)
+    in [0, R), default all 0).  Points off the domain (or cell < 0 for the cell rows) count
+    nowhere."""
     w = np.asarray(w, dtype=float)
     rep = np.zeros(len(w), dtype=int) if rep is None else np.asarray(rep, dtype=int)
     lay = fam._layout
     out = []
-    for a, s, L in lay["intervals"]:
-        b = _bins(t[:, a], RES)
+    for b, (a, s, L) in zip(pts.axis_bins, lay["intervals"]):
         ok = b >= 0
         h = np.bincount(rep[ok] * RES + b[ok], weights=w[ok], minlength=R * RES).reshape(R, RES)
         cs = np.concatenate([np.zeros((R, 1)), np.cumsum(np.hstack([h, h]), axis=1)], axis=1)
         out.append(cs[:, s + L] - cs[:, s])
-    for i, j, s1, L1, s2, L2 in lay["rects"]:
-        bi, bj = _bins(t[:, i], RES_RECT), _bins(t[:, j], RES_RECT)
-        ok = (bi >= 0) & (bj >= 0)
-        h = np.bincount((rep[ok] * RES_RECT + bi[ok]) * RES_RECT + bj[ok], weights=w[ok],
-                        minlength=R * RES_RECT * RES_RECT).reshape(R, RES_RECT, RES_RECT)
+    nn = RES_RECT * RES_RECT
+    for b, (i, j, s1, L1, s2, L2) in zip(pts.pair_bins, lay["rects"]):
+        ok = b >= 0
+        h = np.bincount(rep[ok] * nn + b[ok], weights=w[ok], minlength=R * nn).reshape(R, RES_RECT, RES_RECT)
         if fam.axes[i].periodic:
             h = np.concatenate([h, h], axis=1)
         if fam.axes[j].periodic:
@@ -141,7 +161,7 @@ def sums(fam: Family, t: np.ndarray, cell: np.ndarray, w: np.ndarray,
         A1, B1 = s1[:, None], (s1 + L1)[:, None]
         A2, B2 = s2[None, :], (s2 + L2)[None, :]
         out.append((P[:, B1, B2] - P[:, A1, B2] - P[:, B1, A2] + P[:, A1, A2]).reshape(R, -1))
-    c = np.asarray(cell, dtype=int)
+    c = pts.cell
     ok = c >= 0
     raw = np.hstack(out) if out else np.zeros((R, 0))
     cells = np.bincount(rep[ok] * fam.n_cells + c[ok], weights=w[ok],
@@ -163,26 +183,23 @@ def _range_max_1d(mx: np.ndarray, s: np.ndarray, L: np.ndarray, periodic: bool) 
     return table[..., L - 1, s]
 
 
-def maxima(fam: Family, t: np.ndarray, cell: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(M,): the largest v (>= 0) at a point of each region, 0 for an empty region."""
-    t = np.asarray(t, dtype=float)
+def maxima(fam: Family, pts: Binned, v: np.ndarray) -> np.ndarray:
+    """(M,): the largest |v| at a binned point of each region, 0 for an empty region."""
     v = np.where(np.isfinite(v), np.abs(np.asarray(v, dtype=float)), 0.0)
     lay = fam._layout
     out = []
-    for a, s, L in lay["intervals"]:
-        b = _bins(t[:, a], RES)
+    for b, (a, s, L) in zip(pts.axis_bins, lay["intervals"]):
         ok = b >= 0
         mx = np.zeros(RES)
         np.maximum.at(mx, b[ok], v[ok])
         out.append(_range_max_1d(mx, s, L, fam.axes[a].periodic))
-    for i, j, s1, L1, s2, L2 in lay["rects"]:
-        bi, bj = _bins(t[:, i], RES_RECT), _bins(t[:, j], RES_RECT)
-        ok = (bi >= 0) & (bj >= 0)
-        mx = np.zeros((RES_RECT, RES_RECT))
-        np.maximum.at(mx, (bi[ok], bj[ok]), v[ok])
-        rows = _range_max_1d(mx.T, s1, L1, fam.axes[i].periodic)        # (RES_RECT over j, K1)
+    for b, (i, j, s1, L1, s2, L2) in zip(pts.pair_bins, lay["rects"]):
+        ok = b >= 0
+        mx = np.zeros(RES_RECT * RES_RECT)
+        np.maximum.at(mx, b[ok], v[ok])
+        rows = _range_max_1d(mx.reshape(RES_RECT, RES_RECT).T, s1, L1, fam.axes[i].periodic)
         out.append(_range_max_1d(rows.T, s2, L2, fam.axes[j].periodic).reshape(-1))
-    c = np.asarray(cell, dtype=int)
+    c = pts.cell
     ok = c >= 0
     mc = np.zeros(fam.n_cells)
     np.maximum.at(mc, c[ok], v[ok])

@@ -25,8 +25,9 @@ def test_sums_and_maxima_match_brute_force(name):
     rng = np.random.default_rng(0)
     w = rng.random(len(t))
     rep = rng.integers(0, 3, len(t))
-    S = regions.sums(fam, t, sup.cell, w, rep, 3)
-    Mx = regions.maxima(fam, t, sup.cell, w)
+    pts = regions.bin_points(fam, t, sup.cell)
+    S = regions.sums(fam, pts, w, rep, 3)
+    Mx = regions.maxima(fam, pts, w)
     assert S.shape == (3, fam.size) and len(fam.names) == len(set(fam.names)) == fam.size
     for i in list(rng.choice(fam.size, 80, replace=False)) + [0, fam.size - 1]:
         inside = regions.contains(fam, i, t, sup.cell)
@@ -50,7 +51,7 @@ def test_region_membership_is_what_the_name_says():
     assert np.array_equal(regions.contains(fam, c, t, sup.cell), sup.cell == 5)
     # points off the domain are in no region
     t_off = np.full((3, t.shape[1]), np.nan)
-    assert regions.sums(fam, t_off, np.full(3, -1), np.ones(3)).sum() == 0
+    assert regions.sums(fam, regions.bin_points(fam, t_off, np.full(3, -1)), np.ones(3)).sum() == 0
 
 
 def test_stratified_one_point_per_box():
