@@ -147,8 +147,9 @@ def test_fold_impl_fails_coverage_not_identity(bug, lang):
 
 
 def test_fold_localised_back_to_u():
-    """Quadrant-sign fold: the u points landing in over-covered cells are u2 < 1/4 or u2 > 3/4."""
-    res = check_coverage(spec("fold_quadrant_sign"))
+    """Quadrant-sign fold: the u points landing in over-covered cells are u2 < 1/4 or u2 > 3/4
+    (at 2^14 points even the corner cell x, y ∈ [0.5, 1), 2.4 % of the disk, is flagged)."""
+    res = check_coverage(spec("fold_quadrant_sign"), points=2 ** 14)
     cells = res.where["u_cells"]
     assert cells and res.where["failing"] == res.where["total"] // 2
     for c in cells:
