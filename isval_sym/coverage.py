@@ -428,12 +428,14 @@ def _region_row(res: dict[str, Any], i: int) -> dict[str, Any]:
 
 
 def _failing(res: dict[str, Any], kind: Optional[str], over: bool) -> list[dict[str, Any]]:
-    """Failing region rows (cells if kind == "cell", else the other kinds), most significant first."""
-    fam = res["fam"]
+    """Failing region rows (cells if kind == "cell", else the other kinds), the purest first:
+    over-covered by decreasing sample/pdf ratio (≈ k where a k-to-1 fold lands), under-covered
+    by increasing ratio (0: never hit), then by decreasing pdf mass (the biggest such region)."""
+    fam, mass = res["fam"], res["Pd"]["mass"]
     idx = [i for i in np.flatnonzero(res["fail_reg"])
-           if (fam.kinds[i] == "cell") == (kind == "cell")
-           and (res["phat"][i] > res["Pd"]["mass"][i]) == over]
-    idx.sort(key=lambda i: (res["log_p_reg"][i], i))
+           if (fam.kinds[i] == "cell") == (kind == "cell") and (res["phat"][i] > mass[i]) == over]
+    ratio = {i: res["phat"][i] / mass[i] if mass[i] > FLOOR else math.inf for i in idx}
+    idx.sort(key=lambda i: ((-1 if over else 1) * round(min(ratio[i], 1e6), 1), -mass[i], i))
     return [_region_row(res, i) for i in idx]
 
 

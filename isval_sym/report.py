@@ -104,6 +104,13 @@ def _fmt_where(where: dict[str, Any], indent: str) -> list[str]:
             lines.append(f"{indent}{name.replace('_', '-')}: {label}"
                          + (f" (sample/pdf = {cell['ratio']:.3g})" if isinstance(cell, dict)
                             and isinstance(cell.get("ratio"), (int, float)) else ""))
+    reg = where.get("regions") if isinstance(where.get("regions"), dict) else {}
+    for name in ("over_covered", "under_covered"):
+        if where.get(name):
+            continue                       # cells already say it
+        for row in (reg.get(name) or [])[:2]:
+            lines.append(f"{indent}{name.replace('_', '-')} region: {row['name']}"
+                         + (f" (sample/pdf = {row['ratio']:.3g})" if isinstance(row.get("ratio"), (int, float)) else ""))
     for pair in (where.get("fold_pairs") or [])[:2]:
         lines.append(f"{indent}fold: u={pair.get('u')} and u'={pair.get('u_prime')} both map to x={pair.get('x')}")
     for pt in (where.get("worst") or [])[:3]:
