@@ -45,6 +45,7 @@ SEEDS = range(8)
 GRID = [8, 12, 16, 20, 24, 28, 32, 36, 40, 48, 56, 64, 80, 96, 112, 128, 160, 192, 224, 256, 320,
         384, 448, 512, 640, 768, 1024]
 CHI2_ALPHAS = (1e-3, coverage.ALPHA)
+COVERAGE_ALPHAS = (coverage.ALPHA, 1e-3)      # the default, and χ²'s customary level
 
 
 class Counted:
@@ -101,12 +102,12 @@ def first_failing(fails: list[bool]) -> int | None:
     return first
 
 
-def coverage_detect(s, sample_fn, pdf_fn, seed: int) -> tuple[int | None, int | None, int]:
+def coverage_detect(s, sample_fn, pdf_fn, seed: int, alpha: float) -> tuple[int | None, int | None, int]:
     """(first failing N, sample evaluations of the check at that N, fold-pair search evals)."""
     fails, evals, pair_evals = [], {}, {}
     for N in GRID:
         c = Counted(sample_fn)
-        r = coverage.check_coverage_fns(s, c, pdf_fn, points=N, seed=seed)
+        r = coverage.check_coverage_fns(s, c, pdf_fn, points=N, seed=seed, alpha=alpha)
         fails.append(r.status == "FAILED")
         evals[N] = N * len(r.evidence["param_vectors"])
         pair_evals[N] = c.calls - evals[N]
@@ -136,15 +137,17 @@ def _load_py(bug: str):
 def power_row(label: str, kind: str, s, sample_fn, pdf_fn) -> dict:
     theta = chi2._params(s, None, 0)
     probs = chi2.expected_probabilities(s, pdf_fn, theta, cells_per_axis=8, support_points=2 ** 18, seed=0)
-    cov, ev, pairs, ch = [], [], [], {a: [] for a in CHI2_ALPHAS}
+    ev, pairs, ch = {a: [] for a in COVERAGE_ALPHAS}, [], {a: [] for a in CHI2_ALPHAS}
     for seed in SEEDS:
-        first, evals, pe = coverage_detect(s, sample_fn, pdf_fn, seed)
-        cov.append(first)
-        ev.append(evals)
-        pairs.append(pe)
+        for a in COVERAGE_ALPHAS:
+            first, evals, pe = coverage_detect(s, sample_fn, pdf_fn, seed, a)
+            ev[a].append(evals)
+            if a == coverage.ALPHA:
+                pairs.append(pe)
         for a, v in chi2_detect(s, sample_fn, pdf_fn, seed, probs, theta).items():
             ch[a].append(v)
-    return {"bug": label, "kind": kind, "coverage_points": _stat(cov), "coverage_sample_evals": _stat(ev),
+    return {"bug": label, "kind": kind, "coverage_sample_evals": _stat(ev[coverage.ALPHA]),
+            "coverage": {f"{a:g}": _stat(v) for a, v in ev.items()},
             "fold_pair_search_evals_median": float(np.median(pairs)),
             "chi2": {f"{a:g}": _stat(v) for a, v in ch.items()}}
 
@@ -200,7 +203,7 @@ def main() -> int:
         "target_ratio": 2.0, "correct_specs": len(cost),
         "correct_specs_verified": sum(r["coverage_status"] == "VERIFIED" for r in cost),
         "folds": len(power),
-        "folds_detected_within_2^14": sum(r["coverage_points"]["max"] <= 2 ** 14 for r in power),
+        "folds_detected_within_2^14": sum(r["coverage_sample_evals"]["max"] <= 2 ** 14 for r in power),
         "target_points": 2 ** 14, "alpha": coverage.ALPHA, "seeds": len(SEEDS),
         "small_n_runs": small["runs"], "small_n_false_failures": len(small["false_failures"]),
         "small_n_smallest_margin_log10": small["smallest_margin_log10"],
@@ -227,11 +230,12 @@ def main() -> int:
               f"Median (max) over {len(SEEDS)} seeds of the smallest N on the grid {GRID[0]}..{GRID[-1]} "
               "from which the test fails at every larger grid N. Detected within 2^14: "
               f"{summary['folds_detected_within_2^14']}/{len(power)}.", "",
-              "| fold | coverage (false alarm <= 1e-7) | χ², p < 1e-3 | χ², p < 1e-7 (same false-alarm level) |",
-              "|---|---|---|---|"]
+              "| fold | coverage, false alarm <= 1e-7 (default) | χ², p < 1e-7 | coverage, alpha = 1e-3 | χ², p < 1e-3 |",
+              "|---|---|---|---|---|"]
+    a7 = f"{coverage.ALPHA:g}"
     for r in power:
-        lines.append(f"| {r['bug']} | {_fmt(r['coverage_sample_evals'])} | {_fmt(r['chi2']['0.001'])} | "
-                     f"{_fmt(r['chi2'][f'{coverage.ALPHA:g}'])} |")
+        lines.append(f"| {r['bug']} | {_fmt(r['coverage'][a7])} | {_fmt(r['chi2'][a7])} | "
+                     f"{_fmt(r['coverage']['0.001'])} | {_fmt(r['chi2']['0.001'])} |")
     lines += ["", "Coverage: exact Chernoff/Bernstein bounds on jittered points over ~140-4100 regions, "
               "Bonferroni at 1e-7 per param vector (rigorous given the pdf-side band). χ²: Pearson on "
               "i.i.d. samples, 8 equal-measure cells per axis, pooled to expected counts >= 5, asymptotic "

@@ -31,7 +31,7 @@ A row fails when a bound is below δ = ``ALPHA`` / (2·rows): by Bonferroni, a c
 sampler fails the check at one param vector with probability at most ``ALPHA`` (given
 the pdf side below).  These bounds assume nothing about T, need no variance estimate
 and no replicates; a fold of mass m that is one of the regions is caught once
-(1 - m)^N < δ, e.g. N = 37 when half the sphere is never hit.
+(1 - m)^N < δ, e.g. from N ≈ 36 on when half the sphere is never hit.
 
 **Pdf side, randomised QMC.**  μ (and E_pdf[g²]) come from ``PDF_REPLICATES`` i.i.d.
 scrambled Sobol quadratures of the support (``domain.support_replicates``, pdf
@@ -149,29 +149,41 @@ def _moments(x: np.ndarray, scales: np.ndarray) -> np.ndarray:
 
 def _refine(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, u0: np.ndarray, target: np.ndarray,
             margin: float, iters: int = 25, h: float = 1e-6) -> np.ndarray:
-    """Gauss-Newton on u (K, n) to minimise |T(u) - target| (FD Jacobian, steps <= 0.05)."""
+    """Gauss-Newton on u (K, n) to minimise |T(u) - target| (central-difference Jacobian,
+    steps <= 0.05); a row stops once |T(u) - target| <= 1e-10·max(1, |target|), far below
+    the 1e-5 that ``find_fold_pairs`` accepts, so converged rows cost no more evaluations."""
     u = u0.copy()
     K, n = u.shape
     P = domain.param_cols(spec, theta, K).copy()
+    tol = 1e-10 * np.maximum(1.0, np.max(np.abs(target), axis=1))
+    active = np.ones(K, dtype=bool)
     for _ in range(iters):
-        x = np.asarray(sample_fn(u, P), dtype=float).reshape(K, -1)
+        rows = np.flatnonzero(active)
+        ua, Pa = u[rows], P[rows]
+        x = np.asarray(sample_fn(ua, Pa), dtype=float).reshape(len(rows), -1)
+        r = target[rows] - x
+        done = np.all(np.isfinite(r), axis=1) & (np.sqrt(np.sum(r * r, axis=1)) <= tol[rows])
+        active[rows[done]] = False
+        keep = ~done
+        rows, ua, Pa, r = rows[keep], ua[keep], Pa[keep], r[keep]
+        if not len(rows):
+            break
         cols = []
         for j in range(n):
             e = np.zeros(n)
             e[j] = h
-            up = np.clip(u + e, 0.0, 1.0)
-            um = np.clip(u - e, 0.0, 1.0)
-            dx = np.asarray(sample_fn(up, P), dtype=float) - np.asarray(sample_fn(um, P), dtype=float)
-            cols.append(dx / (up[:, j] - um[:, j])[:, None])
-        J = np.stack(cols, axis=2)                                    # (K, m, n)
-        r = target - x
-        step = np.zeros_like(u)
-        for i in range(K):
+            up = np.clip(ua + e, 0.0, 1.0)
+            um = np.clip(ua - e, 0.0, 1.0)
+            dx = np.asarray(sample_fn(up, Pa), dtype=float) - np.asarray(sample_fn(um, Pa), dtype=float)
+            cols.append(dx.reshape(len(rows), -1) / (up[:, j] - um[:, j])[:, None])
+        J = np.stack(cols, axis=2)                                    # (K', m, n)
+        step = np.zeros_like(ua)
+        for i in range(len(rows)):
             if np.all(np.isfinite(J[i])) and np.all(np.isfinite(r[i])):
                 step[i] = np.linalg.lstsq(J[i], r[i], rcond=None)[0]
         big = np.max(np.abs(step), axis=1, keepdims=True)
         step = np.where(big > 0.05, step * (0.05 / np.maximum(big, 1e-300)), step)
-        u = np.clip(u + step, margin, 1.0 - margin)
+        u[rows] = np.clip(ua + step, margin, 1.0 - margin)
     return u
 
 

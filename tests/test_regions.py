@@ -106,8 +106,10 @@ def test_folds_detected_with_few_samples():
     assert coverage.check_coverage(fold, points=24).status == "VERIFIED"      # too few to tell
     for N in (48, 64, 256):
         res = coverage.check_coverage(fold, points=N)
-        assert res.status == "FAILED" and res.where["under_covered"] == [] or res.where["regions"]["under_covered"]
-        assert res.evidence["points"] == N
+        assert res.status == "FAILED" and res.evidence["points"] == N
+        holes = res.where["under_covered"] + res.where["regions"]["under_covered"]
+        assert holes and all(r["ratio"] == 0.0 for r in holes)
+        assert any(r["name"] == "z∈[-1,0)" for r in holes)          # the whole lower hemisphere
     quad = load_spec("specs/broken/fold_quadrant_sign.yaml")
     res = coverage.check_coverage(quad, points=128)
     assert res.status == "FAILED"
