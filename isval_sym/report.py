@@ -8,6 +8,7 @@ bounding box of the failing set and the worst points.
 from __future__ import annotations
 
 import json
+import math
 from typing import Any, Iterable, Optional, TextIO
 
 from .model import CheckResult, SpecReport
@@ -165,12 +166,24 @@ def format_table(reports: list[SpecReport], *, explain: bool = False) -> str:
     return "\n".join(out)
 
 
+def strict_json(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by the string "inf", "-inf" or "nan"
+    (strict JSON has no Infinity/NaN; a ratio of a region the pdf says is empty is inf)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
 def to_json(reports: list[SpecReport], version: str) -> str:
-    """Machine-readable report (stable key order)."""
+    """Machine-readable report (stable key order, strict JSON: see ``strict_json``)."""
     doc = {"tool": "isval", "version": version,
            "results": [dict(r.to_json(), expectation_met=expectation_met(r)) for r in reports],
            "exit_code": exit_code(reports)}
-    return json.dumps(doc, indent=2, sort_keys=True, default=str)
+    return json.dumps(strict_json(doc), indent=2, sort_keys=True, default=str, allow_nan=False)
 
 
 def write(reports: list[SpecReport], stream: TextIO, *, as_json: bool, version: str,

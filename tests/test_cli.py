@@ -66,6 +66,22 @@ def test_json_is_machine_readable_and_names_evidence() -> None:
     assert rep["assumptions"] == ["0 < u1 < 1", "0 < u2 < 1"]
 
 
+def _no_constants(name: str) -> None:
+    raise ValueError(f"non-standard JSON constant {name}")
+
+
+def test_json_is_strict_even_with_infinite_ratios() -> None:
+    """A negative pdf makes region masses <= 0, so the sample/pdf ratios of the support
+    cells that the normalisation failure names are infinite: they come out as the strings
+    "inf"/"-inf", never as bare Infinity."""
+    res = isval("prove", "specs/broken/uniform_cone_sign_flip.yaml", "--json", "--quiet")
+    assert res.returncode == 0
+    doc = json.loads(res.stdout, parse_constant=_no_constants)
+    norm = [c for c in doc["results"][0]["checks"] if c["check"] == "normalisation"][0]
+    assert norm["status"] == "FAILED"
+    assert any(row["ratio"] == "inf" for row in norm["where"]["over_covered"])
+
+
 def test_a_wrong_spec_without_expectation_exits_1(tmp_path: Path) -> None:
     text = (ROOT / "specs/broken/hemisphere_two_to_one.yaml").read_text()
     text = text[:text.index("expect:")]
