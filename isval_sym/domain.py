@@ -2,7 +2,10 @@
 
 ``sample_support`` returns points ``x`` (N, m) of the support's *domain* with
 weights such that ``sum(weight * f(x) * inside) ≈ ∫_support f dμ`` (μ the spec's
-measure), from one scrambled Sobol set (``qmc.sobol``):
+measure), from one scrambled Sobol set (``qmc.sobol``); ``support_replicates`` does
+the same for many independent scrambles at once (``qmc.lms_replicates``), and
+``unit_coords`` gives any point's coordinates in [0, 1] in which the cells are boxes
+(the coverage check's regions are built on them).  The domain maps:
 
 - ``sphere`` (outputs are x, y, z in that order): the area-preserving map
   ``z = 1 - 2 t1, φ = 2π t2, (x, y) = sqrt(1 - z²) (cos φ, sin φ)``, weight 4π/N
