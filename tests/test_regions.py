@@ -114,3 +114,15 @@ def test_folds_detected_with_few_samples():
     res = coverage.check_coverage(quad, points=128)
     assert res.status == "FAILED"
     assert any("y∈[-1,0)" in r["name"] and r["ratio"] == 0.0 for r in res.where["regions"]["under_covered"])
+
+
+def test_support_replicates_are_independent_quadratures():
+    s = load_spec("specs/uniform_sphere.yaml")
+    sup = domain.support_replicates(s, np.zeros(0), 256, 3, 8)
+    assert sup.x.shape == (8 * 256, 3)
+    per_rep = sup.weight.reshape(8, 256).sum(axis=1)
+    assert np.allclose(per_rep, 4 * np.pi)                     # each replicate: the sphere's area
+    z_means = (sup.weight * sup.x[:, 2]).reshape(8, 256).sum(axis=1) / (4 * np.pi)
+    assert np.all(np.abs(z_means) < 0.02) and np.ptp(z_means) > 0   # unbiased, not identical
+    again = domain.support_replicates(s, np.zeros(0), 256, 3, 8)
+    assert np.array_equal(sup.x, again.x)
