@@ -332,7 +332,7 @@ def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, N: int, see
     mom = _moments(np.where(inside[:, None], xc, 0.0), scales) * inside[:, None]
     Y = np.where(np.isfinite(w), w, 0.0) / B
     return {"u": u, "x": x, "t": t, "cell": cell, "inside": inside, "axes": axes, "d": d,
-            "Y": Y, "w": w, "B": B, "mom": mom, "outside": w > 0, "dtypes": {str(raw.dtype)}}
+            "Y": Y, "B": B, "mom": mom, "outside": w > 0, "dtypes": {str(raw.dtype)}}
 
 
 def lattice_floor(gran: np.ndarray) -> np.ndarray:
@@ -347,12 +347,12 @@ def lattice_floor(gran: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(g), g * g / 4.0, np.inf)
 
 
-def _band(reps: np.ndarray, gran: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean, half-width z·se + FLOOR and se of replicate estimates (R, q), variances floored."""
+def _band(reps: np.ndarray, gran: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and half-width z·se + FLOOR of replicate estimates (R, q), variances floored."""
     R = reps.shape[0]
     var = np.maximum(reps.var(axis=0, ddof=1), lattice_floor(gran))
     se = np.sqrt(var / R)
-    return reps.mean(axis=0), z * se + FLOOR, se
+    return reps.mean(axis=0), z * se + FLOOR
 
 
 def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, fam: regions.Family, sup: domain.SupportSample,
@@ -384,10 +384,10 @@ def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, fam: regions.Family,
     mom = (c[:, None] * g).reshape(R, N, -1).sum(axis=1)
     mom2 = (c[:, None] * g * g).reshape(R, N, -1).sum(axis=1)
     gran_m = np.full(g.shape[1], float(np.max(gran, initial=0.0)))
-    m_mean, m_half, m_se = _band(masses, gran, z)
-    g_mean, g_half, _ = _band(mom, gran_m, z)
-    g2_mean, g2_half, _ = _band(mom2, gran_m, z)
-    return {"mass": m_mean, "mass_half": m_half, "mass_se": m_se, "mom": g_mean, "mom_half": g_half,
+    m_mean, m_half = _band(masses, gran, z)
+    g_mean, g_half = _band(mom, gran_m, z)
+    g2_mean, g2_half = _band(mom2, gran_m, z)
+    return {"mass": m_mean, "mass_half": m_half, "mom": g_mean, "mom_half": g_half,
             "mom2_hi": g2_mean + g2_half, "pdf_nonfinite": nonfinite}
 
 

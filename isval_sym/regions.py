@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Optional, Sequence
+from typing import Optional
 
 import numpy as np
 
@@ -232,8 +232,3 @@ def contains(fam: Family, index: int, t: np.ndarray, cell: np.ndarray) -> np.nda
             return inside
         k -= n
     raise IndexError(index)
-
-
-def names_of(fam: Family, idx: Sequence[int]) -> list[str]:
-    """Names of the regions ``idx``."""
-    return [fam.names[i] for i in idx]
