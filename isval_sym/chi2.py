@@ -21,6 +21,7 @@ from scipy import stats
 from . import domain, qmc
 from .coverage import PdfFn, SampleFn, input_density_fn, spec_pdf_fn, spec_sample_fn
 from .model import Spec
+from .results import CheckName, CheckResult, Status
 
 
 def _params(spec: Spec, params: Optional[Sequence[float]], seed: int) -> np.ndarray:
@@ -121,21 +122,11 @@ def chi2_test(spec: Spec, sample_fn: Optional[SampleFn] = None, pdf_fn: Optional
             "generator": "numpy default_rng (iid)"}
 
 
-def chi2_samples_to_detect(spec: Spec, sample_fn: Optional[SampleFn] = None,
-                           pdf_fn: Optional[PdfFn] = None, *, alpha: float = 1e-3, start: int = 2 ** 6,
-                           max_samples: int = 2 ** 22, seed: int = 0, cells_per_axis: int = 8,
-                           params: Optional[Sequence[float]] = None) -> Optional[int]:
-    """The smallest N = start·2^j <= max_samples with χ² p-value < alpha, or None."""
-    sample_fn = sample_fn or spec_sample_fn(spec)
-    pdf_fn = pdf_fn or spec_pdf_fn(spec)
-    theta = _params(spec, params, seed)
-    probs = expected_probabilities(spec, pdf_fn, theta, cells_per_axis=cells_per_axis,
-                                   support_points=2 ** 18, seed=seed)
-    N = int(start)
-    while N <= max_samples:
-        res = chi2_test(spec, sample_fn, pdf_fn, samples=N, seed=seed, cells_per_axis=cells_per_axis,
-                        params=theta, probabilities=probs)
-        if res["p_value"] < alpha:
-            return N
-        N *= 2
-    return None
+def chi2_check(spec: Spec, sample_fn: Optional[SampleFn] = None, pdf_fn: Optional[PdfFn] = None, *,
+               samples: int = 2 ** 16, seed: int = 0) -> CheckResult:
+    """``chi2_test`` as an informational check result (it never changes a verdict)."""
+    res = chi2_test(spec, sample_fn, pdf_fn, samples=samples, seed=seed)
+    return CheckResult(CheckName.CHI2, Status.INFO,
+                       "Pearson chi-square (informational, does not affect the verdict)",
+                       f"{res['samples']} samples, {res.get('cells', '?')} pooled cells, "
+                       f"p-value {res['p_value']:.3g}", res)

@@ -18,6 +18,7 @@ from typing import Optional, Sequence
 from . import __version__
 from .errors import SpecError
 from .model import SpecReport
+from .results import Status
 
 
 def _progress(done: int, total: int, report: SpecReport, quiet: bool) -> None:
@@ -43,7 +44,9 @@ def cmd_prove(ns: argparse.Namespace) -> int:
     if not paths:
         raise SpecError(ns.paths[0], "path", "no *.yaml specs found")
     opts = ProveOptions(timeout=ns.timeout, points=ns.points, seed=ns.seed, explain=ns.explain,
-                        chi2=ns.chi2, coverage_points=ns.coverage_points)
+                        chi2=ns.chi2, coverage_points=ns.coverage_points,
+                        normalisation_points=ns.normalisation_points, inverse_points=ns.inverse_points,
+                        mass_points=ns.mass_points, chi2_samples=ns.chi2_samples)
     jobs = max(1, min(ns.jobs or os.cpu_count() or 1, len(paths)))
     reports: list[Optional[SpecReport]] = [None] * len(paths)
     t0 = time.perf_counter()
@@ -66,7 +69,7 @@ def cmd_prove(ns: argparse.Namespace) -> int:
     if not ns.quiet:
         sys.stderr.write(f"{len(final)} specs in {time.perf_counter() - t0:.1f}s wall\n")
     for r in final:
-        if r.verdict == "ERROR" and r.error:
+        if r.verdict == Status.ERROR and r.error:
             sys.stderr.write(f"isval: error: {r.error}\n")
     write(final, sys.stdout, as_json=ns.json, version=__version__, explain=ns.explain)
     return exit_code(final)
@@ -110,11 +113,17 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     if bool(ns.c) == bool(ns.py):
         raise SpecError("<command line>", "--c/--py", "give exactly one of --c FILE or --py FILE_OR_MODULE")
     cflags = list(ns.cflags or []) + [f"-I{d}" for d in (ns.include or [])]
+    user_timeout = ns.user_timeout
+    if ns.timeout is not None:
+        sys.stderr.write("isval: warning: check-impl --timeout is deprecated; it means --user-timeout\n")
+        user_timeout = ns.timeout
     report = check_impl(ns.spec, c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
                         use_float=ns.float, compare_samples=ns.compare_samples, cflags=cflags,
-                        points=ns.points, seed=ns.seed, timeout=ns.timeout, chi2=ns.chi2,
+                        points=ns.points, fd_points=ns.fd_points, normalisation_points=ns.normalisation_points,
+                        coverage_points=ns.coverage_points, inverse_points=ns.inverse_points,
+                        seed=ns.seed, user_timeout=user_timeout, chi2=ns.chi2, chi2_samples=ns.chi2_samples,
                         progress=None if ns.quiet else _check_progress)
-    if report.verdict == "ERROR":
+    if report.verdict == Status.ERROR:
         sys.stderr.write(f"isval: error: {report.error}\n")
         return 2
     write([report], sys.stdout, as_json=ns.json, version=__version__)
@@ -123,7 +132,7 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
         sys.stderr.write(f"isval: error: {line}\n")
     if faults:
         return 2
-    return 0 if report.verdict in ("PROVED", "VERIFIED") else 1
+    return 0 if report.verdict in (Status.PROVED, Status.VERIFIED) else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -133,10 +142,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("prove", help="prove specs symbolically, then check them numerically")
     p.add_argument("paths", nargs="+", help="spec files or directories")
-    p.add_argument("--timeout", type=float, default=8.0, help="symbolic budget per spec in seconds (default 8)")
-    p.add_argument("--points", type=int, default=4096, help="QMC points for the identity check (default 4096)")
+    p.add_argument("--timeout", type=float, default=8.0,
+                   help="symbolic budget per spec in seconds (default %(default)s)")
+    p.add_argument("--points", type=int, default=4096,
+                   help="QMC points for the identity check (default %(default)s)")
+    p.add_argument("--normalisation-points", type=int, default=2 ** 13,
+                   help="RQMC points per replicate for the normalisation check (default %(default)s)")
     p.add_argument("--coverage-points", type=int, default=2 ** 12,
-                   help="jittered u points per param vector for the coverage check (default 4096)")
+                   help="jittered u points per param vector for the coverage check (default %(default)s)")
+    p.add_argument("--inverse-points", type=int, default=2 ** 12,
+                   help="QMC points for the numeric inverse round trip (default %(default)s)")
+    p.add_argument("--mass-points", type=int, default=2 ** 12,
+                   help="coverage points that localise a failed normalisation (default %(default)s)")
+    p.add_argument("--chi2-samples", type=int, default=2 ** 16,
+                   help="i.i.d. samples of the --chi2 test (default %(default)s)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", "-j", type=int, default=0, help="specs proved in parallel (default: cores)")
     p.add_argument("--explain", action="store_true", help="show J, det(JᵀJ) and the simplified product")
@@ -164,9 +183,23 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--compare-samples", action="store_true", help="also compare samples with the reference map")
     c.add_argument("--cflags", action="append", help="extra compiler flag (repeatable); $CC is respected")
     c.add_argument("-I", dest="include", action="append", help="include directory (repeatable)")
-    c.add_argument("--points", type=int, default=2 ** 14)
+    c.add_argument("--points", type=int, default=2 ** 14,
+                   help="Sobol points of the pdf/sample comparisons and the sanity check (default %(default)s)")
+    c.add_argument("--fd-points", type=int, default=2 ** 14,
+                   help="points of the self-consistency (finite-difference) check (default %(default)s)")
+    c.add_argument("--normalisation-points", type=int, default=2 ** 14,
+                   help="RQMC points per replicate for the normalisation check (default %(default)s)")
+    c.add_argument("--coverage-points", type=int, default=2 ** 14,
+                   help="jittered u points per param vector for the coverage check (default %(default)s)")
+    c.add_argument("--inverse-points", type=int, default=2 ** 12,
+                   help="QMC points for the inverse round trip (default %(default)s)")
+    c.add_argument("--chi2-samples", type=int, default=2 ** 16,
+                   help="i.i.d. samples of the --chi2 test (default %(default)s)")
     c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--timeout", type=float, default=30.0, help="time limit for user code, seconds")
+    c.add_argument("--user-timeout", type=float, default=30.0,
+                   help="time limit for each batched call into user code, seconds (default %(default)s)")
+    c.add_argument("--timeout", type=float, default=None,
+                   help="deprecated alias of --user-timeout (check-impl runs no symbolic step)")
     c.add_argument("--chi2", action="store_true", help="also run a Pearson chi-square test (informational)")
     c.add_argument("--json", action="store_true")
     c.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")

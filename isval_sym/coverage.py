@@ -64,6 +64,7 @@ from scipy.spatial import cKDTree
 from . import domain, numeric, qmc, regions
 from .localise import localise, rounded
 from .model import CheckResult, Spec
+from .results import CheckName, Status
 
 SampleFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 PdfFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -500,7 +501,7 @@ def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points
                                                "Sobol points and at the sample points")
     failing = [res for res in results if res["n_fail"]]
     if not failing:
-        return CheckResult(check="coverage", status="VERIFIED", method=METHOD,
+        return CheckResult(check=CheckName.COVERAGE, status=Status.VERIFIED, method=METHOD,
                            message=(f"sample side matches pdf side on {r0['fam'].size} regions, the "
                                     f"outside indicator and {len(evidence['moments'])} moments at "
                                     f"{len(thetas)} param vector(s), N = {N}, false-alarm "
@@ -509,7 +510,7 @@ def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points
     worst = min(failing, key=lambda res: (res["min_log10_p"], -res["n_fail"]))
     where = _where(spec, sample_fn, worst, seed, k)
     evidence["failing_param_vectors"] = [res["pv"] for res in failing]
-    return CheckResult(check="coverage", status="FAILED", method=METHOD, message=_message(worst, where),
+    return CheckResult(check=CheckName.COVERAGE, status=Status.FAILED, method=METHOD, message=_message(worst, where),
                        evidence=evidence, where=where, seconds=time.perf_counter() - t0)
 
 

@@ -125,6 +125,7 @@ from .domain import vectorise
 from .localise import constant_ratio, localise, name_constant
 from .model import CheckResult, Spec
 from .qmc import input_param_points
+from .results import CheckName, Status
 
 PASS, FAIL, DISCONTINUITY, NONFINITE, PDF_ZERO, UNRESOLVED = 0, 1, 2, 3, 4, 5
 STATUS_NAMES = {PASS: "PASS", FAIL: "FAIL", DISCONTINUITY: "DISCONTINUITY",
@@ -583,11 +584,11 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
     bad = np.isin(st, BAD)
     n_pass = counts["PASS"]
     if bad.any():
-        status = "FAILED"
+        status = Status.FAILED
     elif N and n_pass >= RESOLVED_MIN * N:
-        status = "VERIFIED"
+        status = Status.VERIFIED
     else:
-        status = "UNKNOWN"
+        status = Status.UNKNOWN
     score = np.where(st == FAIL, np.abs(result.residual) / np.where(result.tol > 0, result.tol, 1e-300),
                      np.where(bad, np.inf, 0.0))
     where = localise(result.u, bad, u_names=u_names, params=result.params, p_names=p_names,
@@ -601,7 +602,7 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
     evidence.update(points=N, counts=counts, seed=seed if seed is not None else evidence.get("seed"),
                     generator=generator or evidence.get("generator", GENERATOR))
     evidence["resolved_fraction"] = round((n_pass + counts["FAIL"]) / N, 6) if N else 0.0
-    if status == "FAILED":
+    if status == Status.FAILED:
         parts = [f"{counts[k]} {k}" for k in ("FAIL", "PDF_ZERO", "NONFINITE") if counts[k]]
         msg = f"identity fails at {int(bad.sum())}/{N} points ({', '.join(parts)})"
         cr = where["constant_ratio"]
@@ -610,13 +611,13 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
         bbox = where.get("bbox") or {}
         if bbox:
             msg += "; bbox " + ", ".join(f"{k} in [{v[0]:g}, {v[1]:g}]" for k, v in bbox.items())
-    elif status == "VERIFIED":
+    elif status == Status.VERIFIED:
         msg = f"identity holds at {n_pass}/{N} points ({counts['DISCONTINUITY']} straddle a discontinuity, " \
               f"{counts['UNRESOLVED']} unresolved)"
     else:
         msg = f"inconclusive: only {n_pass}/{N} points resolved ({counts['DISCONTINUITY']} discontinuity, " \
               f"{counts['UNRESOLVED']} unresolved; need {RESOLVED_MIN:.0%})"
-    return CheckResult(check="identity", status=status, method=METHOD, message=msg,
+    return CheckResult(check=CheckName.IDENTITY, status=status, method=METHOD, message=msg,
                        evidence=evidence, where=where)
 
 

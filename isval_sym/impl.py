@@ -47,6 +47,8 @@ from .localise import constant_ratio, localise, rounded
 from .model import CheckResult, Spec, SpecReport
 from .numeric import check_normalisation, lambdify_outputs, lambdify_pdf
 from .qmc import input_param_points, param_bounds, param_grid
+from .pipeline import Check, Role, combine, roles_of, run_checks
+from .results import CheckName, Localisation, Status
 
 GENERATOR = "scrambled Sobol (scipy.stats.qmc)"
 EPS = {"float64": float(np.finfo(np.float64).eps), "float32": float(np.finfo(np.float32).eps)}
@@ -96,27 +98,23 @@ def _user_failure(check: str, method: str, err: UserCodeError, t0: float,
     where = None
     if err.at:
         where = {"failing": 1, "total": 1, "crash_point": err.at, "kind": err.kind}
-    return CheckResult(check=check, status="FAILED", method=method, message=err.message,
+    return CheckResult(check=check, status=Status.FAILED, method=method, message=err.message,
                        evidence=dict(evidence or {}, user_error=err.kind, symbol=err.symbol),
                        where=where, seconds=time.perf_counter() - t0)
 
 
-class _Guard:
-    """Run one check; a UserCodeError inside becomes that check's FAILED result."""
-
-    def __init__(self, name: str, method: str, progress: Optional[Callable[[str], None]]) -> None:
-        self.name, self.method, self.progress = name, method, progress
-
-    def run(self, fn: Callable[[], CheckResult]) -> CheckResult:
+def guarded(name: CheckName, method: str, fn: Callable[["_Context"], CheckResult]
+            ) -> Callable[["_Context"], CheckResult]:
+    """``fn`` with a UserCodeError inside it turned into that check's FAILED result."""
+    def run(ctx: "_Context") -> CheckResult:
         t0 = time.perf_counter()
-        if self.progress:
-            self.progress(self.name)
         try:
-            res = fn()
+            res = fn(ctx)
         except UserCodeError as err:
-            return _user_failure(self.name, self.method, err, t0)
+            return _user_failure(name, method, err, t0)
         res.seconds = time.perf_counter() - t0
         return res
+    return run
 
 
 @functools.lru_cache(maxsize=64)
@@ -241,6 +239,10 @@ class _Context:
             f = np.where(support_margin(self.spec, x, P, self.tol.band) > 0, f, 0.0)
         return f
 
+    def sample_only(self, u: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """The implementation's x = sample(u) (without a returned pdf)."""
+        return self.iso.sample(u, P)[0]
+
     def sampled(self):
         """(x, returned_pdf | None) at the Sobol points and at the edge probes: one call."""
         if self._sampled is None:
@@ -257,17 +259,12 @@ class _Context:
 
 def check_self_consistency(ctx: _Context, points: int, seed: int) -> CheckResult:
     """FD identity on the implementation's own sample and pdf."""
-    iso = ctx.iso
-
-    def sample_fn(u, P):
-        return iso.sample(u, P)[0]
-
-    res = fd_mod.check_fd(ctx.spec, sample_fn, iso.pdf, precision=ctx.tol.precision,
+    res = fd_mod.check_fd(ctx.spec, ctx.sample_only, ctx.iso.pdf, precision=ctx.tol.precision,
                           points=points, seed=seed)
     msg = res.message
-    if res.status == "FAILED" and msg and not msg.startswith("implementation"):
+    if res.status == Status.FAILED and msg and not msg.startswith("implementation"):
         msg = f"implementation's own sample and pdf disagree: {msg}"
-    return dataclasses.replace(res, check="self-consistency", message=msg)
+    return dataclasses.replace(res, check=CheckName.SELF_CONSISTENCY, message=msg)
 
 
 def check_pdf_vs_reference(ctx: _Context) -> CheckResult:
@@ -322,7 +319,7 @@ def check_pdf_vs_reference(ctx: _Context) -> CheckResult:
     ev = ctx.evidence(parts=parts, reference="spec pdf (sympy lambdify, float64), 0 off the support",
                       support_points=f"domain.sample_support, {per} per param set, seeds {ctx.seed + 1}..")
     if not (bad_a.any() or bad_b.any() or bad_c.any()):
-        return CheckResult("pdf-vs-reference", "VERIFIED", "compare",
+        return CheckResult(CheckName.PDF_VS_REFERENCE, Status.VERIFIED, "compare",
                            f"pdf matches the spec pdf at {int(fin_a.sum() + fin_b.sum() + (~in_band).sum())} "
                            "points (own samples, reference samples, whole support)", ev)
     where: dict[str, Any] = {}
@@ -358,8 +355,8 @@ def check_pdf_vs_reference(ctx: _Context) -> CheckResult:
             where["over_support"] = w
             msgs.append(f"{int(bad_c.sum())}/{len(xc)} support points"
                         + (f" ({n_out} of them off the support, where the spec pdf is 0)" if n_out else ""))
-    return CheckResult("pdf-vs-reference", "FAILED", "compare",
-                       "pdf differs from the spec pdf at " + "; ".join(msgs), ev, where)
+    return CheckResult(CheckName.PDF_VS_REFERENCE, Status.FAILED, "compare",
+                       "pdf differs from the spec pdf at " + "; ".join(msgs), ev, Localisation.nested(where))
 
 
 def _pdf_ratio(ratio: np.ndarray) -> Optional[dict[str, Any]]:
@@ -396,10 +393,10 @@ def check_sample_vs_reference(ctx: _Context) -> CheckResult:
                                 f"(8*sqrt(eps), {tol.precision})",
                       skipped_reference_nonfinite=int((~use).sum()))
     if not bad.any():
-        return CheckResult("sample-vs-reference", "VERIFIED", "compare",
+        return CheckResult(CheckName.SAMPLE_VS_REFERENCE, Status.VERIFIED, "compare",
                            f"sample(u) = T(u) at {int(use.sum())} points", ev)
     w = ctx.loc(ctx.u, ctx.P, bad, score=err, values={"x_impl": x_impl, "x_ref": ref})
-    return CheckResult("sample-vs-reference", "FAILED", "compare",
+    return CheckResult(CheckName.SAMPLE_VS_REFERENCE, Status.FAILED, "compare",
                        f"sample(u) differs from the spec's T(u) at {int(bad.sum())}/{ctx.N} points "
                        f"(max deviation {np.nanmax(np.where(bad, err, np.nan)):.3g})", ev, w)
 
@@ -442,7 +439,7 @@ def check_sanity(ctx: _Context) -> CheckResult:
     for v in problems.values():
         bad |= v
     if not bad.any():
-        return CheckResult("sanity", "VERIFIED", "pointwise",
+        return CheckResult(CheckName.SANITY, Status.VERIFIED, "pointwise",
                            f"samples finite and inside the support, pdf finite and > 0 at {len(u)} "
                            "samples (incl. edges)" + (", returned pdf = pdf(x)" if rp is not None else ""),
                            ev)
@@ -474,14 +471,15 @@ def check_sanity(ctx: _Context) -> CheckResult:
         n_e = int(mask[N:].sum())
         msgs.append(f"{labels[key]} at {int(mask.sum())} point(s)"
                     + (f" ({n_e} at the edges of [0,1)^n)" if n_e else ""))
-    return CheckResult("sanity", "FAILED", "pointwise", "; ".join(msgs), ev, where)
+    return CheckResult(CheckName.SANITY, Status.FAILED, "pointwise", "; ".join(msgs), ev,
+                       Localisation.nested(where))
 
 
 def check_normalisation_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
     """∫_support pdf dμ = 1 for the implementation's pdf."""
     res = check_normalisation(ctx.spec, pdf_fn=ctx.iso.pdf, points=points, seed=seed)
     res.evidence = dict(res.evidence, precision=ctx.tol.precision, pdf="implementation (isolated)")
-    if ctx.tol.precision != "float64" and res.status == "FAILED":
+    if ctx.tol.precision != "float64" and res.status == Status.FAILED:
         res = _rejudge_low_precision(res, ctx.tol)
     return res
 
@@ -504,7 +502,7 @@ def _rejudge_low_precision(res: CheckResult, tol: Tolerance) -> CheckResult:
             return res
     noisy = any(k * row["se"] > ev.get("resolution", 1e-3) for row in rows)
     ev = dict(ev, tolerance=f"|I-1| <= {k}*se + {floor:.3g} (64*eps, {tol.precision} pdf)")
-    status = "UNKNOWN" if noisy else "VERIFIED"
+    status = Status.UNKNOWN if noisy else Status.VERIFIED
     msg = (f"∫ pdf dμ = 1 within {k}*se + {floor:.3g} ({tol.precision} round-off of the pdf) "
            f"at {len(rows)} param vector(s)") if not noisy else "integral not resolved"
     return dataclasses.replace(res, status=status, message=msg, evidence=ev, where=None)
@@ -512,8 +510,7 @@ def _rejudge_low_precision(res: CheckResult, tol: Tolerance) -> CheckResult:
 
 def check_coverage_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
     """Global coverage of the implementation's samples against its own pdf (coverage module)."""
-    iso = ctx.iso
-    return coverage_mod.check_coverage_fns(ctx.spec, lambda u, P: iso.sample(u, P)[0], iso.pdf,
+    return coverage_mod.check_coverage_fns(ctx.spec, ctx.sample_only, ctx.iso.pdf,
                                            points=points, seed=seed)
 
 
@@ -523,49 +520,58 @@ def check_inverse_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
     No wrap-around is forgiven: returning 0.999 for u = 0.001 is a wrong inverse.  The
     tolerance is 8·sqrt(eps) of the implementation's precision.
     """
-    iso = ctx.iso
-    res = inverse_mod.check_inverse_numeric(ctx.spec, inverse_fn=iso.inverse,
-                                            sample_fn=lambda u, P: iso.sample(u, P)[0],
-                                            points=min(points, 4096), seed=seed, tol=ctx.tol.rtol)
+    res = inverse_mod.check_inverse_numeric(ctx.spec, inverse_fn=ctx.iso.inverse,
+                                            sample_fn=ctx.sample_only,
+                                            points=points, seed=seed, tol=ctx.tol.rtol)
     res.method = "round-trip (qmc)"
     res.evidence["precision"] = ctx.tol.precision
     return res
 
 
-def chi2_impl(ctx: _Context, samples: int, seed: int) -> CheckResult:
-    """Opt-in Pearson chi-square of the implementation's samples against its pdf (informational)."""
-    iso = ctx.iso
-    res = chi2_mod.chi2_test(ctx.spec, sample_fn=lambda u, P: iso.sample(u, P)[0], pdf_fn=iso.pdf,
-                             samples=samples, seed=seed)
-    return CheckResult("chi2", "INFO", "Pearson chi-square (informational, does not affect the verdict)",
-                       f"{res['samples']} samples, {res.get('cells', '?')} pooled cells, "
-                       f"p-value {res['p_value']:.3g}", res)
-
-
 # ----------------------------------------------------------------------------- entry point
 
-def _verdict(checks: Sequence[CheckResult]) -> str:
-    st = [c.status for c in checks]
-    if "FAILED" in st:
-        return "FAILED"
-    if "ERROR" in st:
-        return "ERROR"
-    if all(s in ("VERIFIED", "PROVED", "INFO") for s in st):
-        return "VERIFIED"
-    return "UNKNOWN"
+def impl_checks(*, compare_samples: bool, inverse: bool, chi2: bool, fd_points: int,
+                normalisation_points: int, coverage_points: int, inverse_points: int,
+                chi2_samples: int, seed: int) -> list[Check["_Context"]]:
+    """The checks of ``check-impl``, in order; every one is REQUIRED but the χ² (INFO)."""
+    def unit(name: CheckName, method: str, fn: Callable[["_Context"], CheckResult],
+             role: Role = Role.REQUIRED) -> Check["_Context"]:
+        return Check(name, role, guarded(name, method, fn))
+
+    checks = [unit(CheckName.SELF_CONSISTENCY, "fd", lambda ctx: check_self_consistency(ctx, fd_points, seed)),
+              unit(CheckName.PDF_VS_REFERENCE, "compare", check_pdf_vs_reference)]
+    if compare_samples:
+        checks.append(unit(CheckName.SAMPLE_VS_REFERENCE, "compare", check_sample_vs_reference))
+    checks += [unit(CheckName.NORMALISATION, "rqmc",
+                    lambda ctx: check_normalisation_impl(ctx, normalisation_points, seed)),
+               unit(CheckName.SANITY, "pointwise", check_sanity),
+               unit(CheckName.COVERAGE, "coverage", lambda ctx: check_coverage_impl(ctx, coverage_points, seed))]
+    if inverse:
+        checks.append(unit(CheckName.INVERSE, "round-trip",
+                           lambda ctx: check_inverse_impl(ctx, inverse_points, seed)))
+    if chi2:
+        checks.append(unit(CheckName.CHI2, "chi-square",
+                           lambda ctx: chi2_mod.chi2_check(ctx.spec, ctx.sample_only, ctx.iso.pdf,
+                                                           samples=chi2_samples, seed=seed), Role.INFO))
+    return checks
+
 
 
 def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] = None,
                sample: Optional[str] = None, pdf: Optional[str] = None,
                inverse: Optional[str] = None, use_float: bool = False,
                compare_samples: bool = False, cflags: Sequence[str] = (),
-               points: int = 2 ** 14, seed: int = 0, timeout: float = 30.0,
+               points: int = 2 ** 14, seed: int = 0, user_timeout: float = 30.0,
+               fd_points: int = 2 ** 14, normalisation_points: int = 2 ** 14,
+               coverage_points: int = 2 ** 14, inverse_points: int = 2 ** 12,
                chi2: bool = False, chi2_samples: int = 2 ** 16,
                progress: Optional[Callable[[str], None]] = None) -> SpecReport:
     """Check the implementation in ``c`` (C file) or ``py`` (Python file/module) against ``spec``.
 
     C symbols default to ``<name>_sample`` / ``<name>_pdf``, Python names to
-    ``sample`` / ``pdf``.  ``timeout`` limits every batched call into user code.
+    ``sample`` / ``pdf``.  ``user_timeout`` limits every batched call into user code.
+    ``points``: Sobol points of the comparisons and the sanity check; ``fd_points``,
+    ``normalisation_points``, ``coverage_points``, ``inverse_points``: those checks'.
     ``progress(check_name)`` is called before each check.  Returns a SpecReport with
     verdict VERIFIED (every check holds), FAILED (some check failed) or ERROR (bad
     spec, compile error, missing symbol, unloadable module: ``error`` says why).
@@ -577,12 +583,12 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
             from .spec import load_spec
             spec = load_spec(spec)
     except SpecError as err:
-        return SpecReport(path=path, name=os.path.basename(path), verdict="ERROR", assumptions=[],
+        return SpecReport(path=path, name=os.path.basename(path), verdict=Status.ERROR, assumptions=[],
                           checks=[], seconds=time.perf_counter() - t0, error=str(err))
     assert isinstance(spec, Spec)
 
     def error(msg: str) -> SpecReport:
-        return SpecReport(path=spec.path, name=spec.name, verdict="ERROR",
+        return SpecReport(path=spec.path, name=spec.name, verdict=Status.ERROR,
                           assumptions=spec.assumptions(), checks=[],
                           seconds=time.perf_counter() - t0, error=msg)
 
@@ -596,34 +602,25 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
         symbols = {"sample": sample or "sample", "pdf": pdf or "pdf", "inverse": inverse}
     try:
         iso = (open_c(c, symbols=symbols, m=spec.m, n=spec.n, use_float=use_float, cflags=cflags,
-                      timeout=timeout, wait=False) if c else
-               open_py(py, symbols=symbols, m=spec.m, n=spec.n, timeout=timeout, wait=False))
+                      timeout=user_timeout, wait=False) if c else
+               open_py(py, symbols=symbols, m=spec.m, n=spec.n, timeout=user_timeout, wait=False))
     except ImplLoadError as err:
         return error(str(err))
-    checks: list[CheckResult] = []
     try:
         ctx = _Context(spec, iso, Tolerance(precision), points, seed)   # overlaps the worker start
         try:
             iso.require(symbols)
         except ImplLoadError as err:
             return error(str(err))
-        def add(name: str, method: str, fn: Callable[[], CheckResult]) -> None:
-            checks.append(_Guard(name, method, progress).run(fn))
-
-        add("self-consistency", "fd", lambda: check_self_consistency(ctx, points, seed))
-        add("pdf-vs-reference", "compare", lambda: check_pdf_vs_reference(ctx))
-        if compare_samples:
-            add("sample-vs-reference", "compare", lambda: check_sample_vs_reference(ctx))
-        add("normalisation", "rqmc", lambda: check_normalisation_impl(ctx, points, seed))
-        add("sanity", "pointwise", lambda: check_sanity(ctx))
-        add("coverage", "coverage", lambda: check_coverage_impl(ctx, points, seed))
-        if inverse:
-            add("inverse", "round-trip", lambda: check_inverse_impl(ctx, points, seed))
-        if chi2:
-            add("chi2", "chi-square", lambda: chi2_impl(ctx, chi2_samples, seed))
+        checks = impl_checks(compare_samples=compare_samples, inverse=bool(inverse), chi2=chi2,
+                             fd_points=fd_points, normalisation_points=normalisation_points,
+                             coverage_points=coverage_points, inverse_points=inverse_points,
+                             chi2_samples=chi2_samples, seed=seed)
+        results = run_checks(checks, ctx, progress)
     finally:
         iso.close()
     target = c or py
     return SpecReport(path=spec.path, name=f"{spec.name} [{os.path.basename(str(target))}]",
-                      verdict=_verdict(checks), assumptions=spec.assumptions(), checks=checks,
+                      verdict=combine(results, roles_of(checks)), assumptions=spec.assumptions(),
+                      checks=results,
                       seconds=time.perf_counter() - t0, expect=None)

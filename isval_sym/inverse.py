@@ -21,6 +21,7 @@ from . import domain, qmc
 from .coverage import SampleFn, spec_sample_fn
 from .localise import localise, rounded
 from .model import CheckResult, Spec
+from .results import CheckName, Status
 
 InverseFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -52,7 +53,7 @@ def check_inverse_numeric(spec: Spec, *, inverse_fn: Optional[InverseFn] = None,
     t0 = time.perf_counter()
     inverse_fn = inverse_fn or spec_inverse_fn(spec)
     if inverse_fn is None:
-        return CheckResult(check="inverse", status="SKIPPED", method="qmc",
+        return CheckResult(check=CheckName.INVERSE, status=Status.SKIPPED, method="qmc",
                            message="no inverse declared", seconds=time.perf_counter() - t0)
     sample_fn = sample_fn or spec_sample_fn(spec)
     u, P = qmc.input_param_points(spec, points, seed)
@@ -76,7 +77,7 @@ def check_inverse_numeric(spec: Spec, *, inverse_fn: Optional[InverseFn] = None,
         "nonfinite": int((valid & nonfinite).sum()),
     }
     if not bad.any():
-        return CheckResult(check="inverse", status="VERIFIED", method="qmc",
+        return CheckResult(check=CheckName.INVERSE, status=Status.VERIFIED, method="qmc",
                            message=f"T^-1(T(u)) = u to {tol_used:.2g} at {int(valid.sum())} points",
                            evidence=evidence, seconds=time.perf_counter() - t0)
     where = localise(u, bad, u_names=[s.name for s in spec.inputs], params=P,
@@ -85,7 +86,7 @@ def check_inverse_numeric(spec: Spec, *, inverse_fn: Optional[InverseFn] = None,
                      score=np.where(np.isfinite(err), err, np.inf),
                      values={"x": x, "u_hat": u_hat})
     w = where["worst"][0]
-    return CheckResult(check="inverse", status="FAILED", method="qmc",
+    return CheckResult(check=CheckName.INVERSE, status=Status.FAILED, method="qmc",
                        message=(f"T^-1(T(u)) != u at {int(bad.sum())} of {len(u)} points "
                                 f"(tol {tol_used:.2g}); worst: u={w['u']} gives x={w['x']} "
                                 f"and T^-1(x)={w['u_hat']}"),

@@ -15,13 +15,14 @@ density for an explicit measure (e.g. ``sin(theta)`` for (theta, phi) outputs).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Literal, Optional
+from dataclasses import dataclass
+from typing import Literal, Optional
 
 import sympy as sp
 
+from .results import CheckName, CheckResult, Localisation, SpecReport, Status  # noqa: F401  (re-exported records)
+
 MeasureKind = Literal["lebesgue", "surface", "density"]
-Status = Literal["PROVED", "VERIFIED", "FAILED", "SKIPPED", "UNKNOWN", "ERROR", "INFO"]
 
 
 @dataclass(frozen=True)
@@ -80,7 +81,7 @@ class Support:
 class Expect:
     """What a deliberately broken (or any) spec must give: used by tests/benchmarks."""
 
-    verdict: str                       # "PROVED" | "VERIFIED" | "FAILED" | "HOLDS"
+    verdict: str                       # PROVED | VERIFIED | FAILED (as in the YAML)
     check: Optional[str] = None        # which check fails: identity|sign|normalisation|coverage|inverse
     diagnosis: Optional[str] = None    # e.g. "constant_ratio", "pdf_zero", "region", "fold"
     ratio: Optional[float] = None      # expected constant ratio |det J| pdf / p_in, if any
@@ -132,60 +133,3 @@ class Spec:
         out = [f"0 < {u} < 1" for u in self.inputs]
         out += [f"{p.lo} <= {p.name} <= {p.hi}" for p in self.params]
         return out
-
-
-@dataclass
-class CheckResult:
-    """One check's verdict and the evidence behind it (all JSON-serialisable).
-
-    ``evidence`` names how the verdict was reached: for symbolic checks the
-    strategy and assumptions; for numeric ones the point set, count, seed,
-    tolerance and precision.  ``where`` is a localisation dict (see
-    ``localise.localise``) when the check failed somewhere.
-    """
-
-    check: str
-    status: Status
-    method: str
-    message: str = ""
-    evidence: dict[str, Any] = field(default_factory=dict)
-    where: Optional[dict[str, Any]] = None
-    seconds: float = 0.0
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "check": self.check,
-            "status": self.status,
-            "method": self.method,
-            "message": self.message,
-            "evidence": self.evidence,
-            "where": self.where,
-            "seconds": round(self.seconds, 3),
-        }
-
-
-@dataclass
-class SpecReport:
-    """All checks for one spec (or one implementation) and the overall verdict."""
-
-    path: str
-    name: str
-    verdict: Status
-    assumptions: list[str]
-    checks: list[CheckResult]
-    seconds: float = 0.0
-    error: Optional[str] = None
-    expect: Optional[Expect] = None
-    explain: Optional[dict[str, str]] = None
-
-    def to_json(self) -> dict[str, Any]:
-        return {
-            "path": self.path,
-            "name": self.name,
-            "verdict": self.verdict,
-            "assumptions": self.assumptions,
-            "checks": [c.to_json() for c in self.checks],
-            "seconds": round(self.seconds, 3),
-            "error": self.error,
-            "explain": self.explain,
-        }

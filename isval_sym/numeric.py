@@ -41,6 +41,7 @@ from .domain import param_cols, sample_support, vectorise
 from .localise import constant_ratio, localise, name_constant
 from .model import CheckResult, Spec
 from .qmc import input_param_points, param_grid, replicate_seeds
+from .results import CheckName, Status
 
 GENERATOR = "scrambled Sobol (scipy.stats.qmc)"
 
@@ -322,17 +323,17 @@ def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: i
             msg += f"; pdf is 0 at {zero} sample(s)"
         if counts["unchecked"]:
             msg += f"; {counts['unchecked']} later float candidates not re-evaluated"
-        status, result_where = "FAILED", where
+        status, result_where = Status.FAILED, where
     elif counts["unresolved"] or counts["unchecked"]:
-        status, result_where = "UNKNOWN", None
+        status, result_where = Status.UNKNOWN, None
         msg = (f"{counts['unresolved']} points unresolved at {4 * D} digits, "
                f"{counts['unchecked']} float candidates not re-evaluated")
     else:
-        status, result_where = "VERIFIED", None
+        status, result_where = Status.VERIFIED, None
         msg = f"ratio = 1 at all {N} points (float64 within {rtol:g}, mpmath-confirmed otherwise)"
         if counts["singular"]:
             msg += f"; {counts['singular']} isolated singular point(s)"
-    return CheckResult(check="identity", status=status, method="qmc", message=msg,
+    return CheckResult(check=CheckName.IDENTITY, status=status, method="qmc", message=msg,
                        evidence=evidence, where=result_where, seconds=time.perf_counter() - t0)
 
 
@@ -425,14 +426,14 @@ def check_normalisation(spec: Spec, *, pdf_fn: Optional[Callable[[np.ndarray, np
         where: Optional[dict[str, Any]] = {"param_sets": failing}
         if bad_points:
             where["nonfinite_examples"] = bad_points
-        status = "FAILED"
+        status = Status.FAILED
     elif noisy:
-        status, where = "UNKNOWN", None
+        status, where = Status.UNKNOWN, None
         msg = (f"integral not resolved to {resolution} at {len(noisy)} param vector(s) "
                f"(max se {evidence['max_se']:.2g}, k = {k:.3g})")
     else:
-        status, where = "VERIFIED", None
+        status, where = Status.VERIFIED, None
         msg = (f"∫ pdf dμ = 1 ± {k * evidence['max_se']:.2g} ({k:.3g} se) at {len(rows)} "
                f"param vector(s)")
-    return CheckResult(check="normalisation", status=status, method="rqmc", message=msg,
+    return CheckResult(check=CheckName.NORMALISATION, status=status, method="rqmc", message=msg,
                        evidence=evidence, where=where, seconds=time.perf_counter() - t0)

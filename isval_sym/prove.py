@@ -19,12 +19,20 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Optional
 
-from . import coverage, numeric, symbolic
+from . import chi2, coverage, numeric, symbolic
 from . import inverse as inverse_check
 from .budget import Budget
-from .derive import derive
+from .derive import Derivation, derive
 from .errors import SpecError
-from .model import CheckResult, Spec, SpecReport
+from .model import Spec
+from .pipeline import Check, Role, combine, roles_of, run_checks
+from .results import CheckName, CheckResult, Localisation, SpecReport, Status
+
+
+SLICES = {CheckName.IDENTITY: 0.35, CheckName.SIGN: 0.10, CheckName.NORMALISATION: 0.30,
+          CheckName.INVERSE: 0.25}
+"""Fixed fractions of ``--timeout`` per symbolic step.  They sum to 1, so each step's budget
+is independent of how long the others took (reproducible verdicts)."""
 
 
 @dataclass(frozen=True)
@@ -33,33 +41,27 @@ class ProveOptions:
 
     timeout: float = 8.0          # symbolic budget per spec, seconds (wall clock, enforced)
     points: int = 4096            # QMC points for the identity check
-    coverage_points: int = 2 ** 12
+    normalisation_points: int = 2 ** 13   # RQMC points per replicate for normalisation
+    coverage_points: int = 2 ** 12        # jittered u points per param vector for coverage
+    inverse_points: int = 4096            # QMC points for the numeric inverse round trip
+    mass_points: int = 2 ** 12            # coverage points localising a failed normalisation
     seed: int = 0
     explain: bool = False
     chi2: bool = False
     chi2_samples: int = 2 ** 16
 
 
-def _combine(checks: list[CheckResult]) -> str:
-    by = {c.check: c for c in checks}
-    if any(c.status in ("FAILED", "ERROR") for c in checks):
-        return "FAILED"
-    ident, sign = by.get("identity"), by.get("sign")
-    if ident is None or ident.status not in ("PROVED", "VERIFIED"):
-        return "UNKNOWN"
-    if sign is None or sign.status not in ("PROVED", "VERIFIED"):
-        return "UNKNOWN"   # the squared identity says nothing about the sign of the pdf
-    norm = by.get("normalisation")
-    if norm is None or norm.status not in ("PROVED", "VERIFIED"):
-        return "UNKNOWN"
-    inv, cov = by.get("inverse"), by.get("coverage")
-    injective = (inv is not None and inv.status in ("PROVED", "VERIFIED")) or \
-        (cov is not None and cov.status == "VERIFIED")
-    if not injective:
-        return "UNKNOWN"
-    proved = all(by.get(k) is not None and by[k].status == "PROVED"
-                 for k in ("identity", "sign", "normalisation", "inverse"))
-    return "PROVED" if proved else "VERIFIED"
+@dataclass
+class ProveContext:
+    """What every check of ``prove`` reads: the spec, its derivation, the options and the
+    results so far (the injectivity step reads the inverse's)."""
+
+    spec: Spec
+    deriv: Derivation
+    opts: ProveOptions
+
+    def budget(self, step: CheckName) -> Budget:
+        return Budget(SLICES[step] * self.opts.timeout)
 
 
 def _timed(fn: Callable[[], Optional[CheckResult]]) -> Optional[CheckResult]:
@@ -70,54 +72,68 @@ def _timed(fn: Callable[[], Optional[CheckResult]]) -> Optional[CheckResult]:
     return res
 
 
-def _identity(spec: Spec, deriv, opts: ProveOptions, budget: Budget) -> list[CheckResult]:
-    """Symbolic identity + sign, confirmed (or decided) by QMC numerics."""
-    sym = _timed(lambda: symbolic.prove_identity(spec, deriv, budget))
-    sign = _timed(lambda: symbolic.prove_sign(spec, deriv, budget))
+def squared_form_with_numeric_sign(sym: CheckResult, num: CheckResult) -> CheckResult:
+    """The identity when det(JᵀJ)·(w·pdf)² = p_in² is proved but pdf >= 0 holds only
+    numerically: a numeric verdict, so it names the numeric evidence (points, generator,
+    seed, tolerance, precision) beside the symbolic strategy."""
+    evidence = dict(sym.evidence)
+    evidence.update({k: v for k, v in num.evidence.items()
+                     if k in ("points", "generator", "seed", "tolerance", "float_tolerance", "precision")})
+    evidence["numeric_confirmation"] = {"status": num.status, **num.evidence}
+    return CheckResult(check=CheckName.IDENTITY,
+                       status=Status.VERIFIED if num.status == Status.VERIFIED else Status.UNKNOWN,
+                       method=f"{sym.method}, squared form + {num.method} (sign)",
+                       message=("squared identity det(JᵀJ)·(w·pdf)² = p_in² proved symbolically; "
+                                "the sign pdf(T(u)) >= 0 holds numerically only"),
+                       evidence=evidence, where=sym.where, seconds=sym.seconds + num.seconds)
+
+
+def identity_and_sign(ctx: ProveContext) -> list[CheckResult]:
+    """Symbolic identity + sign (each in its own budget slice), confirmed (or decided) by QMC."""
+    spec, deriv, opts = ctx.spec, ctx.deriv, ctx.opts
+    sym = _timed(lambda: symbolic.prove_identity(spec, deriv, ctx.budget(CheckName.IDENTITY)))
+    sign = _timed(lambda: symbolic.prove_sign(spec, deriv, ctx.budget(CheckName.SIGN)))
     num = _timed(lambda: numeric.check_identity(spec, deriv, points=opts.points, seed=opts.seed))
     assert sym is not None and sign is not None and num is not None
-    if num.status == "FAILED":
-        if sym.status == "PROVED":
+    if num.status == Status.FAILED:
+        if sym.status == Status.PROVED:
             num.message = ("numerics contradict the symbolic proof (reported as FAILED; "
                            "please report this spec): " + num.message)
         num.evidence["symbolic"] = {"status": sym.status, "strategy": sym.evidence.get("strategy")}
         return [num, sign]
-    if sym.status == "PROVED":
-        sym.evidence["numeric_confirmation"] = {"status": num.status, **num.evidence}
-        sym.seconds += num.seconds
-        if sign.status == "PROVED" or sym.evidence.get("form") == "direct":
+    if sym.status == Status.PROVED:
+        if sign.status == Status.PROVED or sym.evidence.get("form") == "direct":
+            sym.evidence["numeric_confirmation"] = {"status": num.status, **num.evidence}
+            sym.seconds += num.seconds
             return [sym, sign]
-        # the squared identity is proved, but pdf >= 0 only holds numerically (if at all)
-        sym.status = "VERIFIED" if num.status == "VERIFIED" else "UNKNOWN"
-        sym.message = ("squared identity det(JᵀJ)·(w·pdf)² = p_in² proved symbolically; "
-                       "the sign pdf(T(u)) >= 0 holds numerically only")
-        return [sym, _numeric_sign(num)]
-    if sym.status == "FAILED":
+        return [squared_form_with_numeric_sign(sym, num), _numeric_sign(num)]
+    if sym.status == Status.FAILED:
         # a symbolic disproof stands; numerics found no failing point (e.g. sets of measure zero)
         sym.evidence["numeric"] = {"status": num.status, **num.evidence}
         return [sym, sign]
     num.evidence["symbolic"] = {"status": sym.status, "tried": sym.evidence.get("tried", [])}
     num.message = (num.message + " " if num.message else "") + "(symbolic simplification did not finish within budget)"
-    return [num, sign if sign.status != "UNKNOWN" else _numeric_sign(num)]
+    return [num, sign if sign.status != Status.UNKNOWN else _numeric_sign(num)]
 
 
 def _numeric_sign(num: CheckResult) -> CheckResult:
     """The sign of pdf(T(u)) is covered by the numeric ratio check (a negative pdf fails it)."""
-    return CheckResult(check="sign", status="VERIFIED" if num.status == "VERIFIED" else num.status,
+    return CheckResult(check=CheckName.SIGN, status=Status.VERIFIED if num.status == Status.VERIFIED else num.status,
                        method="qmc (via identity ratio)",
                        message="pdf(T(u)) >= 0 at every identity point",
                        evidence={k: num.evidence[k] for k in ("points", "generator", "seed") if k in num.evidence})
 
 
-def _normalisation(spec: Spec, opts: ProveOptions, budget: Budget) -> CheckResult:
+def normalisation(ctx: ProveContext) -> CheckResult:
     """Symbolic integral within budget, else RQMC; a failure is localised over the support."""
-    sym = _timed(lambda: symbolic.prove_normalisation(spec, budget))
+    spec, opts = ctx.spec, ctx.opts
+    sym = _timed(lambda: symbolic.prove_normalisation(spec, ctx.budget(CheckName.NORMALISATION)))
     assert sym is not None
-    if sym.status == "PROVED":
+    if sym.status == Status.PROVED:
         return sym
-    num = _timed(lambda: numeric.check_normalisation(spec, seed=opts.seed))
+    num = _timed(lambda: numeric.check_normalisation(spec, points=opts.normalisation_points, seed=opts.seed))
     assert num is not None
-    if sym.status == "FAILED":
+    if sym.status == Status.FAILED:
         # the symbolic value decides; the RQMC estimate is shown beside it as a cross-check
         sym.evidence["numeric_cross_check"] = {"status": num.status, "message": num.message,
                                                **{k: num.evidence[k] for k in ("points", "replicates", "seed")
@@ -127,18 +143,19 @@ def _normalisation(spec: Spec, opts: ProveOptions, budget: Budget) -> CheckResul
     else:
         num.evidence["symbolic"] = {"status": sym.status, "message": sym.message}
         res = num
-    if res.status == "FAILED":
-        res.where = dict(res.where or {}, **_mass_mismatch(spec, opts))
+    if res.status == Status.FAILED:
+        extra = mass_mismatch(spec, opts)
+        res.where = res.where.merged(extra) if res.where is not None else Localisation(extra)
     return res
 
 
-def _mass_mismatch(spec: Spec, opts: ProveOptions) -> dict:
+def mass_mismatch(spec: Spec, opts: ProveOptions) -> dict:
     """Where the pdf's mass disagrees with the sampler's: coverage cells on the support.
 
     Under-covered cells hold pdf mass the sampler does not deliver (e.g. a pdf that is
     nonzero where T never goes); over-covered cells get more samples than the pdf claims.
     """
-    cov = coverage.check_coverage(spec, points=2 ** 12, seed=opts.seed)
+    cov = coverage.check_coverage(spec, points=opts.mass_points, seed=opts.seed)
     if not cov.where:
         return {}
     return {"under_covered": cov.where.get("under_covered", []),
@@ -148,49 +165,51 @@ def _mass_mismatch(spec: Spec, opts: ProveOptions) -> dict:
                        "(under-covered) or less (over-covered)"}
 
 
-def _injectivity(spec: Spec, opts: ProveOptions, budget: Budget) -> list[CheckResult]:
+def injectivity(ctx: ProveContext) -> list[CheckResult]:
+    """A proved inverse, else its numeric round trip and the global coverage test."""
+    spec, opts = ctx.spec, ctx.opts
     out: list[CheckResult] = []
     inv = None
     if spec.inverse is not None:
-        inv = _timed(lambda: symbolic.prove_inverse(spec, budget))
-        if inv is None or inv.status not in ("PROVED", "FAILED"):
-            num = _timed(lambda: inverse_check.check_inverse_numeric(spec, seed=opts.seed))
+        inv = _timed(lambda: symbolic.prove_inverse(spec, ctx.budget(CheckName.INVERSE)))
+        if inv is None or inv.status not in (Status.PROVED, Status.FAILED):
+            num = _timed(lambda: inverse_check.check_inverse_numeric(spec, points=opts.inverse_points,
+                                                                     seed=opts.seed))
             assert num is not None
             if inv is not None:
                 num.evidence["symbolic"] = {"status": inv.status, "message": inv.message}
             inv = num
         out.append(inv)
-    if inv is None or inv.status != "PROVED":
+    if inv is None or inv.status != Status.PROVED:
         cov = _timed(lambda: coverage.check_coverage(spec, points=opts.coverage_points, seed=opts.seed))
         assert cov is not None
         out.append(cov)
     return out
 
 
-def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
-    """All checks on ``spec``; never raises for a valid spec (internal errors become ERROR checks)."""
-    t0 = time.perf_counter()
-    def share(fraction: float) -> Budget:
-        """A fixed slice of --timeout.  The slices sum to the whole budget, so each check's
-        budget is independent of how long the others took (more reproducible verdicts)."""
-        return Budget(fraction * opts.timeout)
-
-    deriv = derive(spec)
-    checks: list[CheckResult] = []
-    checks += _identity(spec, deriv, opts, share(0.45))
-    checks.append(_normalisation(spec, opts, share(0.3)))
-    checks += _injectivity(spec, opts, share(0.25))
+def prove_checks(opts: ProveOptions) -> list[Check[ProveContext]]:
+    """The checks of ``prove``, in order, with their roles in the verdict."""
+    checks: list[Check[ProveContext]] = [
+        Check(CheckName.IDENTITY, Role.REQUIRED, identity_and_sign, roles={CheckName.SIGN: Role.REQUIRED}),
+        Check(CheckName.NORMALISATION, Role.REQUIRED, normalisation),
+        Check(CheckName.INVERSE, Role.INJECTIVITY, injectivity, roles={CheckName.COVERAGE: Role.INJECTIVITY}),
+    ]
     if opts.chi2:
-        from . import chi2
-        res = chi2.chi2_test(spec, samples=opts.chi2_samples, seed=opts.seed)
-        checks.append(CheckResult(check="chi2", status="INFO", method="Pearson chi-square (informational, "
-                                  "does not affect the verdict)",
-                                  message=f"{res['samples']} samples, {res.get('cells', '?')} pooled cells, "
-                                          f"p-value {res['p_value']:.3g}",
-                                  evidence=res))
-    explain = symbolic.explain(spec, deriv, checks[0]) if opts.explain else None
-    return SpecReport(path=spec.path, name=spec.name, verdict=_combine(checks),  # type: ignore[arg-type]
-                      assumptions=spec.assumptions(), checks=checks,
+        checks.append(Check(CheckName.CHI2, Role.INFO,
+                            lambda ctx: chi2.chi2_check(ctx.spec, samples=ctx.opts.chi2_samples,
+                                                        seed=ctx.opts.seed)))
+    return checks
+
+
+def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
+    """All checks on ``spec``; never raises for a valid spec (internal errors become ERROR reports)."""
+    t0 = time.perf_counter()
+    ctx = ProveContext(spec, derive(spec), opts)
+    checks = prove_checks(opts)
+    results = run_checks(checks, ctx)
+    explain = symbolic.explain(spec, ctx.deriv, results[0]) if opts.explain else None
+    return SpecReport(path=spec.path, name=spec.name, verdict=combine(results, roles_of(checks)),
+                      assumptions=spec.assumptions(), checks=results,
                       seconds=time.perf_counter() - t0, expect=spec.expect, explain=explain)
 
 
@@ -202,9 +221,9 @@ def prove_path(path: str, opts: ProveOptions = ProveOptions()) -> SpecReport:
         spec = load_spec(path)
         return prove_spec(spec, opts)
     except SpecError as err:
-        return SpecReport(path=path, name="", verdict="ERROR", assumptions=[], checks=[],
+        return SpecReport(path=path, name="", verdict=Status.ERROR, assumptions=[], checks=[],
                           seconds=time.perf_counter() - t0, error=str(err))
     except Exception as err:  # an internal fault must still yield a one-line verdict
-        return SpecReport(path=path, name="", verdict="ERROR", assumptions=[], checks=[],
+        return SpecReport(path=path, name="", verdict=Status.ERROR, assumptions=[], checks=[],
                           seconds=time.perf_counter() - t0,
                           error=f"{path}: internal error: {type(err).__name__}: {err}")

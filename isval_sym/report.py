@@ -12,9 +12,9 @@ import math
 from typing import Any, Iterable, Optional, TextIO
 
 from .model import CheckResult, SpecReport
+from .results import CheckName, Status
 
-CHECK_ORDER = ("identity", "sign", "self-consistency", "pdf-vs-reference", "sample-vs-reference",
-               "normalisation", "sanity", "inverse", "coverage", "chi2")
+CHECK_ORDER = tuple(CheckName)
 
 
 def expectation_met(report: SpecReport) -> Optional[bool]:
@@ -26,20 +26,20 @@ def expectation_met(report: SpecReport) -> Optional[bool]:
     exp = report.expect
     if exp is None:
         return None
-    if exp.verdict == "FAILED":
-        failed = {c.check for c in report.checks if c.status == "FAILED"}
-        return report.verdict == "FAILED" and (exp.check is None or exp.check in failed)
-    return report.verdict in ("PROVED", "VERIFIED")
+    if exp.verdict == Status.FAILED:
+        failed = {c.check for c in report.checks if c.status == Status.FAILED}
+        return report.verdict == Status.FAILED and (exp.check is None or exp.check in failed)
+    return report.verdict in (Status.PROVED, Status.VERIFIED)
 
 
 def exit_code(reports: Iterable[SpecReport]) -> int:
     """0 when everything holds (or fails exactly as its spec's ``expect`` says), 1 otherwise, 2 on bad input."""
     code = 0
     for r in reports:
-        if r.verdict == "ERROR":
+        if r.verdict == Status.ERROR:
             return 2
         met = expectation_met(r)
-        if met is False or (met is None and r.verdict not in ("PROVED", "VERIFIED")):
+        if met is False or (met is None and r.verdict not in (Status.PROVED, Status.VERIFIED)):
             code = 1
     return code
 
@@ -55,7 +55,7 @@ def user_code_faults(report: SpecReport, target: str) -> list[str]:
         kind = (c.evidence or {}).get("user_error")
         if kind:
             lines.append(f"{target}: {c.evidence.get('symbol') or c.check}: {kind}: {c.message}")
-        elif c.check == "sanity" and c.status == "FAILED" and c.where:
+        elif c.check == CheckName.SANITY and c.status == Status.FAILED and c.where:
             for key, field in (("nonfinite_sample", "sample"), ("nonfinite_pdf", "pdf")):
                 if key in c.where:
                     w = c.where[key]
@@ -80,47 +80,6 @@ def _fmt_evidence(c: CheckResult) -> str:
     return "; ".join(str(p) for p in parts)
 
 
-def _fmt_box(box: dict[str, Any]) -> str:
-    return ", ".join(f"{k}∈[{v[0]:.4g}, {v[1]:.4g}]" for k, v in box.items())
-
-
-def _fmt_where(where: dict[str, Any], indent: str) -> list[str]:
-    lines = []
-    cr = where.get("constant_ratio")
-    if cr:
-        named = f" (= {cr['named']})" if cr.get("named") else ""
-        lines.append(f"{indent}constant ratio |det J|·pdf/p_in = {cr['ratio']}{named}: {cr['meaning']}")
-    if "failing" in where and "total" in where:
-        lines.append(f"{indent}failing points: {where['failing']} of {where['total']}")
-    for cell in (where.get("u_cells") or [])[:4]:
-        lines.append(f"{indent}u-cell {_fmt_box(cell['cell'])}: {cell['fail_fraction']:.0%} failing "
-                     f"({cell['failing']}/{cell['count']})")
-    for cell in (where.get("param_cells") or [])[:4]:
-        lines.append(f"{indent}param cell {_fmt_box(cell['cell'])}: {cell['fail_fraction']:.0%} failing")
-    if where.get("bbox"):
-        lines.append(f"{indent}bounding box of failures: {_fmt_box(where['bbox'])}")
-    for name in ("over_covered", "under_covered"):
-        for cell in (where.get(name) or [])[:4]:
-            label = cell.get("name") or cell.get("cell") or cell
-            lines.append(f"{indent}{name.replace('_', '-')}: {label}"
-                         + (f" (sample/pdf = {cell['ratio']:.3g})" if isinstance(cell, dict)
-                            and isinstance(cell.get("ratio"), (int, float)) else ""))
-    reg = where.get("regions") if isinstance(where.get("regions"), dict) else {}
-    for name in ("over_covered", "under_covered"):
-        if where.get(name):
-            continue                       # cells already say it
-        for row in (reg.get(name) or [])[:2]:
-            lines.append(f"{indent}{name.replace('_', '-')} region: {row['name']}"
-                         + (f" (sample/pdf = {row['ratio']:.3g})" if isinstance(row.get("ratio"), (int, float)) else ""))
-    for pair in (where.get("fold_pairs") or [])[:2]:
-        lines.append(f"{indent}fold: u={pair.get('u')} and u'={pair.get('u_prime')} both map to x={pair.get('x')}")
-    for pt in (where.get("worst") or [])[:3]:
-        extra = ", ".join(f"{k}={v}" for k, v in pt.items() if k not in ("u", "params"))
-        params = f" params={pt['params']}" if pt.get("params") else ""
-        lines.append(f"{indent}worst: u={pt['u']}{params} {extra}")
-    return lines
-
-
 def format_table(reports: list[SpecReport], *, explain: bool = False) -> str:
     """The people-facing report: one row per spec, then details and evidence."""
     checks = [c for c in CHECK_ORDER if any(ch.check == c for r in reports for ch in r.checks)]
@@ -129,7 +88,7 @@ def format_table(reports: list[SpecReport], *, explain: bool = False) -> str:
     for r in reports:
         by = {c.check: c.status for c in r.checks}
         met = expectation_met(r)
-        verdict = r.verdict + (" (expected)" if met and r.verdict == "FAILED" else "") + \
+        verdict = r.verdict + (" (expected)" if met and r.verdict == Status.FAILED else "") + \
             (" (UNEXPECTED)" if met is False else "")
         rows.append([r.name or r.path, verdict] + [by.get(c, "-") for c in checks] + [f"{r.seconds:.1f}s"])
     widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)] if rows else [len(h) for h in head]
@@ -149,17 +108,17 @@ def format_table(reports: list[SpecReport], *, explain: bool = False) -> str:
             out.append(f"  {c.check}: {c.status} by {c.method}" + (f" ({ev})" if ev else ""))
             if c.message:
                 out.append(f"    {c.message}")
-            if c.status == "FAILED" and c.where:
-                out += _fmt_where(c.where, "    ")
+            if c.status == Status.FAILED and c.where:
+                out += c.where.lines("    ")
         if explain and r.explain:
             for key, val in r.explain.items():
                 out.append(f"  {key}: {val}")
         out.append("")
-    n_ok = sum(r.verdict in ("PROVED", "VERIFIED") for r in reports)
-    n_exp = sum(expectation_met(r) is True and r.verdict == "FAILED" for r in reports)
-    n_bad = sum(r.verdict in ("FAILED", "UNKNOWN") for r in reports) - n_exp
-    n_err = sum(r.verdict == "ERROR" for r in reports)
-    n_proved = sum(r.verdict == "PROVED" for r in reports)
+    n_ok = sum(r.verdict in (Status.PROVED, Status.VERIFIED) for r in reports)
+    n_exp = sum(expectation_met(r) is True and r.verdict == Status.FAILED for r in reports)
+    n_bad = sum(r.verdict in (Status.FAILED, Status.UNKNOWN) for r in reports) - n_exp
+    n_err = sum(r.verdict == Status.ERROR for r in reports)
+    n_proved = sum(r.verdict == Status.PROVED for r in reports)
     out.append(f"{len(reports)} spec{'s' if len(reports) != 1 else ''}: {n_ok} hold ({n_proved} PROVED), "
                f"{n_exp} failed as expected, "
                f"{n_bad} failed, {n_err} errors")

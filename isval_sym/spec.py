@@ -18,6 +18,7 @@ import yaml
 from .errors import SpecError
 from .exprparse import check_name, parse_expression
 from .model import Expect, Measure, Param, Spec, Support
+from .results import Status
 
 MAX_FILE_BYTES = 256 * 1024
 MAX_DIM = 8
@@ -27,7 +28,7 @@ TOP_KEYS = ("name", "description", "inputs", "input_pdf", "params", "let", "outp
 REQUIRED = ("name", "description", "inputs", "output", "measure", "pdf", "support")
 SUPPORT_KEYS = ("domain", "box", "where", "vertices")
 EXPECT_KEYS = ("verdict", "check", "diagnosis", "ratio")
-VERDICTS = ("PROVED", "VERIFIED", "FAILED")
+VERDICTS = (Status.PROVED, Status.VERIFIED, Status.FAILED)
 CHECKS = ("identity", "sign", "normalisation", "coverage", "inverse")
 
 
@@ -350,7 +351,7 @@ class _Loader:
         check = raw.get("check")
         if check is not None and check not in CHECKS:
             raise self.fail("expect.check", f"expected one of {', '.join(CHECKS)}")
-        if verdict == "FAILED" and check is None:
+        if verdict == Status.FAILED and check is None:
             raise self.fail("expect.check", "a FAILED expectation must name the failing check")
         diagnosis = raw.get("diagnosis")
         if diagnosis is not None and not isinstance(diagnosis, str):

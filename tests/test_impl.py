@@ -164,6 +164,20 @@ def test_pdf_outside_image_localised_off_the_cone(mutant_reports):
         assert pt["x"][2] < pt["params"]["cos_theta_max"] and pt["pdf_ref"] == 0 and pt["pdf_impl"] > 0
 
 
+def test_table_prints_nested_localisation(mutant_reports):
+    """pdf-vs-reference localises per part (own samples, reference samples, whole support);
+    the table prints each part under its name (issue 9: it used to print only the message)."""
+    from isval_sym.report import format_table
+    rep = mutant_reports["uniform_cone_pdf_outside.c"]
+    lines = format_table([rep]).splitlines()
+    at = next(i for i, ln in enumerate(lines) if ln.startswith("  pdf-vs-reference: FAILED"))
+    block = lines[at + 1:next(i for i in range(at + 1, len(lines)) if not lines[i].startswith("    "))]
+    assert "    over support:" in block
+    assert any(ln.startswith("      failing points: ") for ln in block)
+    assert any(ln.startswith("      off the support: ") for ln in block)
+    assert any(ln.startswith("      worst: params=") and "pdf_ref=0.0" in ln for ln in block)
+
+
 def test_nan_at_boundary_localised_to_u1_zero(mutant_reports):
     c = next(c for c in mutant_reports["beckmann_log_u.c"].checks if c.check == "sanity")
     w = c.where["nonfinite_sample"]

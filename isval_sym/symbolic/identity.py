@@ -29,6 +29,7 @@ from ..budget import Budget
 from ..derive import Derivation, det_explicit
 from ..localise import name_constant
 from ..model import CheckResult, Spec
+from ..results import CheckName, Status
 from .core import (MIN_SLICE, Context, Runner, apply_strategy, canon, common_factor, decide_rel, fold_job,
                    is_zero, make_context, mid_params, num_at, sstr, variant_sub)
 
@@ -125,12 +126,12 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
     ``stepwise`` = (J, T, w·pdf∘T, p_in, sphere) enables the stepwise strategy.
     """
     out: dict[str, Any] = {"condition": "True" if cond is sp.true else sstr(cond),
-                           "status": "UNKNOWN", "strategy": None}
+                           "status": Status.UNKNOWN, "strategy": None}
     reachable: Optional[bool] = True if cond is sp.true else None
     if cond is not sp.true:
         st, val = run.run(f"{tag}decide condition", 1.0, decide_rel, cond, ctx.interval)
         if st == "ok" and val is False:
-            out.update(status="PROVED", strategy="vacuous: condition false on the input box")
+            out.update(status=Status.PROVED, strategy="vacuous: condition false on the input box")
             return out
         reachable = True if (st == "ok" and val is True) else None
     st, val = run.run(f"{tag}probe", 1.5, _probe_job, r, B, cond, ctx.probes)
@@ -146,7 +147,7 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
     ratios: list[tuple[str, str, sp.Expr]] = []
 
     def proved(label: str, variant: str) -> dict[str, Any]:
-        out.update(status="PROVED", strategy=label, assumptions=ctx.variant_assumptions(variant) + null_sets)
+        out.update(status=Status.PROVED, strategy=label, assumptions=ctx.variant_assumptions(variant) + null_sets)
         return out
 
     for variant in (("raw", "interval") if stepwise else ()):
@@ -203,7 +204,7 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
         kv = num_at(k, mid_params(ctx))
         if kv is not None and abs(kv - 1) > 1e-9 and reachable:
             run.note(f"constant ratio {sstr(k)}")
-            out.update(status="FAILED", strategy=label, ratio_value=float(kv.real),
+            out.update(status=Status.FAILED, strategy=label, ratio_value=float(kv.real),
                        named=name_constant(float(kv.real)) if k.is_number else None)
             if not k.is_number:
                 out["ratio_at"] = {str(p): sstr(v) for p, v in mid_params(ctx).items()}
@@ -229,8 +230,8 @@ def _prove_form(A: sp.Expr, B: sp.Expr, power: int, ctx: Context, run: Runner,
         results.append(_prove_branch(rb, B, cond, power, ctx, run, plan, tag,
                                      stepwise if len(branches) == 1 else None))
     stats = [b["status"] for b in results]
-    status = "PROVED" if all(s == "PROVED" for s in stats) else \
-        ("FAILED" if "FAILED" in stats else "UNKNOWN")
+    status = Status.PROVED if all(s == Status.PROVED for s in stats) else \
+        (Status.FAILED if Status.FAILED in stats else Status.UNKNOWN)
     return {"form": form, "status": status, "branches": results}
 
 
@@ -248,10 +249,10 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
         stepwise = (deriv.J.xreplace(b), tuple(t.xreplace(b) for t in spec.transform), ctx.inputs,
                     (deriv.weight * deriv.pdf_at_T).xreplace(b), deriv.p_in.xreplace(b), sphere)
     res = _prove_form(A, B, 2, ctx, run, _ZERO_PLAN, stepwise)
-    if res["status"] != "PROVED" and spec.m == spec.n and budget.remaining() > MIN_SLICE:
+    if res["status"] != Status.PROVED and spec.m == spec.n and budget.remaining() > MIN_SLICE:
         direct = _prove_form((deriv.abs_det * deriv.weight * deriv.pdf_at_T).xreplace(b),
                              deriv.p_in.xreplace(b), 1, ctx, run, _DIRECT_PLAN)
-        if direct["status"] == "PROVED" or (direct["status"] == "FAILED" and res["status"] == "UNKNOWN"):
+        if direct["status"] == Status.PROVED or (direct["status"] == Status.FAILED and res["status"] == Status.UNKNOWN):
             res = direct
     return _identity_result(spec, ctx, run, res, time.monotonic() - t0)
 
@@ -276,12 +277,12 @@ def _identity_result(spec: Spec, ctx: Context, run: Runner, res: dict[str, Any],
     if res["form"] == "squared":
         ev["requires"] = "sign check: pdf(T(u)) >= 0, w >= 0, p_in >= 0"
     form = "det(JᵀJ)·(w·pdf)² = p_in²" if res["form"] == "squared" else "|det J|·w·pdf = p_in"
-    if status == "PROVED":
+    if status == Status.PROVED:
         ev["simplified_ratio"] = "1"
         nb = len(branches)
         msg = f"{form} proved identically" + (f" on each of {nb} branches" if nb > 1 else "")
-    elif status == "FAILED":
-        bad = next(br for br in branches if br["status"] == "FAILED")
+    elif status == Status.FAILED:
+        bad = next(br for br in branches if br["status"] == Status.FAILED)
         ev["simplified_ratio"] = bad.get("ratio")
         ev["ratio"] = bad.get("ratio_value")
         ev["named"] = bad.get("named")
@@ -293,5 +294,5 @@ def _identity_result(spec: Spec, ctx: Context, run: Runner, res: dict[str, Any],
         if res_str:
             ev["simplified_residual"] = res_str[0]
         msg = "not proved within budget" + (f"; simplified residual {res_str[0][:200]}" if res_str else "")
-    return CheckResult(check="identity", status=status, method="symbolic (sympy)", message=msg,
+    return CheckResult(check=CheckName.IDENTITY, status=status, method="symbolic (sympy)", message=msg,
                        evidence=ev, seconds=seconds)

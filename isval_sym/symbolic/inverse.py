@@ -21,6 +21,7 @@ import sympy as sp
 from ..budget import Budget
 from ..derive import output_substitution
 from ..model import CheckResult, Spec
+from ..results import CheckName, Status
 from .core import (Context, Runner, Undecided, apply_strategy, common_factor, decide_rel, factor_sums,
                    is_zero, make_context, num_at, piecewise_branches, proved_positive, resolve_piecewise, sstr)
 
@@ -144,26 +145,26 @@ def prove_inverse(spec: Spec, budget: Budget) -> Optional[CheckResult]:
 
     def result(status: str, msg: str, where: Optional[dict] = None, **extra: Any) -> CheckResult:
         ev.update(extra)
-        return CheckResult(check="inverse", status=status, method="symbolic (sympy)", message=msg,
+        return CheckResult(check=CheckName.INVERSE, status=status, method="symbolic (sympy)", message=msg,
                            evidence=ev, where=where, seconds=time.monotonic() - t0)
 
     st, val = run.run("compose", 3.0, _inverse_setup, spec.inverse, output_substitution(spec),
                       ctx.base, ctx.inputs, ctx.interval)
     if st != "ok":
-        return result("UNKNOWN", f"could not compose T⁻¹∘T ({st})")
+        return result(Status.UNKNOWN, f"could not compose T⁻¹∘T ({st})")
     res, atans = val
     names = [str(u) for u in ctx.inputs]
     st, bad = run.run("probe", 2.0, _inverse_probe_job, res, ctx.probes, names)
     if st == "ok" and bad:
         run.note("nonzero")
-        return result("FAILED", f"T⁻¹(T(u)) != u for {bad['input']} at {bad['point']} "
+        return result(Status.FAILED, f"T⁻¹(T(u)) != u for {bad['input']} at {bad['point']} "
                       f"(|residual| {bad['residual']}, 50-digit evaluation)", where=bad,
                       strategy="exact-point evaluation")
     angles = [(a, info) for a, info in atans if info is not None]
     unhandled = [sstr(a) for a, info in atans if info is None]
     cells = _cells(angles, ctx.inputs)
     branches = []
-    status = "PROVED"
+    status = Status.PROVED
     for cell in cells:
         csub = _cell_sub(cell, ctx)
         repl = {}
@@ -183,14 +184,14 @@ def prove_inverse(spec: Spec, budget: Budget) -> Optional[CheckResult]:
             st, val = run.run(label, 3.0, _inverse_cell_job, r, repl, bsub, ("cancel", "canon", "trigsimp", "simplify"))
             if st == "ok" and val[0] == "zero":
                 run.note("zero")
-                branches.append({"condition": bcond, "input": name, "status": "PROVED", "strategy": val[1]})
+                branches.append({"condition": bcond, "input": name, "status": Status.PROVED, "strategy": val[1]})
             else:
-                status = "UNKNOWN"
-                branches.append({"condition": bcond, "input": name, "status": "UNKNOWN",
+                status = Status.UNKNOWN
+                branches.append({"condition": bcond, "input": name, "status": Status.UNKNOWN,
                                  "strategy": None, "residual": val[1] if st == "ok" else st})
     extra = {"branches": branches, "strategy": "per-cell resolution of branches; atan2(c sin phi, c cos phi) "
              "= phi - 2 pi k with c > 0 proved and phi in (-pi, pi) + 2 pi k on the cell",
              "unhandled_atan2": unhandled}
-    if status == "PROVED":
-        return result("PROVED", f"T⁻¹(T(u)) = u proved on {len(cells)} cell(s)", **extra)
-    return result("UNKNOWN", "T⁻¹(T(u)) = u not proved symbolically within budget", **extra)
+    if status == Status.PROVED:
+        return result(Status.PROVED, f"T⁻¹(T(u)) = u proved on {len(cells)} cell(s)", **extra)
+    return result(Status.UNKNOWN, "T⁻¹(T(u)) = u not proved symbolically within budget", **extra)

@@ -24,6 +24,7 @@ import sympy as sp
 from ..budget import Budget
 from ..localise import name_constant
 from ..model import CheckResult, Spec
+from ..results import CheckName, Status
 from .core import (Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params, num_at,
                    resolve_piecewise, sstr)
 
@@ -222,11 +223,11 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
 
     def result(status: str, msg: str, **extra: Any) -> CheckResult:
         ev.update(extra)
-        return CheckResult(check="normalisation", status=status, method="symbolic (sympy integrate)",
+        return CheckResult(check=CheckName.NORMALISATION, status=status, method="symbolic (sympy integrate)",
                            message=msg, evidence=ev, seconds=time.monotonic() - t0)
 
     if st != "ok":
-        return result("UNKNOWN", f"integral not evaluated within budget ({st})")
+        return result(Status.UNKNOWN, f"integral not evaluated within budget ({st})")
     value, coords = val
     run.note("evaluated")
     if value != 1:
@@ -236,17 +237,17 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
     ev["coordinates"] = coords
     ev["integral"] = sstr(value)
     if value == 1:
-        return result("PROVED", "∫ pdf dμ = 1 over the support, for all params in range",
+        return result(Status.PROVED, "∫ pdf dμ = 1 over the support, for all params in range",
                       strategy="sympy integrate + simplify")
     if value.is_number:
         v = complex(sp.N(value, 30))
-        return result("FAILED", f"∫ pdf dμ = {sstr(value)} ≈ {v.real:.12g}, not 1",
+        return result(Status.FAILED, f"∫ pdf dμ = {sstr(value)} ≈ {v.real:.12g}, not 1",
                       strategy="sympy integrate", value=v.real, named=name_constant(v.real))
     if not value.has(sp.Piecewise):
         mid = mid_params(ctx)
         v = num_at(value, mid, 30)
         if v is not None and abs(v - 1) > 1e-9:
-            return result("FAILED", f"∫ pdf dμ = {sstr(value)}, which is {v.real:.12g} at "
+            return result(Status.FAILED, f"∫ pdf dμ = {sstr(value)}, which is {v.real:.12g} at "
                           + ", ".join(f"{k}={x}" for k, x in mid.items()),
                           strategy="sympy integrate", value=v.real, at={str(k): sstr(x) for k, x in mid.items()})
-    return result("UNKNOWN", f"integral {sstr(value)[:200]} not simplified to 1")
+    return result(Status.UNKNOWN, f"integral {sstr(value)[:200]} not simplified to 1")

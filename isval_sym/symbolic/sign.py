@@ -20,6 +20,7 @@ import sympy as sp
 from ..budget import Budget
 from ..derive import Derivation
 from ..model import CheckResult, Spec
+from ..results import CheckName, Status
 from .core import (Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at, proved_positive,
                    variant_sub)
 
@@ -105,7 +106,7 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
     run = Runner(budget)
     parts = {"pdf": deriv.pdf_at_T, "weight": deriv.weight, "input_pdf": deriv.p_in}
     details: dict[str, Any] = {}
-    status = "PROVED"
+    status = Status.PROVED
     where = None
     for name, q in parts.items():
         q = q.xreplace(ctx.base)
@@ -132,23 +133,23 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
                 ok = False
                 break
         if ok:
-            details[name] = {"status": "PROVED", "by": how}
+            details[name] = {"status": Status.PROVED, "by": how}
             continue
         st, neg = run.run(f"{name}:negative search", 3.0, _negative_job, q, _grid(ctx))
         if st == "ok" and neg:
-            details[name] = {"status": "FAILED", "point": neg[0], "value": neg[1]}
-            status = "FAILED"
+            details[name] = {"status": Status.FAILED, "point": neg[0], "value": neg[1]}
+            status = Status.FAILED
             where = {"point": neg[0], "value": neg[1], "quantity": name}
             break
-        details[name] = {"status": "UNKNOWN"}
-        status = "UNKNOWN"
-    if status == "PROVED":
+        details[name] = {"status": Status.UNKNOWN}
+        status = Status.UNKNOWN
+    if status == Status.PROVED:
         msg = "pdf(T(u)), w and p_in are nonnegative on the input box"
-    elif status == "FAILED":
+    elif status == Status.FAILED:
         msg = f"{where['quantity']} is negative at {where['point']} (value {where['value']}, 50-digit evaluation)"
     else:
         msg = "sign not proved within budget"
     ev = {"strategy": "structural sign rules after sound normalisation", "assumptions": ctx.assumptions
           + ctx.interval_assumptions, "parts": details, "tried": run.tried}
-    return CheckResult(check="sign", status=status, method="symbolic (sympy)", message=msg,
+    return CheckResult(check=CheckName.SIGN, status=status, method="symbolic (sympy)", message=msg,
                        evidence=ev, where=where, seconds=time.monotonic() - t0)
