@@ -179,12 +179,6 @@ def compile_c(source: str, symbols: dict[str, str], use_float: bool, workdir: st
 
 # ----------------------------------------------------------------------------- parent side
 
-@dataclass
-class _Spawn:
-    argv: list[str]
-    role_names: dict[str, str]
-
-
 class Isolated:
     """A user implementation living in a child worker; use as a context manager.
 
