@@ -35,6 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from isval_sym import chi2, coverage, inverse, numeric  # noqa: E402
+from isval_sym.compiled import compiled  # noqa: E402
 from isval_sym.derive import derive  # noqa: E402
 from isval_sym.spec import load_spec  # noqa: E402
 
@@ -156,7 +157,7 @@ def power_rows() -> list[dict]:
     rows = []
     for path in sorted((ROOT / "specs" / "broken").glob("fold_*.yaml")):
         s = load_spec(str(path))
-        rows.append(power_row(s.name, "spec", s, coverage.spec_sample_fn(s), coverage.spec_pdf_fn(s)))
+        rows.append(power_row(s.name, "spec", s, compiled(s).T, compiled(s).pdf))
     for bug, name in sorted(FOLD_IMPLS.items()):
         s = load_spec(str(ROOT / "specs" / f"{name}.yaml"))
         mod = _load_py(bug)

@@ -19,7 +19,8 @@ import numpy as np
 from scipy import stats
 
 from . import domain, qmc
-from .coverage import PdfFn, SampleFn, input_density_fn, spec_pdf_fn, spec_sample_fn
+from .compiled import compiled
+from .coverage import PdfFn, SampleFn
 from .model import Spec
 from .results import CheckName, CheckResult, Status
 
@@ -44,7 +45,7 @@ def expected_probabilities(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, *, cell
 
 def draw_inputs(spec: Spec, n: int, rng: np.random.Generator) -> np.ndarray:
     """n i.i.d. draws from the input density on [0,1)^n (rejection when p_in != 1)."""
-    p_in = input_density_fn(spec)
+    p_in = compiled(spec).input_pdf
     if p_in is None:
         return rng.random((n, spec.n))
     bound = 1.25 * float(np.max(p_in(qmc.sobol(spec.n, 4096, 0))))
@@ -91,8 +92,8 @@ def chi2_test(spec: Spec, sample_fn: Optional[SampleFn] = None, pdf_fn: Optional
     Returns ``{"samples", "cells", "dof", "statistic", "p_value", "outside", "params",
     "seed", "cells_per_axis", "min_expected", "support_points"}`` (module doc).
     """
-    sample_fn = sample_fn or spec_sample_fn(spec)
-    pdf_fn = pdf_fn or spec_pdf_fn(spec)
+    sample_fn = sample_fn or compiled(spec).T
+    pdf_fn = pdf_fn or compiled(spec).pdf
     theta = _params(spec, params, seed)
     k = int(cells_per_axis)
     probs = probabilities if probabilities is not None else expected_probabilities(

@@ -61,7 +61,8 @@ import sympy as sp
 from scipy import special
 from scipy.spatial import cKDTree
 
-from . import domain, numeric, qmc, regions
+from . import domain, qmc, regions
+from .compiled import compiled
 from .localise import localise, rounded
 from .model import CheckResult, Spec
 from .results import CheckName, Status
@@ -78,18 +79,6 @@ METHOD = "exact stratified region test"
 
 # ----------------------------------------------------------------------------- spec functions
 
-# The spec's own T and pdf as vectorised callables (params (p,) or (K, p)); numeric
-# compiles them once per spec.
-spec_sample_fn: Callable[[Spec], SampleFn] = numeric.lambdify_outputs
-spec_pdf_fn: Callable[[Spec], PdfFn] = numeric.lambdify_pdf
-
-
-@functools.lru_cache(maxsize=64)
-def input_density_fn(spec: Spec) -> Optional[Callable[[np.ndarray], np.ndarray]]:
-    """p_in(u) as ``f(u (K, n)) -> (K,)``, or None when p_in = 1."""
-    if spec.input_pdf == 1:
-        return None
-    return domain.vectorise(spec.input_pdf, tuple(spec.inputs))
 
 
 # ----------------------------------------------------------------------------- test family
@@ -203,7 +192,7 @@ def find_fold_pairs(spec: Spec, over_cells: Sequence[int], *, sample_fn: Optiona
     |T(u) - T(u')| <= 1e-5 · max(1, |T(u)|).  Returns dicts
     ``{"u": {...}, "u_prime": {...}, "x": [...], "distance": d}``, closest first.
     """
-    sample_fn = sample_fn or spec_sample_fn(spec)
+    sample_fn = sample_fn or compiled(spec).T
     theta = (qmc.param_grid(spec, 1, seed)[0] if params is None
              else np.asarray(params, dtype=float).reshape(len(spec.params)))
     if u is None:
@@ -463,7 +452,7 @@ def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points
     k = int(cells_per_axis)
     thetas = qmc.param_grid(spec, param_sets, seed)
     seeds = qmc.replicate_seeds(seed, 2 * len(thetas))
-    p_in = input_density_fn(spec)
+    p_in = compiled(spec).input_pdf
     pnames = [p.name for p in spec.params]
     scale_fn = _moment_scale_fn(spec)
     results = [_test_param_vector(spec, sample_fn, pdf_fn, theta, u_seed=seeds[2 * i],
@@ -577,4 +566,5 @@ def _message(w: dict[str, Any], where: dict[str, Any]) -> str:
 
 def check_coverage(spec: Spec, **kw: Any) -> CheckResult:
     """``check_coverage_fns`` with the spec's own transform and pdf."""
-    return check_coverage_fns(spec, spec_sample_fn(spec), spec_pdf_fn(spec), **kw)
+    cs = compiled(spec)
+    return check_coverage_fns(spec, cs.T, cs.pdf, **kw)

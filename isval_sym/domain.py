@@ -50,11 +50,12 @@ import functools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Callable, Sequence
+
 
 import numpy as np
 import sympy as sp
 
+from .compiled import compiled, param_cols, vectorise  # noqa: F401  (re-exported until domains/)
 from .errors import SpecError
 from .model import Spec
 from .qmc import lms_replicates, sobol
@@ -83,65 +84,10 @@ class SupportSample:
     cell_names: list[str]
 
 
-def vectorise(expr: sp.Basic, symbols: Sequence[sp.Symbol],
-              dtype: type = float) -> Callable[[np.ndarray], np.ndarray]:
-    """Compile ``expr`` (numpy + scipy.special) into ``f(cols (N, k)) -> (N,)``.
-
-    Column j of ``cols`` is the value of ``symbols[j]``; constant expressions are
-    broadcast; floating-point warnings (e.g. from unselected Piecewise branches,
-    which numpy evaluates everywhere) are suppressed: non-finite values surface as
-    nan/inf in the result.
-    """
-    fn = sp.lambdify(tuple(symbols), expr, modules=["scipy", "numpy"])
-
-    def call(cols: np.ndarray) -> np.ndarray:
-        cols = np.asarray(cols, dtype=float)
-        N = cols.shape[0]
-        cols = cols.reshape(N, -1)
-        with np.errstate(all="ignore"):
-            out = fn(*[cols[:, j] for j in range(cols.shape[1])])
-            out = np.asarray(out)
-            if dtype is float and np.iscomplexobj(out):
-                out = np.where(np.abs(out.imag) > 0, np.nan, out.real)
-            out = np.broadcast_to(out.astype(dtype), (N,)).copy()
-        return out
-
-    return call
-
-
-def param_cols(spec: Spec, params: np.ndarray, N: int) -> np.ndarray:
-    """Params as (N, p) columns from a (p,) vector or an (N, p) array."""
-    P = np.asarray(params, dtype=float)
-    p = len(spec.params)
-    if P.ndim <= 1:
-        return np.broadcast_to(P.reshape(1, p), (N, p))
-    return P.reshape(N, p)
-
-
-@functools.lru_cache(maxsize=64)
-def _compiled(spec: Spec) -> dict[str, object]:
-    """Compiled where relations, measure density and transform for ``spec``."""
-    xs = tuple(spec.outputs) + spec.param_symbols
-    us = tuple(spec.inputs) + spec.param_symbols
-    return {
-        "where": [vectorise(rel, xs, dtype=bool) for rel in spec.support.where],
-        "density": (vectorise(spec.measure.density, xs)
-                    if spec.measure.kind == "density" and spec.measure.density is not None
-                    else None),
-        "transform": [vectorise(t, us) for t in spec.transform],
-    }
-
-
 def where_mask(spec: Spec, x: np.ndarray, params: np.ndarray) -> np.ndarray:
     """(N,) bool: x (N, m) is finite and satisfies every ``where`` relation at ``params``
     ((p,) or (N, p))."""
-    x = np.asarray(x, dtype=float).reshape(-1, spec.m)
-    N = x.shape[0]
-    cols = np.hstack([x, param_cols(spec, params, N)])
-    ok = np.all(np.isfinite(x), axis=1)
-    for fn in _compiled(spec)["where"]:
-        ok &= fn(cols)
-    return ok
+    return compiled(spec).where(x, params)
 
 
 def _check_support(spec: Spec) -> None:
@@ -187,8 +133,7 @@ def _bound(spec: Spec, e: sp.Expr, params: np.ndarray) -> float:
 def _scale(spec: Spec, params: np.ndarray, k: int, lo: float, hi: float) -> tuple[float, float]:
     """Centre c and scale s for an infinite axis k (see module doc)."""
     u = sobol(spec.n, _SCALE_POINTS, 0)
-    cols = np.hstack([u, param_cols(spec, params, len(u))])
-    t = _compiled(spec)["transform"][k](cols)
+    t = compiled(spec).T(u, params)[:, k]
     t = t[np.isfinite(t)]
     if len(t) < _SCALE_POINTS // 4:
         return (0.0 if math.isinf(lo) else lo), 1.0
@@ -472,9 +417,9 @@ def _from_unit(spec: Spec, params: np.ndarray, v: np.ndarray, k: int, warp: bool
                 jac *= s * (np.pi if kind == "both" else np.pi / 2) / np.cos(arg) ** 2
         weight = jac / N
         n_cells = k ** spec.m
-    dens = _compiled(spec)["density"]
+    dens = compiled(spec).density
     if dens is not None:
-        weight = weight * dens(np.hstack([x, param_cols(spec, params, N)]))
+        weight = weight * dens(x, params)
     return SupportSample(x=x, weight=weight, inside=where_mask(spec, x, params),
                          cell=cell_of(spec, x, params, k), n_cells=n_cells,
                          cell_names=_cell_names(spec, params, k))

@@ -119,9 +119,8 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
-import sympy as sp
 
-from .domain import vectorise
+from .compiled import compiled
 from .localise import constant_ratio, localise, name_constant
 from .model import CheckResult, Spec
 from .qmc import input_param_points
@@ -621,21 +620,6 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
                        evidence=evidence, where=where)
 
 
-def _weight_fn(spec: Spec) -> Optional[PdfFn]:
-    if spec.measure.kind != "density" or spec.measure.density is None:
-        return None
-    f = vectorise(spec.measure.density, tuple(spec.outputs) + spec.param_symbols)
-    return lambda x, P: f(np.hstack([np.asarray(x, float).reshape(len(x), -1),
-                                     np.asarray(P, float).reshape(len(x), -1)]))
-
-
-def _p_in_fn(spec: Spec) -> Optional[Callable[[np.ndarray], np.ndarray]]:
-    if sp.sympify(spec.input_pdf) == 1:
-        return None
-    f = vectorise(spec.input_pdf, tuple(spec.inputs))
-    return lambda u: f(np.asarray(u, float))
-
-
 def check_fd(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, precision: str = "float64",
              points: int = 2 ** 14, seed: int = 0) -> CheckResult:
     """FD identity check of ``sample_fn``/``pdf_fn`` against ``spec``'s measure and input pdf.
@@ -646,7 +630,8 @@ def check_fd(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, precision: str =
     t0 = time.perf_counter()
     u, P = input_param_points(spec, points, seed)
     res = fd_identity(sample_fn, pdf_fn, u, P, m=spec.m, precision=precision,
-                      p_in_fn=_p_in_fn(spec), weight_fn=_weight_fn(spec), measure=spec.measure.kind)
+                      p_in_fn=compiled(spec).input_pdf, weight_fn=compiled(spec).density,
+                      measure=spec.measure.kind)
     out = summarise(res, u_names=[str(s) for s in spec.inputs], p_names=[p.name for p in spec.params],
                     p_ranges=[(p.lo_f, p.hi_f) for p in spec.params], seed=seed, generator=GENERATOR)
     out.seconds = time.perf_counter() - t0

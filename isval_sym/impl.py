@@ -40,12 +40,13 @@ from . import chi2 as chi2_mod
 from . import coverage as coverage_mod
 from . import fd as fd_mod
 from . import inverse as inverse_mod
-from .domain import barycentric, sample_support, vectorise
+from .compiled import compiled, vectorise
+from .domain import barycentric, sample_support
 from .errors import SpecError
 from .isolate import ImplLoadError, Isolated, UserCodeError, open_c, open_py
 from .localise import constant_ratio, localise, rounded
 from .model import CheckResult, Spec, SpecReport
-from .numeric import check_normalisation, lambdify_outputs, lambdify_pdf
+from .numeric import check_normalisation
 from .qmc import input_param_points, param_bounds, param_grid
 from .pipeline import Check, Role, combine, roles_of, run_checks
 from .results import CheckName, Localisation, Status
@@ -217,8 +218,8 @@ class _Context:
         self.x_names = [s.name for s in spec.outputs]
         self.p_names = [p.name for p in spec.params]
         self.p_ranges = [(p.lo_f, p.hi_f) for p in spec.params]
-        self.T = lambdify_outputs(spec)
-        self.ref_pdf_formula = lambdify_pdf(spec)
+        self.T = compiled(spec).T
+        self.ref_pdf_formula = compiled(spec).pdf
         self.u, self.P = input_param_points(spec, points, seed)
         self.N = len(self.u)
         self.eu, self.eP = _edge_points(spec, tol.precision)

@@ -17,28 +17,14 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from . import domain, qmc
-from .coverage import SampleFn, spec_sample_fn
+from . import qmc
+from .compiled import compiled
+from .coverage import SampleFn
 from .localise import localise, rounded
 from .model import CheckResult, Spec
 from .results import CheckName, Status
 
 InverseFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
-
-def spec_inverse_fn(spec: Spec) -> Optional[InverseFn]:
-    """The spec's claimed inverse as ``inverse_fn(x (K, m), params (K, p)) -> u (K, n)``, or None."""
-    if spec.inverse is None:
-        return None
-    syms = tuple(spec.outputs) + spec.param_symbols
-    fns = [domain.vectorise(e, syms) for e in spec.inverse]
-
-    def inverse(x: np.ndarray, params: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=float).reshape(-1, spec.m)
-        cols = np.hstack([x, domain.param_cols(spec, params, len(x))])
-        return np.column_stack([f(cols) for f in fns])
-
-    return inverse
 
 
 def check_inverse_numeric(spec: Spec, *, inverse_fn: Optional[InverseFn] = None,
@@ -51,11 +37,11 @@ def check_inverse_numeric(spec: Spec, *, inverse_fn: Optional[InverseFn] = None,
     finite; failures are localised over u and params.  SKIPPED when there is no inverse.
     """
     t0 = time.perf_counter()
-    inverse_fn = inverse_fn or spec_inverse_fn(spec)
+    inverse_fn = inverse_fn or compiled(spec).inverse
     if inverse_fn is None:
         return CheckResult(check=CheckName.INVERSE, status=Status.SKIPPED, method="qmc",
                            message="no inverse declared", seconds=time.perf_counter() - t0)
-    sample_fn = sample_fn or spec_sample_fn(spec)
+    sample_fn = sample_fn or compiled(spec).T
     u, P = qmc.input_param_points(spec, points, seed)
     raw = np.asarray(sample_fn(u, P))
     dtype = raw.dtype if raw.dtype in (np.float32, np.float64) else np.dtype(np.float64)

@@ -25,7 +25,6 @@ mpmath set is known (float phase: N; then N + number re-evaluated).
 """
 from __future__ import annotations
 
-import functools
 import math
 import time
 from dataclasses import dataclass
@@ -33,11 +32,11 @@ from typing import Any, Callable, Optional, Sequence
 
 import mpmath
 import numpy as np
-import sympy as sp
 from scipy import stats
 
 from .derive import Derivation
-from .domain import param_cols, sample_support, vectorise
+from .compiled import compiled, lambdify_mp, vectorise
+from .domain import sample_support
 from .localise import constant_ratio, localise, name_constant
 from .model import CheckResult, Spec
 from .qmc import input_param_points, param_grid, replicate_seeds
@@ -59,39 +58,6 @@ _QUADRATURE = {
             "(warped), v scrambled Sobol"),
 }
 _NEIGHBOUR_STEP = 1e-6
-
-
-@functools.lru_cache(maxsize=64)
-def lambdify_outputs(spec: Spec) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """``T(u (N, n), P) -> x (N, m)`` in float64 (numpy); P is (p,) or (N, p); compiled once per spec."""
-    syms = tuple(spec.inputs) + spec.param_symbols
-    fns = [vectorise(t, syms) for t in spec.transform]
-
-    def T(u: np.ndarray, P: np.ndarray) -> np.ndarray:
-        u = np.asarray(u, dtype=float).reshape(-1, spec.n)
-        cols = np.hstack([u, param_cols(spec, P, len(u))])
-        return np.column_stack([f(cols) for f in fns]) if fns else np.zeros((len(u), 0))
-
-    return T
-
-
-@functools.lru_cache(maxsize=64)
-def lambdify_pdf(spec: Spec) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    """``pdf(x (N, m), P) -> (N,)`` in float64 (numpy), the spec's claimed pdf; P is (p,) or (N, p)."""
-    f = vectorise(spec.pdf, tuple(spec.outputs) + spec.param_symbols)
-
-    def pdf(x: np.ndarray, P: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=float).reshape(-1, spec.m)
-        return f(np.hstack([x, param_cols(spec, P, len(x))]))
-
-    return pdf
-
-
-def lambdify_mp(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., Any]:
-    """Scalar mpmath evaluator of ``expr``; sympy Floats are replaced by the exact
-    decimal they print as (so ``0.1`` means 1/10 at any precision)."""
-    exact = expr.xreplace({f: sp.Rational(str(f)) for f in expr.atoms(sp.Float)})
-    return sp.lambdify(tuple(symbols), exact, modules="mpmath")
 
 
 def _mp_value(fn: Callable[..., Any], vals: Sequence[float], dps: int) -> Optional[mpmath.mpf]:
@@ -296,7 +262,7 @@ def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: i
         evidence["nonfinite_examples"] = [
             dict(_point(spec, u, P, int(i)), outcome=CLASS_NAMES[int(st[i])]) for i in nonfin_idx[:5]]
     if fail.any():
-        T = lambdify_outputs(spec)(u, P)
+        T = compiled(spec).T(u, P)
         score = np.where(np.isfinite(q), np.abs(q - 1.0), np.inf)
         keep = np.arange(N) < res.decided   # a balanced prefix with every outcome known
         where = localise(u[keep], fail[keep], u_names=[s.name for s in spec.inputs], params=P[keep],
@@ -376,10 +342,10 @@ def check_normalisation(spec: Spec, *, pdf_fn: Optional[Callable[[np.ndarray, np
     non-finite at a point of the support; VERIFIED if at every param vector one
     estimator includes 1 with k se <= ``resolution``; else UNKNOWN.  Points outside
     ``where`` count with pdf 0.  ``pdf_fn(x (N, m), params (N, p)) -> (N,)``
-    defaults to ``lambdify_pdf(spec)``.
+    defaults to the spec's own pdf (``compiled``).
     """
     t0 = time.perf_counter()
-    pdf = pdf_fn or lambdify_pdf(spec)
+    pdf = pdf_fn or compiled(spec).pdf
     grid = param_grid(spec, param_sets, seed)
     seeds = replicate_seeds(seed, replicates)
     k = float(stats.t.ppf(stats.norm.cdf(z), len(seeds) - 1)) if len(seeds) > 1 else math.inf

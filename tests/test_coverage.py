@@ -9,10 +9,10 @@ import pytest
 import sympy as sp
 
 from isval_sym import chi2, domain, fd, isolate, numeric
-from isval_sym.coverage import (check_coverage, check_coverage_fns, find_fold_pairs, spec_pdf_fn,
-                                spec_sample_fn)
+from isval_sym.compiled import compiled, vectorise
+from isval_sym.coverage import check_coverage, check_coverage_fns, find_fold_pairs
 from isval_sym.derive import derive
-from isval_sym.inverse import check_inverse_numeric, spec_inverse_fn
+from isval_sym.inverse import check_inverse_numeric
 from isval_sym.spec import load_spec, load_spec_text
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -61,7 +61,7 @@ def assert_fold(res, s, over_pred, under_pred, sample_fn=None):
     # injectivity counter-examples: far apart in u, same x
     pairs = w["fold_pairs"]
     assert pairs, "no fold pair found"
-    sf = sample_fn or spec_sample_fn(s)
+    sf = sample_fn or compiled(s).T
     for pair in pairs:
         u = np.array([list(pair["u"].values())])
         v = np.array([list(pair["u_prime"].values())])
@@ -110,14 +110,14 @@ def test_fold_spec_fails_coverage_only(path):
     s = load_spec(path)
     assert s.expect.verdict == "FAILED" and s.expect.check == "coverage" and s.expect.diagnosis == "fold"
     # the local identity holds: exact ratio at QMC points, and the numeric identity check
-    ratio = domain.vectorise(derive(s).ratio, tuple(s.inputs))
+    ratio = vectorise(derive(s).ratio, tuple(s.inputs))
     u = np.random.default_rng(3).uniform(0.001, 0.999, (20000, s.n))
     q = ratio(u)
     assert np.all(np.abs(q - 1.0) < 1e-4), np.max(np.abs(q - 1))
     assert np.median(np.abs(q - 1.0)) < 1e-12
     assert numeric.check_identity(s, derive(s)).status == "VERIFIED"
     # the pdf integrates to 1 over the support (so normalisation cannot catch it either)
-    tot = [float(np.sum((S.weight * spec_pdf_fn(s)(S.x, np.zeros((len(S.x), 0))))[S.inside]))
+    tot = [float(np.sum((S.weight * compiled(s).pdf(S.x, np.zeros((len(S.x), 0))))[S.inside]))
            for S in (domain.sample_support(s, np.zeros(0), 2 ** 16, sd) for sd in range(4))]
     assert abs(np.mean(tot) - 1.0) < 2e-3, tot
     # ... yet coverage fails and says where
@@ -206,7 +206,7 @@ def test_float32_samplers_pass_coverage(name):
     s = spec(name)
     sf = _float32_sample_fn(s)
     assert sf(np.full((2, s.n), 0.3), np.zeros((2, len(s.params))) + 0.5).dtype == np.float32
-    res = check_coverage_fns(s, sf, spec_pdf_fn(s))
+    res = check_coverage_fns(s, sf, compiled(s).pdf)
     assert res.status == "VERIFIED", res.message
     assert res.evidence["precision"] == "float32"
 
@@ -243,8 +243,8 @@ def test_zero_variance_cells_do_not_fail():
 
 def test_outside_support_fails():
     s = spec("uniform_disk_polar")
-    sf = spec_sample_fn(s)
-    res = check_coverage_fns(s, lambda u, P: 1.2 * sf(u, P), spec_pdf_fn(s), param_sets=1)
+    sf = compiled(s).T
+    res = check_coverage_fns(s, lambda u, P: 1.2 * sf(u, P), compiled(s).pdf, param_sets=1)
     assert res.status == "FAILED"
     assert res.where["outside"]["sample"] > 0.2
     assert "outside the support" in res.message
@@ -276,7 +276,7 @@ def test_wrong_inverse_fails_and_is_localised():
     assert 0.4 < res.where["failing"] / res.where["total"] < 0.6
     assert "T^-1(T(u)) != u" in res.message
     # a user inverse function (numpy), swapped coordinates
-    good_inv = spec_inverse_fn(s)
+    good_inv = compiled(s).inverse
     res = check_inverse_numeric(s, inverse_fn=lambda X, P: good_inv(X, P)[:, ::-1])
     assert res.status == "FAILED"
 

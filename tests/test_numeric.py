@@ -10,7 +10,8 @@ from isval_sym.derive import derive
 from isval_sym.model import Param
 from isval_sym.spec import load_spec
 from isval_sym.numeric import (FAIL, OK, ROUNDOFF, SINGULAR, check_identity, check_normalisation,
-                               identity_at, lambdify_outputs, lambdify_pdf)
+                               identity_at)
+from isval_sym.compiled import compiled
 
 from specbuild import mk
 
@@ -198,9 +199,9 @@ def test_normalisation_nonfinite_pdf_on_support_fails():
 def test_lambdify_helpers():
     spec = cosine()
     u = np.array([[0.25, 0.125]])
-    x = lambdify_outputs(spec)(u, np.zeros((1, 0)))
+    x = compiled(spec).T(u, np.zeros((1, 0)))
     assert np.allclose(x, [[0.5 * np.cos(np.pi / 4), 0.5 * np.sin(np.pi / 4), np.sqrt(0.75)]])
-    assert np.allclose(lambdify_pdf(spec)(x, np.zeros((1, 0))), np.sqrt(0.75) / np.pi)
+    assert np.allclose(compiled(spec).pdf(x, np.zeros((1, 0))), np.sqrt(0.75) / np.pi)
 
 
 def test_normalisation_deterministic_json():

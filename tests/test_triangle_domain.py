@@ -17,7 +17,8 @@ import pytest
 import sympy as sp
 
 from isval_sym import check_impl, codegen, domain, impl
-from isval_sym.coverage import check_coverage, spec_sample_fn
+from isval_sym.compiled import compiled
+from isval_sym.coverage import check_coverage
 from isval_sym.errors import SpecError
 from isval_sym.qmc import replicate_seeds
 from isval_sym.spec import load_spec, load_spec_text
@@ -266,7 +267,7 @@ def test_coverage_catches_fold_on_triangle(tmp_path):
     under = {r["cell"] for r in w["under_covered"]}
     assert not over & under and len(names) == 16
     pair = w["fold_pairs"][0]
-    sf = spec_sample_fn(s)
+    sf = compiled(s).T
     P = np.array([list(w["params"].values())])
     a = sf(np.array([list(pair["u"].values())]), P)
     b = sf(np.array([list(pair["u_prime"].values())]), P)

@@ -26,6 +26,7 @@ from typing import Any, Callable, Optional
 import sympy as sp
 
 from ..budget import Budget, run_limited
+from ..compiled import lambdify_exprs
 from ..model import Spec
 
 MIN_SLICE = 0.05              # seconds: a budget slice below this is not started
@@ -141,7 +142,7 @@ def num_at(expr: sp.Basic, pt: dict[sp.Symbol, sp.Expr], dps: int = _PROBE_DPS) 
     keys = sorted(pt, key=str)
     try:
         with mpmath.workdps(dps + 10):
-            f = sp.lambdify(keys, expr, modules="mpmath")
+            f = lambdify_exprs(keys, expr, backend="mpmath")
             args = [mpmath.mpf(sp.Rational(pt[k]).p) / sp.Rational(pt[k]).q if pt[k].is_Rational
                     else mpmath.mpf(str(sp.N(pt[k], dps + 10))) for k in keys]
             v = mpmath.mpc(f(*args))

@@ -1,0 +1,148 @@
+"""The numeric face of a spec, compiled once: T, pdf, p_in, density weight, inverse, support test.
+
+Every sympy -> evaluator translation of the package goes through ``lambdify_exprs``
+(the one place that decides how symbols are named for numpy/scipy or mpmath), and
+every numeric check reads a spec's functions from ``compiled(spec)``:
+
+- ``T(u (N, n), P) -> x (N, m)``: the transform, float64;
+- ``pdf(x (N, m), P) -> (N,)``: the claimed pdf (not masked by the support);
+- ``input_pdf(u (N, n)) -> (N,)`` or None when p_in = 1;
+- ``density(x, P) -> (N,)`` the measure density w, or None (lebesgue, surface);
+- ``inverse(x, P) -> u (N, n)`` or None without a declared inverse;
+- ``where(x, P) -> (N,) bool``: finite and every ``where`` relation of the support holds.
+
+``P`` is a (p,) param vector or (N, p) rows.  The support's own geometry (box bounds,
+sphere, triangle) lives in ``domains``; ``domains.margin`` combines it with ``where``.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any, Callable, Literal, Optional, Sequence
+
+import numpy as np
+import sympy as sp
+
+from .model import Spec
+
+Backend = Literal["numpy", "mpmath"]
+_MODULES = {"numpy": ["scipy", "numpy"], "mpmath": "mpmath"}
+
+ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def lambdify_exprs(args: Sequence[sp.Symbol], exprs: Any, *, backend: Backend = "numpy") -> Callable[..., Any]:
+    """``f(*values)`` evaluating ``exprs`` (one expression or a sequence) at ``args``:
+    numpy + scipy.special (vectorised) or mpmath (scalar).  The only call of
+    ``sympy.lambdify`` in the package."""
+    return sp.lambdify(tuple(args), exprs, modules=_MODULES[backend])
+
+
+def vectorise(expr: sp.Basic, symbols: Sequence[sp.Symbol],
+              dtype: type = float) -> Callable[[np.ndarray], np.ndarray]:
+    """``expr`` as ``f(cols (N, k)) -> (N,)``, column j the value of ``symbols[j]``.
+
+    Constants are broadcast; floating-point warnings (e.g. from unselected Piecewise
+    branches, which numpy evaluates everywhere) are suppressed; a complex value with a
+    nonzero imaginary part is nan.
+    """
+    fn = lambdify_exprs(symbols, expr)
+
+    def call(cols: np.ndarray) -> np.ndarray:
+        cols = np.asarray(cols, dtype=float)
+        N = cols.shape[0]
+        cols = cols.reshape(N, -1)
+        with np.errstate(all="ignore"):
+            out = fn(*[cols[:, j] for j in range(cols.shape[1])])
+            out = np.asarray(out)
+            if dtype is float and np.iscomplexobj(out):
+                out = np.where(np.abs(out.imag) > 0, np.nan, out.real)
+            out = np.broadcast_to(out.astype(dtype), (N,)).copy()
+        return out
+
+    return call
+
+
+def lambdify_mp(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., Any]:
+    """Scalar mpmath evaluator of ``expr``; sympy Floats are replaced by the exact
+    decimal they print as (so ``0.1`` means 1/10 at any precision)."""
+    exact = expr.xreplace({f: sp.Rational(str(f)) for f in expr.atoms(sp.Float)})
+    return lambdify_exprs(symbols, exact, backend="mpmath")
+
+
+def param_cols(spec: Spec, params: np.ndarray, N: int) -> np.ndarray:
+    """Params as (N, p) columns from a (p,) vector or an (N, p) array."""
+    P = np.asarray(params, dtype=float)
+    p = len(spec.params)
+    if P.ndim <= 1:
+        return np.broadcast_to(P.reshape(1, p), (N, p))
+    return P.reshape(N, p)
+
+
+@dataclass(frozen=True)
+class CompiledSpec:
+    """The compiled functions of one spec (module doc)."""
+
+    spec: Spec
+    T: ArrayFn
+    pdf: ArrayFn
+    input_pdf: Optional[Callable[[np.ndarray], np.ndarray]]
+    density: Optional[ArrayFn]
+    inverse: Optional[ArrayFn]
+    where: ArrayFn
+
+    def on_outputs(self, expr: sp.Basic, dtype: type = float) -> ArrayFn:
+        """Any expression in outputs and params as ``f(x (N, m), P) -> (N,)``."""
+        return _on(self.spec, tuple(self.spec.outputs), self.spec.m, vectorise(expr, _xs(self.spec), dtype))
+
+
+def _xs(spec: Spec) -> tuple[sp.Symbol, ...]:
+    return tuple(spec.outputs) + spec.param_symbols
+
+
+def _on(spec: Spec, first: tuple, width: int, f: Callable[[np.ndarray], np.ndarray]) -> ArrayFn:
+    def call(a: np.ndarray, P: np.ndarray) -> np.ndarray:
+        a = np.asarray(a, dtype=float).reshape(-1, width)
+        return f(np.hstack([a, param_cols(spec, P, len(a))]))
+    return call
+
+
+def _columns(spec: Spec, exprs: Sequence[sp.Basic], first: Sequence[sp.Symbol], width: int) -> ArrayFn:
+    fns = [vectorise(e, tuple(first) + spec.param_symbols) for e in exprs]
+
+    def call(a: np.ndarray, P: np.ndarray) -> np.ndarray:
+        a = np.asarray(a, dtype=float).reshape(-1, width)
+        cols = np.hstack([a, param_cols(spec, P, len(a))])
+        return np.column_stack([f(cols) for f in fns]) if fns else np.zeros((len(a), 0))
+    return call
+
+
+@functools.lru_cache(maxsize=64)
+def compiled(spec: Spec) -> CompiledSpec:
+    """``spec`` compiled (cached per spec; params are arguments of every function)."""
+    xs = _xs(spec)
+    rels = [vectorise(rel, xs, dtype=bool) for rel in spec.support.where]
+
+    def where(x: np.ndarray, P: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float).reshape(-1, spec.m)
+        cols = np.hstack([x, param_cols(spec, P, len(x))])
+        ok = np.all(np.isfinite(x), axis=1)
+        for fn in rels:
+            ok &= fn(cols)
+        return ok
+
+    p_in = None
+    if spec.input_pdf != 1:
+        p_in = vectorise(spec.input_pdf, tuple(spec.inputs))
+    density = None
+    if spec.measure.kind == "density" and spec.measure.density is not None:
+        density = _on(spec, tuple(spec.outputs), spec.m, vectorise(spec.measure.density, xs))
+    return CompiledSpec(
+        spec=spec,
+        T=_columns(spec, spec.transform, spec.inputs, spec.n),
+        pdf=_on(spec, tuple(spec.outputs), spec.m, vectorise(spec.pdf, xs)),
+        input_pdf=p_in,
+        density=density,
+        inverse=None if spec.inverse is None else _columns(spec, spec.inverse, spec.outputs, spec.m),
+        where=where,
+    )
