@@ -2,8 +2,8 @@
 
 Samples: ``x = T(u)`` with ``u`` i.i.d. (numpy ``default_rng(seed)``; χ² assumes a
 multinomial, so no QMC here), u drawn from ``input_pdf`` by rejection when it is not 1.
-Cells: the equal-measure cells of the support's domain (``domain.cell_of``, ``k`` per
-axis).  Expected counts ``N · ∫_cell pdf dμ / ∫ pdf dμ`` from ``domain.sample_support``
+Cells: the equal-measure cells of the support's domain (``domains.cell_of``, ``k`` per
+axis).  Expected counts ``N · ∫_cell pdf dμ / ∫ pdf dμ`` from ``domains.sample_support``
 (scrambled Sobol, ``support_points`` points); the χ² test is of shape, normalisation
 is a separate check.  Cells with expected count < ``min_expected`` are pooled (in
 increasing order of expected count) into bins of at least ``min_expected``; a last
@@ -18,7 +18,7 @@ from typing import Any, Optional, Sequence
 import numpy as np
 from scipy import stats
 
-from . import domain, qmc
+from . import domains, qmc
 from .compiled import compiled
 from .coverage import PdfFn, SampleFn
 from .model import Spec
@@ -34,7 +34,7 @@ def _params(spec: Spec, params: Optional[Sequence[float]], seed: int) -> np.ndar
 def expected_probabilities(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, *, cells_per_axis: int,
                            support_points: int, seed: int) -> np.ndarray:
     """∫_cell pdf dμ for every cell, normalised to sum 1, shape (n_cells,)."""
-    S = domain.sample_support(spec, theta, support_points, seed, cells_per_axis)
+    S = domains.sample_support(spec, theta, support_points, seed, cells_per_axis)
     pdf = np.asarray(pdf_fn(S.x, np.broadcast_to(theta, (len(S.x), len(theta))).copy()), dtype=float)
     ok = S.inside & (S.cell >= 0) & np.isfinite(pdf)
     mass = np.bincount(S.cell[ok], weights=(S.weight * pdf)[ok], minlength=S.n_cells)
@@ -105,8 +105,8 @@ def chi2_test(spec: Spec, sample_fn: Optional[SampleFn] = None, pdf_fn: Optional
     x = np.asarray(sample_fn(u, P), dtype=float).reshape(N, spec.m)
     finite = np.all(np.isfinite(x), axis=1)
     xc = np.where(finite[:, None], x, np.nan)
-    cell = domain.cell_of(spec, xc, theta, k)
-    inside = finite & (cell >= 0) & domain.where_mask(spec, xc, theta)
+    cell = domains.cell_of(spec, xc, theta, k)
+    inside = finite & (cell >= 0) & domains.where_mask(spec, xc, theta)
     observed = np.bincount(cell[inside], minlength=len(probs)).astype(float)
     outside = int((~inside).sum())
     E, O = pool(N * probs, observed, min_expected)

@@ -41,6 +41,7 @@ from typing import Iterable, Sequence
 import jinja2
 import sympy as sp
 
+from . import domains
 from .cprint import LIBM, CPrinter, Unprintable, float_literal
 from .derive import derive
 from .errors import SpecError
@@ -288,18 +289,7 @@ def _measure_text(spec: Spec) -> str:
 
 
 def _support_text(spec: Spec) -> list[str]:
-    s = spec.support
-    out = []
-    if s.domain == "sphere":
-        out.append("unit sphere S^2 in R^3 (area measure)")
-    elif s.domain == "triangle":
-        out.append("triangle in R^3 (area measure) with vertices "
-                   + ", ".join("(" + ", ".join(sp.sstr(c) for c in v) + ")" for v in s.vertices))
-    else:
-        out.append("box " + ", ".join(f"{c} in [{sp.sstr(lo)}, {sp.sstr(hi)}]"
-                                      for c, lo, hi in s.box))
-    out += [f"where {sp.sstr(w)}" for w in s.where]
-    return out
+    return [domains.of(spec).describe(spec)] + [f"where {sp.sstr(w)}" for w in spec.support.where]
 
 
 def _describe(spec: Spec) -> dict[str, object]:
@@ -330,40 +320,10 @@ class _Prepared:
     inverse: Block | None = None
 
 
-def _triangle_conditions(spec: Spec) -> list[sp.Basic]:
-    """Barycentric inside-conditions of a triangle support (empty for other domains):
-    with d = x - v0, G = [[e1·e1, e1·e2], [e1·e2, e2·e2]], (b1, b2) = G⁻¹ (e1·d, e2·d)."""
-    if spec.support.domain != "triangle":
-        return []
-    v0, v1, v2 = (sp.Matrix(v) for v in spec.support.vertices)
-    e1, e2 = v1 - v0, v2 - v0
-    d = sp.Matrix(spec.outputs) - v0
-    g11, g12, g22 = (sp.expand(a.dot(b)) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
-    p1, p2 = e1.dot(d), e2.dot(d)
-    n1 = sp.expand(g22 * p1 - g12 * p2)         # b1 * det G
-    n2 = sp.expand(g11 * p2 - g12 * p1)         # b2 * det G
-    det = sp.expand(g11 * g22 - g12 ** 2)
-    return [sp.Ge(n1, 0), sp.Ge(n2, 0), sp.Le(n1 + n2, det)]
-
-
 def support_pdf(spec: Spec) -> sp.Expr:
-    """The pdf as a renderer must evaluate it at any x: the spec's pdf on the support, 0 off it.
-
-    The support is the finite box bounds (domain "box") and every ``where`` relation; on
-    a sphere domain the caller's x is taken to be a unit vector; on a triangle domain the
-    barycentric inside-conditions b1 >= 0, b2 >= 0, b1 + b2 <= 1 of x's orthogonal
-    projection onto the triangle's plane (multiplied through by the Gram determinant
-    det G = |e1 × e2|² > 0) are applied and x is taken to lie on that plane.
-    """
-    conds = list(spec.support.where) + _triangle_conditions(spec)
-    for v, lo, hi in spec.support.box:
-        lo, hi = (sp.Float(b) if isinstance(b, float) else sp.Integer(b) if isinstance(b, int) else b
-                  for b in (lo, hi))
-        if lo.is_finite is not False:
-            conds.append(sp.Ge(v, lo))
-        if hi.is_finite is not False:
-            conds.append(sp.Le(v, hi))
-    cond = sp.And(*conds)
+    """The pdf as a renderer must evaluate it at any x: the spec's pdf where the support test
+    ``domains.support_condition`` holds (a manifold domain's x is taken to lie on it), 0 elsewhere."""
+    cond = domains.support_condition(spec)
     if cond is sp.true:
         return spec.pdf
     return sp.Piecewise((spec.pdf, cond), (0, True))

@@ -34,7 +34,7 @@ and no replicates; a fold of mass m that is one of the regions is caught once
 (1 - m)^N < δ, e.g. from N ≈ 36 on when half the sphere is never hit.
 
 **Pdf side, randomised QMC.**  μ (and E_pdf[g²]) come from ``PDF_REPLICATES`` i.i.d.
-scrambled Sobol quadratures of the support (``domain.support_replicates``, pdf
+scrambled Sobol quadratures of the support (``domains.support_replicates``, pdf
 evaluations only, no sample evaluations).  Each is used as an interval: mean ±
 (z·se + FLOOR), z the Student-t quantile at the same tail δ, each replicate variance
 floored at gran²/4 (``lattice_floor``; gran = the largest contribution one support
@@ -57,12 +57,11 @@ import time
 from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
-import sympy as sp
 from scipy import special
 from scipy.spatial import cKDTree
 
-from . import domain, qmc, regions
-from .compiled import compiled
+from . import domains, qmc, regions
+from .compiled import compiled, param_cols
 from .localise import localise, rounded
 from .model import CheckResult, Spec
 from .results import CheckName, Status
@@ -85,38 +84,9 @@ METHOD = "exact stratified region test"
 
 @functools.lru_cache(maxsize=64)
 def _moment_scale_fn(spec: Spec) -> Callable[[np.ndarray], np.ndarray]:
-    """``theta -> scales`` (m,): per output max(|lo|, |hi|) of its support interval at the
-    params (1 on the sphere; on a triangle the largest |coordinate| of a vertex, 1 if all
-    are 0), or 0 for an infinite axis (then squashed by x/(1+|x|)); so every moment has
-    |g| <= 1.  Bounds without params are evaluated once, the others at each theta."""
-    if spec.support.domain == "sphere":
-        return lambda theta: np.ones(spec.m)
-    if spec.support.domain == "triangle":
-        def tri(theta: np.ndarray) -> np.ndarray:
-            big = np.max(np.abs(domain.triangle(spec, theta).vertices), axis=0)
-            return np.where(big > 0, big, 1.0)
-        return tri
-    bounds = {sym: (lo, hi) for sym, lo, hi in spec.support.box}
-    exprs = [[sp.sympify(b) for b in bounds.get(o, (sp.oo, sp.oo))] for o in spec.outputs]
-    psyms = set(spec.param_symbols)
-
-    def value(e: sp.Basic, sub: dict) -> complex:
-        return complex(sp.N(e.xreplace(sub)))
-
-    fixed = [None if any(e.free_symbols & psyms for e in pair) else [value(e, {}) for e in pair]
-             for pair in exprs]
-
-    def scale(vals: list[complex]) -> float:
-        if all(abs(v.imag) == 0 and math.isfinite(v.real) for v in vals):
-            s = max(abs(v.real) for v in vals)
-            return s if s > 0 else 1.0
-        return 0.0
-
-    def box(theta: np.ndarray) -> np.ndarray:
-        sub = {sym: sp.Float(float(v), 30) for sym, v in zip(spec.param_symbols, np.ravel(theta))}
-        return np.array([scale(f if f is not None else [value(e, sub) for e in pair])
-                         for f, pair in zip(fixed, exprs)], dtype=float)
-    return box
+    """``theta -> scales`` (m,) with |x_i| <= scale_i on the domain (``Domain.moment_scale``;
+    0 for an infinite axis, then squashed by x/(1+|x|)); so every moment has |g| <= 1."""
+    return domains.of(spec).moment_scale(spec)
 
 
 def _moment_names(spec: Spec) -> list[str]:
@@ -144,7 +114,7 @@ def _refine(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, u0: np.ndarray, 
     the 1e-5 that ``find_fold_pairs`` accepts, so converged rows cost no more evaluations."""
     u = u0.copy()
     K, n = u.shape
-    P = domain.param_cols(spec, theta, K).copy()
+    P = param_cols(spec, theta, K).copy()
     tol = 1e-10 * np.maximum(1.0, np.max(np.abs(target), axis=1))
     active = np.ones(K, dtype=bool)
     for _ in range(iters):
@@ -200,9 +170,9 @@ def find_fold_pairs(spec: Spec, over_cells: Sequence[int], *, sample_fn: Optiona
         x = None
     u = np.asarray(u, dtype=float)
     if x is None:
-        x = np.asarray(sample_fn(u, domain.param_cols(spec, theta, len(u)).copy()), dtype=float)
+        x = np.asarray(sample_fn(u, param_cols(spec, theta, len(u)).copy()), dtype=float)
     x = np.asarray(x, dtype=float).reshape(len(u), -1)
-    cell = domain.cell_of(spec, np.where(np.isfinite(x), x, np.nan), theta, cells_per_axis)
+    cell = domains.cell_of(spec, np.where(np.isfinite(x), x, np.nan), theta, cells_per_axis)
     margin = 1e-3
     chosen = np.isin(cell, np.asarray(list(over_cells), dtype=int)) if mask is None else np.asarray(mask, bool)
     sel = chosen & np.all(np.isfinite(x), axis=1)
@@ -230,7 +200,7 @@ def find_fold_pairs(spec: Spec, over_cells: Sequence[int], *, sample_fn: Optiona
     ia = np.array([c[1] for c in cand])
     ib = np.array([c[2] for c in cand])
     ub = _refine(spec, sample_fn, theta, u[ib], x[ia], margin)
-    xb = np.asarray(sample_fn(ub, domain.param_cols(spec, theta, len(ub)).copy()), dtype=float).reshape(len(ub), -1)
+    xb = np.asarray(sample_fn(ub, param_cols(spec, theta, len(ub)).copy()), dtype=float).reshape(len(ub), -1)
     names = [s.name for s in spec.inputs]
     out, seen = [], []
     for j in range(len(cand)):
@@ -308,15 +278,15 @@ def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, N: int, see
                  scales: np.ndarray, p_in) -> dict[str, Any]:
     """N jittered u, T(u), unit coordinates, cells, and the weighted terms Y = w/B."""
     u = qmc.stratified(spec.n, N, seed)
-    raw = np.asarray(sample_fn(u, domain.param_cols(spec, theta, N).copy()))
+    raw = np.asarray(sample_fn(u, param_cols(spec, theta, N).copy()))
     x = raw.astype(float).reshape(N, spec.m)
     w = np.ones(N) if p_in is None else np.asarray(p_in(u), dtype=float).reshape(N)
     B = _input_weight_bound(spec, p_in, u, w)
     finite = np.all(np.isfinite(x), axis=1)
     xc = np.where(finite[:, None], x, np.nan)
-    cell = domain.cell_of(spec, xc, theta, k)
-    inside = finite & (cell >= 0) & domain.where_mask(spec, xc, theta)
-    t, axes, d = domain.unit_coords(spec, xc, theta, cell)
+    cell = domains.cell_of(spec, xc, theta, k)
+    inside = finite & (cell >= 0) & domains.where_mask(spec, xc, theta)
+    t, axes, d = domains.unit_coords(spec, xc, theta, cell)
     t = np.where(inside[:, None], t, np.nan)
     cell = np.where(inside, cell, -1)
     mom = _moments(np.where(inside[:, None], xc, 0.0), scales) * inside[:, None]
@@ -345,7 +315,7 @@ def _band(reps: np.ndarray, gran: np.ndarray, z: float) -> tuple[np.ndarray, np.
     return reps.mean(axis=0), z * se + FLOOR
 
 
-def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, fam: regions.Family, sup: domain.SupportSample,
+def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, fam: regions.Family, sup: domains.SupportSample,
               R: int, scales: np.ndarray, S: dict[str, Any], z: float) -> dict[str, Any]:
     """Bands for ∫_A pdf dμ (every region A), ∫ g pdf dμ and ∫ g² pdf dμ (every moment g).
 
@@ -357,12 +327,12 @@ def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, fam: regions.Family,
     ok = sup.inside & (sup.cell >= 0)
     sok = S["cell"] >= 0
     xs = np.vstack([sup.x, S["x"][sok]])
-    pdf_all = np.asarray(pdf_fn(xs, domain.param_cols(spec, theta, len(xs)).copy()),
+    pdf_all = np.asarray(pdf_fn(xs, param_cols(spec, theta, len(xs)).copy()),
                          dtype=float).reshape(len(xs))
     pdf, spdf = pdf_all[: R * N], pdf_all[R * N:]
     nonfinite = int((ok & ~np.isfinite(pdf)).sum())
     c = np.where(ok & np.isfinite(pdf), sup.weight * pdf, 0.0)              # 0 off the support
-    t_dom, _, _ = domain.unit_coords(spec, sup.x, theta, sup.cell)
+    t_dom, _, _ = domains.unit_coords(spec, sup.x, theta, sup.cell)
     dom = regions.bin_points(fam, t_dom, sup.cell)
     masses = regions.sums(fam, dom, c, rep, R)                                 # (R, M)
     speak = np.zeros(len(S["x"]))                    # pdf(T(u)) at the sample points on the support
@@ -389,7 +359,7 @@ def _test_param_vector(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, theta: np
     """Both sides at one param vector and every row's tail bound (module doc)."""
     scales = scale_fn(theta)
     S = _sample_side(spec, sample_fn, theta, N, u_seed, k, scales, p_in)
-    sup = domain.support_replicates(spec, theta, PDF_POINTS, support_seed, PDF_REPLICATES, k)
+    sup = domains.support_replicates(spec, theta, PDF_POINTS, support_seed, PDF_REPLICATES, k)
     fam = regions.family(S["axes"], S["d"], tuple(sup.cell_names))
     S["binned"] = regions.bin_points(fam, S["t"], S["cell"])
     q = S["mom"].shape[1]
@@ -473,7 +443,7 @@ def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points
         "seed_scheme": "qmc.replicate_seeds(seed, 2·K): [2k] -> u points, [2k+1] -> support replicates",
         "alpha": alpha, "rows": r0["rows"], "regions": r0["fam"].size, "cells_per_axis": k,
         "n_cells": r0["fam"].n_cells, "moments": _moment_names(spec), "tail_bound": rounded(r0["delta"], 4),
-        "pdf_side": {"generator": "scrambled Sobol (LMS + digital shift, 53 bits), domain.support_replicates",
+        "pdf_side": {"generator": "scrambled Sobol (LMS + digital shift, 53 bits), domains.support_replicates",
                      "replicates": PDF_REPLICATES, "points_per_replicate": PDF_POINTS,
                      "z": rounded(r0["z_pdf"], 4), "floor": FLOOR},
         "input_weight_bound": rounded(r0["S"]["B"], 6),

@@ -7,7 +7,7 @@ The user's code runs isolated (``isolate``); every check below is a separate
    implementation's *own* sample and pdf (``fd.check_fd``, precision per ABI).
 2. ``pdf-vs-reference``: the implementation's pdf against the spec pdf (which is 0
    off the support) (a) at its own samples, (b) at the reference samples T(u),
-   (c) on points spread over the whole support domain (``domain.sample_support``):
+   (c) on points spread over the whole support domain (``domains.sample_support``):
    a pdf wrong where this sampler never goes still breaks MIS.
 3. ``sample-vs-reference`` (opt-in): sample(u) against the spec's T(u).
 4. ``normalisation``: ∫_support pdf dμ = 1 (``numeric.check_normalisation``).
@@ -26,7 +26,6 @@ symbol or a bad spec is an ERROR report.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import itertools
 import math
 import os
@@ -34,14 +33,14 @@ import time
 from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
-import sympy as sp
 
 from . import chi2 as chi2_mod
 from . import coverage as coverage_mod
 from . import fd as fd_mod
 from . import inverse as inverse_mod
-from .compiled import compiled, vectorise
-from .domain import barycentric, sample_support
+from . import domains
+from .compiled import compiled
+from .domains import sample_support
 from .errors import SpecError
 from .isolate import ImplLoadError, Isolated, UserCodeError, open_c, open_py
 from .localise import constant_ratio, localise, rounded
@@ -118,77 +117,6 @@ def guarded(name: CheckName, method: str, fn: Callable[["_Context"], CheckResult
     return run
 
 
-@functools.lru_cache(maxsize=64)
-def _margin_fns(spec: Spec) -> tuple[list[tuple[Any, Any]], list[tuple[int, Any, float]]]:
-    """Compiled support margins: per where relation a (op) b, (g, s) with g > 0 inside and
-    s = 1 + |a| + |b|; per finite box bound (output index, bound(params), +1 lower / -1 upper)."""
-    xs = tuple(spec.outputs) + spec.param_symbols
-    rels = []
-    for rel in spec.support.where:
-        if not isinstance(rel, sp.core.relational.Relational) or isinstance(rel, (sp.Eq, sp.Ne)):
-            rels.append((None, vectorise(rel, xs, dtype=bool)))
-            continue
-        a, b = rel.lhs, rel.rhs
-        g = a - b if isinstance(rel, (sp.StrictGreaterThan, sp.GreaterThan)) else b - a
-        rels.append((vectorise(g, xs), vectorise(1 + sp.Abs(a) + sp.Abs(b), xs)))
-    bounds = []
-    if spec.support.domain == "box":
-        for sym, lo, hi in spec.support.box:
-            k = spec.outputs.index(sym)
-            for bound, sign in ((lo, 1.0), (hi, -1.0)):
-                if bound in (sp.oo, -sp.oo):
-                    continue
-                bounds.append((k, vectorise(bound, spec.param_symbols), sign))
-    return rels, bounds
-
-
-def support_margin(spec: Spec, x: np.ndarray, P: np.ndarray, band: float) -> np.ndarray:
-    """(N,) relative signed margin of x to the support (> 0 inside).
-
-    Minimum over the where relations of (a - b)/(1 + |a| + |b|) (for a > b) and over
-    the finite box bounds likewise; for a sphere domain a point off the unit sphere
-    by more than ``band`` gets -| |x| - 1 |; for a triangle domain min(b0, b1, b2) of
-    the barycentric coordinates of x's projection onto the plane, and a point farther
-    than ``band`` (relative, ``domain.barycentric``) from the plane gets minus that
-    distance.  Non-finite x: -inf; a relation that is not an inequality: +-1.
-    """
-    x = np.asarray(x, dtype=float)
-    N = len(x)
-    P = np.asarray(P, dtype=float).reshape(N, -1)
-    cols = np.hstack([x, P])
-    rels, bounds = _margin_fns(spec)
-    marg = np.full(N, np.inf)
-    with np.errstate(all="ignore"):
-        for g, s in rels:
-            if g is None:
-                marg = np.minimum(marg, np.where(s(cols), 1.0, -1.0))
-            else:
-                marg = np.minimum(marg, g(cols) / s(cols))
-        if spec.support.domain == "sphere":
-            dev = np.abs(np.sqrt(np.sum(x * x, axis=1)) - 1.0)
-            marg = np.minimum(marg, np.where(dev <= band, np.inf, -dev))
-        if spec.support.domain == "triangle":
-            marg = np.minimum(marg, _triangle_margin(spec, x, P, band))
-        for k, bfn, sign in bounds:
-            bv = bfn(P)
-            marg = np.minimum(marg, sign * (x[:, k] - bv) / (1 + np.abs(x[:, k]) + np.abs(bv)))
-    marg[~np.all(np.isfinite(x), axis=1)] = -np.inf
-    return np.where(np.isnan(marg), -np.inf, marg)
-
-
-def _triangle_margin(spec: Spec, x: np.ndarray, P: np.ndarray, band: float) -> np.ndarray:
-    """(N,) min barycentric coordinate of x, or minus its relative distance from the plane
-    when that exceeds ``band``; params grouped by distinct rows of P (N, p)."""
-    out = np.empty(len(x))
-    rows, inv = (np.unique(P, axis=0, return_inverse=True) if P.shape[1]
-                 else (np.zeros((1, 0)), np.zeros(len(x), dtype=int)))
-    for r, pv in enumerate(rows):
-        sel = np.ravel(inv) == r
-        b, off = barycentric(spec, x[sel], pv)
-        out[sel] = np.where(off <= band, np.min(b, axis=1), -off)
-    return out
-
-
 def _edge_points(spec: Spec, precision: str) -> tuple[np.ndarray, np.ndarray]:
     """Grid probes of the input cube's edges (u_k in {0, U_HI}) x param corners and centre."""
     n, p = spec.n, len(spec.params)
@@ -237,7 +165,7 @@ class _Context:
         with np.errstate(all="ignore"):
             f = np.asarray(self.ref_pdf_formula(x, P), dtype=float)
         if masked:
-            f = np.where(support_margin(self.spec, x, P, self.tol.band) > 0, f, 0.0)
+            f = np.where(domains.margin(self.spec, x, P, self.tol.band) > 0, f, 0.0)
         return f
 
     def sample_only(self, u: np.ndarray, P: np.ndarray) -> np.ndarray:
@@ -293,7 +221,7 @@ def check_pdf_vs_reference(ctx: _Context) -> CheckResult:
     fa, fb, fc = f[:N], f[N:2 * N], f[2 * N:]
     ra = ctx.ref_pdf(xa, ctx.P, masked=False)
     rb = ctx.ref_pdf(xb, ctx.P, masked=False)
-    marg_c = support_margin(spec, xc, Pc, tol.band)
+    marg_c = domains.margin(spec, xc, Pc, tol.band)
     in_band = np.abs(marg_c) <= tol.band
     rc = np.where(marg_c > 0, ctx.ref_pdf(xc, Pc, masked=False), 0.0)
 
@@ -414,7 +342,7 @@ def check_sanity(ctx: _Context) -> CheckResult:
     fin = np.all(np.isfinite(X), axis=1)
     f = iso.pdf(np.where(fin[:, None], X, 0.0), P)
     fref = ctx.ref_pdf(np.where(fin[:, None], X, 0.0), P, masked=False)
-    marg = support_margin(spec, np.where(fin[:, None], X, 0.0), P, tol.band)
+    marg = domains.margin(spec, np.where(fin[:, None], X, 0.0), P, tol.band)
     problems: dict[str, np.ndarray] = {}
     problems["nonfinite_sample"] = ref_ok & ~fin
     problems["outside_support"] = fin & (marg < -tol.band)

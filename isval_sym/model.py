@@ -61,17 +61,17 @@ class Measure:
 class Support:
     """Where the pdf must integrate to 1.
 
-    ``domain == "box"``: the product of ``box`` intervals (one per output, bounds
-    may be +-oo or expressions in params) intersected with every relation in
-    ``where``.  ``domain == "sphere"``: the unit sphere S^2 in R^3 (outputs are
-    (x, y, z)) with its area measure, intersected with ``where``.
-    ``domain == "triangle"``: the triangle in R^3 with corners ``vertices``
+    ``domain`` names a registered domain (``domains``): ``box`` is the product of
+    ``box`` intervals (one per output, bounds may be +-oo or expressions in params);
+    ``sphere`` the unit sphere S^2 in R^3 (outputs are (x, y, z)) with its area
+    measure; ``triangle`` the triangle in R^3 with corners ``vertices``
     (three (x, y, z) triples of expressions in params only; empty for other
     domains), ``{v0 + b1 (v1 - v0) + b2 (v2 - v0): b1, b2 >= 0, b1 + b2 <= 1}``,
-    with its area measure, intersected with ``where``.
+    with its area measure.  The support is the domain intersected with every relation
+    in ``where``.
     """
 
-    domain: Literal["box", "sphere", "triangle"]
+    domain: str
     box: tuple[tuple[sp.Symbol, sp.Expr, sp.Expr], ...] = ()
     where: tuple[sp.Basic, ...] = ()
     vertices: tuple[tuple[sp.Expr, sp.Expr, sp.Expr], ...] = ()

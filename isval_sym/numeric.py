@@ -16,7 +16,7 @@ decided on a power-of-two prefix of the Sobol points (every outcome there
 known), over which failures are localised with unbiased failing fractions.
 
 ``check_normalisation`` estimates ``∫_support pdf dμ`` with randomised QMC
-(independent scrambles of ``domain.sample_support``, plain and smoothstep-warped)
+(independent scrambles of ``domains.sample_support``, plain and smoothstep-warped)
 at a few param vectors and compares it with 1 within a Student-t band of the
 replicate standard error.
 
@@ -36,7 +36,8 @@ from scipy import stats
 
 from .derive import Derivation
 from .compiled import compiled, lambdify_mp, vectorise
-from .domain import sample_support
+from . import domains
+from .domains import sample_support
 from .localise import constant_ratio, localise, name_constant
 from .model import CheckResult, Spec
 from .qmc import input_param_points, param_grid, replicate_seeds
@@ -50,13 +51,6 @@ CLASS_NAMES = {OK: "ok", FAIL: "fail", ROUNDOFF: "roundoff", SINGULAR: "singular
                UNRESOLVED: "unresolved", UNCHECKED: "unchecked"}
 
 _CHUNK = 1024
-_QUADRATURE = {
-    "sphere": "z = 1-2t1, φ = 2πt2; t = v (plain) and t = smoothstep7(v) (warped), v scrambled Sobol",
-    "triangle": ("x = v0 + s e1 + t e2, (s, t) -> (1-s, 1-t) when s+t > 1; (s, t) = v (plain) and "
-                 "smoothstep7(v) (warped), v scrambled Sobol"),
-    "box": ("x = a + (b-a)t, tan maps on infinite axes; t = v (plain) and t = smoothstep7(v) "
-            "(warped), v scrambled Sobol"),
-}
 _NEIGHBOUR_STEP = 1e-6
 
 
@@ -378,7 +372,7 @@ def check_normalisation(spec: Spec, *, pdf_fn: Optional[Callable[[np.ndarray, np
                 "z": z, "t_quantile": float(f"{k:.4g}"),
                 "tolerance": (f"|I-1| <= {k:.4g}*se + 1e-9 (Student-t, {len(seeds) - 1} dof, "
                               f"tail of normal z={z})"),
-                "resolution": resolution, "quadrature": _QUADRATURE[spec.support.domain],
+                "resolution": resolution, "quadrature": domains.of(spec).quadrature,
                 "precision": "float64", "domain": spec.support.domain,
                 "param_sets": rows, "max_se": max(r["se"] for r in rows)}
     evidence["bound"] = float(f"{k * evidence['max_se']:.3g}")

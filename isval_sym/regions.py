@@ -1,6 +1,6 @@
 """The coverage check's test regions, and sums and maxima over all of them at once.
 
-Regions live in the unit coordinates t ∈ [0, 1]^d' of ``domain.unit_coords`` (a
+Regions live in the unit coordinates t ∈ [0, 1]^d' of ``domains.unit_coords`` (a
 point with t = nan, off the domain, is in no region).  The family:
 
 - **intervals** of one coordinate at resolution ``RES``: t ∈ [s/RES, (s+L)/RES) for
@@ -8,7 +8,7 @@ point with t = nan, off the domain, is in no region).  The family:
   of them; (RES+1)·RES/2 - 1 otherwise);
 - **rectangles** of two of the domain's own coordinates at ``RES_RECT``: a product of
   two such intervals, neither the whole axis;
-- the domain's **cells** (``domain.cell_of``), so failures can be named cell by cell
+- the domain's **cells** (``domains.cell_of``), so failures can be named cell by cell
   (an interval or rectangle equal to a cell is kept once, as the cell).
 
 Coarse regions catch a fold that moves a lot of mass (half the sphere never hit), fine
@@ -27,7 +27,7 @@ from typing import Optional
 
 import numpy as np
 
-from .domain import Axis
+from .domains import Axis
 
 RES = 16
 RES_RECT = 8

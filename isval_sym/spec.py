@@ -17,6 +17,7 @@ import yaml
 
 from .errors import SpecError
 from .exprparse import check_name, parse_expression
+from . import domains
 from .model import Expect, Measure, Param, Spec, Support
 from .results import Status
 
@@ -251,28 +252,22 @@ class _Loader:
         if unknown:
             raise self.fail(f"support.{unknown[0]}", f"unknown key (allowed: {', '.join(SUPPORT_KEYS)})")
         domain = raw.get("domain")
-        if domain not in ("box", "sphere", "triangle"):
-            raise self.fail("support.domain", "expected 'box', 'sphere' or 'triangle'")
+        dom = domains.get(domain)
+        if dom is None:
+            raise self.fail("support.domain", "expected " + ", ".join(f"'{d}'" for d in domains.names()[:-1])
+                            + f" or '{domains.names()[-1]}'")
         box: list[tuple[sp.Symbol, sp.Expr, sp.Expr]] = []
         vertices: tuple[tuple[sp.Expr, sp.Expr, sp.Expr], ...] = ()
         pnames = {k: v for k, v in out_names.items() if v not in outputs}
-        if domain != "triangle" and "vertices" in raw:
-            raise self.fail("support.vertices", f"a {domain} domain takes no vertices")
-        if domain == "sphere":
-            if m != 3 or measure.kind != "surface":
-                raise self.fail("support.domain", "sphere needs 3 output coordinates and measure surface")
-            if "box" in raw:
-                raise self.fail("support.box", "a sphere domain takes no box")
-        elif domain == "triangle":
-            if m != 3 or n != 2 or measure.kind != "surface":
-                raise self.fail("support.domain",
-                                "triangle needs 2 inputs, 3 output coordinates and measure surface")
-            if "box" in raw:
-                raise self.fail("support.box", "a triangle domain takes no box")
+        problem = dom.check_layout(m, n, measure, set(map(str, raw)))
+        if problem:
+            raise self.fail(*problem)
+        for key in sorted(set(SUPPORT_KEYS) - {"domain", "where"} - dom.keys):
+            if key in raw:
+                raise self.fail(f"support.{key}", f"a {domain} domain takes no {key}")
+        if "vertices" in dom.keys:
             vertices = self.vertices(raw.get("vertices"), pnames)
-        else:
-            if measure.kind == "surface":
-                raise self.fail("support.domain", "measure surface needs domain sphere or triangle")
+        if "box" in dom.keys:
             braw = raw.get("box")
             if not isinstance(braw, dict):
                 raise self.fail("support.box", "expected a map coord: [lo, hi] for every output")

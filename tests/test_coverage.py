@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from isval_sym import chi2, domain, fd, isolate, numeric
+from isval_sym import chi2, fd, isolate, numeric
+from isval_sym import domains as domain
 from isval_sym.compiled import compiled, vectorise
 from isval_sym.coverage import check_coverage, check_coverage_fns, find_fold_pairs
 from isval_sym.derive import derive

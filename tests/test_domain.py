@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from isval_sym.domain import cell_of, sample_support, where_mask
+from isval_sym.domains import cell_of, sample_support, where_mask
 from isval_sym.errors import SpecError
 from isval_sym.model import Param
 from isval_sym.qmc import replicate_seeds
+from isval_sym.spec import load_spec_text
 
 from specbuild import mk
 
@@ -119,12 +120,20 @@ def test_box_bounds_in_params_and_density_measure():
 
 
 def test_unsupported_combinations_raise_spec_error():
-    with pytest.raises(SpecError, match="support"):
-        sample_support(mk((U1, U2), (X, Y, Z), (U1, U2, U1), sp.Integer(1), domain="box",
-                          box=((X, 0, 1), (Y, 0, 1), (Z, 0, 1))), np.zeros(0), 64, 0)
-    with pytest.raises(SpecError, match="lebesgue"):
-        sample_support(mk((U1, U2, U3), (X, Y, Z), (U1, U2, U3), sp.Integer(1), measure="lebesgue"),
-                       np.zeros(0), 64, 0)
-    with pytest.raises(SpecError, match="no interval"):
-        sample_support(mk((U1, U2), (X, Y), (U1, U2), sp.Integer(1), measure="lebesgue", domain="box",
-                          box=((X, 0, 1),)), np.zeros(0), 64, 0)
+    """The support is validated once, when the spec is loaded (``Domain.check_layout``)."""
+    head = "name: t\ndescription: t\ninputs: [u1, u2]\n"
+    cases = [
+        ("output: [{x: u1}, {y: u2}, {z: u1}]\nmeasure: surface\npdf: 1\n"
+         "support: {domain: box, box: {x: [0, 1], y: [0, 1], z: [0, 1]}}\n", "measure surface needs"),
+        ("output: [{x: u1}, {y: u2}]\nmeasure: lebesgue\npdf: 1\nsupport: {domain: sphere}\n", "sphere needs"),
+        ("output: [{x: u1}, {y: u2}]\nmeasure: lebesgue\npdf: 1\nsupport: {domain: box, box: {x: [0, 1]}}\n",
+         "support.box.y"),
+        ("output: [{x: u1}, {y: u2}, {z: u1}]\nmeasure: surface\npdf: 1\n"
+         "support: {domain: sphere, box: {x: [0, 1]}}\n", "a sphere domain takes no box"),
+    ]
+    for body, msg in cases:
+        with pytest.raises(SpecError, match="support") as err:
+            load_spec_text(head + body, "bad.yaml")
+        assert msg in str(err.value), (msg, str(err.value))
+
+

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from isval_sym import coverage, domain, qmc, regions
+from isval_sym import coverage, qmc, regions
+from isval_sym import domains as domain
 from isval_sym.spec import load_spec
 
 

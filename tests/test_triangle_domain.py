@@ -16,7 +16,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from isval_sym import check_impl, codegen, domain, impl
+from isval_sym import check_impl, codegen
+from isval_sym import domains as domain
+from isval_sym.domains import triangle as triangle_domain
 from isval_sym.compiled import compiled
 from isval_sym.coverage import check_coverage
 from isval_sym.errors import SpecError
@@ -130,7 +132,7 @@ def test_general_triangle_with_param_vertices():
     assert abs(m - A * v[:, 1].mean()) <= 6 * se + 1e-12
     counts = np.bincount(S.cell, minlength=16)
     assert S.cell.min() >= 0 and np.all(np.abs(counts / len(S.x) - 1 / 16) < 2e-3)
-    assert np.allclose(domain.triangle(s, P).vertices, v)
+    assert np.allclose(triangle_domain.geometry(s, P).vertices, v)
 
 
 def test_cells_equal_area_and_consistent():
@@ -300,7 +302,7 @@ def test_support_margin_triangle():
     s = good()
     x = np.array([[0.2, 0.3, 0.3], [0.6, 0.6, 0.6], [0.2, 0.2, 0.3], [0.2, 0.3, 0.3 + 1e-12]])
     P = np.ones((4, 1))
-    m = impl.support_margin(s, x, P, 1e-9)
+    m = domain.margin(s, x, P, 1e-9)
     assert m[0] == pytest.approx(0.2) and m[1] < 0 and m[2] < -1e-9 and m[3] > 0
 
 

@@ -28,6 +28,7 @@ import sympy as sp
 from ..budget import Budget
 from ..derive import Derivation, det_explicit
 from ..localise import name_constant
+from .. import domains
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from .core import (MIN_SLICE, Context, Runner, apply_strategy, canon, common_factor, decide_rel, fold_job,
@@ -245,7 +246,7 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
     B = (deriv.p_in ** 2).xreplace(b)
     stepwise = None
     if not A.has(sp.Piecewise) and not B.has(sp.Piecewise):
-        sphere = spec.support.domain == "sphere" and spec.m == 3 and spec.n == 2 and spec.measure.kind == "surface"
+        sphere = domains.of(spec).on_unit_sphere and spec.m == 3 and spec.n == 2 and spec.measure.kind == "surface"
         stepwise = (deriv.J.xreplace(b), tuple(t.xreplace(b) for t in spec.transform), ctx.inputs,
                     (deriv.weight * deriv.pdf_at_T).xreplace(b), deriv.p_in.xreplace(b), sphere)
     res = _prove_form(A, B, 2, ctx, run, _ZERO_PLAN, stepwise)

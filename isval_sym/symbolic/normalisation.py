@@ -23,6 +23,7 @@ import sympy as sp
 
 from ..budget import Budget
 from ..localise import name_constant
+from .. import domains
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from .core import (Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params, num_at,
@@ -210,15 +211,19 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
     f = f.xreplace(b)
     where = tuple(w.xreplace(b) for w in spec.support.where)
     psub = {p: ctx.interval[p] for p in ctx.params if p in ctx.interval}
-    if spec.support.domain == "sphere":
+    coords = domains.of(spec).integration(spec)
+    where = where + tuple(w.xreplace(b) for w in coords.where)
+    if coords.kind == "sphere":
         st, val = run.run("integrate (sphere, axis coordinates)", 5.0, _sphere_job, f, tuple(spec.outputs), where, psub)
-    elif spec.support.domain == "triangle":
-        verts = tuple(tuple(exact(c).xreplace(b) for c in v) for v in spec.support.vertices)
+    elif coords.kind == "triangle":
+        verts = tuple(tuple(exact(c).xreplace(b) for c in v) for v in coords.vertices)
         st, val = run.run("integrate (triangle, barycentric coordinates)", 5.0, _triangle_job, f,
                           tuple(spec.outputs), verts, where)
-    else:
-        box = tuple((v, exact(lo).xreplace(b), exact(hi).xreplace(b)) for v, lo, hi in spec.support.box)
+    elif coords.kind == "box":
+        box = tuple((v, exact(lo).xreplace(b), exact(hi).xreplace(b)) for v, lo, hi in coords.box)
         st, val = run.run("integrate (box)", 5.0, _box_job, f, box, where, psub)
+    else:
+        st, val = f"no symbolic integration in {coords.kind!r} coordinates", None
     ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
 
     def result(status: str, msg: str, **extra: Any) -> CheckResult:
