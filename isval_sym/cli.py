@@ -135,6 +135,18 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     return 0 if report.verdict in (Status.PROVED, Status.VERIFIED) else 1
 
 
+def _point_options(p: argparse.ArgumentParser, *, normalisation: int, coverage: int, inverse: int) -> None:
+    """The per-check point counts that ``prove`` and ``check-impl`` share (their defaults differ)."""
+    p.add_argument("--normalisation-points", type=int, default=normalisation,
+                   help="RQMC points per replicate for the normalisation check (default %(default)s)")
+    p.add_argument("--coverage-points", type=int, default=coverage,
+                   help="jittered u points per param vector for the coverage check (default %(default)s)")
+    p.add_argument("--inverse-points", type=int, default=inverse,
+                   help="QMC points for the numeric inverse round trip (default %(default)s)")
+    p.add_argument("--chi2-samples", type=int, default=2 ** 16,
+                   help="i.i.d. samples of the --chi2 test (default %(default)s)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="isval", description="Prove and check importance samplers.")
     ap.add_argument("--version", action="version", version=f"isval {__version__}")
@@ -146,16 +158,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="symbolic budget per spec in seconds (default %(default)s)")
     p.add_argument("--points", type=int, default=4096,
                    help="QMC points for the identity check (default %(default)s)")
-    p.add_argument("--normalisation-points", type=int, default=2 ** 13,
-                   help="RQMC points per replicate for the normalisation check (default %(default)s)")
-    p.add_argument("--coverage-points", type=int, default=2 ** 12,
-                   help="jittered u points per param vector for the coverage check (default %(default)s)")
-    p.add_argument("--inverse-points", type=int, default=2 ** 12,
-                   help="QMC points for the numeric inverse round trip (default %(default)s)")
+    _point_options(p, normalisation=2 ** 13, coverage=2 ** 12, inverse=2 ** 12)
     p.add_argument("--mass-points", type=int, default=2 ** 12,
                    help="coverage points that localise a failed normalisation (default %(default)s)")
-    p.add_argument("--chi2-samples", type=int, default=2 ** 16,
-                   help="i.i.d. samples of the --chi2 test (default %(default)s)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", "-j", type=int, default=0, help="specs proved in parallel (default: cores)")
     p.add_argument("--explain", action="store_true", help="show J, det(JᵀJ) and the simplified product")
@@ -187,14 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Sobol points of the pdf/sample comparisons and the sanity check (default %(default)s)")
     c.add_argument("--fd-points", type=int, default=2 ** 14,
                    help="points of the self-consistency (finite-difference) check (default %(default)s)")
-    c.add_argument("--normalisation-points", type=int, default=2 ** 14,
-                   help="RQMC points per replicate for the normalisation check (default %(default)s)")
-    c.add_argument("--coverage-points", type=int, default=2 ** 14,
-                   help="jittered u points per param vector for the coverage check (default %(default)s)")
-    c.add_argument("--inverse-points", type=int, default=2 ** 12,
-                   help="QMC points for the inverse round trip (default %(default)s)")
-    c.add_argument("--chi2-samples", type=int, default=2 ** 16,
-                   help="i.i.d. samples of the --chi2 test (default %(default)s)")
+    _point_options(c, normalisation=2 ** 14, coverage=2 ** 14, inverse=2 ** 12)
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--user-timeout", type=float, default=30.0,
                    help="time limit for each batched call into user code, seconds (default %(default)s)")

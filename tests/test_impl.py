@@ -210,7 +210,7 @@ def test_segfault_is_a_failed_check_with_the_point():
 
 def test_infinite_loop_hits_the_time_limit():
     t0 = time.perf_counter()
-    rep = run("uniform_disk_polar", MUT / "uniform_disk_loop.c", timeout=1.0)
+    rep = run("uniform_disk_polar", MUT / "uniform_disk_loop.c", user_timeout=1.0)
     took = time.perf_counter() - t0
     sc = next(c for c in rep.checks if c.check == "self-consistency")
     assert rep.verdict == "FAILED" and sc.status == "FAILED"
