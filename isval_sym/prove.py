@@ -10,8 +10,10 @@ The sampler holds only if all of these hold:
 4. injectivity: a proved inverse ``T⁻¹(T(u)) = u``, or else the global
    coverage check (cell indicators and moments, sample side vs pdf side).
 
-Verdict: FAILED if any check fails; PROVED if the identity, sign,
-normalisation and inverse are all proved symbolically; VERIFIED otherwise.
+Each is a ``pipeline.Check``; the verdict is ``pipeline.combine`` (shared with
+``check-impl``): identity, sign and normalisation are REQUIRED, the inverse and coverage
+are INJECTIVITY alternatives, χ² is INFO.  So: FAILED if any check fails; PROVED if the
+identity, sign, normalisation and inverse are all proved symbolically; VERIFIED otherwise.
 """
 from __future__ import annotations
 
