@@ -16,10 +16,7 @@ The user's code runs isolated (``isolate``); every check below is a separate
    the edges u_k ∈ {0, largest value below 1} of the input cube.
 6. ``coverage`` (``coverage.check_coverage_fns``) and ``inverse`` (with an inverse).
 
-Tolerances follow the implementation precision eps (2.2e-16 double, 1.19e-7 float):
-values agree when |a - b| <= RTOL·max(|a|, |b|) + ATOL with RTOL = 8·sqrt(eps)
-(the error of a square root of a cancelled difference is ~sqrt(eps)) and ATOL =
-64·tiny/eps (below it values are subnormal-range noise).  User crashes, time-outs,
+Tolerances follow the implementation precision (``precision.Tolerance``).  User crashes, time-outs,
 exceptions and malformed outputs become FAILED checks; a compile error, a missing
 symbol or a bad spec is an ERROR report.
 """
@@ -27,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import math
 import os
 import time
 from typing import Any, Callable, Optional, Sequence
@@ -46,50 +42,13 @@ from .isolate import ImplLoadError, Isolated, UserCodeError, open_c, open_py
 from .localise import constant_ratio, localise, rounded
 from .model import CheckResult, Spec, SpecReport
 from .numeric import check_normalisation
+from .precision import U_HI, Tolerance
 from .qmc import input_param_points, param_bounds, param_grid
 from .pipeline import Check, Role, combine, roles_of, run_checks
 from .results import CheckName, Localisation, Status
 
 GENERATOR = "scrambled Sobol (scipy.stats.qmc)"
-EPS = {"float64": float(np.finfo(np.float64).eps), "float32": float(np.finfo(np.float32).eps)}
-TINY = {"float64": float(np.finfo(np.float64).tiny), "float32": float(np.finfo(np.float32).tiny)}
-# largest value below 1 in each precision: the upper edge of [0, 1)
-U_HI = {"float64": 1.0 - 2.0 ** -53, "float32": 1.0 - 2.0 ** -24}
 SUPPORT_PARAM_SETS = 8
-
-
-@dataclasses.dataclass(frozen=True)
-class Tolerance:
-    """Agreement tolerance for one precision (see module doc)."""
-
-    precision: str
-
-    @property
-    def eps(self) -> float:
-        return EPS[self.precision]
-
-    @property
-    def rtol(self) -> float:
-        return 8.0 * math.sqrt(self.eps)
-
-    @property
-    def atol(self) -> float:
-        return 64.0 * TINY[self.precision] / self.eps
-
-    @property
-    def band(self) -> float:
-        """Relative margin around the support boundary treated as round-off."""
-        return 64.0 * self.eps
-
-    def close(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        with np.errstate(all="ignore"):
-            return np.abs(a - b) <= self.rtol * np.maximum(np.abs(a), np.abs(b)) + self.atol
-
-    def describe(self) -> str:
-        return (f"|a-b| <= {self.rtol:.3g}*max(|a|,|b|) + {self.atol:.3g} "
-                f"(8*sqrt(eps), 64*tiny/eps; eps={self.eps:.3g}, {self.precision})")
-
-
 # ----------------------------------------------------------------------------- helpers
 
 def _user_failure(check: str, method: str, err: UserCodeError, t0: float,
