@@ -205,7 +205,7 @@ def check_pdf_vs_reference(ctx: _Context) -> CheckResult:
                          "failing_outside_support": int((bad_c & outside).sum())},
     }
     ev = ctx.evidence(parts=parts, reference="spec pdf (sympy lambdify, float64), 0 off the support",
-                      support_points=f"domain.sample_support, {per} per param set, seeds {ctx.seed + 1}..")
+                      support_points=f"domains.sample_support, {per} per param set, seeds {ctx.seed + 1}..")
     if not (bad_a.any() or bad_b.any() or bad_c.any()):
         return CheckResult(CheckName.PDF_VS_REFERENCE, Status.VERIFIED, "compare",
                            f"pdf matches the spec pdf at {int(fin_a.sum() + fin_b.sum() + (~in_band).sum())} "
