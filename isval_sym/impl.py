@@ -453,18 +453,22 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
                fd_points: int = 2 ** 14, normalisation_points: int = 2 ** 14,
                coverage_points: int = 2 ** 14, inverse_points: int = 2 ** 12,
                chi2: bool = False, chi2_samples: int = 2 ** 16,
-               progress: Optional[Callable[[str], None]] = None) -> SpecReport:
+               progress: Optional[Callable[[str], None]] = None,
+               timeout: Optional[float] = None) -> SpecReport:
     """Check the implementation in ``c`` (C file) or ``py`` (Python file/module) against ``spec``.
 
     C symbols default to ``<name>_sample`` / ``<name>_pdf``, Python names to
     ``sample`` / ``pdf``.  ``user_timeout`` limits every batched call into user code.
     ``points``: Sobol points of the comparisons and the sanity check; ``fd_points``,
     ``normalisation_points``, ``coverage_points``, ``inverse_points``: those checks'.
+    ``timeout`` is a deprecated alias of ``user_timeout``.
     ``progress(check_name)`` is called before each check.  Returns a SpecReport with
     verdict VERIFIED (every check holds), FAILED (some check failed) or ERROR (bad
     spec, compile error, missing symbol, unloadable module: ``error`` says why).
     """
     t0 = time.perf_counter()
+    if timeout is not None:
+        user_timeout = timeout
     path = spec if isinstance(spec, str) else spec.path
     try:
         if isinstance(spec, str):
