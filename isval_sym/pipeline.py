@@ -79,7 +79,8 @@ def roles_of(checks: Iterable[Check]) -> dict[str, Role]:
 def run_checks(checks: Sequence[Check[C]], context: C,
                progress: Optional[Callable[[str], None]] = None,
                ) -> list[CheckResult]:
-    """Run ``checks`` in order on ``context``; each result timed (unless it timed itself)."""
+    """Run ``checks`` in order on ``context``; a unit's single result is timed unless it
+    timed itself (a unit with several results times each of them)."""
     results: list[CheckResult] = []
     for check in checks:
         if progress:
@@ -89,8 +90,7 @@ def run_checks(checks: Sequence[Check[C]], context: C,
         if out is None:
             continue
         batch = [out] if isinstance(out, CheckResult) else list(out)
-        for res in batch:
-            if not res.seconds:
-                res.seconds = time.perf_counter() - t0
+        if len(batch) == 1 and not batch[0].seconds:
+            batch[0].seconds = time.perf_counter() - t0
         results += batch
     return results

@@ -31,10 +31,11 @@ from .pipeline import Check, Role, combine, roles_of, run_checks
 from .results import CheckName, CheckResult, Localisation, SpecReport, Status
 
 
-SLICES = {CheckName.IDENTITY: 0.35, CheckName.SIGN: 0.10, CheckName.NORMALISATION: 0.30,
-          CheckName.INVERSE: 0.25}
+SLICES = {CheckName.IDENTITY: 0.39, CheckName.SIGN: 0.13, CheckName.NORMALISATION: 0.25,
+          CheckName.INVERSE: 0.23}
 """Fixed fractions of ``--timeout`` per symbolic step.  They sum to 1, so each step's budget
-is independent of how long the others took (reproducible verdicts)."""
+is independent of how long the others took (reproducible verdicts); they are in proportion
+to the longest successful proof of each step over the bundled library."""
 
 
 @dataclass(frozen=True)
