@@ -93,8 +93,6 @@ class Integration:
     where: tuple[sp.Basic, ...] = ()
 
 
-Fail = Callable[[str, str], Exception]
-
 
 class Domain(Protocol):
     """A support domain.  ``spec`` arguments are loaded specs whose support names it.
