@@ -93,7 +93,6 @@ class Integration:
     where: tuple[sp.Basic, ...] = ()
 
 
-
 class Domain(Protocol):
     """A support domain.  ``spec`` arguments are loaded specs whose support names it.
 
