@@ -57,6 +57,7 @@ import sympy as sp
 
 from .errors import SpecError
 from .model import Spec
+from .names import safe_lambdify
 from .qmc import lms_replicates, sobol
 
 _SPHERE_TOL = 1e-6
@@ -92,7 +93,7 @@ def vectorise(expr: sp.Basic, symbols: Sequence[sp.Symbol],
     which numpy evaluates everywhere) are suppressed: non-finite values surface as
     nan/inf in the result.
     """
-    fn = sp.lambdify(tuple(symbols), expr, modules=["scipy", "numpy"])
+    fn = safe_lambdify(tuple(symbols), expr, modules=["scipy", "numpy"])
 
     def call(cols: np.ndarray) -> np.ndarray:
         cols = np.asarray(cols, dtype=float)

@@ -22,6 +22,7 @@ import sympy as sp
 from sympy.logic.boolalg import Boolean, BooleanAtom
 
 from .errors import SpecError
+from .names import SPEC_RESERVED
 
 MAX_CHARS = 4000
 MAX_DEPTH = 40
@@ -64,18 +65,9 @@ FUNCTIONS: dict[str, tuple[Callable[..., sp.Basic], tuple[int, ...], tuple[int, 
 
 CONSTANTS: dict[str, sp.Basic] = {"pi": sp.pi, "E": sp.E, "oo": sp.oo}
 
-C_KEYWORDS = frozenset("""
-auto break case char const continue default do double else enum extern float for goto if inline
-int long register restrict return short signed sizeof static struct switch typedef union unsigned
-void volatile while _Bool _Complex _Imaginary bool true false class namespace template this new
-delete operator private public protected virtual friend typename using try catch throw
-""".split())
-
-# names that generated C/numpy code or the numeric back ends use themselves
-RESERVED = frozenset("""
-fabs fabsf pow powf fmin fmax fminf fmaxf fmod fmodf sqrtf sinf cosf tanf expf logf atan2f
-asinf acosf atanf erff M_PI NAN INFINITY np numpy math mpmath mp main assert errno
-""".split()) | C_KEYWORDS | frozenset(FUNCTIONS) | frozenset(CONSTANTS)
+# names no spec may declare: target-language keywords, module names (names.py), and the
+# expression language's own functions and constants
+RESERVED = SPEC_RESERVED | frozenset(FUNCTIONS) | frozenset(CONSTANTS)
 
 _COMPARE = {ast.Lt: sp.Lt, ast.LtE: sp.Le, ast.Gt: sp.Gt, ast.GtE: sp.Ge}
 

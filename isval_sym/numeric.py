@@ -40,6 +40,7 @@ from .derive import Derivation
 from .domain import param_cols, sample_support, vectorise
 from .localise import constant_ratio, localise, name_constant
 from .model import CheckResult, Spec
+from .names import safe_lambdify
 from .qmc import input_param_points, param_grid, replicate_seeds
 
 GENERATOR = "scrambled Sobol (scipy.stats.qmc)"
@@ -90,7 +91,7 @@ def lambdify_mp(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., An
     """Scalar mpmath evaluator of ``expr``; sympy Floats are replaced by the exact
     decimal they print as (so ``0.1`` means 1/10 at any precision)."""
     exact = expr.xreplace({f: sp.Rational(str(f)) for f in expr.atoms(sp.Float)})
-    return sp.lambdify(tuple(symbols), exact, modules="mpmath")
+    return safe_lambdify(tuple(symbols), exact, modules="mpmath")
 
 
 def _mp_value(fn: Callable[..., Any], vals: Sequence[float], dps: int) -> Optional[mpmath.mpf]:

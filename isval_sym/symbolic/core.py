@@ -27,6 +27,7 @@ import sympy as sp
 
 from ..budget import Budget, run_limited
 from ..model import Spec
+from ..names import safe_lambdify
 
 MIN_SLICE = 0.05              # seconds: a budget slice below this is not started
 _PROBE_DPS = 30
@@ -141,7 +142,7 @@ def num_at(expr: sp.Basic, pt: dict[sp.Symbol, sp.Expr], dps: int = _PROBE_DPS) 
     keys = sorted(pt, key=str)
     try:
         with mpmath.workdps(dps + 10):
-            f = sp.lambdify(keys, expr, modules="mpmath")
+            f = safe_lambdify(keys, expr, modules="mpmath")
             args = [mpmath.mpf(sp.Rational(pt[k]).p) / sp.Rational(pt[k]).q if pt[k].is_Rational
                     else mpmath.mpf(str(sp.N(pt[k], dps + 10))) for k in keys]
             v = mpmath.mpc(f(*args))
