@@ -32,7 +32,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import itertools
-import keyword
 import os
 import textwrap
 from dataclasses import dataclass
@@ -45,35 +44,21 @@ from .cprint import LIBM, CPrinter, Unprintable, float_literal
 from .derive import derive
 from .errors import SpecError
 from .model import Spec
+from .names import C_RESERVED, PY_RESERVED, mangle
 from .npprint import NumpyPrinter, py_float
 
 LANGS = ("c", "numpy")
 EXT = {"c": ".h", "numpy": ".py"}
 POW_LIMIT = 8
 
-_C_WORDS = """auto break case char const continue default do double else enum extern float
-for goto if inline int long register restrict return short signed sizeof static struct
-switch typedef union unsigned void volatile while _Bool _Complex _Imaginary
-alignas alignof and and_eq asm bitand bitor bool catch char16_t char32_t class compl
-constexpr const_cast decltype delete dynamic_cast explicit export false friend mutable
-namespace new noexcept not not_eq nullptr operator or or_eq private protected public
-reinterpret_cast static_assert static_cast template this thread_local throw true try
-typeid typename using virtual wchar_t xor xor_eq""".split()
-_LIBM_WORDS = """acos acosh asin asinh atan atan2 atanh cbrt ceil copysign cos cosh erf erfc
-exp exp2 expm1 fabs fdim floor fma fmax fmin fmod frexp hypot ilogb ldexp lgamma llrint
-llround log log10 log1p log2 logb lrint lround modf nan nearbyint nextafter nexttoward
-pow remainder remquo rint round scalbln scalbn sin sinh sqrt tan tanh tgamma trunc
-j0 j1 jn y0 y1 yn gamma signgam drem finite isinf isnan significand
-assert errno unix linux i386 float_t double_t math_errhandling fpclassify isfinite isinf
-isnan isnormal signbit isgreater isgreaterequal isless islessequal islessgreater isunordered
-NAN INFINITY HUGE_VAL HUGE_VALF HUGE_VALL FP_INFINITE FP_NAN FP_NORMAL FP_SUBNORMAL FP_ZERO
-FP_ILOGB0 FP_ILOGBNAN MATH_ERRNO MATH_ERREXCEPT M_E M_LOG2E M_LOG10E M_LN2 M_LN10 M_PI
-M_PI_2 M_PI_4 M_1_PI M_2_PI M_2_SQRTPI M_SQRT2 M_SQRT1_2""".split()
-# names the generated functions use themselves (array arguments, numpy locals)
-_OWN_WORDS = """u x params p out n_pts dtype numpy NAME N_IN N_OUT N_PARAMS PARAMS MEASURE
-SPEC_SHA256 HAS_INVERSE sample pdf jacobian inverse""".split()
-RESERVED = frozenset(_C_WORDS + _LIBM_WORDS + _OWN_WORDS + keyword.kwlist
-                     + keyword.softkwlist)
+# names the generated functions use themselves (arrays, locals, module globals, helpers)
+_OWN_WORDS = frozenset("""u x params p out n_pts dtype numpy main NAME N_IN N_OUT N_PARAMS PARAMS
+MEASURE SPEC_SHA256 HAS_INVERSE sample pdf jacobian inverse""".split())
+#: every name a local of generated code must avoid (one map serves both languages)
+RESERVED = C_RESERVED | PY_RESERVED | _OWN_WORDS
+#: file-scope macros of every generated header are ISVAL_* or <NAME>_<suffix>
+_PREFIXES = ("isval_",)
+_SUFFIXES = ("_N_IN", "_N_OUT", "_N_PARAMS", "_HAS_INVERSE")
 
 _ALLOWED_FUNCS = frozenset(LIBM) | {"Min", "Max", "sign", "Heaviside", "Mod", "erfinv",
                                     "Piecewise"}
@@ -237,18 +222,19 @@ def block(exprs: Sequence[sp.Expr], taken: set[str],
 
 
 def local_names(spec: Spec) -> dict[sp.Symbol, str]:
-    """A valid, collision-free C and Python identifier for every spec symbol."""
-    names: dict[sp.Symbol, str] = {}
-    used: set[str] = set()
-    for s in list(spec.inputs) + list(spec.param_symbols) + [s for s, _ in spec.lets] \
-            + list(spec.outputs):
-        n = s.name
-        while (n in RESERVED or n in used or n.startswith("_") or n.lower().startswith("isval_")
-               or n.upper().startswith(spec.name.upper() + "_")):
-            n = n.lstrip("_") + "_" if n.startswith("_") else n + "_"
-        names[s] = n
+    """A valid, collision-free C and Python identifier for every spec symbol: its own name,
+    or ``names.mangle`` of it when that is reserved, starts with ``_`` or ``isval_``, ends
+    like a generated macro, or is another symbol's name."""
+    syms = list(spec.inputs) + list(spec.param_symbols) + [s for s, _ in spec.lets] \
+        + list(spec.outputs)
+    out: dict[sp.Symbol, str] = {}
+    used = {s.name for s in syms}
+    for s in syms:
+        n = mangle(s.name, RESERVED, used - {s.name} | set(out.values()),
+                         _PREFIXES, _SUFFIXES)
+        out[s] = n
         used.add(n)
-    return names
+    return out
 
 
 # ---------------------------------------------------------------------------
