@@ -34,6 +34,7 @@ import hashlib
 import itertools
 import os
 import textwrap
+import unicodedata
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
@@ -46,6 +47,7 @@ from .errors import SpecError
 from .model import Spec
 from .names import C_RESERVED, PY_RESERVED, mangle
 from .npprint import NumpyPrinter, py_float
+from .safewrite import write_tree
 
 LANGS = ("c", "numpy")
 EXT = {"c": ".h", "numpy": ".py"}
@@ -248,13 +250,31 @@ def _env() -> jinja2.Environment:
         keep_trailing_newline=True, autoescape=False)
 
 
-def _comment_safe(text: str, lang: str, width: int = 86) -> list[str]:
-    """Split free text into comment lines (wrapped at ``width``) that cannot end the
+def printable(text: str, newlines: bool = True) -> str:
+    """``text`` with every character that could upset a compiler, an interpreter or a
+    terminal escaped as ``\\xNN``/``\\uNNNN``/``\\UNNNNNNNN``: controls (NUL included), lone
+    surrogates, format characters (bidi overrides), line/paragraph separators, private-use
+    and unassigned code points; newlines are kept only if ``newlines``."""
+    out = []
+    for ch in text:
+        if ch == "\n" and newlines or unicodedata.category(ch)[0] != "C" \
+                and unicodedata.category(ch) not in ("Zl", "Zp"):
+            out.append(ch)
+            continue
+        o = ord(ch)
+        out.append(f"\\x{o:02x}" if o < 0x100 else f"\\u{o:04x}" if o < 0x10000 else f"\\U{o:08x}")
+    return "".join(out)
+
+
+def _comment_safe(text: str, lang: str, width: int = 86, indent: str = "") -> list[str]:
+    """Split free text into comment lines (wrapped at ``width``, continuation lines
+    indented by ``indent``) that are printable (:func:`printable`) and cannot end the
     comment or form trigraphs."""
     lines = []
-    for para in str(text).replace("\r", "\n").split("\n"):
-        para = para.replace("\t", " ").rstrip()
-        wrapped = textwrap.wrap(para, width, break_long_words=False, break_on_hyphens=False)
+    text = str(text).replace("\r\n", "\n").replace("\r", "\n").replace("\t", " ")
+    for para in printable(text).split("\n"):
+        wrapped = textwrap.wrap(para.rstrip(), width, subsequent_indent=indent,
+                                break_long_words=False, break_on_hyphens=False)
         lines += wrapped or [""]
     out = []
     for line in lines:
@@ -295,7 +315,7 @@ def _describe(spec: Spec) -> dict[str, object]:
     formulas += [f"{x} = {sp.sstr(e)}" for x, e in zip(spec.outputs, spec.transform_raw)]
     kind = "|det J|" if spec.m == spec.n else "sqrt(det(J^T J))"
     return {
-        "name": spec.name, "file": os.path.basename(spec.path), "sha256": spec.source_sha256,
+        "name": spec.name, "file": printable(os.path.basename(spec.path), newlines=False), "sha256": spec.source_sha256,
         "n": spec.n, "m": spec.m, "P": len(spec.params),
         "inputs": ", ".join(s.name for s in spec.inputs),
         "outputs": ", ".join(s.name for s in spec.outputs),
@@ -527,15 +547,10 @@ def expected_tree(spec_paths: Sequence[str], langs: Sequence[str] = LANGS) -> di
 
 def write_generated(spec_paths: list[str], outdir: str,
                     langs: Sequence[str] = LANGS) -> list[str]:
-    """Write the generated files under ``outdir``; returns the paths written (sorted)."""
-    written = []
-    for rel, text in sorted(expected_tree(spec_paths, langs).items()):
-        path = os.path.join(outdir, *rel.split("/"))
-        os.makedirs(os.path.dirname(path), exist_ok=True)
-        with open(path, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-        written.append(path)
-    return written
+    """Write the generated files under ``outdir`` (every file rendered first, then each
+    written by ``safewrite``: temp file and rename, links refused); returns the paths, sorted."""
+    tree = expected_tree(spec_paths, langs)
+    return write_tree(outdir, {rel: text.encode("utf-8") for rel, text in tree.items()}, "-o")
 
 
 def _sha(text: bytes) -> str:
@@ -550,6 +565,8 @@ def check_generated(spec_paths: list[str], outdir: str,
     directory of every spec directory whose specs are all among ``spec_paths`` (so
     checking one spec of a directory does not flag its siblings).
     """
+    if os.path.lexists(outdir) and not os.path.isdir(outdir):
+        raise SpecError(outdir, "-o", "exists and is not a directory")
     tree = expected_tree(spec_paths, langs)
     bad = []
     for rel, text in sorted(tree.items()):

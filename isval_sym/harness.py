@@ -7,9 +7,9 @@ DIR`` copies it out with :func:`write_harness`.
 """
 from __future__ import annotations
 
-import os
-import shutil
 from importlib import resources
+
+from .safewrite import write_tree
 
 HEADER = "isval_check.h"
 
@@ -22,8 +22,7 @@ def harness_path() -> str:
 
 
 def write_harness(directory: str) -> str:
-    """Copy ``isval_check.h`` into ``directory`` (created if needed); return the new path."""
-    os.makedirs(directory, exist_ok=True)
-    dest = os.path.join(directory, HEADER)
-    shutil.copyfile(harness_path(), dest)
-    return dest
+    """Copy ``isval_check.h`` into ``directory`` (created if needed; links refused, see
+    ``safewrite``); return the new path."""
+    data = (resources.files("isval_sym") / "data" / HEADER).read_bytes()
+    return write_tree(directory, {HEADER: data}, "--harness")[0]
