@@ -399,6 +399,12 @@ def prepare(spec: Spec) -> _Prepared:
     )
 
 
+def _is_condition(e: sp.Basic) -> bool:
+    """A truth value (relation, And/Or/Not, true/false), not a number: a Symbol is a
+    sympy Boolean too, so ``isinstance(e, Boolean)`` alone would type a plain alias as int."""
+    return isinstance(e, sp.logic.boolalg.Boolean) and not isinstance(e, sp.Expr)
+
+
 def _function(blk: Block, names: dict[sp.Symbol, str], printer_for, arrays: dict[str, Sequence[sp.Symbol]],
               field: str, spec: Spec, index_fmt: str) -> dict[str, object]:
     """Template data for one function: array loads, statements, results, unused arrays."""
@@ -419,7 +425,7 @@ def _function(blk: Block, names: dict[sp.Symbol, str], printer_for, arrays: dict
             unused.append(array)
     try:
         stmts = [(all_names[s], printer.doprint(e), s in blk.lets,
-                  isinstance(e, sp.logic.boolalg.Boolean)) for s, e in blk.stmts]
+                  _is_condition(e)) for s, e in blk.stmts]
         results = [printer.doprint(r) for r in blk.results]
     except Unprintable as exc:
         raise SpecError(spec.path, field, f"cannot generate code: {exc}") from None
