@@ -36,7 +36,7 @@ import os
 import textwrap
 import unicodedata
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 import jinja2
 import sympy as sp
@@ -49,18 +49,65 @@ from .names import C_RESERVED, PY_RESERVED, mangle
 from .npprint import NumpyPrinter, py_float
 from .safewrite import write_tree
 
-LANGS = ("c", "numpy")
-EXT = {"c": ".h", "numpy": ".py"}
 POW_LIMIT = 8
 
 # names the generated functions use themselves (arrays, locals, module globals, helpers)
 _OWN_WORDS = frozenset("""u x params p out n_pts dtype numpy main NAME N_IN N_OUT N_PARAMS PARAMS
 MEASURE SPEC_SHA256 HAS_INVERSE sample pdf jacobian inverse""".split())
-#: every name a local of generated code must avoid (one map serves both languages)
-RESERVED = C_RESERVED | PY_RESERVED | _OWN_WORDS
 #: file-scope macros of every generated header are ISVAL_* or <NAME>_<suffix>
 _PREFIXES = ("isval_",)
 _SUFFIXES = ("_N_IN", "_N_OUT", "_N_PARAMS", "_HAS_INVERSE")
+
+
+def _c_literal(value: sp.Expr) -> str:
+    v = float(value)
+    if v == float("inf"):
+        return "HUGE_VAL"
+    if v == float("-inf"):
+        return "(-HUGE_VAL)"
+    return float_literal(v, "double")
+
+
+def _py_literal(value: sp.Expr) -> str:
+    v = float(value)
+    if v in (float("inf"), float("-inf")):
+        return "numpy.inf" if v > 0 else "-numpy.inf"
+    return py_float(v)
+
+
+@dataclass(frozen=True)
+class Target:
+    """One output language.  Adding a language is a printer, a template and a row here.
+
+    ``printer(precision, names)`` prints expressions for one of ``precisions`` (the C
+    printer's precisions are ``cprint.CTYPES``); ``template`` (``templates/``) renders the
+    file from the functions printed per precision; ``index_fmt`` loads array element i;
+    ``comment`` is the comment style (``"c"`` block comments, ``"py"`` ``#``); ``literal``
+    prints a parameter bound; ``reserved`` are names a local must not take.
+    """
+
+    lang: str
+    ext: str
+    template: str
+    precisions: tuple[str, ...]
+    printer: Callable[[str, Mapping[sp.Symbol, str]], object]
+    index_fmt: str
+    comment: str
+    literal: Callable[[sp.Expr], str]
+    reserved: frozenset[str]
+
+
+TARGETS: dict[str, Target] = {
+    "c": Target("c", ".h", "c_header.h.j2", ("double", "float"),
+                lambda prec, nm: CPrinter(prec, nm, POW_LIMIT), "{array}[{i}]", "c",
+                _c_literal, C_RESERVED | _OWN_WORDS),
+    "numpy": Target("numpy", ".py", "numpy_module.py.j2", ("float64",),
+                    lambda prec, nm: NumpyPrinter(nm), "{array}[:, {i}]", "py",
+                    _py_literal, PY_RESERVED | _OWN_WORDS),
+}
+LANGS = tuple(TARGETS)
+#: every name a local of generated code must avoid: one name map serves every target
+RESERVED = frozenset().union(*(t.reserved for t in TARGETS.values()))
 
 _ALLOWED_FUNCS = frozenset(LIBM) | {"Min", "Max", "sign", "Heaviside", "Mod", "erfinv",
                                     "Piecewise"}
@@ -448,61 +495,38 @@ def _functions(spec: Spec, prep: _Prepared, printer_for, index_fmt: str) -> dict
     return out
 
 
-def _c_literal(value: sp.Expr) -> str:
-    v = float(value)
-    if v == float("inf"):
-        return "HUGE_VAL"
-    if v == float("-inf"):
-        return "(-HUGE_VAL)"
-    return float_literal(v, "double")
-
-
-def _py_literal(value: sp.Expr) -> str:
-    v = float(value)
-    if v in (float("inf"), float("-inf")):
-        return "numpy.inf" if v > 0 else "-numpy.inf"
-    return py_float(v)
+def render(spec: Spec, prep: _Prepared, lang: str) -> str:
+    """The text of ``spec`` in ``lang`` (a row of ``TARGETS``): the functions printed once
+    per precision of the target, then its template."""
+    target = TARGETS[lang]
+    fns = {prec: _functions(spec, prep, functools.partial(target.printer, prec), target.index_fmt)
+           for prec in target.precisions}
+    helpers = sorted({h for f in fns.values() for g in f.values() for h in g["helpers"]})
+    ctx = _describe(spec)
+    ctx.update(
+        comment=lambda text, indent="": _comment_safe(text, target.comment, indent=indent),
+        NAME=spec.name.upper(), fns=fns, helpers=helpers, has_inverse=prep.inverse is not None,
+        measure_kind=spec.measure.kind,
+        param_rows=[(p.name, target.literal(p.lo), target.literal(p.hi)) for p in spec.params],
+    )
+    return _env().get_template(target.template).render(**ctx)
 
 
 def render_c(spec: Spec, prep: _Prepared) -> str:
     """The C99 header text for ``spec``."""
-    fns = {prec: _functions(spec, prep, lambda nm, prec=prec: CPrinter(prec, nm, POW_LIMIT),
-                            "{array}[{i}]")
-           for prec in ("double", "float")}
-    helpers = sorted({h for f in fns.values() for g in f.values() for h in g["helpers"]})
-    ctx = _describe(spec)
-    ctx.update(
-        comment=lambda text: _comment_safe(text, "c"),
-        NAME=spec.name.upper(), fns=fns, helpers=helpers, has_inverse=prep.inverse is not None,
-        param_names=[p.name for p in spec.params],
-        param_lo=[_c_literal(p.lo) for p in spec.params],
-        param_hi=[_c_literal(p.hi) for p in spec.params],
-    )
-    return _env().get_template("c_header.h.j2").render(**ctx)
+    return render(spec, prep, "c")
 
 
 def render_numpy(spec: Spec, prep: _Prepared) -> str:
     """The NumPy module text for ``spec``."""
-    fns = _functions(spec, prep, NumpyPrinter, "{array}[:, {i}]")
-    helpers = sorted({h for g in fns.values() for h in g["helpers"]})
-    ctx = _describe(spec)
-    ctx.update(
-        comment=lambda text: _comment_safe(text, "numpy"),
-        fns=fns, helpers=helpers, measure_kind=spec.measure.kind,
-        has_inverse=prep.inverse is not None,
-        params_py=[(p.name, _py_literal(p.lo), _py_literal(p.hi)) for p in spec.params],
-    )
-    return _env().get_template("numpy_module.py.j2").render(**ctx)
+    return render(spec, prep, "numpy")
 
 
 def generate(spec: Spec, lang: str) -> dict[str, str]:
     """``{relative_path: text}`` for one spec: ``c/<name>.h`` or ``numpy/<name>.py``."""
-    if lang not in LANGS:
+    if lang not in TARGETS:
         raise ValueError(f"unknown language {lang!r} (expected one of {', '.join(LANGS)})")
-    prep = prepare(spec)
-    if lang == "c":
-        return {f"c/{spec.name}.h": render_c(spec, prep)}
-    return {f"numpy/{spec.name}.py": render_numpy(spec, prep)}
+    return {f"{lang}/{spec.name}{TARGETS[lang].ext}": render(spec, prepare(spec), lang)}
 
 
 # ---------------------------------------------------------------------------
@@ -539,10 +563,10 @@ def expected_tree(spec_paths: Sequence[str], langs: Sequence[str] = LANGS) -> di
         spec = load_spec(path)
         prep = prepare(spec)
         for lang in langs:
-            if lang not in LANGS:
+            if lang not in TARGETS:
                 raise ValueError(f"unknown language {lang!r}")
-            text = render_c(spec, prep) if lang == "c" else render_numpy(spec, prep)
-            rel = "/".join(x for x in (lang, sub, spec.name + EXT[lang]) if x)
+            text = render(spec, prep, lang)
+            rel = "/".join(x for x in (lang, sub, spec.name + TARGETS[lang].ext) if x)
             if rel in owner:
                 raise SpecError(path, "name", f"{spec.name!r} is also the name of {owner[rel]}; "
                                               "generated file names would collide")
@@ -598,6 +622,6 @@ def check_generated(spec_paths: list[str], outdir: str,
                 continue
             for f in sorted(os.listdir(d)):
                 rel = "/".join(x for x in (lang, sub, f) if x)
-                if f.endswith(EXT[lang]) and os.path.isfile(os.path.join(d, f)) and rel not in tree:
+                if f.endswith(TARGETS[lang].ext) and os.path.isfile(os.path.join(d, f)) and rel not in tree:
                     bad.append(os.path.join(d, f))
     return sorted(bad)

@@ -21,8 +21,10 @@ Anything else raises :class:`Unprintable`, which ``codegen`` turns into a SpecEr
 """
 from __future__ import annotations
 
-from typing import Literal, Mapping
+from dataclasses import dataclass
+from typing import Callable, Literal, Mapping
 
+import numpy as np
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import precedence
@@ -37,8 +39,30 @@ LIBM = {
     "floor": "floor", "ceiling": "ceil", "erf": "erf", "erfc": "erfc", "Abs": "fabs",
 }
 
-# Helper functions the header defines on demand (name -> needed for which class).
-HELPERS = {"Mod": "isval_mod", "erfinv": "isval_erfinv"}
+
+
+@dataclass(frozen=True)
+class CType:
+    """How one C floating type spells its literals, constants and libm calls (the role of
+    sympy's ``type_func_suffixes``/``type_literal_suffixes``/``type_math_macro_suffixes``)."""
+
+    name: str                         # the C type
+    func_suffix: str                  # libm and helper names: sin -> sin<suffix>
+    literal_suffix: str               # 1.0 -> 1.0<suffix>
+    macro_suffix: str                 # ISVAL_PI -> ISVAL_PI<suffix>
+    digits: int                       # significant digits that round-trip a value
+    mantissa: int                     # p/q is exact while max(|p|, q) <= 2**mantissa
+    huge: str                         # +infinity
+    nan: str                          # a NaN of this type
+    store: Callable[[float], float]   # a double rounded to this type
+
+
+#: The C floating types the printer knows; a row here is all a new precision needs.
+CTYPES: dict[str, CType] = {
+    "double": CType("double", "", "", "", 17, 53, "HUGE_VAL", "((double)NAN)", float),
+    "float": CType("float", "f", "f", "_F", 9, 24, "HUGE_VALF", "NAN",
+                   lambda v: float(np.float32(v))),
+}
 
 
 class Unprintable(ValueError):
@@ -46,12 +70,10 @@ class Unprintable(ValueError):
 
 
 def float_literal(value: float, precision: Precision) -> str:
-    """A C literal for ``value``: 17 significant digits (double) or 9 + ``f`` (float)."""
-    if precision == "float":
-        import numpy as np
-        text = format(float(np.float32(value)), ".9g")
-    else:
-        text = format(float(value), ".17g")
+    """A C literal for ``value``: rounded to the type, with its round-trip digits and
+    literal suffix (``CTYPES``: 17 digits for double, 9 and ``f`` for float)."""
+    ct = CTYPES[precision]
+    text = format(ct.store(float(value)), f".{ct.digits}g")
     if text in ("inf", "-inf", "nan"):
         raise Unprintable(f"non-finite literal {value!r}")
     if "." not in text and "e" not in text:
@@ -59,7 +81,7 @@ def float_literal(value: float, precision: Precision) -> str:
     elif "e" in text and "." not in text.split("e")[0]:
         mant, exp = text.split("e")
         text = f"{mant}.0e{exp}"
-    return text + ("f" if precision == "float" else "")
+    return text + ct.literal_suffix
 
 
 class CPrinter(C99CodePrinter):
@@ -69,10 +91,12 @@ class CPrinter(C99CodePrinter):
                  pow_limit: int = 8) -> None:
         super().__init__({"contract": False, "math_macros": {}})
         self.precision = precision
+        self.ctype = CTYPES[precision]
         self.names = dict(names)
         self.pow_limit = pow_limit
         self.helpers_used: set[str] = set()
-        self.sfx = "f" if precision == "float" else ""
+        self.sfx = self.ctype.func_suffix
+        self.lit_sfx = self.ctype.literal_suffix
 
     # -- atoms ---------------------------------------------------------
     def _lit(self, value: float) -> str:
@@ -88,34 +112,34 @@ class CPrinter(C99CodePrinter):
     def _print_Integer(self, expr: sp.Integer) -> str:
         if abs(int(expr)) > 2 ** 53:
             raise Unprintable(f"integer {expr} is not exactly representable")
-        return f"{int(expr)}.0{self.sfx}"
+        return f"{int(expr)}.0{self.lit_sfx}"
 
     def _print_Rational(self, expr: sp.Rational) -> str:
         p, q = int(expr.p), int(expr.q)
-        if max(abs(p), q) > 2 ** 24 and self.precision == "float" or max(abs(p), q) > 2 ** 53:
+        if max(abs(p), q) > 2 ** self.ctype.mantissa:
             return self._lit(float(expr))
-        return f"{p}.0{self.sfx}/{q}.0{self.sfx}"
+        return f"{p}.0{self.lit_sfx}/{q}.0{self.lit_sfx}"
 
     def _print_Float(self, expr: sp.Float) -> str:
         return self._lit(float(expr))
 
     def _print_Pi(self, expr: sp.Basic) -> str:
-        return "ISVAL_PI_F" if self.precision == "float" else "ISVAL_PI"
+        return "ISVAL_PI" + self.ctype.macro_suffix
 
     def _print_Exp1(self, expr: sp.Basic) -> str:
-        return "ISVAL_E_F" if self.precision == "float" else "ISVAL_E"
+        return "ISVAL_E" + self.ctype.macro_suffix
 
     def _print_NumberSymbol(self, expr: sp.Basic) -> str:
         return self._lit(float(expr))
 
     def _print_Infinity(self, expr: sp.Basic) -> str:
-        return "HUGE_VALF" if self.precision == "float" else "HUGE_VAL"
+        return self.ctype.huge
 
     def _print_NegativeInfinity(self, expr: sp.Basic) -> str:
-        return "(-HUGE_VALF)" if self.precision == "float" else "(-HUGE_VAL)"
+        return f"(-{self.ctype.huge})"
 
     def _print_NaN(self, expr: sp.Basic) -> str:
-        return "NAN" if self.precision == "float" else "((double)NAN)"
+        return self.ctype.nan
 
     def _print_BooleanTrue(self, expr: sp.Basic) -> str:
         return "1"
@@ -141,10 +165,6 @@ class CPrinter(C99CodePrinter):
         if e == sp.Rational(1, 3):
             return f"cbrt{self.sfx}({self._print(base)})"
         return f"pow{self.sfx}({self._print(base)}, {self._print(e)})"
-
-    def _print_Mul(self, expr: sp.Mul, **kwargs: object) -> str:
-        # ``-1*x`` must print as ``-x``; sympy's CodePrinter does this already.
-        return super()._print_Mul(expr, **kwargs)
 
     # -- functions -----------------------------------------------------
     def _print_Function(self, expr: sp.Function) -> str:

@@ -101,13 +101,21 @@ def chunks(names: list[str], size: int) -> list[list[str]]:
     return [names[i:i + size] for i in range(0, len(names), size)]
 
 
+def balanced_sum(terms: list[str]) -> str:
+    """``t1 + ... + tk`` bracketed as a balanced tree (nesting ~log2 k, within MAX_DEPTH)."""
+    if len(terms) == 1:
+        return terms[0]
+    h = len(terms) // 2
+    return f"({balanced_sum(terms[:h])} + {balanced_sum(terms[h:])})"
+
+
 def spec_doc(name: str, inp: str, params: list[str], out: str, lets: list[str]) -> dict:
     """A correct spec on [0, C] with C = sum(params) + E + 1/3 > 0, x = C*min(u, 2) (through
     the ``lets``, each min(u, 2)), pdf = 1/C where atan2(x, 1) >= 0: it uses E, a rational,
     Min, atan2, a Piecewise and a relation, so every evaluator prints its own names for them."""
     S = " + ".join(params) if params else "1"
     C = f"({S} + E + 1/3)"
-    body = " + ".join(lets) if lets else f"min({inp}, 2)"
+    body = balanced_sum(lets) if lets else f"min({inp}, 2)"
     doc = {"name": name, "description": "name-shadowing test spec",
            "inputs": [inp], "params": {p: [1, 2] for p in params},
            "let": [{v: f"min({inp}, 2)"} for v in lets],

@@ -200,7 +200,7 @@ def _generated_specs(tmp_path, universe: list[str]) -> list[str]:
         head = head + [f"pad{j}" for j in range(10 - len(head))]
         i += 10
         lets: list[str] = []
-        while i < len(universe) and sum(len(v) + 3 for v in lets) < 2800:
+        while i < len(universe) and sum(len(v) + 5 for v in lets) < 2800:
             lets.append(universe[i])
             i += 1
         paths.append(_write(tmp_path, f"g{k}", head[0], head[2:], head[1], lets))
