@@ -332,6 +332,18 @@ def _comment_safe(text: str, lang: str, width: int = 86, indent: str = "") -> li
     return out
 
 
+_COMMENT_LEAD = {"c": " * ", "py": "# "}
+
+
+def _wrapped(lang: str, head: str, text: str, tail: str = "") -> str:
+    """Comment lines (no final newline) holding all of ``head + text + tail``: wrapped,
+    never cut; continuation lines are indented under ``head`` by four more spaces."""
+    lines = _comment_safe(text + tail, lang, indent="    ")
+    pad = " " * len(head)
+    lead = _COMMENT_LEAD[lang]
+    return "\n".join((lead + (head if i == 0 else pad) + line).rstrip() for i, line in enumerate(lines))
+
+
 def _measure_text(spec: Spec) -> str:
     if spec.measure.kind == "density":
         return f"density {sp.sstr(spec.measure.density)} (times volume in the outputs)"
@@ -504,7 +516,8 @@ def render(spec: Spec, prep: _Prepared, lang: str) -> str:
     helpers = sorted({h for f in fns.values() for g in f.values() for h in g["helpers"]})
     ctx = _describe(spec)
     ctx.update(
-        comment=lambda text, indent="": _comment_safe(text, target.comment, indent=indent),
+        comment=lambda text: _comment_safe(text, target.comment),
+        wrapped=functools.partial(_wrapped, target.comment),
         NAME=spec.name.upper(), fns=fns, helpers=helpers, has_inverse=prep.inverse is not None,
         measure_kind=spec.measure.kind,
         param_rows=[(p.name, target.literal(p.lo), target.literal(p.hi)) for p in spec.params],

@@ -18,9 +18,11 @@ import subprocess
 import sys
 
 import pytest
+import sympy as sp
 import yaml
 
 import namesets
+from isval_sym.spec import load_spec
 
 GCC = shutil.which("gcc")
 GXX = shutil.which("g++")
@@ -175,3 +177,20 @@ def test_output_that_cannot_be_created_is_one_line(tmp_path):
     assert "cannot create directory" in line
     line = _one_error(_isval("gen", "--harness", str(f / "h")))
     assert "cannot create directory" in line
+
+
+def test_long_formulas_are_wrapped_not_cut(tmp_path):
+    params = [f"a{i}" for i in range(8)]
+    lets = [f"l{i}" for i in range(40)]
+    doc = namesets.spec_doc("longf", "u", params, "x", lets)
+    out = tmp_path / "gen"
+    r = _isval("gen", "-o", str(out), _spec(tmp_path, doc))
+    assert r.returncode == 0, r.stderr
+    spec = load_spec(str(tmp_path / "s.yaml"))
+    formula = f"{spec.outputs[0]} = {sp.sstr(spec.transform_raw[0])}"
+    assert len(formula) > 200
+    for path, lead in ((out / "c" / "longf.h", " *"), (out / "numpy" / "longf.py", "#")):
+        lines = path.read_text().splitlines()
+        assert max(len(line) for line in lines if line.startswith(lead)) <= 100
+        flat = "".join(line[len(lead):].strip() for line in lines if line.startswith(lead))
+        assert formula.replace(" ", "") in flat.replace(" ", ""), path

@@ -31,7 +31,9 @@
  * jacobian: |det J|, J = dx/du (2 x 2)
  * inverse (u = T^-1(x), as declared; CONCENTRIC_DISK_HAS_INVERSE = 1):
  *   u1 = Piecewise((sqrt(x**2 + y**2)*sign(x)/2 + 1/2, Abs(x) > Abs(y)), (2*sqrt(x**2 +
+ *       y**2)*atan(x/y)*sign(y)/pi + 1/2, True))
  *   u2 = Piecewise((2*sqrt(x**2 + y**2)*atan(y/x)*sign(x)/pi + 1/2, Abs(x) > Abs(y)),
+ *       (sqrt(x**2 + y**2)*sign(y)/2 + 1/2, True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.

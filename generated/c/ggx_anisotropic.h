@@ -30,11 +30,13 @@
  *   y = alpha_y*sqrt(u1)*sin(phi)/q
  *   z = sqrt(1 - u1)/q
  * pdf:
- *   z/(pi*alpha_x*alpha_y*(z**2 + y**2/alpha_y**2 + x**2/alpha_x**2)**2)  (on the support; 0 elsewhere)
+ *   z/(pi*alpha_x*alpha_y*(z**2 + y**2/alpha_y**2 + x**2/alpha_x**2)**2)  (on the support;
+ *       0 elsewhere)
  * jacobian: sqrt(det(J^T J)), J = dx/du (3 x 2)
  * inverse (u = T^-1(x), as declared; GGX_ANISOTROPIC_HAS_INVERSE = 1):
  *   u1 = (y**2/alpha_y**2 + x**2/alpha_x**2)/(z**2 + y**2/alpha_y**2 + x**2/alpha_x**2)
  *   u2 = Piecewise((atan2(y/alpha_y, x/alpha_x)/(2*pi) + 1, atan2(y/alpha_y, x/alpha_x) <
+ *       0), (atan2(y/alpha_y, x/alpha_x)/(2*pi), True))
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.

@@ -38,7 +38,9 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 #   1/pi  (on the support; 0 elsewhere)
 # inverse (u = T^-1(x), as declared):
 #   u1 = Piecewise((sqrt(x**2 + y**2)*sign(x)/2 + 1/2, Abs(x) > Abs(y)), (2*sqrt(x**2 +
+#       y**2)*atan(x/y)*sign(y)/pi + 1/2, True))
 #   u2 = Piecewise((2*sqrt(x**2 + y**2)*atan(y/x)*sign(x)/pi + 1/2, Abs(x) > Abs(y)),
+#       (sqrt(x**2 + y**2)*sign(y)/2 + 1/2, True))
 import numpy
 
 NAME = "concentric_disk"

@@ -30,6 +30,7 @@ The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 #   phi = 2*pi*u2
 #   c = cos(phi)
 #   s = Piecewise((sqrt(1 - c**2), phi < pi), (-sqrt(1 - c**2), phi < 3*pi/2), (sqrt(1 -
+#       c**2), True))
 #   x = c*r
 #   y = r*s
 # pdf:

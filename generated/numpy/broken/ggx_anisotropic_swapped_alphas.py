@@ -35,10 +35,12 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   y = alpha_y*sqrt(u1)*sin(phi)/q
 #   z = sqrt(1 - u1)/q
 # pdf:
-#   z/(pi*alpha_x*alpha_y*(z**2 + x**2/alpha_y**2 + y**2/alpha_x**2)**2)  (on the support; 0 elsewhere)
+#   z/(pi*alpha_x*alpha_y*(z**2 + x**2/alpha_y**2 + y**2/alpha_x**2)**2)  (on the support;
+#       0 elsewhere)
 # inverse (u = T^-1(x), as declared):
 #   u1 = (y**2/alpha_y**2 + x**2/alpha_x**2)/(z**2 + y**2/alpha_y**2 + x**2/alpha_x**2)
 #   u2 = Piecewise((atan2(y/alpha_y, x/alpha_x)/(2*pi) + 1, atan2(y/alpha_y, x/alpha_x) <
+#       0), (atan2(y/alpha_y, x/alpha_x)/(2*pi), True))
 import numpy
 
 NAME = "ggx_anisotropic_swapped_alphas"
