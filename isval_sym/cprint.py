@@ -1,7 +1,8 @@
 """Print sympy expressions as C99 for one floating type (``double`` or ``float``).
 
 Follows sympy's ``C99CodePrinter`` (which it subclasses for Add/Mul precedence
-handling) but fixes what matters for reference code:
+handling) but fixes what matters for reference code; everything that differs between
+``double`` and ``float`` (suffixes, digits, exactness, constants) is a row of ``CTYPES``:
 
 - literals: ``double`` numbers with 17 significant digits; ``float`` numbers with
   9 significant digits and an ``f`` suffix, so float code never promotes to double

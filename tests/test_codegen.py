@@ -48,6 +48,7 @@ from isval_sym.codegen import check_generated, generate, write_generated
 from isval_sym.derive import derive
 from isval_sym.errors import SpecError
 from isval_sym.model import Measure, Param, Spec, Support
+from isval_sym.names import safe_lambdify
 from isval_sym.spec import load_spec
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -217,15 +218,15 @@ def _reference(spec: Spec, u: np.ndarray, params: np.ndarray):
     args = list(spec.inputs) + list(spec.param_symbols)
     cols = [u[:, i] for i in range(spec.n)] + [params[:, j] for j in range(len(spec.params))]
     with np.errstate(all="ignore"):
-        xs = [np.broadcast_to(sp.lambdify(args, e, ["scipy", "numpy"])(*cols), (len(u),)).astype(float)
+        xs = [np.broadcast_to(safe_lambdify(args, e, ["scipy", "numpy"])(*cols), (len(u),)).astype(float)
               for e in spec.transform]
         x = np.stack(xs, axis=1)
         pargs = list(spec.outputs) + list(spec.param_symbols)
         pcols = [x[:, i] for i in range(spec.m)] + cols[spec.n:]
-        pdf = np.broadcast_to(sp.lambdify(pargs, codegen.support_pdf(spec), ["scipy", "numpy"])(*pcols),
+        pdf = np.broadcast_to(safe_lambdify(pargs, codegen.support_pdf(spec), ["scipy", "numpy"])(*pcols),
                               (len(u),))
         jac_expr = codegen.real_form(codegen.almost_everywhere(derive(spec).abs_det))
-        jac = np.broadcast_to(sp.lambdify(args, jac_expr, ["scipy", "numpy"])(*cols), (len(u),))
+        jac = np.broadcast_to(safe_lambdify(args, jac_expr, ["scipy", "numpy"])(*cols), (len(u),))
     return x, np.asarray(pdf, float), np.asarray(jac, float)
 
 
@@ -234,7 +235,7 @@ def _reference_inverse(spec: Spec, x: np.ndarray, params: np.ndarray) -> np.ndar
     args = list(spec.outputs) + list(spec.param_symbols)
     cols = [x[:, i] for i in range(spec.m)] + [params[:, j] for j in range(len(spec.params))]
     with np.errstate(all="ignore"):
-        us = [np.broadcast_to(sp.lambdify(args, e, ["scipy", "numpy"])(*cols), (len(x),)).astype(float)
+        us = [np.broadcast_to(safe_lambdify(args, e, ["scipy", "numpy"])(*cols), (len(x),)).astype(float)
               for e in spec.inverse]
     return np.stack(us, axis=1)
 

@@ -265,3 +265,12 @@ def test_generated_code_with_header_names_compiles(tmp_path):
     headers = sorted(str(p) for p in (out / "c").glob("*.h"))
     assert len(headers) == len(paths)
     _compile_all(headers, str(tmp_path))
+
+
+def test_bundled_headers_compile_in_every_mode(tmp_path):
+    """What the header comment claims: C99/C11/C++11/C++17, +/- _GNU_SOURCE, after the
+    standard headers, for every generated header of the bundled specs."""
+    root = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "generated", "c")
+    headers = sorted(os.path.join(d, f) for d, _, fs in os.walk(root) for f in fs if f.endswith(".h"))
+    assert len(headers) > 20
+    _compile_all(headers, str(tmp_path))

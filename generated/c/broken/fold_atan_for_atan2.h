@@ -32,7 +32,8 @@
  *
  * Identity the pair must satisfy: jacobian(u) * w(x) * pdf(x) = p_in(u) at x = sample(u).
  * Double functions compute in double, the _f twins entirely in float.
- * Valid as C99 and as C++11; needs <math.h> (link with -lm).
+ * Valid as C99/C11 and C++11/C++17, with or without _GNU_SOURCE, after any of <math.h>,
+ * <stdio.h>, <stdlib.h>, <complex.h> (C), <float.h>; needs <math.h> (link with -lm).
  */
 #ifndef ISVAL_GEN_FOLD_ATAN_FOR_ATAN2_H
 #define ISVAL_GEN_FOLD_ATAN_FOR_ATAN2_H
