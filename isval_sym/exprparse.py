@@ -78,7 +78,7 @@ def check_name(name: object, file: str, field: str) -> str:
         raise SpecError(file, field, f"{name!r} is not a valid name (letters, digits, _; "
                         f"starts with a letter; at most {MAX_NAME} characters)")
     if name in RESERVED or keyword.iskeyword(name):
-        raise SpecError(file, field, f"{name!r} is reserved (a function, constant, or C/Python keyword)")
+        raise SpecError(file, field, f"{name!r} is reserved (a function, constant, module name, or C/C++/Python keyword)")
     return name
 
 

@@ -34,16 +34,10 @@ def _ensure_dir(outdir: str, parts: list[str], field: str, create: bool = True) 
     """``outdir/parts...`` as an existing directory, created as needed (only checked if
     not ``create``); ``outdir`` itself may be a link to a directory (the user named it),
     nothing below it may."""
-    if os.path.lexists(outdir) and not os.path.isdir(outdir):
-        raise _fail(outdir, field, "exists and is not a directory")
-    if not os.path.lexists(outdir):
-        if not create:
-            return outdir
-        _mkdir(outdir, field)
     d = outdir
-    for part in parts:
-        d = os.path.join(d, part)
-        if os.path.islink(d):
+    for i, part in enumerate([""] + parts):
+        d = os.path.join(d, part) if i else d
+        if i and os.path.islink(d):
             raise _fail(d, field, "is a symbolic link; refusing to write through it")
         if os.path.lexists(d) and not os.path.isdir(d):
             raise _fail(d, field, "exists and is not a directory")
