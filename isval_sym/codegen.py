@@ -22,6 +22,10 @@ once; non-atomic bases of small integer/half-integer powers and arguments of
 never repeats work.  Output is deterministic: no timestamps, absolute paths or
 hash-order dependence; literals have 17 (double) / 9 (float) significant digits.
 
+Each language is a row of ``TARGETS`` (printer per precision, template, reserved names,
+literals); a local whose spec name is reserved in any target is renamed by
+``names.mangle`` (``NULL`` -> ``NULL_``), the same in every language.
+
 Layout under the output directory (``generated/``): ``c/<name>.h`` and
 ``numpy/<name>.py`` for a spec in a spec directory, ``c/broken/<name>.h`` and
 ``numpy/broken/<name>.py`` for a spec whose directory is named ``broken``
@@ -279,8 +283,7 @@ def local_names(spec: Spec) -> dict[sp.Symbol, str]:
     out: dict[sp.Symbol, str] = {}
     used = {s.name for s in syms}
     for s in syms:
-        n = mangle(s.name, RESERVED, used - {s.name} | set(out.values()),
-                         _PREFIXES, _SUFFIXES)
+        n = mangle(s.name, RESERVED, used - {s.name} | set(out.values()), _PREFIXES, _SUFFIXES)
         out[s] = n
         used.add(n)
     return out

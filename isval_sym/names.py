@@ -76,8 +76,14 @@ TypeError UnboundLocalError UnicodeDecodeError UnicodeEncodeError UnicodeError
 UnicodeTranslateError UnicodeWarning UserWarning ValueError Warning ZeroDivisionError
 """.split())
 
-#: Names no spec may declare: they are keywords in a target language, or name a module.
-SPEC_RESERVED = C_KEYWORDS | frozenset(keyword.kwlist) | PY_MODULES
+#: C++ words that are identifiers outside special contexts, and GNU's rare ``fortran``:
+#: generated code avoids them, specs may use them.
+CONTEXTUAL = frozenset("final override import module fortran synchronized reflexpr".split())
+
+#: Names no spec may declare: keywords of C, C++ or Python, and the short module names
+#: the numeric code binds (evaluators never see user names, but a reader would trip).
+SPEC_RESERVED = (C_KEYWORDS - CONTEXTUAL) | frozenset(keyword.kwlist) \
+    | frozenset("np numpy math mpmath mp".split())
 
 #: Names generated C must not use for a local (with the target's own names added by codegen).
 C_RESERVED = C_KEYWORDS | C_LIBRARY
