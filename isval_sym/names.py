@@ -146,7 +146,7 @@ def _symbols_in(obj: Any) -> Iterable[sp.Symbol]:
             yield from _symbols_in(o)
     elif isinstance(obj, sp.Symbol):
         yield obj
-    elif isinstance(obj, sp.Basic):
+    elif isinstance(obj, (sp.Basic, sp.MatrixBase)):
         yield from sorted(obj.free_symbols, key=sp.default_sort_key)
 
 
