@@ -163,6 +163,10 @@ def positional(args: Any, expr: Any = ()) -> dict[sp.Symbol, sp.Symbol]:
 def safe_lambdify(args: Any, expr: Any, modules: Any = None, **kwargs: Any) -> Any:
     """``sympy.lambdify(args, expr, modules, **kwargs)`` with every symbol renamed
     positionally first (:func:`positional`), so no user name reaches the evaluator's
-    namespace; the returned function takes the same arguments in the same order."""
+    namespace; the returned function takes the same arguments in the same order and
+    evaluates the same tree (the renaming does not re-evaluate: ``(1 + t) - 1`` built
+    unevaluated stays so)."""
     mapping = positional(args, expr)
-    return sp.lambdify(_rename(args, mapping), _rename(expr, mapping), modules=modules, **kwargs)
+    with sp.evaluate(False):   # swap symbols only: the tree evaluates exactly as given
+        renamed_args, renamed = _rename(args, mapping), _rename(expr, mapping)
+    return sp.lambdify(renamed_args, renamed, modules=modules, **kwargs)

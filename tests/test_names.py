@@ -75,6 +75,9 @@ def test_safe_lambdify_is_a_drop_in():
     assert g(-2.0) == 2.0
     assert names.positional((x,), x + y) == {x: sp.Symbol("_isv0", real=True),
                                              y: sp.Symbol("_isv1", real=True)}
+    t = x * sp.Rational(1, 10 ** 12)     # renaming keeps an unevaluated tree as built
+    raw = sp.Add(sp.Add(1, t, evaluate=False), -1, evaluate=False) / t
+    assert names.safe_lambdify((x,), raw, "numpy")(0.3) == sp.lambdify((x,), raw, "numpy")(0.3) != 1.0
     mp = names.safe_lambdify((x,), sp.Rational(1, 3) + x, "mpmath")
     with mpmath.workdps(40):
         assert abs(mp(mpmath.mpf(0)) - mpmath.mpf(1) / 3) < mpmath.mpf(10) ** -39
