@@ -22,6 +22,10 @@ once; non-atomic bases of small integer/half-integer powers and arguments of
 never repeats work.  Output is deterministic: no timestamps, absolute paths or
 hash-order dependence; literals have 17 (double) / 9 (float) significant digits.
 
+Each language is a row of ``TARGETS`` (printer per precision, template, reserved names,
+literals); a local whose spec name is reserved in any target is renamed by
+``names.mangle`` (``NULL`` -> ``NULL_``), the same in every language.
+
 Layout under the output directory (``generated/``): ``c/<name>.h`` and
 ``numpy/<name>.py`` for a spec in a spec directory, ``c/broken/<name>.h`` and
 ``numpy/broken/<name>.py`` for a spec whose directory is named ``broken``
@@ -32,11 +36,11 @@ from __future__ import annotations
 import functools
 import hashlib
 import itertools
-import keyword
 import os
 import textwrap
+import unicodedata
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 import jinja2
 import sympy as sp
@@ -46,35 +50,69 @@ from .cprint import LIBM, CPrinter, Unprintable, float_literal
 from .derive import derive
 from .errors import SpecError
 from .model import Spec
+from .names import C_RESERVED, PY_RESERVED, mangle
 from .npprint import NumpyPrinter, py_float
+from .safewrite import write_tree
 
-LANGS = ("c", "numpy")
-EXT = {"c": ".h", "numpy": ".py"}
 POW_LIMIT = 8
 
-_C_WORDS = """auto break case char const continue default do double else enum extern float
-for goto if inline int long register restrict return short signed sizeof static struct
-switch typedef union unsigned void volatile while _Bool _Complex _Imaginary
-alignas alignof and and_eq asm bitand bitor bool catch char16_t char32_t class compl
-constexpr const_cast decltype delete dynamic_cast explicit export false friend mutable
-namespace new noexcept not not_eq nullptr operator or or_eq private protected public
-reinterpret_cast static_assert static_cast template this thread_local throw true try
-typeid typename using virtual wchar_t xor xor_eq""".split()
-_LIBM_WORDS = """acos acosh asin asinh atan atan2 atanh cbrt ceil copysign cos cosh erf erfc
-exp exp2 expm1 fabs fdim floor fma fmax fmin fmod frexp hypot ilogb ldexp lgamma llrint
-llround log log10 log1p log2 logb lrint lround modf nan nearbyint nextafter nexttoward
-pow remainder remquo rint round scalbln scalbn sin sinh sqrt tan tanh tgamma trunc
-j0 j1 jn y0 y1 yn gamma signgam drem finite isinf isnan significand
-assert errno unix linux i386 float_t double_t math_errhandling fpclassify isfinite isinf
-isnan isnormal signbit isgreater isgreaterequal isless islessequal islessgreater isunordered
-NAN INFINITY HUGE_VAL HUGE_VALF HUGE_VALL FP_INFINITE FP_NAN FP_NORMAL FP_SUBNORMAL FP_ZERO
-FP_ILOGB0 FP_ILOGBNAN MATH_ERRNO MATH_ERREXCEPT M_E M_LOG2E M_LOG10E M_LN2 M_LN10 M_PI
-M_PI_2 M_PI_4 M_1_PI M_2_PI M_2_SQRTPI M_SQRT2 M_SQRT1_2""".split()
-# names the generated functions use themselves (array arguments, numpy locals)
-_OWN_WORDS = """u x params p out n_pts dtype numpy NAME N_IN N_OUT N_PARAMS PARAMS MEASURE
-SPEC_SHA256 HAS_INVERSE sample pdf jacobian inverse""".split()
-RESERVED = frozenset(_C_WORDS + _LIBM_WORDS + _OWN_WORDS + keyword.kwlist
-                     + keyword.softkwlist)
+# names the generated functions use themselves (arrays, locals, module globals, helpers)
+_OWN_WORDS = frozenset("""u x params p out n_pts dtype numpy main NAME N_IN N_OUT N_PARAMS PARAMS
+MEASURE SPEC_SHA256 HAS_INVERSE sample pdf jacobian inverse""".split())
+#: file-scope macros of every generated header are ISVAL_* or <NAME>_<suffix>
+_PREFIXES = ("isval_",)
+_SUFFIXES = ("_N_IN", "_N_OUT", "_N_PARAMS", "_HAS_INVERSE")
+
+
+def _c_literal(value: sp.Expr) -> str:
+    v = float(value)
+    if v == float("inf"):
+        return "HUGE_VAL"
+    if v == float("-inf"):
+        return "(-HUGE_VAL)"
+    return float_literal(v, "double")
+
+
+def _py_literal(value: sp.Expr) -> str:
+    v = float(value)
+    if v in (float("inf"), float("-inf")):
+        return "numpy.inf" if v > 0 else "-numpy.inf"
+    return py_float(v)
+
+
+@dataclass(frozen=True)
+class Target:
+    """One output language.  Adding a language is a printer, a template and a row here.
+
+    ``printer(precision, names)`` prints expressions for one of ``precisions`` (the C
+    printer's precisions are ``cprint.CTYPES``); ``template`` (``templates/``) renders the
+    file from the functions printed per precision; ``index_fmt`` loads array element i;
+    ``comment`` is the comment style (``"c"`` block comments, ``"py"`` ``#``); ``literal``
+    prints a parameter bound; ``reserved`` are names a local must not take.
+    """
+
+    lang: str
+    ext: str
+    template: str
+    precisions: tuple[str, ...]
+    printer: Callable[[str, Mapping[sp.Symbol, str]], object]
+    index_fmt: str
+    comment: str
+    literal: Callable[[sp.Expr], str]
+    reserved: frozenset[str]
+
+
+TARGETS: dict[str, Target] = {
+    "c": Target("c", ".h", "c_header.h.j2", ("double", "float"),
+                lambda prec, nm: CPrinter(prec, nm, POW_LIMIT), "{array}[{i}]", "c",
+                _c_literal, C_RESERVED | _OWN_WORDS),
+    "numpy": Target("numpy", ".py", "numpy_module.py.j2", ("float64",),
+                    lambda prec, nm: NumpyPrinter(nm), "{array}[:, {i}]", "py",
+                    _py_literal, PY_RESERVED | _OWN_WORDS),
+}
+LANGS = tuple(TARGETS)
+#: every name a local of generated code must avoid: one name map serves every target
+RESERVED = frozenset().union(*(t.reserved for t in TARGETS.values()))
 
 _ALLOWED_FUNCS = frozenset(LIBM) | {"Min", "Max", "sign", "Heaviside", "Mod", "erfinv",
                                     "Piecewise"}
@@ -238,18 +276,18 @@ def block(exprs: Sequence[sp.Expr], taken: set[str],
 
 
 def local_names(spec: Spec) -> dict[sp.Symbol, str]:
-    """A valid, collision-free C and Python identifier for every spec symbol."""
-    names: dict[sp.Symbol, str] = {}
-    used: set[str] = set()
-    for s in list(spec.inputs) + list(spec.param_symbols) + [s for s, _ in spec.lets] \
-            + list(spec.outputs):
-        n = s.name
-        while (n in RESERVED or n in used or n.startswith("_") or n.lower().startswith("isval_")
-               or n.upper().startswith(spec.name.upper() + "_")):
-            n = n.lstrip("_") + "_" if n.startswith("_") else n + "_"
-        names[s] = n
+    """A valid, collision-free C and Python identifier for every spec symbol: its own name,
+    or ``names.mangle`` of it when that is reserved, starts with ``_`` or ``isval_``, ends
+    like a generated macro, or is another symbol's name."""
+    syms = list(spec.inputs) + list(spec.param_symbols) + [s for s, _ in spec.lets] \
+        + list(spec.outputs)
+    out: dict[sp.Symbol, str] = {}
+    used = {s.name for s in syms}
+    for s in syms:
+        n = mangle(s.name, RESERVED, used - {s.name} | set(out.values()), _PREFIXES, _SUFFIXES)
+        out[s] = n
         used.add(n)
-    return names
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -263,13 +301,31 @@ def _env() -> jinja2.Environment:
         keep_trailing_newline=True, autoescape=False)
 
 
-def _comment_safe(text: str, lang: str, width: int = 86) -> list[str]:
-    """Split free text into comment lines (wrapped at ``width``) that cannot end the
+def printable(text: str, newlines: bool = True) -> str:
+    """``text`` with every character that could upset a compiler, an interpreter or a
+    terminal escaped as ``\\xNN``/``\\uNNNN``/``\\UNNNNNNNN``: controls (NUL included), lone
+    surrogates, format characters (bidi overrides), line/paragraph separators, private-use
+    and unassigned code points; newlines are kept only if ``newlines``."""
+    out = []
+    for ch in text:
+        if ch == "\n" and newlines or unicodedata.category(ch)[0] != "C" \
+                and unicodedata.category(ch) not in ("Zl", "Zp"):
+            out.append(ch)
+            continue
+        o = ord(ch)
+        out.append(f"\\x{o:02x}" if o < 0x100 else f"\\u{o:04x}" if o < 0x10000 else f"\\U{o:08x}")
+    return "".join(out)
+
+
+def _comment_safe(text: str, lang: str, width: int = 86, indent: str = "") -> list[str]:
+    """Split free text into comment lines (wrapped at ``width``, continuation lines
+    indented by ``indent``) that are printable (:func:`printable`) and cannot end the
     comment or form trigraphs."""
     lines = []
-    for para in str(text).replace("\r", "\n").split("\n"):
-        para = para.replace("\t", " ").rstrip()
-        wrapped = textwrap.wrap(para, width, break_long_words=False, break_on_hyphens=False)
+    text = str(text).replace("\r\n", "\n").replace("\r", "\n").replace("\t", " ")
+    for para in printable(text).split("\n"):
+        wrapped = textwrap.wrap(para.rstrip(), width, subsequent_indent=indent,
+                                break_long_words=False, break_on_hyphens=False)
         lines += wrapped or [""]
     out = []
     for line in lines:
@@ -278,6 +334,18 @@ def _comment_safe(text: str, lang: str, width: int = 86) -> list[str]:
             line = line.rstrip("\\")
         out.append(line)
     return out
+
+
+_COMMENT_LEAD = {"c": " * ", "py": "# "}
+
+
+def _wrapped(lang: str, head: str, text: str, tail: str = "") -> str:
+    """Comment lines (no final newline) holding all of ``head + text + tail``: wrapped,
+    never cut; continuation lines are indented under ``head`` by four more spaces."""
+    lines = _comment_safe(text + tail, lang, indent="    ")
+    pad = " " * len(head)
+    lead = _COMMENT_LEAD[lang]
+    return "\n".join((lead + (head if i == 0 else pad) + line).rstrip() for i, line in enumerate(lines))
 
 
 def _measure_text(spec: Spec) -> str:
@@ -299,7 +367,7 @@ def _describe(spec: Spec) -> dict[str, object]:
     formulas += [f"{x} = {sp.sstr(e)}" for x, e in zip(spec.outputs, spec.transform_raw)]
     kind = "|det J|" if spec.m == spec.n else "sqrt(det(J^T J))"
     return {
-        "name": spec.name, "file": os.path.basename(spec.path), "sha256": spec.source_sha256,
+        "name": spec.name, "file": printable(os.path.basename(spec.path), newlines=False), "sha256": spec.source_sha256,
         "n": spec.n, "m": spec.m, "P": len(spec.params),
         "inputs": ", ".join(s.name for s in spec.inputs),
         "outputs": ", ".join(s.name for s in spec.outputs),
@@ -353,6 +421,12 @@ def prepare(spec: Spec) -> _Prepared:
     )
 
 
+def _is_condition(e: sp.Basic) -> bool:
+    """A truth value (relation, And/Or/Not, true/false), not a number: a Symbol is a
+    sympy Boolean too, so ``isinstance(e, Boolean)`` alone would type a plain alias as int."""
+    return isinstance(e, sp.logic.boolalg.Boolean) and not isinstance(e, sp.Expr)
+
+
 def _function(blk: Block, names: dict[sp.Symbol, str], printer_for, arrays: dict[str, Sequence[sp.Symbol]],
               field: str, spec: Spec, index_fmt: str) -> dict[str, object]:
     """Template data for one function: array loads, statements, results, unused arrays."""
@@ -373,7 +447,7 @@ def _function(blk: Block, names: dict[sp.Symbol, str], printer_for, arrays: dict
             unused.append(array)
     try:
         stmts = [(all_names[s], printer.doprint(e), s in blk.lets,
-                  isinstance(e, sp.logic.boolalg.Boolean)) for s, e in blk.stmts]
+                  _is_condition(e)) for s, e in blk.stmts]
         results = [printer.doprint(r) for r in blk.results]
     except Unprintable as exc:
         raise SpecError(spec.path, field, f"cannot generate code: {exc}") from None
@@ -396,61 +470,39 @@ def _functions(spec: Spec, prep: _Prepared, printer_for, index_fmt: str) -> dict
     return out
 
 
-def _c_literal(value: sp.Expr) -> str:
-    v = float(value)
-    if v == float("inf"):
-        return "HUGE_VAL"
-    if v == float("-inf"):
-        return "(-HUGE_VAL)"
-    return float_literal(v, "double")
-
-
-def _py_literal(value: sp.Expr) -> str:
-    v = float(value)
-    if v in (float("inf"), float("-inf")):
-        return "numpy.inf" if v > 0 else "-numpy.inf"
-    return py_float(v)
+def render(spec: Spec, prep: _Prepared, lang: str) -> str:
+    """The text of ``spec`` in ``lang`` (a row of ``TARGETS``): the functions printed once
+    per precision of the target, then its template."""
+    target = TARGETS[lang]
+    fns = {prec: _functions(spec, prep, functools.partial(target.printer, prec), target.index_fmt)
+           for prec in target.precisions}
+    helpers = sorted({h for f in fns.values() for g in f.values() for h in g["helpers"]})
+    ctx = _describe(spec)
+    ctx.update(
+        comment=lambda text: _comment_safe(text, target.comment),
+        wrapped=functools.partial(_wrapped, target.comment),
+        NAME=spec.name.upper(), fns=fns, helpers=helpers, has_inverse=prep.inverse is not None,
+        measure_kind=spec.measure.kind,
+        param_rows=[(p.name, target.literal(p.lo), target.literal(p.hi)) for p in spec.params],
+    )
+    return _env().get_template(target.template).render(**ctx)
 
 
 def render_c(spec: Spec, prep: _Prepared) -> str:
     """The C99 header text for ``spec``."""
-    fns = {prec: _functions(spec, prep, lambda nm, prec=prec: CPrinter(prec, nm, POW_LIMIT),
-                            "{array}[{i}]")
-           for prec in ("double", "float")}
-    helpers = sorted({h for f in fns.values() for g in f.values() for h in g["helpers"]})
-    ctx = _describe(spec)
-    ctx.update(
-        comment=lambda text: _comment_safe(text, "c"),
-        NAME=spec.name.upper(), fns=fns, helpers=helpers, has_inverse=prep.inverse is not None,
-        param_names=[p.name for p in spec.params],
-        param_lo=[_c_literal(p.lo) for p in spec.params],
-        param_hi=[_c_literal(p.hi) for p in spec.params],
-    )
-    return _env().get_template("c_header.h.j2").render(**ctx)
+    return render(spec, prep, "c")
 
 
 def render_numpy(spec: Spec, prep: _Prepared) -> str:
     """The NumPy module text for ``spec``."""
-    fns = _functions(spec, prep, NumpyPrinter, "{array}[:, {i}]")
-    helpers = sorted({h for g in fns.values() for h in g["helpers"]})
-    ctx = _describe(spec)
-    ctx.update(
-        comment=lambda text: _comment_safe(text, "numpy"),
-        fns=fns, helpers=helpers, measure_kind=spec.measure.kind,
-        has_inverse=prep.inverse is not None,
-        params_py=[(p.name, _py_literal(p.lo), _py_literal(p.hi)) for p in spec.params],
-    )
-    return _env().get_template("numpy_module.py.j2").render(**ctx)
+    return render(spec, prep, "numpy")
 
 
 def generate(spec: Spec, lang: str) -> dict[str, str]:
     """``{relative_path: text}`` for one spec: ``c/<name>.h`` or ``numpy/<name>.py``."""
-    if lang not in LANGS:
+    if lang not in TARGETS:
         raise ValueError(f"unknown language {lang!r} (expected one of {', '.join(LANGS)})")
-    prep = prepare(spec)
-    if lang == "c":
-        return {f"c/{spec.name}.h": render_c(spec, prep)}
-    return {f"numpy/{spec.name}.py": render_numpy(spec, prep)}
+    return {f"{lang}/{spec.name}{TARGETS[lang].ext}": render(spec, prepare(spec), lang)}
 
 
 # ---------------------------------------------------------------------------
@@ -487,10 +539,10 @@ def expected_tree(spec_paths: Sequence[str], langs: Sequence[str] = LANGS) -> di
         spec = load_spec(path)
         prep = prepare(spec)
         for lang in langs:
-            if lang not in LANGS:
+            if lang not in TARGETS:
                 raise ValueError(f"unknown language {lang!r}")
-            text = render_c(spec, prep) if lang == "c" else render_numpy(spec, prep)
-            rel = "/".join(x for x in (lang, sub, spec.name + EXT[lang]) if x)
+            text = render(spec, prep, lang)
+            rel = "/".join(x for x in (lang, sub, spec.name + TARGETS[lang].ext) if x)
             if rel in owner:
                 raise SpecError(path, "name", f"{spec.name!r} is also the name of {owner[rel]}; "
                                               "generated file names would collide")
@@ -501,15 +553,10 @@ def expected_tree(spec_paths: Sequence[str], langs: Sequence[str] = LANGS) -> di
 
 def write_generated(spec_paths: list[str], outdir: str,
                     langs: Sequence[str] = LANGS) -> list[str]:
-    """Write the generated files under ``outdir``; returns the paths written (sorted)."""
-    written = []
-    for rel, text in sorted(expected_tree(spec_paths, langs).items()):
-        path = os.path.join(outdir, *rel.split("/"))
-        os.makedirs(os.path.dirname(path), exist_ok=True)
-        with open(path, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-        written.append(path)
-    return written
+    """Write the generated files under ``outdir`` (every file rendered first, then each
+    written by ``safewrite``: temp file and rename, links refused); returns the paths, sorted."""
+    tree = expected_tree(spec_paths, langs)
+    return write_tree(outdir, {rel: text.encode("utf-8") for rel, text in tree.items()}, "-o")
 
 
 def _sha(text: bytes) -> str:
@@ -524,6 +571,8 @@ def check_generated(spec_paths: list[str], outdir: str,
     directory of every spec directory whose specs are all among ``spec_paths`` (so
     checking one spec of a directory does not flag its siblings).
     """
+    if os.path.lexists(outdir) and not os.path.isdir(outdir):
+        raise SpecError(outdir, "-o", "exists and is not a directory")
     tree = expected_tree(spec_paths, langs)
     bad = []
     for rel, text in sorted(tree.items()):
@@ -549,6 +598,6 @@ def check_generated(spec_paths: list[str], outdir: str,
                 continue
             for f in sorted(os.listdir(d)):
                 rel = "/".join(x for x in (lang, sub, f) if x)
-                if f.endswith(EXT[lang]) and os.path.isfile(os.path.join(d, f)) and rel not in tree:
+                if f.endswith(TARGETS[lang].ext) and os.path.isfile(os.path.join(d, f)) and rel not in tree:
                     bad.append(os.path.join(d, f))
     return sorted(bad)

@@ -24,6 +24,7 @@ import numpy as np
 import sympy as sp
 
 from .model import Spec
+from .names import safe_lambdify
 
 Backend = Literal["numpy", "mpmath"]
 _MODULES = {"numpy": ["scipy", "numpy"], "mpmath": "mpmath"}
@@ -34,8 +35,9 @@ ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 def lambdify_exprs(args: Sequence[sp.Symbol], exprs: Any, *, backend: Backend = "numpy") -> Callable[..., Any]:
     """``f(*values)`` evaluating ``exprs`` (one expression or a sequence) at ``args``:
     numpy + scipy.special (vectorised) or mpmath (scalar).  The only call of
-    ``sympy.lambdify`` in the package."""
-    return sp.lambdify(tuple(args), exprs, modules=_MODULES[backend])
+    ``sympy.lambdify`` in the package, through ``names.safe_lambdify``: the evaluator
+    sees the user's symbols only as positional names, never under their own."""
+    return safe_lambdify(tuple(args), exprs, modules=_MODULES[backend])
 
 
 def vectorise(expr: sp.Basic, symbols: Sequence[sp.Symbol],
