@@ -6,16 +6,33 @@ Spec expressions are user text, so nothing here calls ``eval``, ``sympify`` or
 node types, operators, functions and declared names.
 
 Limits (each breach is a :class:`SpecError` naming the file and field):
-``MAX_CHARS`` characters, bracket/operator nesting ``MAX_DEPTH``, ``MAX_NODES``
-syntax nodes, integer literals of at most ``MAX_DIGITS`` digits, and constant
-exponents with ``|e| <= MAX_EXPONENT`` (so ``9**9**9**9`` is refused before any
-arithmetic happens).
+``MAX_CHARS`` characters of ASCII text (checked on the raw text, before Python's
+NFKC normalisation could map a fullwidth ``ｘ`` to ``x``), bracket/operator
+nesting ``MAX_DEPTH``, ``MAX_NODES`` syntax nodes, literals of at most
+``MAX_DIGITS`` significant digits and decimal exponents ``|k| <= MAX_DECIMAL_EXP``,
+and constant exponents with ``|e| <= MAX_EXPONENT`` (so ``9**9**9**9`` is refused
+before any arithmetic happens).
+
+Constant size: every rational number the build can create has numerator and
+denominator of at most ``MAX_CONST_BITS`` bits.  The only operations that
+multiply sizes are checked *before* sympy builds them: ``a**e`` for a constant
+``e`` (size at most ``bits(a)·|e|``) and ``exp(c)`` for a constant ``c``
+(``exp(k·log(a))`` folds to ``a**k``; size at most ``|c|/ln 2`` bits).  Sums and
+products at most add sizes, so they are built and then measured.  Constant
+folding that yields ``zoo``, ``nan`` or an infinity (``log(0)``, ``0**-1``,
+``oo - oo``) is refused; only the literal ``oo`` (and ``-oo``) may stand for an
+infinite bound.
+
+Decimal literals are read as the exact rational they write (``0.1`` is 1/10),
+from the raw text, not through a float.
 """
 from __future__ import annotations
 
 import ast
 import keyword
+import math
 import re
+from fractions import Fraction
 from typing import Callable, Mapping
 
 import sympy as sp
@@ -29,6 +46,12 @@ MAX_NODES = 2000
 MAX_DIGITS = 30
 MAX_EXPONENT = 64
 MAX_NAME = 64
+MAX_DECIMAL_EXP = 400     # 1e-400 .. 1e400: beyond float64 either way, still tiny to hold exactly
+MAX_CONST_BITS = 4096     # ~1233 decimal digits: far past float64's range (2**1024), cheap to compute with
+
+_DECIMAL = re.compile(r"(?P<int>[0-9_]*)(?:\.(?P<frac>[0-9_]*))?(?:[eE](?P<exp>[-+]?[0-9_]+))?\Z")
+_UNDEFINED = (sp.zoo, sp.nan)
+_INFINITE = (sp.oo, -sp.oo)
 
 IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 
@@ -116,13 +139,30 @@ def _tree_shape(tree: ast.AST) -> tuple[int, int]:
     return count, deepest
 
 
+def _decimal(text: str) -> Fraction | None:
+    """The exact value of the decimal literal ``text`` (``1.5e-3``, ``.5``, ``2.``), or None if too big.
+
+    Sizes are checked on the digits and the exponent before any number is built.
+    """
+    m = _DECIMAL.match(text)
+    if m is None or not (m.group("int") or m.group("frac")):
+        raise ValueError(text)
+    digits = ((m.group("int") or "") + (m.group("frac") or "")).replace("_", "").lstrip("0")
+    exp = (m.group("exp") or "0").replace("_", "")
+    if len(digits) > MAX_DIGITS or len(exp.lstrip("+-")) > 6 or abs(int(exp)) > MAX_DECIMAL_EXP:
+        return None
+    return Fraction(text.replace("_", ""))
+
+
 class _Builder:
     """Build sympy objects from a size-checked AST; every other node is refused."""
 
-    def __init__(self, names: Mapping[str, sp.Basic], file: str, field: str) -> None:
+    def __init__(self, names: Mapping[str, sp.Basic], file: str, field: str, source: str) -> None:
         self.names = names
         self.file = file
         self.field = field
+        self.source = source
+        self.memo: dict[sp.Basic, tuple[int, bool, bool]] = {}
 
     def fail(self, msg: str) -> SpecError:
         return SpecError(self.file, self.field, msg)
@@ -132,12 +172,55 @@ class _Builder:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(f"literal {value!r} is not a number")
         if isinstance(value, int):
-            if len(str(abs(value))) > MAX_DIGITS:
+            if abs(value) >= 10 ** MAX_DIGITS:
                 raise self.fail(f"integer literal longer than {MAX_DIGITS} digits")
             return sp.Integer(value)
-        if value != value or value in (float("inf"), float("-inf")):
-            raise self.fail("non-finite literal")
-        return sp.Rational(repr(value))  # the decimal the user wrote, exactly
+        text = ast.get_source_segment(self.source, node) or repr(value)
+        try:
+            exact = _decimal(text)
+        except ValueError:
+            raise self.fail(f"malformed decimal literal {text[:40]!r}") from None
+        if exact is None:
+            raise self.fail(f"decimal literal {text[:40]!r} has more than {MAX_DIGITS} significant digits "
+                            f"or an exponent beyond 1e±{MAX_DECIMAL_EXP}")
+        return sp.Rational(exact.numerator, exact.denominator)  # the decimal the user wrote, exactly
+
+    def measure(self, value: sp.Basic) -> tuple[int, bool, bool]:
+        """(bits of the largest rational in ``value``, has zoo/nan, has ±oo), memoised per subtree."""
+        got = self.memo.get(value)
+        if got is None:
+            if isinstance(value, sp.Rational):
+                got = (int(value.p).bit_length() + int(value.q).bit_length(), False, False)
+            elif value in _UNDEFINED or value in _INFINITE:
+                got = (0, value in _UNDEFINED, value in _INFINITE)
+            else:
+                parts = [self.measure(a) for a in value.args]
+                got = (max((p[0] for p in parts), default=0), any(p[1] for p in parts), any(p[2] for p in parts))
+            self.memo[value] = got
+        return got
+
+    def bits(self, value: sp.Basic) -> int:
+        return self.measure(value)[0]
+
+    def folding_bits(self, base: sp.Expr) -> int:
+        """Bits of the part of ``base`` that a constant power multiplies out ((2*x)**64 = 2**64*x**64)."""
+        if base.is_number:
+            return self.bits(base)
+        if isinstance(base, sp.Mul):
+            return sum(self.bits(a) for a in base.args if a.is_number)
+        return 0
+
+    def checked(self, out: sp.Basic) -> sp.Basic:
+        """Refuse a folded constant that is undefined, infinite or larger than MAX_CONST_BITS."""
+        if isinstance(out, sp.Expr):
+            bits, undefined, infinite = self.measure(out)
+            if undefined:
+                raise self.fail("the expression has no defined value (e.g. log(0), 0**-1 or oo - oo)")
+            if infinite:
+                raise self.fail("an infinite value (oo is allowed only as a box bound on its own)")
+            if bits > MAX_CONST_BITS:
+                raise self.fail(f"a constant larger than {MAX_CONST_BITS} bits")
+        return out
 
     def expr(self, node: ast.AST) -> sp.Expr:
         out = self.build(node)
@@ -151,12 +234,37 @@ class _Builder:
             raise self.fail("a number is used where a condition (comparison) is expected")
         return out
 
+    def magnitude(self, value: sp.Expr) -> float:
+        """|value| for a constant, evaluated at 30 digits (inf when it has no finite value)."""
+        try:
+            z = complex(sp.N(value, 30))
+        except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+            return math.inf
+        return abs(z) if z == z else math.inf
+
     def power(self, base: sp.Expr, exp: sp.Expr) -> sp.Expr:
         if exp.is_number:
-            e = complex(sp.N(exp, 30)) if exp.is_finite is not False else None
-            if e is None or abs(e) > MAX_EXPONENT:
+            e = self.magnitude(exp) if exp.is_finite is not False else math.inf
+            if e > MAX_EXPONENT:
                 raise self.fail(f"constant exponent {sp.sstr(exp)[:40]} exceeds |e| <= {MAX_EXPONENT}")
+            if base == sp.E:
+                return self.exponential(exp)
+            if self.folding_bits(base) * max(1.0, e) > MAX_CONST_BITS:
+                raise self.fail(f"constant power {sp.sstr(base)[:24]}**{sp.sstr(exp)[:16]} would exceed "
+                                f"{MAX_CONST_BITS} bits")
         return sp.Pow(base, exp)
+
+    def exponential(self, arg: sp.Expr) -> sp.Expr:
+        """``exp(arg)``.  A constant term ``k*log(a)`` folds to ``a**k``, so each term ``c*rest`` of a
+        constant ``arg`` is bounded by ``|c|·bits(rest)`` first (this also refuses exp(±3000))."""
+        if arg.is_number:
+            est = sp.Integer(0)
+            for term in sp.Add.make_args(arg):
+                c, rest = term.as_coeff_Mul()
+                est += abs(c) * max(1, self.bits(rest)) if c.is_Rational else self.bits(term)
+            if est > MAX_CONST_BITS:
+                raise self.fail(f"exp() of the constant {sp.sstr(arg)[:40]} would exceed {MAX_CONST_BITS} bits")
+        return sp.exp(arg)
 
     def build(self, node: ast.AST) -> sp.Basic:  # noqa: C901 - a flat dispatch on node type
         if isinstance(node, ast.Expression):
@@ -184,17 +292,17 @@ class _Builder:
                 return sp.And(a, b) if isinstance(node.op, ast.BitAnd) else sp.Or(a, b)
             a, b = self.expr(node.left), self.expr(node.right)
             if isinstance(node.op, ast.Add):
-                return a + b
+                return self.checked(a + b)
             if isinstance(node.op, ast.Sub):
-                return a - b
+                return self.checked(a - b)
             if isinstance(node.op, ast.Mult):
-                return a * b
+                return self.checked(a * b)
             if isinstance(node.op, ast.Div):
                 if b == 0:
                     raise self.fail("division by zero")
-                return a / b
+                return self.checked(a / b)
             if isinstance(node.op, ast.Pow):
-                return self.power(a, b)
+                return self.checked(self.power(a, b))
         if isinstance(node, ast.BoolOp):
             parts = [self.cond(v) for v in node.values]
             return sp.And(*parts) if isinstance(node.op, ast.And) else sp.Or(*parts)
@@ -230,27 +338,36 @@ class _Builder:
             raise self.fail(f"{name}() takes {' or '.join(map(str, counts))} arguments, "
                             f"got {len(node.args)}")
         args = [self.cond(a) if i in cond_pos else self.expr(a) for i, a in enumerate(node.args)]
+        if name == "exp":
+            fn = self.exponential
         try:
-            return fn(*args)
-        except (TypeError, ValueError, ZeroDivisionError) as err:
+            return self.checked(fn(*args))
+        except (TypeError, ValueError, ZeroDivisionError, ArithmeticError) as err:
             raise self.fail(f"{name}(): {err}") from None
 
 
 def parse_expression(text: object, names: Mapping[str, sp.Basic], *, file: str, field: str,
-                     condition: bool = False) -> sp.Basic:
+                     condition: bool = False, allow_inf: bool = False) -> sp.Basic:
     """Parse ``text`` into a sympy expression (or a condition if ``condition``).
 
     ``names`` maps every name the expression may use to its sympy object; any
-    other name is an error.  YAML numbers (int/float) are accepted as literals.
+    other name is an error.  Python ints and floats are accepted as literals;
+    ``allow_inf`` admits a result that is exactly ``oo`` or ``-oo`` (a bound).
     """
     if isinstance(text, bool) or text is None:
         raise SpecError(file, field, "expected an expression")
+    if isinstance(text, int) and abs(text) >= 10 ** MAX_DIGITS:
+        raise SpecError(file, field, f"integer literal longer than {MAX_DIGITS} digits")
     if isinstance(text, (int, float)):
         text = repr(text)
     if not isinstance(text, str):
         raise SpecError(file, field, f"expected an expression string, got {type(text).__name__}")
     if len(text) > MAX_CHARS:
         raise SpecError(file, field, f"expression longer than {MAX_CHARS} characters")
+    if not text.isascii():
+        col, ch = next((k, c) for k, c in enumerate(text) if not c.isascii())
+        raise SpecError(file, field, f"non-ASCII character U+{ord(ch):04X} at column {col + 1} "
+                        "(expressions are ASCII only)")
     if not text.strip():
         raise SpecError(file, field, "empty expression")
     if _nesting(text) > MAX_DEPTH:
@@ -266,8 +383,11 @@ def parse_expression(text: object, names: Mapping[str, sp.Basic], *, file: str, 
         raise SpecError(file, field, f"expression larger than {MAX_NODES} syntax nodes")
     if depth > MAX_DEPTH + 2:
         raise SpecError(file, field, f"expression nested deeper than {MAX_DEPTH} levels")
-    builder = _Builder(names, file, field)
+    builder = _Builder(names, file, field, text.strip())
     try:
-        return builder.cond(tree.body) if condition else builder.expr(tree.body)
+        out = builder.cond(tree.body) if condition else builder.expr(tree.body)
     except RecursionError:
         raise SpecError(file, field, "expression too deep to build") from None
+    if not condition and not (allow_inf and out in _INFINITE):
+        builder.checked(out)
+    return out

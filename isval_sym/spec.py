@@ -1,7 +1,10 @@
 """Load and validate a YAML sampler spec into a :class:`~isval_sym.model.Spec`.
 
-The format is documented in ``docs/spec-format.md``.  YAML is read with
-``yaml.safe_load`` (anchors/aliases refused, so no alias bombs); unknown keys,
+The format is documented in ``docs/spec-format.md``.  YAML is read with a strict
+``SafeLoader`` (anchors/aliases and merge keys refused, so no alias bombs; a key
+repeated in any map is an error; numbers are kept as the text written, so the
+expression parser bounds them and reads decimals exactly).  Only regular files
+are read (a FIFO or device named ``x.yaml`` is refused without blocking).  Unknown keys,
 undefined names, dimension mismatches and malformed expressions raise
 :class:`SpecError` naming the file and the field.  Expressions go through
 :mod:`isval_sym.exprparse`; nothing is evaluated.
@@ -10,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import stat
 from typing import Any, Mapping, Optional
 
 import sympy as sp
@@ -47,13 +51,33 @@ def find_specs(path: str) -> list[str]:
     return [path]
 
 
-def load_spec(path: str) -> Spec:
-    """Read, parse and validate the spec at ``path``."""
+def _read_regular(path: str) -> bytes:
+    """The first MAX_FILE_BYTES + 1 bytes of ``path``, which must be a regular file.
+
+    Opened with O_NONBLOCK, so a FIFO (or a device) is refused at once instead of blocking.
+    """
     try:
-        with open(path, "rb") as fh:
-            data = fh.read(MAX_FILE_BYTES + 1)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as err:
         raise SpecError(path, "file", err.strerror or str(err)) from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a directory" if stat.S_ISDIR(mode)
+                    else "a socket" if stat.S_ISSOCK(mode) else "a device")
+            raise SpecError(path, "file", f"not a regular file ({kind})")
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            return fh.read(MAX_FILE_BYTES + 1)
+    except OSError as err:
+        raise SpecError(path, "file", err.strerror or str(err)) from None
+    finally:
+        os.close(fd)
+
+
+def load_spec(path: str) -> Spec:
+    """Read, parse and validate the spec at ``path``."""
+    data = _read_regular(path)
     if len(data) > MAX_FILE_BYTES:
         raise SpecError(path, "file", f"larger than {MAX_FILE_BYTES} bytes")
     try:
@@ -63,13 +87,41 @@ def load_spec(path: str) -> Spec:
     return load_spec_text(text, path, hashlib.sha256(data).hexdigest())
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that refuses repeated keys and merge keys, and keeps numbers as their text."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                raise yaml.constructor.ConstructorError(None, None, "merge keys (<<) are not allowed",
+                                                        key_node.start_mark)
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                duplicate = key in seen
+                seen.add(key)
+            except TypeError:
+                continue   # unhashable: the base constructor reports it
+            if duplicate:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}",
+                                                        key_node.start_mark)
+        return super().construct_mapping(node, deep=deep)
+
+    def construct_number_text(self, node: yaml.ScalarNode) -> str:
+        return str(self.construct_scalar(node))
+
+
+_StrictLoader.add_constructor("tag:yaml.org,2002:int", _StrictLoader.construct_number_text)
+_StrictLoader.add_constructor("tag:yaml.org,2002:float", _StrictLoader.construct_number_text)
+
+
 def _read_yaml(text: str, path: str) -> Any:
     try:
         for token in yaml.scan(text, Loader=yaml.SafeLoader):
             if isinstance(token, (yaml.AliasToken, yaml.AnchorToken)):
                 mark = token.start_mark
                 raise SpecError(path, "yaml", f"line {mark.line + 1}: anchors and aliases are not allowed")
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
@@ -110,7 +162,7 @@ class _Loader:
         return parse_expression(text, names, file=self.path, field=field, condition=condition)
 
     def constant(self, text: Any, field: str, allow_inf: bool = False, names: Mapping[str, sp.Basic] = {}) -> sp.Expr:
-        value = self.expr(text, names, field)
+        value = parse_expression(text, names, file=self.path, field=field, allow_inf=allow_inf)
         if not value.free_symbols:
             if value.is_real is not True and not (allow_inf and value in (sp.oo, -sp.oo)):
                 raise self.fail(field, f"{sp.sstr(value)} is not a finite real number")
