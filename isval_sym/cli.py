@@ -16,14 +16,14 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Optional, Sequence
 
 from . import __version__
-from .errors import SpecError
+from .errors import SpecError, printable
 from .model import SpecReport
 
 
 def _progress(done: int, total: int, report: SpecReport, quiet: bool) -> None:
     if quiet:
         return
-    sys.stderr.write(f"[{done}/{total}] {report.path}: {report.verdict} ({report.seconds:.1f}s)\n")
+    sys.stderr.write(f"[{done}/{total}] {printable(report.path)}: {report.verdict} ({report.seconds:.1f}s)\n")
     sys.stderr.flush()
 
 
@@ -67,7 +67,7 @@ def cmd_prove(ns: argparse.Namespace) -> int:
         sys.stderr.write(f"{len(final)} specs in {time.perf_counter() - t0:.1f}s wall\n")
     for r in final:
         if r.verdict == "ERROR" and r.error:
-            sys.stderr.write(f"isval: error: {r.error}\n")
+            sys.stderr.write(f"isval: error: {printable(r.error)}\n")
     write(final, sys.stdout, as_json=ns.json, version=__version__, explain=ns.explain)
     return exit_code(final)
 
@@ -88,12 +88,15 @@ def cmd_gen(ns: argparse.Namespace) -> int:
     if ns.check:
         stale = codegen.check_generated(paths, ns.output, langs)
         for s in stale:
-            print(f"stale: {s}")
+            print(f"stale: {printable(s)}")
         if stale:
             print(f"{len(stale)} generated file(s) out of date; run: isval gen -o {ns.output}")
             return 1
-        print(f"{ns.output}: up to date ({len(paths)} specs)")
+        print(f"{printable(ns.output)}: up to date ({len(paths)} specs)")
         return 0
+    from .loading import load_limited
+    for p in paths:
+        load_limited(p)  # every spec loads within its budget before codegen loads it again
     written = codegen.write_generated(paths, ns.output, langs)
     print(f"wrote {len(written)} files to {ns.output}")
     return 0
@@ -110,12 +113,13 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     if bool(ns.c) == bool(ns.py):
         raise SpecError("<command line>", "--c/--py", "give exactly one of --c FILE or --py FILE_OR_MODULE")
     cflags = list(ns.cflags or []) + [f"-I{d}" for d in (ns.include or [])]
-    report = check_impl(ns.spec, c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
+    from .loading import load_limited
+    report = check_impl(load_limited(ns.spec), c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
                         use_float=ns.float, compare_samples=ns.compare_samples, cflags=cflags,
                         points=ns.points, seed=ns.seed, timeout=ns.timeout, chi2=ns.chi2,
                         progress=None if ns.quiet else _check_progress)
     if report.verdict == "ERROR":
-        sys.stderr.write(f"isval: error: {report.error}\n")
+        sys.stderr.write(f"isval: error: {printable(report.error)}\n")
         return 2
     write([report], sys.stdout, as_json=ns.json, version=__version__)
     faults = user_code_faults(report, ns.c or ns.py)
@@ -133,7 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("prove", help="prove specs symbolically, then check them numerically")
     p.add_argument("paths", nargs="+", help="spec files or directories")
-    p.add_argument("--timeout", type=float, default=8.0, help="symbolic budget per spec in seconds (default 8)")
+    p.add_argument("--timeout", type=float, default=8.0, help="symbolic budget per spec in seconds (default 8); loading and "
+                   "derivation get a budget of the same size")
     p.add_argument("--points", type=int, default=4096, help="QMC points for the identity check (default 4096)")
     p.add_argument("--coverage-points", type=int, default=2 ** 12,
                    help="jittered u points per param vector for the coverage check (default 4096)")

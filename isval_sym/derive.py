@@ -12,7 +12,16 @@ For ``x = T(u)`` with ``J = dT/du`` (m x n):
 - ``squared_residual = gram_det * (weight * pdf(T(u)))**2 - p_in(u)**2``, the
   branch-free form the prover prefers (with a separate sign check pdf >= 0).
 
-Everything here is cheap: derivatives and substitution only.
+Derivatives are taken almost everywhere: ``sign``, ``floor``, ``Abs``, ``Mod``,
+``Min``/``Max`` and the piecewise functions are differentiated branch by branch
+(``Mod(a, b)`` as ``a - b·floor(a/b)``, ``Min``/``Max`` as piecewise), and the
+point masses that sympy puts at the jumps (``DiracDelta``, the derivative of a step
+function) are dropped: the jumps are branch boundaries, a set of measure zero on
+which the identity is not claimed.
+
+Derivatives and substitution only, but on a hostile spec even these can run for
+minutes (a long ``let`` chain differentiates an exponentially large tree):
+``isval_sym.loading`` runs loading and derivation together under a hard limit.
 """
 from __future__ import annotations
 
@@ -53,6 +62,33 @@ class Derivation:
     squared_residual: sp.Expr
 
 
+_STEPS = (sp.floor, sp.ceiling, sp.sign, sp.frac, sp.Heaviside)
+
+
+def _piecewise_smooth(expr: sp.Expr) -> sp.Expr:
+    """``expr`` with Mod, Min and Max written through floor and Piecewise (same values)."""
+    expr = expr.replace(sp.Mod, lambda a, b: a - b * sp.floor(a / b))
+    return expr.replace(lambda e: isinstance(e, (sp.Min, sp.Max)), lambda e: e.rewrite(sp.Piecewise))
+
+
+def _drop_point_masses(expr: sp.Expr) -> sp.Expr:
+    """Replace DiracDelta terms and derivatives of step functions by 0 (they live on jumps only).
+
+    The chain rule leaves such a derivative inside ``Subs``; a ``Subs`` of a constant is that constant.
+    """
+    expr = expr.replace(lambda e: isinstance(e, sp.DiracDelta)
+                        or (isinstance(e, sp.Derivative) and isinstance(e.expr, _STEPS)),
+                        lambda e: sp.Integer(0))
+    return expr.replace(lambda e: isinstance(e, sp.Subs) and not (e.expr.free_symbols & set(e.variables)),
+                        lambda e: e.expr)
+
+
+def jacobian(exprs: sp.Matrix, inputs: sp.Matrix) -> sp.Matrix:
+    """``d exprs / d inputs`` almost everywhere (see module doc), one row per expression."""
+    smooth = sp.Matrix([_piecewise_smooth(e) for e in exprs])
+    return smooth.jacobian(inputs).applyfunc(_drop_point_masses)
+
+
 def output_substitution(spec: Spec) -> dict[sp.Symbol, sp.Expr]:
     """Map each output coordinate symbol to its transform expression T_i(u)."""
     return dict(zip(spec.outputs, spec.transform))
@@ -60,8 +96,7 @@ def output_substitution(spec: Spec) -> dict[sp.Symbol, sp.Expr]:
 
 def derive(spec: Spec) -> Derivation:
     """Derive J, det(JᵀJ), the measure weight and the residual forms for ``spec``."""
-    T = sp.Matrix(spec.transform)
-    J = T.jacobian(sp.Matrix(spec.inputs))
+    J = jacobian(sp.Matrix(spec.transform), sp.Matrix(spec.inputs))
     gram = J.T * J
     if spec.m == spec.n:
         d = det_explicit(J)

@@ -22,7 +22,7 @@ from typing import Callable, Optional
 from . import coverage, numeric, symbolic
 from . import inverse as inverse_check
 from .budget import Budget
-from .derive import derive
+from .derive import Derivation, derive
 from .errors import SpecError
 from .model import CheckResult, Spec, SpecReport
 
@@ -167,7 +167,7 @@ def _injectivity(spec: Spec, opts: ProveOptions, budget: Budget) -> list[CheckRe
     return out
 
 
-def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
+def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions(), deriv: Optional[Derivation] = None) -> SpecReport:
     """All checks on ``spec``; never raises for a valid spec (internal errors become ERROR checks)."""
     t0 = time.perf_counter()
     def share(fraction: float) -> Budget:
@@ -175,7 +175,7 @@ def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
         budget is independent of how long the others took (more reproducible verdicts)."""
         return Budget(fraction * opts.timeout)
 
-    deriv = derive(spec)
+    deriv = deriv if deriv is not None else derive(spec)
     checks: list[CheckResult] = []
     checks += _identity(spec, deriv, opts, share(0.45))
     checks.append(_normalisation(spec, opts, share(0.3)))
@@ -195,12 +195,15 @@ def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
 
 
 def prove_path(path: str, opts: ProveOptions = ProveOptions()) -> SpecReport:
-    """Load and prove one spec file; bad input becomes an ERROR report (exit status 2)."""
-    from .spec import load_spec
+    """Load and prove one spec file; bad input becomes an ERROR report (exit status 2).
+
+    Loading and derivation run in a child limited to ``opts.timeout`` seconds of their own.
+    """
+    from .loading import load_and_derive
     t0 = time.perf_counter()
     try:
-        spec = load_spec(path)
-        return prove_spec(spec, opts)
+        spec, deriv = load_and_derive(path, opts.timeout)
+        return prove_spec(spec, opts, deriv)
     except SpecError as err:
         return SpecReport(path=path, name="", verdict="ERROR", assumptions=[], checks=[],
                           seconds=time.perf_counter() - t0, error=str(err))

@@ -11,6 +11,7 @@ import json
 import math
 from typing import Any, Iterable, Optional, TextIO
 
+from .errors import printable
 from .model import CheckResult, SpecReport
 
 CHECK_ORDER = ("identity", "sign", "self-consistency", "pdf-vs-reference", "sample-vs-reference",
@@ -131,16 +132,16 @@ def format_table(reports: list[SpecReport], *, explain: bool = False) -> str:
         met = expectation_met(r)
         verdict = r.verdict + (" (expected)" if met and r.verdict == "FAILED" else "") + \
             (" (UNEXPECTED)" if met is False else "")
-        rows.append([r.name or r.path, verdict] + [by.get(c, "-") for c in checks] + [f"{r.seconds:.1f}s"])
+        rows.append([printable(r.name or r.path), verdict] + [by.get(c, "-") for c in checks] + [f"{r.seconds:.1f}s"])
     widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)] if rows else [len(h) for h in head]
     out = ["  ".join(h.ljust(w) for h, w in zip(head, widths)),
            "  ".join("-" * w for w in widths)]
     out += ["  ".join(str(x).ljust(w) for x, w in zip(row, widths)) for row in rows]
     out.append("")
     for r in reports:
-        out.append(f"{r.name or r.path}: {r.verdict}   [{r.path}]")
+        out.append(f"{printable(r.name or r.path)}: {r.verdict}   [{printable(r.path)}]")
         if r.error:
-            out.append(f"  error: {r.error}")
+            out.append(f"  error: {printable(r.error)}")
             continue
         if r.assumptions:
             out.append(f"  assumptions: {', '.join(r.assumptions)}")

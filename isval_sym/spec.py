@@ -84,7 +84,12 @@ def load_spec(path: str) -> Spec:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
         raise SpecError(path, "file", "not UTF-8 text") from None
-    return load_spec_text(text, path, hashlib.sha256(data).hexdigest())
+    try:
+        return load_spec_text(text, path, hashlib.sha256(data).hexdigest())
+    except SpecError:
+        raise
+    except Exception as err:  # noqa: BLE001 - a loader fault on odd input is still one line, exit 2
+        raise SpecError(path, "spec", f"could not be loaded ({type(err).__name__}: {err})") from None
 
 
 class _StrictLoader(yaml.SafeLoader):

@@ -26,7 +26,7 @@ from typing import Any, Optional
 import sympy as sp
 
 from ..budget import Budget
-from ..derive import Derivation, det_explicit
+from ..derive import Derivation, det_explicit, jacobian
 from ..localise import name_constant
 from ..model import CheckResult, Spec
 from .core import (MIN_SLICE, Context, Runner, apply_strategy, canon, common_factor, decide_rel, fold_job,
@@ -99,7 +99,7 @@ def _stepwise_job(J: sp.Matrix, T: tuple, inputs: tuple, wp: sp.Expr, p_in: sp.E
         h = common_factor(Tm)
         v = Tm / h if h != 1 else Tm
         v = v.applyfunc(lambda e: sp.Mul(*sp.Mul.make_args(e)))
-        Jv = v.jacobian(sp.Matrix(inputs))
+        Jv = jacobian(v, sp.Matrix(inputs))
         M = sp.Matrix.hstack(v, Jv).xreplace(sub).applyfunc(canon)
         g = (canon(h.xreplace(sub)) ** 3 * canon(det_explicit(M))) ** 2
         how = "|T| = 1 proved; det(JᵀJ) = det[T, J]²"

@@ -1,0 +1,54 @@
+"""Spec loading and derivation under a hard wall-clock limit.
+
+Loading builds and checks sympy objects (lets substituted into the transform, a
+triangle's area) and derivation differentiates them; on a hostile spec either
+can run for minutes (a ``let`` chain where each let squares the previous one
+differentiates an exponentially large tree).  Both therefore run in a forked
+child (:func:`isval_sym.budget.run_limited`) that is killed when its limit runs
+out, and whatever ends them comes back as a one-line :class:`SpecError`
+naming the limit.  The result crosses back by pickle, which keeps shared
+subtrees shared.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from .budget import run_limited
+from .derive import Derivation, derive
+from .errors import SpecError
+from .model import Spec
+
+LOAD_TIMEOUT_S = 30.0   # loading budget of the commands without --timeout for sympy (gen, check-impl)
+
+
+def _in_child(path: str, with_derivation: bool) -> tuple[Any, ...]:
+    from .spec import load_spec
+    try:
+        spec = load_spec(path)
+        return ("ok", spec, derive(spec) if with_derivation else None)
+    except SpecError as err:
+        return ("spec-error", err.file, err.field, err.message)
+
+
+def _run(path: str, timeout: float, with_derivation: bool, what: str) -> tuple[Spec, Derivation | None]:
+    status, value = run_limited(_in_child, path, with_derivation, timeout=timeout)
+    if status == "timeout":
+        raise SpecError(path, "spec", f"{what} exceeded its budget of {timeout:g} s "
+                        "(the spec is too costly to load; simplify its lets or constants)")
+    if status != "ok":
+        raise SpecError(path, "spec", f"{what} failed: {value}")
+    if value[0] == "spec-error":
+        raise SpecError(value[1], value[2], value[3])
+    return value[1], value[2]
+
+
+def load_limited(path: str, timeout: float = LOAD_TIMEOUT_S) -> Spec:
+    """``spec.load_spec(path)`` in a child killed after ``timeout`` seconds (SpecError then)."""
+    return _run(path, timeout, False, "loading")[0]
+
+
+def load_and_derive(path: str, timeout: float) -> tuple[Spec, Derivation]:
+    """Load ``path`` and derive its identity quantities in one child limited to ``timeout`` seconds."""
+    spec, deriv = _run(path, timeout, True, "loading and derivation")
+    assert deriv is not None
+    return spec, deriv
