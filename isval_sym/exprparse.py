@@ -250,8 +250,8 @@ class _Builder:
             if base == sp.E:
                 return self.exponential(exp)
             if self.folding_bits(base) * max(1.0, e) > MAX_CONST_BITS:
-                raise self.fail(f"constant power {sp.sstr(base)[:24]}**{sp.sstr(exp)[:16]} would exceed "
-                                f"{MAX_CONST_BITS} bits")
+                raise self.fail(f"constant power (a {self.folding_bits(base)}-bit number)**{sp.sstr(exp)[:16]} "
+                                f"would exceed {MAX_CONST_BITS} bits")
         return sp.Pow(base, exp)
 
     def exponential(self, arg: sp.Expr) -> sp.Expr:
@@ -263,7 +263,8 @@ class _Builder:
                 c, rest = term.as_coeff_Mul()
                 est += abs(c) * max(1, self.bits(rest)) if c.is_Rational else self.bits(term)
             if est > MAX_CONST_BITS:
-                raise self.fail(f"exp() of the constant {sp.sstr(arg)[:40]} would exceed {MAX_CONST_BITS} bits")
+                raise self.fail(f"exp() of this constant would exceed {MAX_CONST_BITS} bits "
+                                "(exp(k*log(a)) folds to a**k)")
         return sp.exp(arg)
 
     def build(self, node: ast.AST) -> sp.Basic:  # noqa: C901 - a flat dispatch on node type

@@ -34,7 +34,7 @@ def _run(path: str, timeout: float, with_derivation: bool, what: str) -> tuple[S
     status, value = run_limited(_in_child, path, with_derivation, timeout=timeout)
     if status == "timeout":
         raise SpecError(path, "spec", f"{what} exceeded its budget of {timeout:g} s "
-                        "(the spec is too costly to load; simplify its lets or constants)")
+                        "(the spec's expressions are too costly; simplify its lets, constants or vertices)")
     if status != "ok":
         raise SpecError(path, "spec", f"{what} failed: {value}")
     if value[0] == "spec-error":
@@ -48,7 +48,8 @@ def load_limited(path: str, timeout: float = LOAD_TIMEOUT_S) -> Spec:
 
 
 def load_and_derive(path: str, timeout: float) -> tuple[Spec, Derivation]:
-    """Load ``path`` and derive its identity quantities in one child limited to ``timeout`` seconds."""
-    spec, deriv = _run(path, timeout, True, "loading and derivation")
+    """Load ``path`` and derive its identity quantities in one child limited to ``timeout`` seconds
+    (``isval prove --timeout``)."""
+    spec, deriv = _run(path, timeout, True, "loading and derivation (--timeout)")
     assert deriv is not None
     return spec, deriv
