@@ -313,7 +313,11 @@ class _Builder:
             for op, a, b in zip(node.ops, terms, terms[1:]):
                 if type(op) not in _COMPARE:
                     raise self.fail(f"comparison {type(op).__name__} is not allowed (use < <= > >=)")
-                rels.append(_COMPARE[type(op)](a, b))
+                try:
+                    rels.append(_COMPARE[type(op)](a, b))
+                except TypeError:
+                    raise self.fail(f"cannot compare {sp.sstr(a)[:30]} with {sp.sstr(b)[:30]} "
+                                    "(a comparison needs real values)") from None
             return sp.And(*rels)
         if isinstance(node, ast.IfExp):
             return sp.Piecewise((self.expr(node.body), self.cond(node.test)),
@@ -389,6 +393,10 @@ def parse_expression(text: object, names: Mapping[str, sp.Basic], *, file: str, 
         out = builder.cond(tree.body) if condition else builder.expr(tree.body)
     except RecursionError:
         raise SpecError(file, field, "expression too deep to build") from None
+    except SpecError:
+        raise
+    except Exception as err:  # noqa: BLE001 - sympy refusing a combination is still bad input
+        raise SpecError(file, field, f"the expression cannot be built ({type(err).__name__}: {err})") from None
     if not condition and not (allow_inf and out in _INFINITE):
         builder.checked(out)
     return out
