@@ -243,28 +243,29 @@ class _Builder:
         return abs(z) if z == z else math.inf
 
     def power(self, base: sp.Expr, exp: sp.Expr) -> sp.Expr:
+        if base == sp.E:
+            return self.exponential(exp)
         if exp.is_number:
             e = self.magnitude(exp) if exp.is_finite is not False else math.inf
             if e > MAX_EXPONENT:
                 raise self.fail(f"constant exponent {sp.sstr(exp)[:40]} exceeds |e| <= {MAX_EXPONENT}")
-            if base == sp.E:
-                return self.exponential(exp)
             if self.folding_bits(base) * max(1.0, e) > MAX_CONST_BITS:
                 raise self.fail(f"constant power (a {self.folding_bits(base)}-bit number)**{sp.sstr(exp)[:16]} "
                                 f"would exceed {MAX_CONST_BITS} bits")
         return sp.Pow(base, exp)
 
     def exponential(self, arg: sp.Expr) -> sp.Expr:
-        """``exp(arg)``.  A constant term ``k*log(a)`` folds to ``a**k``, so each term ``c*rest`` of a
-        constant ``arg`` is bounded by ``|c|·bits(rest)`` first (this also refuses exp(±3000))."""
-        if arg.is_number:
-            est = sp.Integer(0)
-            for term in sp.Add.make_args(arg):
+        """``exp(arg)``.  A constant term ``k*log(a)`` of ``arg`` folds to ``a**k`` (also beside symbolic
+        terms: exp(x + k*log(a)) = a**k*exp(x)), so the constant terms ``c*rest`` are bounded by
+        ``sum |c|·bits(rest)`` first (this also refuses exp(±3000))."""
+        est = sp.Integer(0)
+        for term in sp.Add.make_args(arg):
+            if term.is_number:
                 c, rest = term.as_coeff_Mul()
                 est += abs(c) * max(1, self.bits(rest)) if c.is_Rational else self.bits(term)
-            if est > MAX_CONST_BITS:
-                raise self.fail(f"exp() of this constant would exceed {MAX_CONST_BITS} bits "
-                                "(exp(k*log(a)) folds to a**k)")
+        if est > MAX_CONST_BITS:
+            raise self.fail(f"exp() of this constant would exceed {MAX_CONST_BITS} bits "
+                            "(exp(k*log(a)) folds to a**k)")
         return sp.exp(arg)
 
     def build(self, node: ast.AST) -> sp.Basic:  # noqa: C901 - a flat dispatch on node type

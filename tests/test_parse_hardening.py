@@ -71,6 +71,8 @@ CONSTANT_ATTACKS = [
     ("exp(100000*log(3))", "exp"),                     # exp(k*log(a)) folds to a**k
     ("exp(10**6*log((10**29 + 1)/10**29))", "exp"),    # |k*log(a)| is tiny, a**k is not
     ("E**(10**6*log((10**29 + 1)/10**29))", "exp"),
+    ("exp(x + 100000*log(3))", "exp"),                 # folds beside a symbolic term too
+    ("E**(x - 100000*log(3))", "exp"),
     ("9**9**9**9", "exponent"),
     ("2**(10**30)", "exponent"),
     ("1e999999999", "exponent"),
