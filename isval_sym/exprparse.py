@@ -222,6 +222,12 @@ class _Builder:
                 raise self.fail(f"a constant larger than {MAX_CONST_BITS} bits")
         return out
 
+    def real_constant(self, out: sp.Basic) -> sp.Basic:
+        """Refuse a constant that is not real (asin(2), log(-1), sqrt(-1)): every value is real."""
+        if isinstance(out, sp.Expr) and not out.free_symbols and out.is_extended_real is False:
+            raise self.fail(f"{sp.sstr(out)[:40]} is not a real number")
+        return out
+
     def expr(self, node: ast.AST) -> sp.Expr:
         out = self.build(node)
         if isinstance(out, (Boolean, BooleanAtom)) and not isinstance(out, sp.Expr):
@@ -399,5 +405,5 @@ def parse_expression(text: object, names: Mapping[str, sp.Basic], *, file: str, 
     except Exception as err:  # noqa: BLE001 - sympy refusing a combination is still bad input
         raise SpecError(file, field, f"the expression cannot be built ({type(err).__name__}: {err})") from None
     if not condition and not (allow_inf and out in _INFINITE):
-        builder.checked(out)
+        builder.real_constant(builder.checked(out))
     return out
