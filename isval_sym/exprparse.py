@@ -225,7 +225,7 @@ class _Builder:
     def real_constant(self, out: sp.Basic) -> sp.Basic:
         """Refuse a constant that is not real (asin(2), log(-1), sqrt(-1)): every value is real."""
         if isinstance(out, sp.Expr) and not out.free_symbols and out.is_extended_real is False:
-            raise self.fail(f"{sp.sstr(out)[:40]} is not a real number")
+            raise self.fail(f"{sp.sstr(out)[:40]} is not a finite real number")
         return out
 
     def expr(self, node: ast.AST) -> sp.Expr:
