@@ -21,31 +21,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from isval_sym.budget import run_limited
+from specbuild import DISK_YAML
 
 LIMIT_S = 900.0   # far above a property's cost (seconds); only a hang reaches it
 
 SETTINGS = dict(deadline=None, derandomize=True, database=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
-GOOD = textwrap.dedent("""\
-    name: disk
-    description: polar disk
-    inputs: [u1, u2]
-    params:
-      radius: [0.5, 2]
-    let:
-      - r: radius*sqrt(u1)
-      - phi: 2*pi*u2
-    output:
-      - x: r*cos(phi)
-      - y: r*sin(phi)
-    measure: lebesgue
-    pdf: 1/(pi*radius**2)
-    support:
-      domain: box
-      box: {x: [-radius, radius], y: [-radius, radius]}
-      where: ["x**2 + y**2 < radius**2"]
-    """)
+GOOD = DISK_YAML
 
 FUNCS1 = ["sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
           "sqrt", "cbrt", "exp", "log", "Abs", "abs", "sign", "floor", "erf", "erfinv"]

@@ -19,28 +19,11 @@ import sympy as sp
 from isval_sym.errors import SpecError, printable
 from isval_sym.exprparse import MAX_CONST_BITS, parse_expression
 from isval_sym.spec import load_spec, load_spec_text
+from specbuild import DISK_YAML
 
 GUARD_S = 300  # a regression that hangs fails after this long instead of hanging the suite
 
-GOOD = textwrap.dedent("""\
-    name: disk
-    description: polar disk
-    inputs: [u1, u2]
-    params:
-      radius: [0.5, 2]
-    let:
-      - r: radius*sqrt(u1)
-      - phi: 2*pi*u2
-    output:
-      - x: r*cos(phi)
-      - y: r*sin(phi)
-    measure: lebesgue
-    pdf: 1/(pi*radius**2)
-    support:
-      domain: box
-      box: {x: [-radius, radius], y: [-radius, radius]}
-      where: ["x**2 + y**2 < radius**2"]
-    """)
+GOOD = DISK_YAML
 
 
 def _isval(*args: str, cwd: Path) -> subprocess.CompletedProcess:
