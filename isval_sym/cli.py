@@ -16,7 +16,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Optional, Sequence
 
 from . import __version__
-from .errors import SpecError
+from .errors import SpecError, printable
 from .model import SpecReport
 from .results import Status
 
@@ -24,7 +24,7 @@ from .results import Status
 def _progress(done: int, total: int, report: SpecReport, quiet: bool) -> None:
     if quiet:
         return
-    sys.stderr.write(f"[{done}/{total}] {report.path}: {report.verdict} ({report.seconds:.1f}s)\n")
+    sys.stderr.write(f"[{done}/{total}] {printable(report.path)}: {report.verdict} ({report.seconds:.1f}s)\n")
     sys.stderr.flush()
 
 
@@ -70,7 +70,7 @@ def cmd_prove(ns: argparse.Namespace) -> int:
         sys.stderr.write(f"{len(final)} specs in {time.perf_counter() - t0:.1f}s wall\n")
     for r in final:
         if r.verdict == Status.ERROR and r.error:
-            sys.stderr.write(f"isval: error: {r.error}\n")
+            sys.stderr.write(f"isval: error: {printable(r.error)}\n")
     write(final, sys.stdout, as_json=ns.json, version=__version__, explain=ns.explain)
     return exit_code(final)
 
@@ -91,12 +91,15 @@ def cmd_gen(ns: argparse.Namespace) -> int:
     if ns.check:
         stale = codegen.check_generated(paths, ns.output, langs)
         for s in stale:
-            print(f"stale: {s}")
+            print(f"stale: {printable(s)}")
         if stale:
             print(f"{len(stale)} generated file(s) out of date; run: isval gen -o {ns.output}")
             return 1
-        print(f"{ns.output}: up to date ({len(paths)} specs)")
+        print(f"{printable(ns.output)}: up to date ({len(paths)} specs)")
         return 0
+    from .loading import load_limited
+    for p in paths:
+        load_limited(p)  # every spec loads within its budget before codegen loads it again
     written = codegen.write_generated(paths, ns.output, langs)
     print(f"wrote {len(written)} files to {ns.output}")
     return 0
@@ -113,18 +116,19 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     if bool(ns.c) == bool(ns.py):
         raise SpecError("<command line>", "--c/--py", "give exactly one of --c FILE or --py FILE_OR_MODULE")
     cflags = list(ns.cflags or []) + [f"-I{d}" for d in (ns.include or [])]
+    from .loading import load_limited
     user_timeout = ns.user_timeout
     if ns.timeout is not None:
         sys.stderr.write("isval: warning: check-impl --timeout is deprecated; it means --user-timeout\n")
         user_timeout = ns.timeout
-    report = check_impl(ns.spec, c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
+    report = check_impl(load_limited(ns.spec), c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
                         use_float=ns.float, compare_samples=ns.compare_samples, cflags=cflags,
                         points=ns.points, fd_points=ns.fd_points, normalisation_points=ns.normalisation_points,
                         coverage_points=ns.coverage_points, inverse_points=ns.inverse_points,
                         seed=ns.seed, user_timeout=user_timeout, chi2=ns.chi2, chi2_samples=ns.chi2_samples,
                         progress=None if ns.quiet else _check_progress)
     if report.verdict == Status.ERROR:
-        sys.stderr.write(f"isval: error: {report.error}\n")
+        sys.stderr.write(f"isval: error: {printable(report.error)}\n")
         return 2
     write([report], sys.stdout, as_json=ns.json, version=__version__)
     faults = user_code_faults(report, ns.c or ns.py)
@@ -155,7 +159,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("prove", help="prove specs symbolically, then check them numerically")
     p.add_argument("paths", nargs="+", help="spec files or directories")
     p.add_argument("--timeout", type=float, default=8.0,
-                   help="symbolic budget per spec in seconds (default %(default)s)")
+                   help="symbolic budget per spec in seconds (default %(default)s); loading and "
+                   "derivation get a budget of the same size")
     p.add_argument("--points", type=int, default=4096,
                    help="QMC points for the identity check (default %(default)s)")
     _point_options(p, normalisation=2 ** 13, coverage=2 ** 12, inverse=2 ** 12)

@@ -204,10 +204,11 @@ def prove_checks(opts: ProveOptions) -> list[Check[ProveContext]]:
     return checks
 
 
-def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
+def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions(),
+               deriv: Optional[Derivation] = None) -> SpecReport:
     """All checks on ``spec``; never raises for a valid spec (internal errors become ERROR reports)."""
     t0 = time.perf_counter()
-    ctx = ProveContext(spec, derive(spec), opts)
+    ctx = ProveContext(spec, deriv if deriv is not None else derive(spec), opts)
     checks = prove_checks(opts)
     results = run_checks(checks, ctx)
     explain = symbolic.explain(spec, ctx.deriv, results[0]) if opts.explain else None
@@ -217,12 +218,15 @@ def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
 
 
 def prove_path(path: str, opts: ProveOptions = ProveOptions()) -> SpecReport:
-    """Load and prove one spec file; bad input becomes an ERROR report (exit status 2)."""
-    from .spec import load_spec
+    """Load and prove one spec file; bad input becomes an ERROR report (exit status 2).
+
+    Loading and derivation run in a child limited to ``opts.timeout`` seconds of their own.
+    """
+    from .loading import load_and_derive
     t0 = time.perf_counter()
     try:
-        spec = load_spec(path)
-        return prove_spec(spec, opts)
+        spec, deriv = load_and_derive(path, opts.timeout)
+        return prove_spec(spec, opts, deriv)
     except SpecError as err:
         return SpecReport(path=path, name="", verdict=Status.ERROR, assumptions=[], checks=[],
                           seconds=time.perf_counter() - t0, error=str(err))
