@@ -22,6 +22,20 @@ not importable) is :class:`ImplLoadError`.
 This file doubles as the worker: ``python isolate.py worker`` (run by path, so the
 child imports only numpy and the user's code); its first message is the
 configuration (``op: load``), so the child starts while the parent compiles.
+
+Containment (Linux).  The worker runs under ``supervise.py``, a child subreaper
+that kills every process the worker started (fork, setsid, double fork) when the
+worker ends, and exits with the worker's status; so a fork followed by a crash is
+a crash, and nothing survives a run.  The worker has an address-space limit
+(``RLIMIT_AS``, ``memory_limit`` MiB, default :data:`MEMORY_LIMIT_MB`) and its
+stdout/stderr go to a file capped by ``RLIMIT_FSIZE`` (:data:`OUTPUT_LIMIT_MB`):
+writing past it kills the worker with SIGXFSZ, reported as a crash whose message
+says the output was truncated.  Every process of the run carries a marker in its
+environment; ``close()`` kills any marked process left (e.g. after the supervisor
+itself was killed).  If isval dies (any signal, SIGKILL included), the supervisor
+gets SIGTERM (``PR_SET_PDEATHSIG``), kills the worker tree and removes the
+temporary directory; temporary directories of dead runs are also swept by the
+next run.  This is containment of the user's own code, not a security sandbox.
 """
 from __future__ import annotations
 
@@ -36,6 +50,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional, Sequence
@@ -45,6 +60,11 @@ import numpy as np
 _HDR = struct.Struct("<Q")
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _TEMPLATES = Path(__file__).resolve().parent / "templates"
+_SUPERVISOR = Path(__file__).resolve().parent / "supervise.py"
+_MARKER = "ISVAL_WORKER_RUN"
+MEMORY_LIMIT_MB = 4096   # worker address space; numpy + the worker need about 200 MiB
+OUTPUT_LIMIT_MB = 64     # worker stdout + stderr, after which it is killed (SIGXFSZ)
+LOAD_TIMEOUT = 60.0      # s, at least, for the worker to start and load the user's code
 ROLES = ("sample", "pdf", "inverse")
 
 
@@ -177,6 +197,92 @@ def compile_c(source: str, symbols: dict[str, str], use_float: bool, workdir: st
     return lib, cmd
 
 
+# ----------------------------------------------------------------------------- leftovers
+
+_OWNER = "owner"   # in each work directory: "<pid> <start time> <pid namespace>" of its isval
+
+
+def _pid_ns() -> str:
+    try:
+        return os.readlink("/proc/self/ns/pid").replace(" ", "_")
+    except OSError:
+        return "?"
+
+
+def _start_time(pid: int) -> Optional[str]:
+    """The process's start time (clock ticks since boot) from /proc, None if it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read()
+    except OSError:
+        return None
+    return stat[stat.rfind(b")") + 2:].split()[19].decode()
+
+
+def make_workdir() -> str:
+    """A fresh temporary directory owned by this process; first sweep those of dead runs."""
+    sweep_workdirs()
+    work = tempfile.mkdtemp(prefix="isval_impl_")
+    Path(work, _OWNER).write_text(f"{os.getpid()} {_start_time(os.getpid())} {_pid_ns()}\n")
+    return work
+
+
+def sweep_workdirs(base: Optional[str] = None) -> list[str]:
+    """Remove ``isval_impl_*`` directories in ``base`` (the temp dir) whose owner process is
+    gone (pid not running, or running with another start time); return them.  Directories
+    without an owner file, of another user or of another pid namespace are left alone."""
+    base = base or tempfile.gettempdir()
+    removed = []
+    try:
+        names = [e for e in os.scandir(base) if e.name.startswith("isval_impl_")]
+    except OSError:
+        return removed
+    for entry in names:
+        try:
+            if not entry.is_dir(follow_symlinks=False) or entry.stat().st_uid != os.getuid():
+                continue
+            pid, start, ns = Path(entry.path, _OWNER).read_text().split()
+        except (OSError, ValueError):
+            continue
+        if ns == _pid_ns() and _start_time(int(pid)) != start:
+            shutil.rmtree(entry.path, ignore_errors=True)
+            removed.append(entry.path)
+    return removed
+
+
+def marked(token: str) -> list[int]:
+    """Pids of live processes whose environment carries this run's marker."""
+    needle = f"{_MARKER}={token}".encode()
+    found = []
+    try:
+        names = [n for n in os.listdir("/proc") if n.isdigit()]
+    except OSError:
+        return found
+    for name in names:
+        try:
+            with open(f"/proc/{name}/environ", "rb") as f:
+                env = f.read()
+        except OSError:
+            continue
+        if needle in env.split(b"\0"):
+            found.append(int(name))
+    return found
+
+
+def kill_marked(token: str) -> None:
+    """SIGKILL every process of this run still alive (the backstop behind the supervisor)."""
+    for _ in range(20):
+        pids = [p for p in marked(token) if p != os.getpid()]
+        if not pids:
+            return
+        for pid in pids:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        time.sleep(0.01)
+
+
 # ----------------------------------------------------------------------------- parent side
 
 @dataclass
@@ -194,16 +300,18 @@ class Isolated:
     """
 
     def __init__(self, config: dict[str, Any], *, m: int, n: int, timeout: float,
-                 workdir: Optional[str] = None) -> None:
+                 workdir: Optional[str] = None, memory_limit: float = MEMORY_LIMIT_MB) -> None:
         self.config = config
         self.m, self.n = m, n
         self.timeout = float(timeout)
+        self.memory_limit = float(memory_limit)
+        self._token = f"{os.getpid()}-{uuid.uuid4().hex}"
         self.names: dict[str, str] = dict(config["symbols"])
         self.present: dict[str, bool] = {}
         self._workdir = workdir
         self._own_workdir = workdir is None
         if workdir is None:
-            self._workdir = tempfile.mkdtemp(prefix="isval_impl_")
+            self._workdir = make_workdir()
         self._progress = str(Path(self._workdir) / "progress.bin")
         self._stderr = str(Path(self._workdir) / "worker.stderr")
         self._poisoned: dict[str, UserCodeError] = {}
@@ -220,12 +328,16 @@ class Isolated:
     def spawn(self) -> "Isolated":
         """Start the worker process; it imports numpy while the caller compiles / prepares."""
         Path(self._progress).write_bytes(struct.pack("<q", -1))
-        # The child runs this file by path, with the caller's cwd first on sys.path.
+        # The child runs this file by path, with the caller's cwd first on sys.path,
+        # under the supervisor (limits, and nothing it starts outlives it).
+        limits = [str(int(self.memory_limit * 2 ** 20)), str(OUTPUT_LIMIT_MB * 2 ** 20)]
+        argv = [sys.executable, "-I", "-S", str(_SUPERVISOR), str(os.getpid()), self.workdir,
+                *limits, "--", sys.executable, str(Path(__file__).resolve()), "worker"]
         with open(self._stderr, "wb") as err:
             self._proc = subprocess.Popen(
-                [sys.executable, str(Path(__file__).resolve()), "worker"],
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err,
-                cwd=os.getcwd(), env=dict(os.environ), start_new_session=True)
+                argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err,
+                cwd=os.getcwd(), env=dict(os.environ, **{_MARKER: self._token}),
+                start_new_session=True)
         self._loaded = False
         self._ready = False
         return self
@@ -247,13 +359,14 @@ class Isolated:
         assert self._proc is not None
         if not self._loaded:
             self.load()
-        deadline = time.monotonic() + self.timeout
+        limit = max(self.timeout, LOAD_TIMEOUT)   # start-up is slow on a busy machine
+        deadline = time.monotonic() + limit
         try:
             hello, _ = _recv(self._proc.stdout.fileno(), deadline)
         except TimeoutError:
             self._kill()
             raise ImplLoadError(f"loading {self.config['target']} took longer than "
-                                f"{self.timeout:g} s (killed)") from None
+                                f"{limit:g} s (killed)") from None
         except EOFError:
             rc = self._proc.wait()
             raise ImplLoadError(f"loading {self.config['target']} failed: "
@@ -286,29 +399,39 @@ class Isolated:
 
     def close(self) -> None:
         """Stop the worker and remove the temporary directory."""
-        if self._proc is not None and self._proc.poll() is None:
-            try:
-                _send(self._proc.stdin, {"op": "exit"})
-                self._proc.wait(timeout=2)
-            except Exception:
-                self._kill()
-        if self._proc is not None:
-            for f in (self._proc.stdin, self._proc.stdout):
+        try:
+            if self._proc is not None and self._proc.poll() is None:
                 try:
-                    f.close()
+                    _send(self._proc.stdin, {"op": "exit"})
+                    self._proc.wait(timeout=5)
                 except Exception:
-                    pass
-        self._proc = None
-        if self._own_workdir and self._workdir and os.path.isdir(self._workdir):
-            shutil.rmtree(self._workdir, ignore_errors=True)
+                    self._kill()
+            if self._proc is not None:
+                for f in (self._proc.stdin, self._proc.stdout):
+                    try:
+                        f.close()
+                    except Exception:
+                        pass
+            self._proc = None
+        finally:
+            kill_marked(self._token)
+            if self._own_workdir and self._workdir and os.path.isdir(self._workdir):
+                shutil.rmtree(self._workdir, ignore_errors=True)
 
     def _kill(self) -> None:
+        """Stop the worker tree: SIGTERM to the supervisor (it kills every descendant and
+        exits with the worker's status), SIGKILL to its group if it does not exit."""
         if self._proc is not None and self._proc.poll() is None:
             try:
-                os.killpg(self._proc.pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                self._proc.kill()
-            self._proc.wait()
+                self._proc.send_signal(signal.SIGTERM)
+                self._proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                try:
+                    os.killpg(self._proc.pid, signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    self._proc.kill()
+                self._proc.wait()
+        kill_marked(self._token)
 
     def _describe_exit(self, rc: Optional[int]) -> str:
         if rc is not None and rc < 0:
@@ -369,6 +492,11 @@ class Isolated:
             idx = self._read_progress()
             sig = self._describe_exit(rc).replace("killed by ", "")
             what = f"crashed with {sig}" if rc is not None and rc < 0 else f"exited ({sig})"
+            if rc == -signal.SIGXFSZ:
+                what = (f"wrote more than the {OUTPUT_LIMIT_MB} MiB output limit to stdout/stderr "
+                        f"(output truncated; killed by SIGXFSZ)")
+            elif rc is not None and rc < 0 and self.memory_limit > 0:
+                what += f" (worker limits: {self.memory_limit:g} MiB address space)"
             err = UserCodeError("crash", name,
                                 f"user code {what} in {name}{self._at_text(idx, arrays, labels)}"
                                 f"{self._stderr_tail()}", idx, self._at(idx, arrays, labels))
@@ -421,19 +549,21 @@ class Isolated:
 
 def open_c(source: str, *, symbols: dict[str, str], m: int, n: int, use_float: bool = False,
            cflags: Sequence[str] = (), cc: Optional[str] = None,
-           timeout: float = 30.0, wait: bool = True) -> Isolated:
+           timeout: float = 30.0, wait: bool = True,
+           memory_limit: float = MEMORY_LIMIT_MB) -> Isolated:
     """Compile ``source`` with the batch driver and start a worker that loads it.
 
     ``symbols`` maps role (sample, pdf, optional inverse) to the user's C name.  The
     worker is spawned first, so its start-up overlaps the compilation.  With ``wait``
     the worker is ready and missing symbols raise ImplLoadError on return; without,
     call ``require(symbols)`` later.  The temporary directory (driver, library,
-    progress file) is removed on ``close()``.
+    progress file) is removed on ``close()``.  ``memory_limit`` is the worker's address
+    space in MiB (0: none).
     """
-    work = tempfile.mkdtemp(prefix="isval_impl_")
+    work = make_workdir()
     iso = Isolated({"kind": "c", "target": source, "lib": None, "float": use_float,
                     "symbols": {k: v for k, v in symbols.items() if v}},
-                   m=m, n=n, timeout=timeout, workdir=work)
+                   m=m, n=n, timeout=timeout, workdir=work, memory_limit=memory_limit)
     iso._own_workdir = True
     try:
         iso.spawn()
@@ -447,11 +577,12 @@ def open_c(source: str, *, symbols: dict[str, str], m: int, n: int, use_float: b
 
 
 def open_py(target: str, *, symbols: dict[str, str], m: int, n: int,
-            timeout: float = 30.0, wait: bool = True) -> Isolated:
+            timeout: float = 30.0, wait: bool = True,
+            memory_limit: float = MEMORY_LIMIT_MB) -> Isolated:
     """Start a worker that imports ``target`` (a .py file or a module name)."""
     iso = Isolated({"kind": "py", "target": target,
                     "symbols": {k: v for k, v in symbols.items() if v}},
-                   m=m, n=n, timeout=timeout)
+                   m=m, n=n, timeout=timeout, memory_limit=memory_limit)
     try:
         iso.spawn().load()
         return iso.require(symbols) if wait else iso

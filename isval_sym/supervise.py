@@ -1,0 +1,193 @@
+"""Supervisor between isval and a worker running user code: nothing the worker starts outlives it.
+
+Run by path (stdlib only, so it starts in milliseconds)::
+
+    python supervise.py PARENT_PID WORKDIR AS_BYTES FSIZE_BYTES -- WORKER_ARGV...
+
+On Linux the supervisor makes itself a *child subreaper* (``PR_SET_CHILD_SUBREAPER``),
+so every process the worker starts -- after ``fork``, ``setsid``, a double fork --
+stays its descendant: orphans are re-parented to it, not to init.  It asks for
+``SIGTERM`` when isval dies (``PR_SET_PDEATHSIG``), forks the worker with its
+limits (``RLIMIT_AS`` = AS_BYTES, ``RLIMIT_FSIZE`` = FSIZE_BYTES, no core files,
+``SIGKILL`` on the supervisor's death) and then waits.  When the worker ends, or
+on ``SIGTERM``/``SIGINT``/``SIGHUP``, it kills the worker and *every* descendant
+(found by parent chain in ``/proc``), reaps them, removes WORKDIR if isval itself
+has died, and exits with the worker's status (the same signal, re-raised), so the
+parent sees the worker's crash as its own.  The supervisor holds no end of the
+protocol pipes: the parent reads EOF exactly when the worker and its descendants
+are gone.  A limit of 0 means "no limit".  This is containment, not a sandbox:
+code that kills the supervisor with ``SIGKILL`` gets its descendants re-parented
+to init (isval's marker scan in ``isolate`` is the backstop).
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import signal
+import sys
+import time
+
+PR_SET_PDEATHSIG = 1
+PR_SET_CHILD_SUBREAPER = 36
+_STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
+
+
+class _Stop(Exception):
+    pass
+
+
+def _prctl(option: int, value: int) -> bool:
+    """prctl(option, value) through libc; False where unavailable (not Linux)."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(option, ctypes.c_ulong(value), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _table() -> dict[int, int]:
+    """pid -> ppid for every process visible in /proc."""
+    out = {}
+    for name in os.listdir("/proc"):
+        if not name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{name}/stat", "rb") as f:
+                stat = f.read()
+        except OSError:
+            continue
+        fields = stat[stat.rfind(b")") + 2:].split()   # after "pid (comm) "
+        out[int(name)] = int(fields[1])
+    return out
+
+
+def descendants(root: int) -> list[int]:
+    """All processes whose parent chain reaches ``root`` (``root`` excluded)."""
+    table = _table()
+    kids: dict[int, list[int]] = {}
+    for pid, ppid in table.items():
+        kids.setdefault(ppid, []).append(pid)
+    found, todo = [], list(kids.get(root, []))
+    while todo:
+        pid = todo.pop()
+        found.append(pid)
+        todo.extend(kids.get(pid, []))
+    return found
+
+
+def _reap_all() -> None:
+    while True:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return
+        if pid == 0:
+            return
+
+
+def kill_descendants(budget: float = 10.0) -> None:
+    """SIGKILL every descendant, reap, repeat until none is left (or ``budget`` s passed)."""
+    me = os.getpid()
+    end = time.monotonic() + budget
+    while time.monotonic() < end:
+        pids = descendants(me)
+        for pid in pids:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        _reap_all()
+        if not pids:
+            return
+        time.sleep(0.005)
+
+
+def _raise_stop(signum: int, frame: object) -> None:
+    raise _Stop
+
+
+def _exit_like(status: int) -> None:
+    """Exit with the worker's wait status: the same code, or the same signal re-raised."""
+    if os.WIFSIGNALED(status):
+        sig = os.WTERMSIG(status)
+        try:
+            import resource
+            resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+            signal.signal(sig, signal.SIG_DFL)
+            os.kill(os.getpid(), sig)
+        except (OSError, ValueError, ImportError):
+            pass
+        os._exit(128 + sig)
+    os._exit(os.WEXITSTATUS(status) if os.WIFEXITED(status) else 1)
+
+
+def _child(argv: list[str], as_bytes: int, fsize_bytes: int) -> None:
+    """In the forked worker: limits, default signals, SIGKILL with the supervisor, exec."""
+    try:
+        import resource
+        for sig in (*_STOP_SIGNALS, signal.SIGXFSZ, signal.SIGPIPE):
+            signal.signal(sig, signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+        _prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+        for lim, value in ((resource.RLIMIT_AS, as_bytes), (resource.RLIMIT_FSIZE, fsize_bytes)):
+            if value > 0:
+                _, hard = resource.getrlimit(lim)
+                value = value if hard == resource.RLIM_INFINITY else min(value, hard)
+                resource.setrlimit(lim, (value, value))
+        os.execv(argv[0], argv)
+    except BaseException as e:  # noqa: BLE001 - nothing may escape a forked child
+        try:
+            os.write(2, f"isval supervisor: cannot start the worker: {e}\n".encode())
+        finally:
+            os._exit(127)
+
+
+def main(args: list[str]) -> int:
+    parent, workdir, as_bytes, fsize_bytes = int(args[0]), args[1], int(args[2]), int(args[3])
+    argv = args[args.index("--") + 1:]
+    for sig in _STOP_SIGNALS:
+        signal.signal(sig, _raise_stop)
+    _prctl(PR_SET_CHILD_SUBREAPER, 1)
+    _prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    status = 0
+    worker = None
+    try:
+        if os.getppid() != parent:     # isval died before the death signal was armed
+            raise _Stop
+        signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)   # no _Stop inside the fork
+        worker = os.fork()
+        if worker == 0:
+            _child(argv, as_bytes, fsize_bytes)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+        # The protocol pipes belong to the worker alone.
+        null = os.open(os.devnull, os.O_RDWR)
+        os.dup2(null, 0)
+        os.dup2(null, 1)
+        os.close(null)
+        while True:
+            pid, st = os.waitpid(-1, 0)
+            if pid == worker:
+                status = st
+                break
+    except _Stop:
+        for sig in _STOP_SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+        if worker:
+            try:
+                os.kill(worker, signal.SIGKILL)
+            except OSError:
+                pass
+        status = signal.SIGKILL          # as a wait status: killed by SIGKILL
+    for sig in _STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+    kill_descendants()
+    if os.getppid() != parent:           # isval is gone: nobody else will clean up
+        shutil.rmtree(workdir, ignore_errors=True)
+    _exit_like(status)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
