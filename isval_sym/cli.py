@@ -17,6 +17,7 @@ from typing import Optional, Sequence
 
 from . import __version__
 from .errors import SpecError
+from .isolate import MEMORY_LIMIT_MB, megabytes
 from .model import SpecReport
 
 
@@ -113,6 +114,7 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     report = check_impl(ns.spec, c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
                         use_float=ns.float, compare_samples=ns.compare_samples, cflags=cflags,
                         points=ns.points, seed=ns.seed, timeout=ns.timeout, chi2=ns.chi2,
+                        memory_limit=ns.memory_limit,
                         progress=None if ns.quiet else _check_progress)
     if report.verdict == "ERROR":
         sys.stderr.write(f"isval: error: {report.error}\n")
@@ -167,6 +169,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--points", type=int, default=2 ** 14)
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--timeout", type=float, default=30.0, help="time limit for user code, seconds")
+    c.add_argument("--memory-limit", metavar="MB", type=megabytes, default=MEMORY_LIMIT_MB,
+                   help=f"address-space limit of the worker running user code, MiB; 0: none (default {MEMORY_LIMIT_MB})")
     c.add_argument("--chi2", action="store_true", help="also run a Pearson chi-square test (informational)")
     c.add_argument("--json", action="store_true")
     c.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")

@@ -42,7 +42,7 @@ from . import fd as fd_mod
 from . import inverse as inverse_mod
 from .domain import barycentric, sample_support, vectorise
 from .errors import SpecError
-from .isolate import ImplLoadError, Isolated, UserCodeError, open_c, open_py
+from .isolate import MEMORY_LIMIT_MB, ImplLoadError, Isolated, UserCodeError, open_c, open_py
 from .localise import constant_ratio, localise, rounded
 from .model import CheckResult, Spec, SpecReport
 from .numeric import check_normalisation, lambdify_outputs, lambdify_pdf
@@ -560,7 +560,7 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
                inverse: Optional[str] = None, use_float: bool = False,
                compare_samples: bool = False, cflags: Sequence[str] = (),
                points: int = 2 ** 14, seed: int = 0, timeout: float = 30.0,
-               chi2: bool = False, chi2_samples: int = 2 ** 16,
+               chi2: bool = False, chi2_samples: int = 2 ** 16, memory_limit: float = MEMORY_LIMIT_MB,
                progress: Optional[Callable[[str], None]] = None) -> SpecReport:
     """Check the implementation in ``c`` (C file) or ``py`` (Python file/module) against ``spec``.
 
@@ -596,8 +596,9 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
         symbols = {"sample": sample or "sample", "pdf": pdf or "pdf", "inverse": inverse}
     try:
         iso = (open_c(c, symbols=symbols, m=spec.m, n=spec.n, use_float=use_float, cflags=cflags,
-                      timeout=timeout, wait=False) if c else
-               open_py(py, symbols=symbols, m=spec.m, n=spec.n, timeout=timeout, wait=False))
+                      timeout=timeout, wait=False, memory_limit=memory_limit) if c else
+               open_py(py, symbols=symbols, m=spec.m, n=spec.n, timeout=timeout, wait=False,
+                       memory_limit=memory_limit))
     except ImplLoadError as err:
         return error(str(err))
     checks: list[CheckResult] = []

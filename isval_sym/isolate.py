@@ -197,6 +197,14 @@ def compile_c(source: str, symbols: dict[str, str], use_float: bool, workdir: st
     return lib, cmd
 
 
+def megabytes(text: str) -> float:
+    """A memory limit in MiB from the command line: finite and >= 0 (0: no limit)."""
+    value = float(text)
+    if not (value >= 0 and value < float("inf")):
+        raise ValueError(text)
+    return value
+
+
 # ----------------------------------------------------------------------------- leftovers
 
 _OWNER = "owner"   # in each work directory: "<pid> <start time> <pid namespace>" of its isval
@@ -369,8 +377,9 @@ class Isolated:
                                 f"{limit:g} s (killed)") from None
         except EOFError:
             rc = self._proc.wait()
+            limit = f" (worker memory limit {self.memory_limit:g} MiB)" if self.memory_limit else ""
             raise ImplLoadError(f"loading {self.config['target']} failed: "
-                                f"{self._describe_exit(rc)}{self._stderr_tail()}") from None
+                                f"{self._describe_exit(rc)}{limit}{self._stderr_tail()}") from None
         if not hello.get("ok"):
             self._kill()
             raise ImplLoadError(hello.get("message", "worker failed to load"))
@@ -441,12 +450,16 @@ class Isolated:
                 return f"killed by signal {-rc}"
         return f"worker exited with status {rc}"
 
-    def _stderr_tail(self, k: int = 3) -> str:
+    def _stderr_tail(self, k: int = 3, width: int = 200) -> str:
+        """The last ``k`` non-blank lines of the worker's output, each cut to ``width``."""
         try:
-            lines = [ln for ln in Path(self._stderr).read_text(errors="replace").splitlines()
-                     if ln.strip()]
+            with open(self._stderr, "rb") as f:
+                f.seek(max(0, f.seek(0, os.SEEK_END) - 4 * k * width))
+                text = f.read().decode(errors="replace")
         except OSError:
             return ""
+        lines = [ln if len(ln) <= width else ln[:width] + "..." for ln in text.splitlines()
+                 if ln.strip()]
         return ("; stderr: " + " | ".join(lines[-k:])) if lines else ""
 
     def _read_progress(self) -> Optional[int]:
@@ -727,6 +740,8 @@ def _worker_main() -> int:
         resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # no core files from crashes
     except (ImportError, ValueError, OSError):
         pass
+    # Python ignores SIGXFSZ; restored, output past RLIMIT_FSIZE kills the worker.
+    signal.signal(signal.SIGXFSZ, signal.SIG_DFL)
     proto = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
     sys.stdout = sys.stderr
