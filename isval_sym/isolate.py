@@ -33,7 +33,7 @@ writing past it kills the worker with SIGXFSZ, reported as a crash whose message
 says the output was truncated.  Every process of the run carries a marker in its
 environment; ``close()`` kills any marked process left (e.g. after the supervisor
 itself was killed).  If isval dies (any signal, SIGKILL included), the supervisor
-gets SIGTERM (``PR_SET_PDEATHSIG``), kills the worker tree and removes the
+gets a death signal (``PR_SET_PDEATHSIG``), kills the worker tree and removes the
 temporary directory; temporary directories of dead runs are also swept by the
 next run.  This is containment of the user's own code, not a security sandbox.
 """
@@ -219,12 +219,9 @@ def _pid_ns() -> str:
 
 def _start_time(pid: int) -> Optional[str]:
     """The process's start time (clock ticks since boot) from /proc, None if it is gone."""
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as f:
-            stat = f.read()
-    except OSError:
-        return None
-    return stat[stat.rfind(b")") + 2:].split()[19].decode()
+    from .supervise import proc_stat   # parent side only: the worker runs this file by path
+    fields = proc_stat(pid)
+    return fields[19].decode() if fields else None
 
 
 def make_workdir() -> str:

@@ -7,10 +7,11 @@ Run by path (stdlib only, so it starts in milliseconds)::
 On Linux the supervisor makes itself a *child subreaper* (``PR_SET_CHILD_SUBREAPER``),
 so every process the worker starts -- after ``fork``, ``setsid``, a double fork --
 stays its descendant: orphans are re-parented to it, not to init.  It asks for
-``SIGTERM`` when isval dies (``PR_SET_PDEATHSIG``), forks the worker with its
+``SIGUSR1`` when isval dies (``PR_SET_PDEATHSIG``; strictly, when the isval thread
+that started it exits), forks the worker with its
 limits (``RLIMIT_AS`` = AS_BYTES, ``RLIMIT_FSIZE`` = FSIZE_BYTES, no core files,
 ``SIGKILL`` on the supervisor's death) and then waits.  When the worker ends, or
-on ``SIGTERM``/``SIGINT``/``SIGHUP``, it kills the worker and *every* descendant
+on ``SIGTERM``/``SIGINT``/``SIGHUP``/``SIGUSR1``, it kills the worker and *every* descendant
 (found by parent chain in ``/proc``), reaps them, removes WORKDIR if isval itself
 has died, and exits with the worker's status (the same signal, re-raised), so the
 parent sees the worker's crash as its own.  The supervisor holds no end of the
@@ -27,10 +28,12 @@ import shutil
 import signal
 import sys
 import time
+from typing import Optional
 
 PR_SET_PDEATHSIG = 1
 PR_SET_CHILD_SUBREAPER = 36
-_STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
+_DEATH_SIGNAL = signal.SIGUSR1   # from the kernel: the thread that started us has exited
+_STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, _DEATH_SIGNAL)
 
 
 class _Stop(Exception):
@@ -46,19 +49,27 @@ def _prctl(option: int, value: int) -> bool:
         return False
 
 
+def proc_stat(pid: int) -> Optional[list[bytes]]:
+    """The fields of /proc/PID/stat after ``pid (comm)`` (state, ppid, pgrp, session, ...)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read()
+    except OSError:
+        return None
+    return stat[stat.rfind(b")") + 2:].split()
+
+
 def _table() -> dict[int, int]:
     """pid -> ppid for every process visible in /proc."""
-    out = {}
-    for name in os.listdir("/proc"):
-        if not name.isdigit():
-            continue
-        try:
-            with open(f"/proc/{name}/stat", "rb") as f:
-                stat = f.read()
-        except OSError:
-            continue
-        fields = stat[stat.rfind(b")") + 2:].split()   # after "pid (comm) "
-        out[int(name)] = int(fields[1])
+    out: dict[int, int] = {}
+    try:
+        names = os.listdir("/proc")
+    except OSError:          # no /proc (not Linux): only the worker itself is known
+        return out
+    for name in names:
+        fields = proc_stat(int(name)) if name.isdigit() else None
+        if fields:
+            out[int(name)] = int(fields[1])
     return out
 
 
@@ -103,8 +114,14 @@ def kill_descendants(budget: float = 10.0) -> None:
         time.sleep(0.005)
 
 
+_stopping: list[int] = []
+
+
 def _raise_stop(signum: int, frame: object) -> None:
-    raise _Stop
+    """The first stop signal interrupts the wait; later ones must not interrupt the cleanup."""
+    if not _stopping:
+        _stopping.append(signum)
+        raise _Stop
 
 
 def _exit_like(status: int) -> None:
@@ -150,7 +167,7 @@ def main(args: list[str]) -> int:
     for sig in _STOP_SIGNALS:
         signal.signal(sig, _raise_stop)
     _prctl(PR_SET_CHILD_SUBREAPER, 1)
-    _prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    _prctl(PR_SET_PDEATHSIG, _DEATH_SIGNAL)
     status = 0
     worker = None
     try:
@@ -183,6 +200,12 @@ def main(args: list[str]) -> int:
     for sig in _STOP_SIGNALS:
         signal.signal(sig, signal.SIG_IGN)
     kill_descendants()
+    if _stopping == [_DEATH_SIGNAL]:
+        # The death signal comes when isval's *thread* exits; the process may still be
+        # ending (its other threads), and we are re-parented only once it has ended.
+        end = time.monotonic() + 5.0
+        while os.getppid() == parent and time.monotonic() < end:
+            time.sleep(0.01)
     if os.getppid() != parent:           # isval is gone: nobody else will clean up
         shutil.rmtree(workdir, ignore_errors=True)
     _exit_like(status)

@@ -172,7 +172,7 @@ def test_output_flood_is_cut_at_the_cap(lang, tmp_path, monkeypatch):
 
 # ----------------------------------------------------------------------------- killing isval
 
-def _wait_for(cond, what: str, proc=None, limit: float = 120.0) -> None:
+def _wait_for(cond, what: str, proc=None, limit: float = 120.0, why=lambda: "") -> None:
     """Poll ``cond`` (generous limit: only to avoid hanging the suite)."""
     end = time.monotonic() + limit
     while not cond():
@@ -180,7 +180,7 @@ def _wait_for(cond, what: str, proc=None, limit: float = 120.0) -> None:
             pytest.fail(f"check-impl exited ({proc.returncode}) before {what}: "
                         f"{proc.stderr.read()[-2000:] if proc.stderr else ''}")
         if time.monotonic() > end:
-            pytest.fail(f"gave up waiting for {what}")
+            pytest.fail(f"gave up waiting for {what} {why()}")
         time.sleep(0.05)
 
 
@@ -206,7 +206,8 @@ def test_killing_isval_leaves_no_worker_and_no_temp_dir(lang, sig, tmp_path):
             proc.kill()
             proc.wait()
     _wait_for(lambda: not survivors(pidfile) and not list(tmp.glob("isval_impl_*")),
-              "the run's processes and temp dir to go", limit=60)
+              "the run's processes and temp dir to go", limit=60,
+              why=lambda: f"{survivors(pidfile)} {list(tmp.glob('isval_impl_*/*'))}")
     assert survivors(pidfile) == [] and list(tmp.glob("isval_impl_*")) == []
 
 
