@@ -237,7 +237,9 @@ def sweep_workdirs(base: Optional[str] = None) -> list[str]:
     gone (pid not running, or running with another start time); return them.  Directories
     without an owner file, of another user or of another pid namespace are left alone."""
     base = base or tempfile.gettempdir()
-    removed = []
+    removed: list[str] = []
+    if _start_time(os.getpid()) is None:   # no /proc: owners cannot be checked
+        return removed
     try:
         names = [e for e in os.scandir(base) if e.name.startswith("isval_impl_")]
     except OSError:
