@@ -17,6 +17,7 @@ from typing import Optional, Sequence
 
 from . import __version__
 from .errors import SpecError, printable
+from .isolate import MEMORY_LIMIT_MB, megabytes
 from .model import SpecReport
 from .results import Status
 
@@ -126,6 +127,7 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
                         points=ns.points, fd_points=ns.fd_points, normalisation_points=ns.normalisation_points,
                         coverage_points=ns.coverage_points, inverse_points=ns.inverse_points,
                         seed=ns.seed, user_timeout=user_timeout, chi2=ns.chi2, chi2_samples=ns.chi2_samples,
+                        memory_limit=ns.memory_limit,
                         progress=None if ns.quiet else _check_progress)
     if report.verdict == Status.ERROR:
         sys.stderr.write(f"isval: error: {printable(report.error)}\n")
@@ -203,6 +205,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="time limit for each batched call into user code, seconds (default %(default)s)")
     c.add_argument("--timeout", type=float, default=None,
                    help="deprecated alias of --user-timeout (check-impl runs no symbolic step)")
+    c.add_argument("--memory-limit", metavar="MB", type=megabytes, default=MEMORY_LIMIT_MB,
+                   help=f"address-space limit of the worker running user code, MiB; 0: none (default {MEMORY_LIMIT_MB})")
     c.add_argument("--chi2", action="store_true", help="also run a Pearson chi-square test (informational)")
     c.add_argument("--json", action="store_true")
     c.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")

@@ -38,7 +38,7 @@ from . import domains
 from .compiled import compiled
 from .domains import sample_support
 from .errors import SpecError
-from .isolate import ImplLoadError, Isolated, UserCodeError, open_c, open_py
+from .isolate import MEMORY_LIMIT_MB, ImplLoadError, Isolated, UserCodeError, open_c, open_py
 from .localise import constant_ratio, localise, rounded
 from .model import CheckResult, Spec, SpecReport
 from .numeric import check_normalisation
@@ -452,7 +452,7 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
                points: int = 2 ** 14, seed: int = 0, user_timeout: float = 30.0,
                fd_points: int = 2 ** 14, normalisation_points: int = 2 ** 14,
                coverage_points: int = 2 ** 14, inverse_points: int = 2 ** 12,
-               chi2: bool = False, chi2_samples: int = 2 ** 16,
+               chi2: bool = False, chi2_samples: int = 2 ** 16, memory_limit: float = MEMORY_LIMIT_MB,
                progress: Optional[Callable[[str], None]] = None,
                timeout: Optional[float] = None) -> SpecReport:
     """Check the implementation in ``c`` (C file) or ``py`` (Python file/module) against ``spec``.
@@ -494,8 +494,9 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
         symbols = {"sample": sample or "sample", "pdf": pdf or "pdf", "inverse": inverse}
     try:
         iso = (open_c(c, symbols=symbols, m=spec.m, n=spec.n, use_float=use_float, cflags=cflags,
-                      timeout=user_timeout, wait=False) if c else
-               open_py(py, symbols=symbols, m=spec.m, n=spec.n, timeout=user_timeout, wait=False))
+                      timeout=user_timeout, wait=False, memory_limit=memory_limit) if c else
+               open_py(py, symbols=symbols, m=spec.m, n=spec.n, timeout=user_timeout, wait=False,
+                       memory_limit=memory_limit))
     except ImplLoadError as err:
         return error(str(err))
     try:
