@@ -43,7 +43,8 @@ def cmd_prove(ns: argparse.Namespace) -> int:
     if not paths:
         raise SpecError(ns.paths[0], "path", "no *.yaml specs found")
     opts = ProveOptions(timeout=ns.timeout, points=ns.points, seed=ns.seed, explain=ns.explain,
-                        chi2=ns.chi2, coverage_points=ns.coverage_points)
+                        chi2=ns.chi2, coverage_points=ns.coverage_points,
+                        proofs="write" if ns.write_proofs else ("off" if ns.no_proofs else "use"))
     jobs = max(1, min(ns.jobs or os.cpu_count() or 1, len(paths)))
     reports: list[Optional[SpecReport]] = [None] * len(paths)
     t0 = time.perf_counter()
@@ -69,6 +70,13 @@ def cmd_prove(ns: argparse.Namespace) -> int:
         if r.verdict == "ERROR" and r.error:
             sys.stderr.write(f"isval: error: {r.error}\n")
     write(final, sys.stdout, as_json=ns.json, version=__version__, explain=ns.explain)
+    from .certificate import FAILED, problems
+    bad = problems(final) if ns.check_proofs else problems(final, (FAILED,))
+    for line in bad if not ns.write_proofs else []:
+        sys.stderr.write(f"isval: proof certificate: {line}\n")
+    if ns.check_proofs and bad:
+        sys.stderr.write(f"{len(bad)} spec(s) with missing, stale or failing certificates; run: isval prove --write-proofs\n")
+        return max(1, exit_code(final))
     return exit_code(final)
 
 
@@ -143,6 +151,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--chi2", action="store_true", help="also run a Pearson chi-square test (informational)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    p.add_argument("--write-proofs", action="store_true", help="write proof certificates to <spec dir>/.proofs/")
+    p.add_argument("--check-proofs", action="store_true",
+                   help="fail (exit 1) if a certificate is missing, stale or does not replay")
+    p.add_argument("--no-proofs", action="store_true", help="ignore proof certificates (always search)")
     p.set_defaults(func=cmd_prove)
 
     g = sub.add_parser("gen", help="generate reference C and numpy code from specs")

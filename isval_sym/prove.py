@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Optional
 
-from . import coverage, numeric, symbolic
+from . import certificate, coverage, numeric, symbolic
 from . import inverse as inverse_check
 from .budget import Budget
 from .derive import derive
@@ -38,6 +38,7 @@ class ProveOptions:
     explain: bool = False
     chi2: bool = False
     chi2_samples: int = 2 ** 16
+    proofs: str = "use"           # proof certificates: "use" (replay), "write" (also write), "off"
 
 
 def _combine(checks: list[CheckResult]) -> str:
@@ -70,10 +71,10 @@ def _timed(fn: Callable[[], Optional[CheckResult]]) -> Optional[CheckResult]:
     return res
 
 
-def _identity(spec: Spec, deriv, opts: ProveOptions, budget: Budget) -> list[CheckResult]:
+def _identity(spec: Spec, deriv, opts: ProveOptions, budget: Budget, prover=symbolic) -> list[CheckResult]:
     """Symbolic identity + sign, confirmed (or decided) by QMC numerics."""
-    sym = _timed(lambda: symbolic.prove_identity(spec, deriv, budget))
-    sign = _timed(lambda: symbolic.prove_sign(spec, deriv, budget))
+    sym = _timed(lambda: prover.prove_identity(spec, deriv, budget))
+    sign = _timed(lambda: prover.prove_sign(spec, deriv, budget))
     num = _timed(lambda: numeric.check_identity(spec, deriv, points=opts.points, seed=opts.seed))
     assert sym is not None and sign is not None and num is not None
     if num.status == "FAILED":
@@ -109,9 +110,9 @@ def _numeric_sign(num: CheckResult) -> CheckResult:
                        evidence={k: num.evidence[k] for k in ("points", "generator", "seed") if k in num.evidence})
 
 
-def _normalisation(spec: Spec, opts: ProveOptions, budget: Budget) -> CheckResult:
+def _normalisation(spec: Spec, opts: ProveOptions, budget: Budget, prover=symbolic) -> CheckResult:
     """Symbolic integral within budget, else RQMC; a failure is localised over the support."""
-    sym = _timed(lambda: symbolic.prove_normalisation(spec, budget))
+    sym = _timed(lambda: prover.prove_normalisation(spec, budget))
     assert sym is not None
     if sym.status == "PROVED":
         return sym
@@ -148,11 +149,11 @@ def _mass_mismatch(spec: Spec, opts: ProveOptions) -> dict:
                        "(under-covered) or less (over-covered)"}
 
 
-def _injectivity(spec: Spec, opts: ProveOptions, budget: Budget) -> list[CheckResult]:
+def _injectivity(spec: Spec, opts: ProveOptions, budget: Budget, prover=symbolic) -> list[CheckResult]:
     out: list[CheckResult] = []
     inv = None
     if spec.inverse is not None:
-        inv = _timed(lambda: symbolic.prove_inverse(spec, budget))
+        inv = _timed(lambda: prover.prove_inverse(spec, budget))
         if inv is None or inv.status not in ("PROVED", "FAILED"):
             num = _timed(lambda: inverse_check.check_inverse_numeric(spec, seed=opts.seed))
             assert num is not None
@@ -177,9 +178,10 @@ def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
 
     deriv = derive(spec)
     checks: list[CheckResult] = []
-    checks += _identity(spec, deriv, opts, share(0.45))
-    checks.append(_normalisation(spec, opts, share(0.3)))
-    checks += _injectivity(spec, opts, share(0.25))
+    proofs = certificate.Session(spec, opts.proofs)   # replays a matching certificate, else searches
+    checks += _identity(spec, deriv, opts, share(0.45), proofs)
+    checks.append(_normalisation(spec, opts, share(0.3), proofs))
+    checks += _injectivity(spec, opts, share(0.25), proofs)
     if opts.chi2:
         from . import chi2
         res = chi2.chi2_test(spec, samples=opts.chi2_samples, seed=opts.seed)
@@ -189,9 +191,9 @@ def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
                                           f"p-value {res['p_value']:.3g}",
                                   evidence=res))
     explain = symbolic.explain(spec, deriv, checks[0]) if opts.explain else None
-    return SpecReport(path=spec.path, name=spec.name, verdict=_combine(checks),  # type: ignore[arg-type]
-                      assumptions=spec.assumptions(), checks=checks,
-                      seconds=time.perf_counter() - t0, expect=spec.expect, explain=explain)
+    return proofs.finish(SpecReport(path=spec.path, name=spec.name, verdict=_combine(checks),  # type: ignore[arg-type]
+                                    assumptions=spec.assumptions(), checks=checks,
+                                    seconds=time.perf_counter() - t0, expect=spec.expect, explain=explain))
 
 
 def prove_path(path: str, opts: ProveOptions = ProveOptions()) -> SpecReport:

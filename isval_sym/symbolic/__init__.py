@@ -11,11 +11,16 @@
 All use only the declared ranges and sound rewrites (see :mod:`.core`), run every
 sympy call in a killed child under the caller's budget, and say PROVED only for a
 literal 0 (or ratio 1); a wrong value at an exact point is FAILED with that point.
+
+Each ``prove_*`` has a ``replay_*`` that re-executes the steps recorded by ``*_steps``
+(no search; see :mod:`isval_sym.certificate`).
 """
 from .explain import explain
-from .identity import prove_identity
-from .inverse import prove_inverse
-from .normalisation import prove_normalisation
-from .sign import prove_sign
+from .identity import identity_steps, prove_identity, replay_identity
+from .inverse import inverse_steps, prove_inverse, replay_inverse
+from .normalisation import normalisation_steps, prove_normalisation, replay_normalisation
+from .sign import prove_sign, replay_sign, sign_steps
 
-__all__ = ["prove_identity", "prove_sign", "prove_inverse", "prove_normalisation", "explain"]
+__all__ = ["prove_identity", "prove_sign", "prove_inverse", "prove_normalisation", "explain",
+           "identity_steps", "sign_steps", "normalisation_steps", "inverse_steps",
+           "replay_identity", "replay_sign", "replay_normalisation", "replay_inverse"]

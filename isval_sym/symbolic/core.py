@@ -397,21 +397,56 @@ def apply_strategy(expr: sp.Expr, variant: str, strategy: str, sub: dict[sp.Symb
     return STRATEGIES[strategy](expr.xreplace(vs) if vs else expr)
 
 
+# Deterministic budget: a strategy is not started on an input larger than this many
+# operations (sympy ``count_ops``), so whether it is tried does not depend on machine
+# load; the wall-clock slice stays as the outer safety net.
+OPS_LIMITS: dict[str, int] = {"cancel": 4000, "canon": 3000, "norm": 3000, "trigsimp": 600,
+                              "powsimp": 2000, "simplify": 800, "rewrite_exp": 500}
+
+
+def ops(e: Any) -> int:
+    """Operation count of a sympy object (0 for anything else)."""
+    return int(sp.count_ops(e)) if isinstance(e, sp.Basic) else 0
+
+
 class Runner:
-    """Runs named attempts under the budget and records them in ``tried``."""
+    """Runs named attempts under the budget and records them in ``tried``.
+
+    Each record says which limit ended the attempt: ``ended_by`` is
+    "size limit (count_ops N > M)" (deterministic, not started), "wall clock S s"
+    (the safety net) or absent when the attempt returned.
+    """
 
     def __init__(self, budget: Budget) -> None:
         self.budget = budget
         self.tried: list[dict[str, Any]] = []
 
-    def run(self, label: str, cap: float, fn: Callable[..., Any], *args: Any) -> tuple[str, Any]:
-        """``run_limited(fn, *args)`` within min(cap, remaining budget): (status, value)."""
+    def run(self, label: str, cap: float, fn: Callable[..., Any], *args: Any,
+            size: Optional[tuple[str, Any]] = None) -> tuple[str, Any]:
+        """``run_limited(fn, *args)`` within min(cap, remaining budget): (status, value).
+
+        ``size`` = (strategy, input): not started (``("skipped", None)``) when the input's
+        ``count_ops`` exceeds ``OPS_LIMITS[strategy]``; the count is recorded either way.
+        """
+        n = None
+        if size is not None and size[0] in OPS_LIMITS:
+            n, cap_ops = ops(size[1]), OPS_LIMITS[size[0]]
+            if n > cap_ops:
+                self.tried.append({"strategy": label, "seconds": 0.0, "outcome": "skipped", "count_ops": n,
+                                   "ended_by": f"size limit (count_ops {n} > {cap_ops})"})
+                return ("skipped", None)
         limit = self.budget.slice(cap)
         if limit < MIN_SLICE:
+            self.tried.append({"strategy": label, "seconds": 0.0, "outcome": "skipped",
+                               "ended_by": f"wall clock (budget of {self.budget.total:g} s spent)"})
             return ("timeout", None)
         t0 = time.monotonic()
         status, val = run_limited(fn, *args, timeout=limit)
-        rec = {"strategy": label, "seconds": round(time.monotonic() - t0, 3), "outcome": status}
+        rec: dict[str, Any] = {"strategy": label, "seconds": round(time.monotonic() - t0, 3), "outcome": status}
+        if n is not None:
+            rec["count_ops"] = n
+        if status == "timeout":
+            rec["ended_by"] = f"wall clock {limit:.3g} s"
         if status == "error":
             rec["outcome"] = "error: " + str(val)[:200]
         self.tried.append(rec)

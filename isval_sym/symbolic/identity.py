@@ -29,8 +29,8 @@ from ..budget import Budget
 from ..derive import Derivation, det_explicit
 from ..localise import name_constant
 from ..model import CheckResult, Spec
-from .core import (MIN_SLICE, Context, Runner, apply_strategy, canon, common_factor, decide_rel, fold_job,
-                   is_zero, make_context, mid_params, num_at, sstr, variant_sub)
+from .core import (MIN_SLICE, STRATEGIES, Context, Runner, apply_strategy, canon, common_factor, decide_rel,
+                   fold_job, is_zero, make_context, mid_params, num_at, piecewise_branches, sstr, variant_sub)
 
 _NONZERO_REL = 1e-12
 
@@ -130,7 +130,8 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
     if cond is not sp.true:
         st, val = run.run(f"{tag}decide condition", 1.0, decide_rel, cond, ctx.interval)
         if st == "ok" and val is False:
-            out.update(status="PROVED", strategy="vacuous: condition false on the input box")
+            out.update(status="PROVED", strategy="vacuous: condition false on the input box",
+                       step={"kind": "vacuous"})
             return out
         reachable = True if (st == "ok" and val is True) else None
     st, val = run.run(f"{tag}probe", 1.5, _probe_job, r, B, cond, ctx.probes)
@@ -145,8 +146,9 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
     best: Optional[sp.Expr] = None
     ratios: list[tuple[str, str, sp.Expr]] = []
 
-    def proved(label: str, variant: str) -> dict[str, Any]:
-        out.update(status="PROVED", strategy=label, assumptions=ctx.variant_assumptions(variant) + null_sets)
+    def proved(label: str, variant: str, **step: str) -> dict[str, Any]:
+        out.update(status="PROVED", strategy=label, assumptions=ctx.variant_assumptions(variant) + null_sets,
+                   step=dict(step, variant=variant))
         return out
 
     for variant in (("raw", "interval") if stepwise else ()):
@@ -159,21 +161,22 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
         verdict, res, ratio, how = val
         if verdict == "zero":
             run.note(f"zero ({how})")
-            return proved(f"{label} ({how})", variant)
+            return proved(f"{label} ({how})", variant, kind="stepwise", how=how)
         run.note("nonzero: " + sstr(res)[:120])
         best = res if best is None or sp.count_ops(res) < sp.count_ops(best) else best
-        ratios.append((label, variant, ratio))
+        ratios.append((label, variant, ratio, {"kind": "stepwise_ratio"}))
     if not nonzero:
         for variant, strat, cap in plan:
             label = f"{tag}{variant}+{strat}"
-            st, val = run.run(label, cap, apply_strategy, r, variant, strat, ctx.interval, ctx.inputs)
+            st, val = run.run(label, cap, apply_strategy, r, variant, strat, ctx.interval, ctx.inputs,
+                              size=(strat, r.xreplace(variant_sub(variant, ctx.interval, ctx.inputs))))
             if run.budget.remaining() < MIN_SLICE and st == "timeout":
                 break
             if st != "ok":
                 continue
             if is_zero(val):
                 run.note("zero")
-                return proved(label, variant)
+                return proved(label, variant, kind="zero", strategy=strat)
             run.note("nonzero: " + sstr(val)[:120])
             if best is None or sp.count_ops(val) < sp.count_ops(best):
                 best = val
@@ -181,25 +184,26 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
                 break
     # diagnosis: is the (squared) ratio a constant?
     q = (r + B) / B
-    candidates = [(label, variant, ratio) for label, variant, ratio in ratios if _free_of_inputs(ratio, ctx)]
+    candidates = [c for c in ratios if _free_of_inputs(c[2], ctx)]
     if not candidates:
         for variant, strat, cap in _RATIO_PLAN[:3] if stepwise else _RATIO_PLAN:
             label = f"{tag}ratio:{variant}+{strat}"
-            st, val = run.run(label, cap, apply_strategy, q, variant, strat, ctx.interval, ctx.inputs)
+            st, val = run.run(label, cap, apply_strategy, q, variant, strat, ctx.interval, ctx.inputs,
+                              size=(strat, q.xreplace(variant_sub(variant, ctx.interval, ctx.inputs))))
             if st != "ok":
                 continue
             if _free_of_inputs(val, ctx):
-                candidates.append((label, variant, val))
+                candidates.append((label, variant, val, {"kind": "ratio", "strategy": strat}))
                 break
             run.note("not constant")
-    for label, variant, val in candidates[:1]:
+    for label, variant, val, step in candidates[:1]:
         if variant == "interval_all":
             val = _back(val, ctx)
         k = sp.sqrt(val) if power == 2 else val
         out["ratio"] = sstr(k)
         if val == 1:
             run.note("ratio == 1")
-            return proved(label, variant)
+            return proved(label, variant, **step)
         kv = num_at(k, mid_params(ctx))
         if kv is not None and abs(kv - 1) > 1e-9 and reachable:
             run.note(f"constant ratio {sstr(k)}")
@@ -234,11 +238,8 @@ def _prove_form(A: sp.Expr, B: sp.Expr, power: int, ctx: Context, run: Runner,
     return {"form": form, "status": status, "branches": results}
 
 
-def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
-    """Prove det(JᵀJ)(w·pdf)² − p_in² ≡ 0 (and, for m == n, |det J|·w·pdf − p_in ≡ 0)."""
-    t0 = time.monotonic()
-    ctx = make_context(spec)
-    run = Runner(budget)
+def _forms(spec: Spec, deriv: Derivation, ctx: Context) -> dict[str, tuple]:
+    """form -> (A, B, power, plan, stepwise): the residual A − B of each form and how it is searched."""
     b = ctx.base
     A = (deriv.gram_det * (deriv.weight * deriv.pdf_at_T) ** 2).xreplace(b)
     B = (deriv.p_in ** 2).xreplace(b)
@@ -247,13 +248,128 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
         sphere = spec.support.domain == "sphere" and spec.m == 3 and spec.n == 2 and spec.measure.kind == "surface"
         stepwise = (deriv.J.xreplace(b), tuple(t.xreplace(b) for t in spec.transform), ctx.inputs,
                     (deriv.weight * deriv.pdf_at_T).xreplace(b), deriv.p_in.xreplace(b), sphere)
-    res = _prove_form(A, B, 2, ctx, run, _ZERO_PLAN, stepwise)
-    if res["status"] != "PROVED" and spec.m == spec.n and budget.remaining() > MIN_SLICE:
-        direct = _prove_form((deriv.abs_det * deriv.weight * deriv.pdf_at_T).xreplace(b),
-                             deriv.p_in.xreplace(b), 1, ctx, run, _DIRECT_PLAN)
+    out = {"squared": (A, B, 2, _ZERO_PLAN, stepwise)}
+    if spec.m == spec.n:
+        out["direct"] = ((deriv.abs_det * deriv.weight * deriv.pdf_at_T).xreplace(b), deriv.p_in.xreplace(b),
+                         1, _DIRECT_PLAN, None)
+    return out
+
+
+def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
+    """Prove det(JᵀJ)(w·pdf)² − p_in² ≡ 0 (and, for m == n, |det J|·w·pdf − p_in ≡ 0)."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(budget)
+    forms = _forms(spec, deriv, ctx)
+    A, B, power, plan, stepwise = forms["squared"]
+    res = _prove_form(A, B, power, ctx, run, plan, stepwise)
+    if res["status"] != "PROVED" and "direct" in forms and budget.remaining() > MIN_SLICE:
+        A, B, power, plan, stepwise = forms["direct"]
+        direct = _prove_form(A, B, power, ctx, run, plan, stepwise)
         if direct["status"] == "PROVED" or (direct["status"] == "FAILED" and res["status"] == "UNKNOWN"):
             res = direct
     return _identity_result(spec, ctx, run, res, time.monotonic() - t0)
+
+
+def identity_steps(result: CheckResult) -> Optional[dict[str, Any]]:
+    """The replayable record of a PROVED identity: its form and each branch's condition and step."""
+    ev = result.evidence or {}
+    if result.status != "PROVED" or any("step" not in br for br in ev.get("branches", [])):
+        return None
+    return {"form": ev["form"], "branches": [{"condition": br["condition"], "step": br["step"]}
+                                             for br in ev["branches"]]}
+
+
+def _replay_step(step: dict, rb: sp.Expr, B: sp.Expr, cond: sp.Basic, ctx: Context,
+                 stepwise: Optional[tuple]) -> Optional[str]:
+    """Re-execute one recorded step on branch residual ``rb``; None if it reproduces the proof, else why not."""
+    kind, variant = step.get("kind"), step.get("variant")
+    if kind == "vacuous":
+        return None if decide_rel(cond, ctx.interval) is False else "condition is not false on the box"
+    if variant not in ("raw", "interval", "interval_all"):
+        return f"unknown variant {variant!r}"
+    if kind in ("stepwise", "stepwise_ratio"):
+        if stepwise is None or variant == "interval_all":
+            return "stepwise strategy does not apply to this residual"
+        verdict, _, ratio, how = _stepwise_job(*stepwise, variant_sub(variant, ctx.interval, ctx.inputs))
+        if kind == "stepwise":
+            if verdict != "zero":
+                return "stepwise residual is not 0"
+            return None if how == step.get("how") else f"stepwise route {how!r} differs from the recorded one"
+        return None if ratio == 1 else f"stepwise ratio is {sstr(ratio)[:120]}, not 1"
+    strat = step.get("strategy")
+    if strat not in STRATEGIES:
+        return f"unknown strategy {strat!r}"
+    if kind == "zero":
+        val = apply_strategy(rb, variant, strat, ctx.interval, ctx.inputs)
+        return None if is_zero(val) else f"{variant}+{strat} gives {sstr(val)[:120]}, not 0"
+    if kind == "ratio":
+        val = apply_strategy((rb + B) / B, variant, strat, ctx.interval, ctx.inputs)
+        if variant == "interval_all":
+            val = _back(val, ctx)
+        return None if val == 1 else f"ratio by {variant}+{strat} is {sstr(val)[:120]}, not 1"
+    return f"unknown step kind {kind!r}"
+
+
+def _replay_job(forms: dict[str, tuple], ctx: Context, record: dict[str, Any]) -> tuple[Optional[str], list]:
+    """(None, branch results) if every recorded step reproduces its branch proof, else (reason, [])."""
+    form = record.get("form")
+    if form not in forms:
+        return (f"form {form!r} does not apply to this spec", [])
+    A, B, _, _, stepwise = forms[form]
+    rec = record.get("branches") or []
+    r = A - B
+    branches = piecewise_branches(r)
+    if len(branches) != len(rec) and len(rec) == 1 and rec[0].get("condition") == "True":
+        branches = [(r, sp.true)]   # the search proved the unfolded residual
+    if len(branches) != len(rec):
+        return (f"{len(branches)} branches, the certificate records {len(rec)}", [])
+    out = []
+    for (rb, cond), br in zip(branches, rec):
+        c = "True" if cond is sp.true else sstr(cond)
+        if c != br.get("condition"):
+            return (f"branch condition {c} differs from the recorded {br.get('condition')}", [])
+        why = _replay_step(br.get("step") or {}, rb, B, cond, ctx, stepwise if len(branches) == 1 else None)
+        if why is not None:
+            return (f"branch {c}: {why}", [])
+        step = br["step"]
+        extra = [] if step.get("kind") == "vacuous" else \
+            ctx.variant_assumptions(step["variant"]) + _sign_assumptions(rb)
+        out.append({"condition": c, "status": "PROVED", "step": step, "assumptions": extra,
+                    "strategy": _step_label(step)})
+    return (None, out)
+
+
+def _step_label(step: dict) -> str:
+    if step.get("kind") == "vacuous":
+        return "vacuous: condition false on the input box"
+    what = {"stepwise": "stepwise", "stepwise_ratio": "stepwise ratio"}.get(step["kind"], step.get("strategy"))
+    return f"{step['variant']}+{what}" + (" (ratio)" if step["kind"] == "ratio" else "")
+
+
+def replay_identity(spec: Spec, deriv: Derivation, record: dict[str, Any], limit: float) -> CheckResult:
+    """Re-execute a certificate's recorded steps (no search) under ``limit`` seconds of wall clock.
+
+    PROVED only if every branch of the recomputed residual is proved by its recorded
+    step; otherwise UNKNOWN with the reason (the certificate failed to replay).
+    """
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(Budget(limit))
+    st, val = run.run("certificate replay", limit, _replay_job, _forms(spec, deriv, ctx), ctx, record)
+    why = val[0] if st == "ok" else (f"replay {st}: {val}" if st == "error" else f"ended by: wall clock {limit:g} s")
+    if why is not None:
+        run.note("failed: " + why)
+        res = CheckResult(check="identity", status="UNKNOWN", method="symbolic (certificate replay)",
+                          message=f"certificate failed to replay: {why}",
+                          evidence={"tried": run.tried, "certificate": "failed to replay"},
+                          seconds=time.monotonic() - t0)
+        return res
+    run.note("reproduced")
+    res = _identity_result(spec, ctx, run, {"form": record["form"], "status": "PROVED", "branches": val[1]},
+                           time.monotonic() - t0)
+    res.method = "symbolic (certificate replay)"
+    return res
 
 
 def _identity_result(spec: Spec, ctx: Context, run: Runner, res: dict[str, Any],

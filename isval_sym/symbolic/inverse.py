@@ -21,8 +21,9 @@ import sympy as sp
 from ..budget import Budget
 from ..derive import output_substitution
 from ..model import CheckResult, Spec
-from .core import (Context, Runner, Undecided, apply_strategy, common_factor, decide_rel, factor_sums,
-                   is_zero, make_context, num_at, piecewise_branches, proved_positive, resolve_piecewise, sstr)
+from .core import (OPS_LIMITS, STRATEGIES, Context, Runner, Undecided, apply_strategy, common_factor, decide_rel,
+                   factor_sums, is_zero, make_context, num_at, ops, piecewise_branches, proved_positive,
+                   resolve_piecewise, sstr)
 
 
 def _linear_angle(phi: sp.Expr, inputs: tuple[sp.Symbol, ...]) -> Optional[tuple[sp.Symbol, sp.Expr, sp.Expr]]:
@@ -96,28 +97,52 @@ def _cell_sub(cell: dict, ctx: Context) -> dict[sp.Symbol, sp.Expr]:
     return sub
 
 
-def _inverse_cell_job(r: sp.Expr, repl: dict, csub: dict, strategies: tuple[str, ...]) -> tuple[str, str]:
-    """('zero', how) | ('nonzero', residual) | ('undecided', cond) for one residual on one cell."""
+def _cell_pieces(r: sp.Expr, repl: dict, csub: dict) -> list[tuple[sp.Expr, sp.Basic]]:
+    """The residual on one cell: its Piecewise resolved where decided, else its reachable branches."""
     e = r.xreplace(repl)
     try:
-        pieces = [(resolve_piecewise(e, csub), sp.true)]
+        return [(resolve_piecewise(e, csub), sp.true)]
     except Undecided:
-        pieces = [(b, c) for b, c in piecewise_branches(e) if decide_rel(c, csub) is not False]
+        return [(b, c) for b, c in piecewise_branches(e) if decide_rel(c, csub) is not False]
+
+
+def _inverse_cell_job(r: sp.Expr, repl: dict, csub: dict, strategies: tuple[str, ...]) -> tuple[str, Any]:
+    """('zero', [[strategy, variant] per piece]) | ('nonzero', residual) for one residual on one cell."""
+    pieces = _cell_pieces(r, repl, csub)
     last = ""
+    steps = []
     for b, c in pieces:
         ok = False
         for strat in strategies:
+            if ops(b) > OPS_LIMITS.get(strat, ops(b)):
+                last = f"(not tried: count_ops > {OPS_LIMITS[strat]} for {strat})"
+                continue   # deterministic size limit
             for variant in ("raw", "interval"):
                 v = apply_strategy(b, variant, strat, csub)
                 if is_zero(v):
                     ok = True
+                    steps.append([strat, variant])
                     break
                 last = sstr(v)
             if ok:
                 break
         if not ok:
             return ("nonzero", (last if c is sp.true else f"{last} on {sstr(c)}")[:300])
-    return ("zero", "branches" if len(pieces) > 1 else "resolved")
+    return ("zero", steps)
+
+
+def _replay_cell_job(r: sp.Expr, repl: dict, csub: dict, steps: list) -> Optional[str]:
+    """None if each piece of the residual on the cell is 0 by its recorded [strategy, variant], else why not."""
+    pieces = _cell_pieces(r, repl, csub)
+    if len(pieces) != len(steps):
+        return f"{len(pieces)} pieces, the certificate records {len(steps)}"
+    for (b, _), step in zip(pieces, steps):
+        strat, variant = (list(step) + [None, None])[:2]
+        if strat not in STRATEGIES or variant not in ("raw", "interval"):
+            return f"unknown step {step!r}"
+        if not is_zero(apply_strategy(b, variant, strat, csub)):
+            return f"{variant}+{strat} does not give 0"
+    return None
 
 
 def _inverse_probe_job(res: list[sp.Expr], probes: list[dict], names: list[str]) -> Optional[dict]:
@@ -159,11 +184,36 @@ def prove_inverse(spec: Spec, budget: Budget) -> Optional[CheckResult]:
         return result("FAILED", f"T⁻¹(T(u)) != u for {bad['input']} at {bad['point']} "
                       f"(|residual| {bad['residual']}, 50-digit evaluation)", where=bad,
                       strategy="exact-point evaluation")
+    units, unhandled, n_cells = _units(res, atans, names, ctx)
+    branches = []
+    status = "PROVED"
+    for label, bcond, name, r, repl, bsub in units:
+        st, val = run.run(label, 3.0, _inverse_cell_job, r, repl, bsub, ("cancel", "canon", "trigsimp", "simplify"))
+        if st == "ok" and val[0] == "zero":
+            run.note("zero")
+            branches.append({"condition": bcond, "input": name, "status": "PROVED",
+                             "strategy": "resolved" if len(val[1]) == 1 else "branches", "steps": val[1]})
+        else:
+            status = "UNKNOWN"
+            branches.append({"condition": bcond, "input": name, "status": "UNKNOWN",
+                             "strategy": None, "residual": val[1] if st == "ok" else st})
+    extra = {"branches": branches, "strategy": _STRATEGY, "unhandled_atan2": unhandled}
+    if status == "PROVED":
+        return result("PROVED", f"T⁻¹(T(u)) = u proved on {n_cells} cell(s)", **extra)
+    return result("UNKNOWN", "T⁻¹(T(u)) = u not proved symbolically within budget", **extra)
+
+
+_STRATEGY = ("per-cell resolution of branches; atan2(c sin phi, c cos phi) "
+             "= phi - 2 pi k with c > 0 proved and phi in (-pi, pi) + 2 pi k on the cell")
+
+
+def _units(res: list[sp.Expr], atans: list, names: list[str], ctx: Context) -> tuple[list[tuple], list[str], int]:
+    """The (label, condition, input, residual, atan2 replacement, cell substitution) proof units,
+    the unhandled atan2 terms and the number of cells."""
     angles = [(a, info) for a, info in atans if info is not None]
     unhandled = [sstr(a) for a, info in atans if info is None]
     cells = _cells(angles, ctx.inputs)
-    branches = []
-    status = "PROVED"
+    units = []
     for cell in cells:
         csub = _cell_sub(cell, ctx)
         repl = {}
@@ -177,20 +227,53 @@ def prove_inverse(spec: Spec, budget: Budget) -> Optional[CheckResult]:
             if cell is not cells[0] and not r.has(sp.Piecewise) and not (r.atoms(sp.atan2) & set(repl)):
                 continue  # cell-independent: proved (or not) once, on the first cell, for the whole box
             if cell is cells[0] and not r.has(sp.Piecewise) and not (r.atoms(sp.atan2) & set(repl)):
-                label, bcond, bsub = f"{name} on the whole box", "True", dict(ctx.interval)
+                units.append((f"{name} on the whole box", "True", name, r, repl, dict(ctx.interval)))
             else:
-                label, bcond, bsub = f"{name} on {cond}", cond, csub
-            st, val = run.run(label, 3.0, _inverse_cell_job, r, repl, bsub, ("cancel", "canon", "trigsimp", "simplify"))
-            if st == "ok" and val[0] == "zero":
-                run.note("zero")
-                branches.append({"condition": bcond, "input": name, "status": "PROVED", "strategy": val[1]})
-            else:
-                status = "UNKNOWN"
-                branches.append({"condition": bcond, "input": name, "status": "UNKNOWN",
-                                 "strategy": None, "residual": val[1] if st == "ok" else st})
-    extra = {"branches": branches, "strategy": "per-cell resolution of branches; atan2(c sin phi, c cos phi) "
-             "= phi - 2 pi k with c > 0 proved and phi in (-pi, pi) + 2 pi k on the cell",
-             "unhandled_atan2": unhandled}
-    if status == "PROVED":
-        return result("PROVED", f"T⁻¹(T(u)) = u proved on {len(cells)} cell(s)", **extra)
-    return result("UNKNOWN", "T⁻¹(T(u)) = u not proved symbolically within budget", **extra)
+                units.append((f"{name} on {cond}", cond, name, r, repl, csub))
+    return units, unhandled, len(cells)
+
+
+def inverse_steps(result: Optional[CheckResult]) -> Optional[dict[str, Any]]:
+    """The replayable record of a PROVED inverse: per proof unit (cell, input), the step of each piece."""
+    if result is None or result.status != "PROVED":
+        return None
+    return {"units": [{"condition": b["condition"], "input": b["input"], "steps": b["steps"]}
+                      for b in result.evidence["branches"]]}
+
+
+def _replay_job(spec_inverse: tuple, out_sub: dict, ctx: Context, record: dict[str, Any]) -> Optional[str]:
+    """None if every recomputed proof unit is proved by its recorded steps, else why not."""
+    res, atans = _inverse_setup(spec_inverse, out_sub, ctx.base, ctx.inputs, ctx.interval)
+    units, _, _ = _units(res, atans, [str(u) for u in ctx.inputs], ctx)
+    rec = record.get("units") or []
+    if len(units) != len(rec):
+        return f"{len(units)} proof units (cell, input), the certificate records {len(rec)}"
+    for (label, bcond, name, r, repl, bsub), ru in zip(units, rec):
+        if (bcond, name) != (ru.get("condition"), ru.get("input")):
+            return f"unit {label} differs from the recorded {ru.get('input')} on {ru.get('condition')}"
+        why = _replay_cell_job(r, repl, bsub, list(ru.get("steps") or []))
+        if why is not None:
+            return f"{label}: {why}"
+    return None
+
+
+def replay_inverse(spec: Spec, record: dict[str, Any], limit: float) -> CheckResult:
+    """Re-execute a certificate's per-cell steps (no search) under ``limit`` seconds."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(Budget(limit))
+    st, why = run.run("certificate replay", limit, _replay_job, spec.inverse, output_substitution(spec), ctx, record)
+    if st != "ok":
+        why = f"replay {st}: {why}" if st == "error" else f"ended by: wall clock {limit:g} s"
+    ev: dict[str, Any] = {"assumptions": ctx.assumptions + ctx.interval_assumptions, "tried": run.tried}
+    if why is not None:
+        run.note("failed: " + why)
+        ev["certificate"] = "failed to replay"
+        return CheckResult(check="inverse", status="UNKNOWN", method="symbolic (certificate replay)",
+                           message=f"certificate failed to replay: {why}", evidence=ev,
+                           seconds=time.monotonic() - t0)
+    run.note("reproduced")
+    ev.update(strategy=_STRATEGY, branches=[dict(u, status="PROVED") for u in record["units"]])
+    return CheckResult(check="inverse", status="PROVED", method="symbolic (certificate replay)",
+                       message=f"T⁻¹(T(u)) = u proved on {len(record['units'])} proof unit(s)", evidence=ev,
+                       seconds=time.monotonic() - t0)

@@ -24,7 +24,7 @@ import sympy as sp
 from ..budget import Budget
 from ..localise import name_constant
 from ..model import CheckResult, Spec
-from .core import (Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params, num_at,
+from .core import (Context, Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params, num_at,
                    resolve_piecewise, sstr)
 
 
@@ -197,11 +197,8 @@ def _norm_value_job(val: sp.Expr, sub: dict) -> sp.Expr:
     return v
 
 
-def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
-    """Prove ∫_support pdf dμ = 1 for all params in range (dμ includes a measure density)."""
-    t0 = time.monotonic()
-    ctx = make_context(spec)
-    run = Runner(budget)
+def _integration(spec: Spec, ctx: Context) -> tuple[str, Any, tuple, dict]:
+    """(label, job, args, param substitution) of the integral ∫_support pdf dμ for ``spec``'s domain."""
     b = ctx.base
     f = spec.pdf
     if spec.measure.kind == "density" and spec.measure.density is not None:
@@ -210,14 +207,22 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
     where = tuple(w.xreplace(b) for w in spec.support.where)
     psub = {p: ctx.interval[p] for p in ctx.params if p in ctx.interval}
     if spec.support.domain == "sphere":
-        st, val = run.run("integrate (sphere, axis coordinates)", 5.0, _sphere_job, f, tuple(spec.outputs), where, psub)
-    elif spec.support.domain == "triangle":
+        return "integrate (sphere, axis coordinates)", _sphere_job, (f, tuple(spec.outputs), where, psub), psub
+    if spec.support.domain == "triangle":
         verts = tuple(tuple(exact(c).xreplace(b) for c in v) for v in spec.support.vertices)
-        st, val = run.run("integrate (triangle, barycentric coordinates)", 5.0, _triangle_job, f,
-                          tuple(spec.outputs), verts, where)
-    else:
-        box = tuple((v, exact(lo).xreplace(b), exact(hi).xreplace(b)) for v, lo, hi in spec.support.box)
-        st, val = run.run("integrate (box)", 5.0, _box_job, f, box, where, psub)
+        return ("integrate (triangle, barycentric coordinates)", _triangle_job,
+                (f, tuple(spec.outputs), verts, where), psub)
+    box = tuple((v, exact(lo).xreplace(b), exact(hi).xreplace(b)) for v, lo, hi in spec.support.box)
+    return "integrate (box)", _box_job, (f, box, where, psub), psub
+
+
+def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
+    """Prove ∫_support pdf dμ = 1 for all params in range (dμ includes a measure density)."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(budget)
+    label, job, args, psub = _integration(spec, ctx)
+    st, val = run.run(label, 5.0, job, *args)
     ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
 
     def result(status: str, msg: str, **extra: Any) -> CheckResult:
@@ -229,6 +234,7 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
         return result("UNKNOWN", f"integral not evaluated within budget ({st})")
     value, coords = val
     run.note("evaluated")
+    ev["steps"] = {"coordinates": coords, "integral": sp.srepr(value), "simplified": value != 1}
     if value != 1:
         st, v2 = run.run("simplify integral", 3.0, _norm_value_job, value, psub)
         if st == "ok":
@@ -250,3 +256,44 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
                           + ", ".join(f"{k}={x}" for k, x in mid.items()),
                           strategy="sympy integrate", value=v.real, at={str(k): sstr(x) for k, x in mid.items()})
     return result("UNKNOWN", f"integral {sstr(value)[:200]} not simplified to 1")
+
+
+def normalisation_steps(result: CheckResult) -> Optional[dict[str, Any]]:
+    """The replayable record of a PROVED normalisation: coordinates, the integral (srepr), whether simplified."""
+    return dict(result.evidence["steps"]) if result.status == "PROVED" and "steps" in result.evidence else None
+
+
+def _replay_job(job: Any, args: tuple, psub: dict, record: dict[str, Any]) -> Optional[str]:
+    """None if the integral is reproduced (same coordinates, same value) and simplifies to 1, else why not."""
+    value, coords = job(*args)
+    if coords != record.get("coordinates"):
+        return f"coordinates {coords!r} differ from the recorded {record.get('coordinates')!r}"
+    if sp.srepr(value) != record.get("integral"):
+        return f"integral {sstr(value)[:120]} differs from the recorded one"
+    if value != 1 and _norm_value_job(value, psub) != 1:
+        return f"integral {sstr(value)[:120]} does not simplify to 1"
+    return None
+
+
+def replay_normalisation(spec: Spec, record: dict[str, Any], limit: float) -> CheckResult:
+    """Re-execute a certificate's integration and simplification (no search) under ``limit`` seconds."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(Budget(limit))
+    label, job, args, psub = _integration(spec, ctx)
+    st, why = run.run(f"certificate replay: {label}", limit, _replay_job, job, args, psub, record)
+    if st != "ok":
+        why = f"replay {st}: {why}" if st == "error" else f"ended by: wall clock {limit:g} s"
+    ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
+    if why is not None:
+        run.note("failed: " + why)
+        ev["certificate"] = "failed to replay"
+        return CheckResult(check="normalisation", status="UNKNOWN", method="symbolic (certificate replay)",
+                           message=f"certificate failed to replay: {why}", evidence=ev,
+                           seconds=time.monotonic() - t0)
+    run.note("reproduced")
+    ev.update(coordinates=record["coordinates"], integral="1", steps=dict(record),
+              strategy="sympy integrate + simplify")
+    return CheckResult(check="normalisation", status="PROVED", method="symbolic (certificate replay)",
+                       message="∫ pdf dμ = 1 over the support, for all params in range", evidence=ev,
+                       seconds=time.monotonic() - t0)

@@ -20,8 +20,8 @@ import sympy as sp
 from ..budget import Budget
 from ..derive import Derivation
 from ..model import CheckResult, Spec
-from .core import (Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at, proved_positive,
-                   variant_sub)
+from .core import (Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at, piecewise_branches,
+                   proved_positive, variant_sub)
 
 
 def _nonneg(e: sp.Basic) -> bool:
@@ -70,6 +70,23 @@ def _nonneg_simplify_job(e: sp.Expr, sub: dict[sp.Symbol, sp.Expr], inputs: tupl
     return None
 
 
+def _nonneg_by(e: sp.Expr, method: str, sub: dict[sp.Symbol, sp.Expr], inputs: tuple) -> bool:
+    """Re-run the one normalisation ``method`` (as named by the jobs above) that proves e >= 0."""
+    if method == "structural":
+        return _nonneg(e)
+    if method == "norm":
+        return _nonneg(factor_sums(e))
+    variant, _, how = method.partition("+")
+    if variant not in ("interval", "interval_all"):
+        return False
+    ei = e.xreplace(variant_sub(variant, sub, inputs))
+    if how == "norm":
+        return _nonneg(ei) or _nonneg(factor_sums(ei))
+    if how == "simplify":
+        return _nonneg(factor_sums(sp.simplify(ei)))
+    return False
+
+
 def _negative_job(e: sp.Expr, points: list[dict]) -> Optional[tuple[str, str]]:
     """First grid point where e is negative at 30 and at 50 digits: (point, value)."""
     for pt in points:
@@ -103,12 +120,11 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
     t0 = time.monotonic()
     ctx = make_context(spec)
     run = Runner(budget)
-    parts = {"pdf": deriv.pdf_at_T, "weight": deriv.weight, "input_pdf": deriv.p_in}
+    parts = _parts(deriv, ctx)
     details: dict[str, Any] = {}
     status = "PROVED"
     where = None
     for name, q in parts.items():
-        q = q.xreplace(ctx.base)
         st, brs = run.run(f"{name}:piecewise_fold", 2.0, fold_job, q) if q.has(sp.Piecewise) \
             else ("ok", [(q, sp.true)])
         if st != "ok":
@@ -124,7 +140,8 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
                     continue
             st, val = run.run(f"{tag}nonneg", 1.5, _nonneg_job, e, ctx.interval, ctx.inputs)
             if not (st == "ok" and val):
-                st, val = run.run(f"{tag}nonneg simplify", 2.0, _nonneg_simplify_job, e, ctx.interval, ctx.inputs)
+                st, val = run.run(f"{tag}nonneg simplify", 2.0, _nonneg_simplify_job, e, ctx.interval, ctx.inputs,
+                                  size=("simplify", e.xreplace(ctx.interval)))
             if st == "ok" and val:
                 run.note(f"nonnegative ({val})")
                 how.append(val)
@@ -152,3 +169,59 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
           + ctx.interval_assumptions, "parts": details, "tried": run.tried}
     return CheckResult(check="sign", status=status, method="symbolic (sympy)", message=msg,
                        evidence=ev, where=where, seconds=time.monotonic() - t0)
+
+
+def _parts(deriv: Derivation, ctx: Context) -> dict[str, sp.Expr]:
+    return {"pdf": deriv.pdf_at_T.xreplace(ctx.base), "weight": deriv.weight.xreplace(ctx.base),
+            "input_pdf": deriv.p_in.xreplace(ctx.base)}
+
+
+def sign_steps(result: CheckResult) -> Optional[dict[str, Any]]:
+    """The replayable record of a PROVED sign check: per quantity, the method of each branch."""
+    if result.status != "PROVED":
+        return None
+    return {"parts": {k: list(v["by"]) for k, v in result.evidence["parts"].items()}}
+
+
+def _replay_job(parts: dict[str, sp.Expr], ctx: Context, record: dict[str, Any]) -> Optional[str]:
+    """None if every recorded method reproduces its branch's proof of >= 0, else why not."""
+    rec = record.get("parts") or {}
+    if sorted(rec) != sorted(parts):
+        return f"the certificate covers {sorted(rec)}, the check needs {sorted(parts)}"
+    for name, q in parts.items():
+        how = list(rec[name])
+        brs = piecewise_branches(q)
+        if len(brs) != len(how) and len(how) == 1:
+            brs = [(q, sp.true)]   # the search proved the unfolded quantity
+        if len(brs) != len(how):
+            return f"{name}: {len(brs)} branches, the certificate records {len(how)}"
+        for i, ((e, cond), method) in enumerate(zip(brs, how)):
+            if method == "vacuous":
+                if decide_rel(cond, ctx.interval) is not False:
+                    return f"{name} branch {i}: condition is not false on the box"
+            elif not _nonneg_by(e, str(method), ctx.interval, ctx.inputs):
+                return f"{name} branch {i}: {method} does not prove it nonnegative"
+    return None
+
+
+def replay_sign(spec: Spec, deriv: Derivation, record: dict[str, Any], limit: float) -> CheckResult:
+    """Re-execute a certificate's recorded sign methods (no search) under ``limit`` seconds."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(Budget(limit))
+    st, why = run.run("certificate replay", limit, _replay_job, _parts(deriv, ctx), ctx, record)
+    if st != "ok":
+        why = f"replay {st}: {why}" if st == "error" else f"ended by: wall clock {limit:g} s"
+    ev: dict[str, Any] = {"strategy": "structural sign rules after sound normalisation",
+                          "assumptions": ctx.assumptions + ctx.interval_assumptions, "tried": run.tried}
+    if why is not None:
+        run.note("failed: " + why)
+        ev["certificate"] = "failed to replay"
+        return CheckResult(check="sign", status="UNKNOWN", method="symbolic (certificate replay)",
+                           message=f"certificate failed to replay: {why}", evidence=ev,
+                           seconds=time.monotonic() - t0)
+    run.note("reproduced")
+    ev["parts"] = {k: {"status": "PROVED", "by": list(v)} for k, v in record["parts"].items()}
+    return CheckResult(check="sign", status="PROVED", method="symbolic (certificate replay)",
+                       message="pdf(T(u)), w and p_in are nonnegative on the input box", evidence=ev,
+                       seconds=time.monotonic() - t0)

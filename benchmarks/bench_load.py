@@ -1,0 +1,106 @@
+"""Benchmark: the same verdicts on a busy machine (issue 12).
+
+Runs ``isval prove specs/ specs/broken/ --json`` once without extra load ("idle":
+approximate on a shared machine) and three times with two busy processes (pure CPU
+burners, each bounded in time and killed afterwards) started beside it, and compares
+every spec's verdict with the idle run.  Also times ``isval prove specs/`` with the
+committed proof certificates present (target: <= 15 s wall).
+
+Targets: identical verdicts in all three loaded runs; >= 15/19 correct specs PROVED.
+Writes benchmarks/results/load.json and load.md.
+
+Run: python benchmarks/bench_load.py [--runs 3] [--no-proofs]
+  --no-proofs  ignore the certificates (measures the bare search under load instead)
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "benchmarks" / "results"
+BURN_MAX_S = 1800          # a burner stops on its own after this, whatever happens to this script
+BURNER = f"import time\nt = time.monotonic() + {BURN_MAX_S}\nwhile time.monotonic() < t:\n    pass\n"
+
+
+def prove(paths: list[str], extra: list[str]) -> tuple[float, dict[str, str], int]:
+    """(wall seconds, {path: verdict}, exit code) of one ``isval prove`` run."""
+    t0 = time.perf_counter()
+    res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", *paths, "--json", "--quiet", *extra],
+                         cwd=ROOT, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    doc = json.loads(res.stdout)
+    return wall, {r["path"]: r["verdict"] for r in doc["results"]}, res.returncode
+
+
+def start_burners(n: int = 2) -> list[subprocess.Popen]:
+    return [subprocess.Popen([sys.executable, "-c", BURNER]) for _ in range(n)]
+
+
+def stop(procs: list[subprocess.Popen]) -> None:
+    for p in procs:
+        p.kill()
+    for p in procs:
+        p.wait()
+
+
+def proved_correct(verdicts: dict[str, str]) -> int:
+    return sum(v == "PROVED" for p, v in verdicts.items() if "/broken/" not in p.replace(os.sep, "/"))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--no-proofs", action="store_true")
+    ns = ap.parse_args()
+    extra = ["--no-proofs"] if ns.no_proofs else []
+    paths = ["specs/", "specs/broken/"]
+    idle_wall, idle, _ = prove(paths, extra)
+    lib_wall, lib, _ = prove(["specs/"], extra)
+    runs = []
+    for _ in range(ns.runs):
+        burners = start_burners()
+        try:
+            wall, verdicts, code = prove(paths, extra)
+        finally:
+            stop(burners)
+        diff = {p: {"idle": idle.get(p), "loaded": v} for p, v in verdicts.items() if idle.get(p) != v}
+        runs.append({"wall_seconds": round(wall, 1), "exit_code": code, "proved_correct": proved_correct(verdicts),
+                     "differences": diff})
+    summary = {
+        "certificates": not ns.no_proofs, "cores": os.cpu_count(),
+        "idle_wall_seconds": round(idle_wall, 1), "idle_proved_correct": proved_correct(idle),
+        "correct_specs": sum("/broken/" not in p for p in idle), "specs": len(idle),
+        "library_wall_seconds": round(lib_wall, 1), "library_target_seconds": 15,
+        "loaded_runs": runs,
+        "all_loaded_runs_match_idle": all(not r["differences"] for r in runs),
+        "min_proved_correct": min([proved_correct(idle)] + [r["proved_correct"] for r in runs]),
+        "target_proved_correct": 15,
+    }
+    OUT.mkdir(parents=True, exist_ok=True)
+    name = "load" if not ns.no_proofs else "load_no_proofs"
+    (OUT / f"{name}.json").write_text(json.dumps({"summary": summary, "idle_verdicts": idle}, indent=2,
+                                                 sort_keys=True) + "\n")
+    lines = [f"# isval prove under load ({'with' if not ns.no_proofs else 'without'} proof certificates)", "",
+             f"{summary['specs']} specs, {os.cpu_count()} cores, two CPU burners beside each loaded run. "
+             "'Idle' is the same machine without the burners (other work may be running).", "",
+             "| run | wall (s) | PROVED (correct specs) | verdicts differing from idle |", "|---|---|---|---|",
+             f"| idle | {summary['idle_wall_seconds']} | {summary['idle_proved_correct']}/{summary['correct_specs']} | - |"]
+    for i, r in enumerate(runs, 1):
+        d = ", ".join(f"{Path(p).stem}: {x['idle']} -> {x['loaded']}" for p, x in r["differences"].items()) or "none"
+        lines.append(f"| loaded {i} | {r['wall_seconds']} | {r['proved_correct']}/{summary['correct_specs']} | {d} |")
+    lines += ["", f"`isval prove specs/` (library only, no burners): {summary['library_wall_seconds']} s wall "
+              f"(target <= 15 s with certificates).", ""]
+    (OUT / f"{name}.md").write_text("\n".join(lines))
+    print("\n".join(lines))
+    ok = summary["all_loaded_runs_match_idle"] and summary["min_proved_correct"] >= 15
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

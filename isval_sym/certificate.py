@@ -1,0 +1,188 @@
+"""Proof certificates: how a symbolic check was proved, recorded so that it can be replayed.
+
+A certificate ``<spec dir>/.proofs/<spec stem>.json`` holds, per PROVED symbolic check
+(identity, sign, normalisation, inverse), the deterministic steps that proved it: the
+form and, per branch, the condition and the one strategy/variant that reduced the
+residual to 0 (or the ratio to 1); per quantity and branch the sign method; the
+integration coordinates and the integral (srepr); per (cell, input) the step of each
+piece.  It is keyed by ``spec_hash`` (sha256 of the srepr of the parsed spec's
+expressions and ranges, not of the file bytes), the isval version and sympy's version.
+
+Replay rule: a certificate is only ever a hint of *which* step to run.  Replay
+recomputes every residual, branch, cell and integral from the spec itself, runs the
+recorded step on it (no search) under a generous wall-clock limit, and says PROVED
+only if that computation gives the literal 0 / 1 again and the recomputed structure
+(branch conditions, cells, coordinates, integral) equals the recorded one.  A replay
+that does not reproduce is UNKNOWN with "certificate failed to replay" (never a silent
+PROVED, and no search behind it); a missing or stale certificate means the normal search.
+
+:class:`Session` is a drop-in for the four ``symbolic.prove_*`` functions of one spec.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from typing import Any, Optional
+
+import sympy as sp
+
+from . import __version__, symbolic
+from .budget import Budget
+from .derive import Derivation
+from .model import CheckResult, Spec, SpecReport
+
+FORMAT = "isval-proof-certificate/1"
+REPLAY_LIMIT_S = 120.0        # outer safety net per replayed check (wall clock)
+CHECKS = ("identity", "sign", "normalisation", "inverse")
+
+# evidence["certificate"] states
+REPLAYED, FAILED, MISSING, STALE = "replayed", "failed to replay", "missing", "stale"
+
+
+def spec_hash(spec: Spec) -> str:
+    """sha256 of the normalised spec: the srepr of every expression and range the checks read."""
+    sr = sp.srepr
+    doc = {
+        "inputs": [sr(u) for u in spec.inputs], "input_pdf": sr(spec.input_pdf),
+        "params": [[p.name, sr(p.symbol), sr(p.lo), sr(p.hi)] for p in spec.params],
+        "outputs": [sr(x) for x in spec.outputs], "transform": [sr(t) for t in spec.transform],
+        "measure": [spec.measure.kind, sr(spec.measure.density) if spec.measure.density is not None else None],
+        "pdf": sr(spec.pdf),
+        "support": [spec.support.domain, sr(spec.support.box), sr(spec.support.where), sr(spec.support.vertices)],
+        "inverse": [sr(e) for e in spec.inverse] if spec.inverse is not None else None,
+    }
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def key(spec: Spec) -> dict[str, str]:
+    """What a certificate must match to be replayed."""
+    return {"spec_hash": spec_hash(spec), "isval": __version__, "sympy": sp.__version__}
+
+
+def path_for(spec: Spec) -> Optional[str]:
+    """``<dir>/.proofs/<stem>.json`` for a spec loaded from a .yaml file, else None."""
+    if not spec.path.endswith((".yaml", ".yml")) or not os.path.isfile(spec.path):
+        return None
+    d, base = os.path.split(spec.path)
+    return os.path.join(d, ".proofs", os.path.splitext(base)[0] + ".json")
+
+
+def dumps(doc: dict[str, Any]) -> str:
+    """Deterministic bytes: sorted keys, fixed indentation, trailing newline."""
+    return json.dumps(doc, sort_keys=True, indent=1, ensure_ascii=False) + "\n"
+
+
+def load(path: str) -> Optional[dict[str, Any]]:
+    """The certificate at ``path`` (None if absent or not a certificate)."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) and doc.get("format") == FORMAT else None
+
+
+def _steps(check: str, res: Optional[CheckResult]) -> Optional[dict[str, Any]]:
+    if res is None or res.status != "PROVED":
+        return None
+    fn = {"identity": symbolic.identity_steps, "sign": symbolic.sign_steps,
+          "normalisation": symbolic.normalisation_steps, "inverse": symbolic.inverse_steps}[check]
+    return fn(res)
+
+
+class Session:
+    """Certificate handling for one spec: replay when a matching certificate exists, else search.
+
+    ``mode``: "use" (replay or search), "write" (also write the certificate at the end),
+    "off" (search only, no certificate read).
+    """
+
+    def __init__(self, spec: Spec, mode: str = "use", limit: float = REPLAY_LIMIT_S) -> None:
+        self.spec, self.mode, self.limit = spec, mode, limit
+        self.path = path_for(spec) if mode != "off" else None
+        self.key = key(spec) if self.path else None
+        doc = load(self.path) if self.path else None
+        self.stale = doc is not None and doc.get("key") != self.key
+        self.recorded: dict[str, Any] = (doc or {}).get("checks") or {} if not self.stale else {}
+        if not isinstance(self.recorded, dict):
+            self.recorded = {}
+        self.proved: dict[str, dict[str, Any]] = {}   # check -> steps of this run's PROVED result
+        self.state: dict[str, str] = {}
+
+    # -- drop-ins for symbolic.prove_* ---------------------------------------------------
+    def prove_identity(self, spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
+        return self._run("identity", lambda rec: symbolic.replay_identity(spec, deriv, rec, self.limit),
+                         lambda: symbolic.prove_identity(spec, deriv, budget))
+
+    def prove_sign(self, spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
+        return self._run("sign", lambda rec: symbolic.replay_sign(spec, deriv, rec, self.limit),
+                         lambda: symbolic.prove_sign(spec, deriv, budget))
+
+    def prove_normalisation(self, spec: Spec, budget: Budget) -> CheckResult:
+        return self._run("normalisation", lambda rec: symbolic.replay_normalisation(spec, rec, self.limit),
+                         lambda: symbolic.prove_normalisation(spec, budget))
+
+    def prove_inverse(self, spec: Spec, budget: Budget) -> Optional[CheckResult]:
+        if spec.inverse is None:
+            return None
+        return self._run("inverse", lambda rec: symbolic.replay_inverse(spec, rec, self.limit),
+                         lambda: symbolic.prove_inverse(spec, budget))
+
+    def _run(self, check: str, replay: Any, search: Any) -> CheckResult:
+        rec = self.recorded.get(check)
+        if isinstance(rec, dict):
+            res = replay(rec)
+            self.state[check] = REPLAYED if res.status == "PROVED" else FAILED
+            if res.status != "PROVED" and self.mode == "write":
+                res = search()   # rewriting: the failed certificate is replaced by a fresh search
+                self.state[check] = MISSING if res is not None and res.status == "PROVED" else FAILED
+        else:
+            res = search()
+            if self.path and res is not None and res.status == "PROVED":
+                self.state[check] = STALE if self.stale else MISSING
+        steps = _steps(check, res)
+        if steps is not None:
+            self.proved[check] = steps
+        if res is not None and check in self.state:
+            res.evidence["certificate"] = self.state[check]
+        return res
+
+    # -- end of the spec -------------------------------------------------------------------
+    def document(self) -> Optional[dict[str, Any]]:
+        """The certificate of this run (None if no check was proved symbolically)."""
+        if not self.proved or self.key is None:
+            return None
+        return {"format": FORMAT, "name": self.spec.name, "key": self.key,
+                "checks": {k: self.proved[k] for k in CHECKS if k in self.proved}}
+
+    def finish(self, report: SpecReport) -> SpecReport:
+        """Mark each check's certificate state in the report; make a failed replay loud; write if asked."""
+        for c in report.checks:
+            st = self.state.get(c.check)
+            if st is None:
+                continue
+            c.evidence["certificate"] = st
+            if st == FAILED and "certificate failed to replay" not in c.message:
+                c.message = "certificate failed to replay (check not proved): " + c.message
+        if self.mode == "write" and self.path:
+            doc = self.document()
+            if doc is not None:
+                os.makedirs(os.path.dirname(self.path), exist_ok=True)
+                with open(self.path, "w", encoding="utf-8") as fh:
+                    fh.write(dumps(doc))
+            elif os.path.exists(self.path):
+                os.remove(self.path)
+        return report
+
+
+def problems(reports: list[SpecReport], states: tuple[str, ...] = (FAILED, MISSING, STALE)) -> list[str]:
+    """One line per spec with a check whose certificate is in ``states`` (default: missing, stale
+    or failed to replay, as ``--check-proofs`` needs)."""
+    out = []
+    for r in reports:
+        bad = sorted({f"{c.check}: {c.evidence.get('certificate')}" for c in r.checks
+                      if c.evidence.get("certificate") in states})
+        if bad:
+            out.append(f"{r.path}: " + ", ".join(bad))
+    return out

@@ -1,0 +1,206 @@
+"""Proof certificates: keyed by the normalised spec, replayed by re-execution, never trusted.
+
+Replays run with a zero search budget, so a check can only come out PROVED through
+the certificate's re-executed steps (no test here depends on the search finishing).
+"""
+from __future__ import annotations
+
+import copy
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+import sympy as sp
+
+from isval_sym import certificate
+from isval_sym.budget import Budget
+from isval_sym.derive import derive
+from isval_sym.model import CheckResult, SpecReport
+from isval_sym.prove import ProveOptions, prove_spec
+from isval_sym.spec import load_spec
+from isval_sym.symbolic.core import OPS_LIMITS, Runner
+
+ROOT = Path(__file__).resolve().parents[1]
+GOOD = ROOT / "specs" / "uniform_cone.yaml"
+BROKEN = ROOT / "specs" / "broken" / "uniform_cone_sign_flip.yaml"   # same map, pdf negated
+GOOD_CERT = ROOT / "specs" / ".proofs" / "uniform_cone.json"
+
+
+def _install(tmp_path: Path, spec: Path, cert: dict | None = None) -> Path:
+    """Copy ``spec`` into tmp_path, with ``cert`` as its certificate (key left as given)."""
+    dst = tmp_path / spec.name
+    shutil.copy(spec, dst)
+    if cert is not None:
+        (tmp_path / ".proofs").mkdir(exist_ok=True)
+        (tmp_path / ".proofs" / (spec.stem + ".json")).write_text(certificate.dumps(cert))
+    return dst
+
+
+def _good_cert() -> dict:
+    return json.loads(GOOD_CERT.read_text())
+
+
+def _rekeyed(cert: dict, spec_path: Path) -> dict:
+    """``cert`` relabelled with the key of another spec (as an attacker or a careless copy would)."""
+    out = copy.deepcopy(cert)
+    out["key"] = certificate.key(load_spec(str(spec_path)))
+    return out
+
+
+def _replay_all(spec_path: Path) -> tuple[certificate.Session, dict[str, CheckResult]]:
+    """Every symbolic check of the spec through a Session with no search budget."""
+    spec = load_spec(str(spec_path))
+    deriv = derive(spec)
+    s = certificate.Session(spec)
+    nil = Budget(0.0)
+    res = {"identity": s.prove_identity(spec, deriv, nil), "sign": s.prove_sign(spec, deriv, nil),
+           "normalisation": s.prove_normalisation(spec, nil), "inverse": s.prove_inverse(spec, nil)}
+    return s, res
+
+
+# ---------------------------------------------------------------- key and format
+
+def test_bundled_certificates_match_their_specs() -> None:
+    """Every committed certificate is current (the equivalent of ``isval prove --check-proofs`` keys)."""
+    certs = sorted((ROOT / "specs").glob("**/.proofs/*.json"))
+    assert len(certs) >= 15
+    for c in certs:
+        spec = c.parent.parent / (c.stem + ".yaml")
+        assert spec.is_file(), c
+        doc = certificate.load(str(c))
+        assert doc is not None and doc["key"] == certificate.key(load_spec(str(spec))), c
+        assert c.read_text() == certificate.dumps(doc), f"{c}: bytes not canonical"
+
+
+def test_key_ignores_formatting_but_not_math(tmp_path: Path) -> None:
+    text = GOOD.read_text()
+    a = tmp_path / "a.yaml"
+    a.write_text(text)
+    b = tmp_path / "b.yaml"
+    b.write_text("# a comment\n" + text.replace("pdf: 1/(2*pi*(1 - cos_theta_max))", "pdf:   1/(2*pi*(1-cos_theta_max))"))
+    c = tmp_path / "c.yaml"
+    c.write_text(text.replace("cos_theta_max: [0.05, 0.95]", "cos_theta_max: [0.05, 0.9]"))
+    ka, kb, kc = (certificate.spec_hash(load_spec(str(p))) for p in (a, b, c))
+    assert ka == kb
+    assert ka != kc
+
+
+def test_stale_certificate_is_not_replayed(tmp_path: Path) -> None:
+    cert = _good_cert()
+    cert["key"]["sympy"] = "0.0"
+    spec = load_spec(str(_install(tmp_path, GOOD, cert)))
+    s = certificate.Session(spec)
+    assert s.stale and s.recorded == {}
+
+
+# ---------------------------------------------------------------- replay
+
+def test_good_certificate_replays_every_check(tmp_path: Path) -> None:
+    s, res = _replay_all(_install(tmp_path, GOOD, _good_cert()))
+    for name, r in res.items():
+        assert r is not None and r.status == "PROVED", (name, r and r.message)
+        assert r.method == "symbolic (certificate replay)"
+        assert r.evidence["certificate"] == certificate.REPLAYED
+    assert res["identity"].evidence["form"] == "squared"
+    assert "0 < u1 < 1" in res["identity"].evidence["assumptions"]
+    # replaying reproduces the certificate byte for byte
+    assert certificate.dumps(s.document()) == GOOD_CERT.read_text()
+
+
+def test_good_certificate_copied_onto_broken_spec_never_proves_it(tmp_path: Path) -> None:
+    """uniform_cone's certificate relabelled for the sign-flipped pdf: the sign and the
+    integral are re-checked on the broken spec and fail to replay."""
+    _, res = _replay_all(_install(tmp_path, BROKEN, _rekeyed(_good_cert(), BROKEN)))
+    for name in ("sign", "normalisation"):
+        assert res[name].status == "UNKNOWN", name
+        assert res[name].evidence["certificate"] == certificate.FAILED
+        assert "certificate failed to replay" in res[name].message
+
+
+@pytest.mark.slow
+def test_broken_spec_with_good_certificate_is_failed_loudly(tmp_path: Path) -> None:
+    rep = prove_spec(load_spec(str(_install(tmp_path, BROKEN, _rekeyed(_good_cert(), BROKEN)))),
+                     ProveOptions(timeout=0.0))
+    assert rep.verdict == "FAILED"
+    assert certificate.problems([rep]), "the failed replay must be reported"
+    by = {c.check: c for c in rep.checks}
+    assert "certificate failed to replay" in by["normalisation"].message
+
+
+@pytest.mark.parametrize("tamper", ["vacuous", "strategy", "variant", "extra_branch", "form", "how"])
+def test_tampered_identity_step_is_not_proved(tmp_path: Path, tamper: str) -> None:
+    cert = _good_cert()
+    br = cert["checks"]["identity"]["branches"]
+    if tamper == "vacuous":
+        br[0]["step"] = {"kind": "vacuous"}
+    elif tamper == "strategy":
+        br[0]["step"] = {"kind": "zero", "variant": "raw", "strategy": "__import__('os')"}
+    elif tamper == "variant":
+        br[0]["step"]["variant"] = "forced"
+    elif tamper == "extra_branch":
+        br.append({"condition": "u1 < 1/2", "step": {"kind": "vacuous"}})
+    elif tamper == "form":
+        cert["checks"]["identity"]["form"] = "direct"
+    else:
+        br[0]["step"]["how"] = "det J"
+    spec = load_spec(str(_install(tmp_path, GOOD, cert)))
+    res = certificate.Session(spec).prove_identity(spec, derive(spec), Budget(0.0))
+    assert res.status != "PROVED"
+    assert res.evidence["certificate"] == certificate.FAILED
+    assert res.message.startswith("certificate failed to replay")
+
+
+def test_tampered_sign_and_inverse_steps_are_not_proved(tmp_path: Path) -> None:
+    cert = _good_cert()
+    cert["checks"]["sign"]["parts"]["pdf"] = ["vacuous"]
+    cert["checks"]["inverse"]["units"] = cert["checks"]["inverse"]["units"][:1]
+    cert["checks"]["normalisation"]["integral"] = "Integer(1)"
+    _, res = _replay_all(_install(tmp_path, GOOD, cert))
+    for name in ("sign", "inverse", "normalisation"):
+        assert res[name].status == "UNKNOWN", name
+        assert res[name].evidence["certificate"] == certificate.FAILED
+
+
+def test_problems_lists_missing_stale_and_failed() -> None:
+    def rep(state: str | None) -> SpecReport:
+        ev = {} if state is None else {"certificate": state}
+        return SpecReport(path=f"{state}.yaml", name="x", verdict="PROVED", assumptions=[],
+                          checks=[CheckResult(check="identity", status="PROVED", method="m", evidence=ev)])
+    out = certificate.problems([rep(s) for s in (None, certificate.REPLAYED, certificate.MISSING,
+                                                 certificate.STALE, certificate.FAILED)])
+    assert [line.split(":")[0] for line in out] == ["missing.yaml", "stale.yaml", "failed to replay.yaml"]
+
+
+# ---------------------------------------------------------------- deterministic budgets
+
+def test_size_limit_skips_deterministically_and_says_so() -> None:
+    x = sp.Symbol("x")
+    big = sum(sp.sin(k * x) ** 2 for k in range(1, 400))
+    assert sp.count_ops(big) > OPS_LIMITS["simplify"]
+    run = Runner(Budget(10.0))
+    st, val = run.run("simplify", 5.0, sp.simplify, big, size=("simplify", big))
+    assert (st, val) == ("skipped", None)
+    assert run.tried[-1]["ended_by"].startswith(f"size limit (count_ops {sp.count_ops(big)} > ")
+    assert run.tried[-1]["seconds"] == 0.0
+
+
+def test_small_input_runs_and_records_its_size() -> None:
+    x = sp.Symbol("x")
+    e = sp.sin(x) ** 2 + sp.cos(x) ** 2
+    run = Runner(Budget(30.0))
+    st, val = run.run("simplify", 30.0, sp.simplify, e, size=("simplify", e))
+    assert (st, val) == ("ok", 1)
+    assert run.tried[-1]["count_ops"] == sp.count_ops(e) and "ended_by" not in run.tried[-1]
+
+
+def _spin() -> None:
+    while True:
+        pass
+
+
+def test_wall_clock_end_is_named() -> None:
+    run = Runner(Budget(10.0))
+    st, _ = run.run("spin", 0.2, _spin)
+    assert st == "timeout"
+    assert run.tried[-1]["ended_by"] == "wall clock 0.2 s"
