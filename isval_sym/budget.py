@@ -4,7 +4,8 @@
 process and waits at most ``t`` seconds; a child still running then is killed
 with SIGKILL and reaped, so the call returns within ``t`` plus a few tens of
 milliseconds whatever the child is doing (C loops included).  ``Budget`` is a
-total allowance of seconds from which each strategy takes a slice.
+total allowance of seconds from which each strategy takes a slice.  These are the
+outer safety net; the deterministic limits (expression size) live with the strategies.
 """
 from __future__ import annotations
 
@@ -65,10 +66,15 @@ def run_limited(fn: Callable[..., Any], *args: Any, timeout: float) -> tuple[str
 
 
 class Budget:
-    """A total of ``total`` seconds of wall clock, counted from construction."""
+    """A total of ``total`` seconds of wall clock, counted from construction.
 
-    def __init__(self, total: float = 8.0) -> None:
+    ``scale`` multiplies every per-strategy cap asked of :meth:`slice` (a larger total
+    budget gives each strategy proportionally more time, not just more strategies).
+    """
+
+    def __init__(self, total: float = 8.0, scale: float = 1.0) -> None:
         self.total = float(total)
+        self.scale = float(scale)
         self._t0 = time.monotonic()
 
     def elapsed(self) -> float:
@@ -79,8 +85,8 @@ class Budget:
         return max(0.0, self.total - self.elapsed())
 
     def slice(self, max_s: float) -> float:
-        """A per-strategy limit: ``min(max_s, remaining())``."""
-        return max(0.0, min(float(max_s), self.remaining()))
+        """A per-strategy limit: ``min(scale * max_s, remaining())``."""
+        return max(0.0, min(self.scale * float(max_s), self.remaining()))
 
     def expired(self) -> bool:
         return self.remaining() <= 0.0

@@ -174,7 +174,7 @@ def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions()) -> SpecReport:
     def share(fraction: float) -> Budget:
         """A fixed slice of --timeout.  The slices sum to the whole budget, so each check's
         budget is independent of how long the others took (more reproducible verdicts)."""
-        return Budget(fraction * opts.timeout)
+        return Budget(fraction * opts.timeout, scale=max(1.0, opts.timeout / 8.0))
 
     deriv = derive(spec)
     checks: list[CheckResult] = []
