@@ -92,7 +92,8 @@ def main() -> int:
              "| run | wall (s) | PROVED (correct specs) | verdicts differing from idle |", "|---|---|---|---|",
              f"| idle | {summary['idle_wall_seconds']} | {summary['idle_proved_correct']}/{summary['correct_specs']} | - |"]
     for i, r in enumerate(runs, 1):
-        d = ", ".join(f"{Path(p).stem}: {x['idle']} -> {x['loaded']}" for p, x in r["differences"].items()) or "none"
+        d = ", ".join(f"{Path(p).stem}: {x['idle']} -> {x['loaded']}"
+                      for p, x in r["differences"].items()) or "none"
         lines.append(f"| loaded {i} | {r['wall_seconds']} | {r['proved_correct']}/{summary['correct_specs']} | {d} |")
     lines += ["", f"`isval prove specs/` (library only, no burners): {summary['library_wall_seconds']} s wall "
               f"(target <= 15 s with certificates).", ""]

@@ -169,8 +169,10 @@ class Session:
             doc = self.document()
             if doc is not None:
                 os.makedirs(os.path.dirname(self.path), exist_ok=True)
-                with open(self.path, "w", encoding="utf-8") as fh:
+                tmp = f"{self.path}.{os.getpid()}.tmp"
+                with open(tmp, "w", encoding="utf-8") as fh:
                     fh.write(dumps(doc))
+                os.replace(tmp, self.path)   # atomic: a concurrent reader sees the old or the new file
             elif os.path.exists(self.path):
                 os.remove(self.path)
         return report

@@ -75,7 +75,8 @@ def cmd_prove(ns: argparse.Namespace) -> int:
     for line in bad if not ns.write_proofs else []:
         sys.stderr.write(f"isval: proof certificate: {line}\n")
     if ns.check_proofs and bad:
-        sys.stderr.write(f"{len(bad)} spec(s) with missing, stale or failing certificates; run: isval prove --write-proofs\n")
+        sys.stderr.write(f"{len(bad)} spec(s) with missing, stale or failing certificates; "
+                         "run: isval prove --write-proofs\n")
         return max(1, exit_code(final))
     return exit_code(final)
 

@@ -78,7 +78,8 @@ def test_key_ignores_formatting_but_not_math(tmp_path: Path) -> None:
     a = tmp_path / "a.yaml"
     a.write_text(text)
     b = tmp_path / "b.yaml"
-    b.write_text("# a comment\n" + text.replace("pdf: 1/(2*pi*(1 - cos_theta_max))", "pdf:   1/(2*pi*(1-cos_theta_max))"))
+    b.write_text("# a comment\n" + text.replace("pdf: 1/(2*pi*(1 - cos_theta_max))",
+                                              "pdf:   1/(2*pi*(1-cos_theta_max))"))
     c = tmp_path / "c.yaml"
     c.write_text(text.replace("cos_theta_max: [0.05, 0.95]", "cos_theta_max: [0.05, 0.9]"))
     ka, kb, kc = (certificate.spec_hash(load_spec(str(p))) for p in (a, b, c))
@@ -204,3 +205,12 @@ def test_wall_clock_end_is_named() -> None:
     st, _ = run.run("spin", 0.2, _spin)
     assert st == "timeout"
     assert run.tried[-1]["ended_by"] == "wall clock 0.2 s"
+
+
+@pytest.mark.slow
+def test_check_proofs_exits_1_on_a_certificate_that_does_not_replay(tmp_path: Path) -> None:
+    from isval_sym.cli import main
+    cert = _good_cert()
+    cert["checks"]["sign"]["parts"]["pdf"] = ["vacuous"]
+    spec = _install(tmp_path, GOOD, cert)
+    assert main(["prove", str(spec), "--check-proofs", "--quiet", "--jobs", "1", "--timeout", "0"]) == 1

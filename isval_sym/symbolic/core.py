@@ -26,7 +26,7 @@ from typing import Any, Callable, Optional
 import sympy as sp
 
 from ..budget import Budget, run_limited
-from ..model import Spec
+from ..model import CheckResult, Spec
 
 MIN_SLICE = 0.05              # seconds: a budget slice below this is not started
 _PROBE_DPS = 30
@@ -456,6 +456,31 @@ class Runner:
         """Replace the outcome recorded for the last attempt."""
         if self.tried:
             self.tried[-1]["outcome"] = outcome
+
+
+REPLAY_METHOD = "symbolic (certificate replay)"
+
+
+def replay(label: str, limit: float, job: Callable[..., tuple[Optional[str], Any]],
+           *args: Any) -> tuple[Runner, Optional[str], Any]:
+    """Run a certificate replay ``job`` (returning (None, payload) when every recorded step
+    reproduced, else (reason, _)) in a killed child under ``limit`` s: (runner, reason, payload)."""
+    run = Runner(Budget(limit))
+    st, val = run.run(label, limit, job, *args)
+    if st != "ok":
+        why, payload = (f"replay {st}: {val}" if st == "error" else f"ended by: wall clock {limit:g} s"), None
+    else:
+        why, payload = val
+    run.note("reproduced" if why is None else "failed: " + why)
+    return run, why, payload
+
+
+def replay_failure(check: str, why: str, evidence: dict[str, Any], t0: float) -> CheckResult:
+    """The UNKNOWN result of a certificate that did not replay (no search behind it)."""
+    evidence["certificate"] = "failed to replay"
+    return CheckResult(check=check, status="UNKNOWN", method=REPLAY_METHOD,
+                       message=f"certificate failed to replay: {why}", evidence=evidence,
+                       seconds=time.monotonic() - t0)
 
 
 def sstr(e: Any) -> str:

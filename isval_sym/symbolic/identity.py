@@ -29,8 +29,9 @@ from ..budget import Budget
 from ..derive import Derivation, det_explicit
 from ..localise import name_constant
 from ..model import CheckResult, Spec
-from .core import (MIN_SLICE, STRATEGIES, Context, Runner, apply_strategy, canon, common_factor, decide_rel,
-                   fold_job, is_zero, make_context, mid_params, num_at, piecewise_branches, sstr, variant_sub)
+from .core import (MIN_SLICE, REPLAY_METHOD, STRATEGIES, Context, Runner, apply_strategy, canon, common_factor,
+                   decide_rel, fold_job, is_zero, make_context, mid_params, num_at,
+                   piecewise_branches, replay, replay_failure, sstr, variant_sub)
 
 _NONZERO_REL = 1e-12
 
@@ -355,20 +356,12 @@ def replay_identity(spec: Spec, deriv: Derivation, record: dict[str, Any], limit
     """
     t0 = time.monotonic()
     ctx = make_context(spec)
-    run = Runner(Budget(limit))
-    st, val = run.run("certificate replay", limit, _replay_job, _forms(spec, deriv, ctx), ctx, record)
-    why = val[0] if st == "ok" else (f"replay {st}: {val}" if st == "error" else f"ended by: wall clock {limit:g} s")
+    run, why, branches = replay("certificate replay", limit, _replay_job, _forms(spec, deriv, ctx), ctx, record)
     if why is not None:
-        run.note("failed: " + why)
-        res = CheckResult(check="identity", status="UNKNOWN", method="symbolic (certificate replay)",
-                          message=f"certificate failed to replay: {why}",
-                          evidence={"tried": run.tried, "certificate": "failed to replay"},
-                          seconds=time.monotonic() - t0)
-        return res
-    run.note("reproduced")
-    res = _identity_result(spec, ctx, run, {"form": record["form"], "status": "PROVED", "branches": val[1]},
+        return replay_failure("identity", why, {"tried": run.tried}, t0)
+    res = _identity_result(spec, ctx, run, {"form": record["form"], "status": "PROVED", "branches": branches},
                            time.monotonic() - t0)
-    res.method = "symbolic (certificate replay)"
+    res.method = REPLAY_METHOD
     return res
 
 

@@ -21,9 +21,9 @@ import sympy as sp
 from ..budget import Budget
 from ..derive import output_substitution
 from ..model import CheckResult, Spec
-from .core import (OPS_LIMITS, STRATEGIES, Context, Runner, Undecided, apply_strategy, common_factor, decide_rel,
-                   factor_sums, is_zero, make_context, num_at, ops, piecewise_branches, proved_positive,
-                   resolve_piecewise, sstr)
+from .core import (OPS_LIMITS, REPLAY_METHOD, STRATEGIES, Context, Runner, Undecided, apply_strategy, common_factor,
+                   decide_rel, factor_sums, is_zero, make_context, num_at, ops, piecewise_branches,
+                   proved_positive, replay, replay_failure, resolve_piecewise, sstr)
 
 
 def _linear_angle(phi: sp.Expr, inputs: tuple[sp.Symbol, ...]) -> Optional[tuple[sp.Symbol, sp.Expr, sp.Expr]]:
@@ -241,39 +241,32 @@ def inverse_steps(result: Optional[CheckResult]) -> Optional[dict[str, Any]]:
                       for b in result.evidence["branches"]]}
 
 
-def _replay_job(spec_inverse: tuple, out_sub: dict, ctx: Context, record: dict[str, Any]) -> Optional[str]:
+def _replay_job(spec_inverse: tuple, out_sub: dict, ctx: Context, record: dict[str, Any]) -> tuple[Optional[str], None]:
     """None if every recomputed proof unit is proved by its recorded steps, else why not."""
     res, atans = _inverse_setup(spec_inverse, out_sub, ctx.base, ctx.inputs, ctx.interval)
     units, _, _ = _units(res, atans, [str(u) for u in ctx.inputs], ctx)
     rec = record.get("units") or []
     if len(units) != len(rec):
-        return f"{len(units)} proof units (cell, input), the certificate records {len(rec)}"
+        return (f"{len(units)} proof units (cell, input), the certificate records {len(rec)}", None)
     for (label, bcond, name, r, repl, bsub), ru in zip(units, rec):
         if (bcond, name) != (ru.get("condition"), ru.get("input")):
-            return f"unit {label} differs from the recorded {ru.get('input')} on {ru.get('condition')}"
+            return (f"unit {label} differs from the recorded {ru.get('input')} on {ru.get('condition')}", None)
         why = _replay_cell_job(r, repl, bsub, list(ru.get("steps") or []))
         if why is not None:
-            return f"{label}: {why}"
-    return None
+            return (f"{label}: {why}", None)
+    return (None, None)
 
 
 def replay_inverse(spec: Spec, record: dict[str, Any], limit: float) -> CheckResult:
     """Re-execute a certificate's per-cell steps (no search) under ``limit`` seconds."""
     t0 = time.monotonic()
     ctx = make_context(spec)
-    run = Runner(Budget(limit))
-    st, why = run.run("certificate replay", limit, _replay_job, spec.inverse, output_substitution(spec), ctx, record)
-    if st != "ok":
-        why = f"replay {st}: {why}" if st == "error" else f"ended by: wall clock {limit:g} s"
+    run, why, _ = replay("certificate replay", limit, _replay_job, spec.inverse, output_substitution(spec), ctx,
+                         record)
     ev: dict[str, Any] = {"assumptions": ctx.assumptions + ctx.interval_assumptions, "tried": run.tried}
     if why is not None:
-        run.note("failed: " + why)
-        ev["certificate"] = "failed to replay"
-        return CheckResult(check="inverse", status="UNKNOWN", method="symbolic (certificate replay)",
-                           message=f"certificate failed to replay: {why}", evidence=ev,
-                           seconds=time.monotonic() - t0)
-    run.note("reproduced")
+        return replay_failure("inverse", why, ev, t0)
     ev.update(strategy=_STRATEGY, branches=[dict(u, status="PROVED") for u in record["units"]])
-    return CheckResult(check="inverse", status="PROVED", method="symbolic (certificate replay)",
+    return CheckResult(check="inverse", status="PROVED", method=REPLAY_METHOD,
                        message=f"T⁻¹(T(u)) = u proved on {len(record['units'])} proof unit(s)", evidence=ev,
                        seconds=time.monotonic() - t0)

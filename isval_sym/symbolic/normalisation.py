@@ -24,8 +24,8 @@ import sympy as sp
 from ..budget import Budget
 from ..localise import name_constant
 from ..model import CheckResult, Spec
-from .core import (Context, Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params, num_at,
-                   resolve_piecewise, sstr)
+from .core import (REPLAY_METHOD, Context, Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params,
+                   num_at, replay, replay_failure, resolve_piecewise, sstr)
 
 
 def _linear_bound(cond: sp.Basic, a: sp.Symbol, sub: dict) -> Optional[tuple[str, sp.Expr]]:
@@ -263,37 +263,29 @@ def normalisation_steps(result: CheckResult) -> Optional[dict[str, Any]]:
     return dict(result.evidence["steps"]) if result.status == "PROVED" and "steps" in result.evidence else None
 
 
-def _replay_job(job: Any, args: tuple, psub: dict, record: dict[str, Any]) -> Optional[str]:
+def _replay_job(job: Any, args: tuple, psub: dict, record: dict[str, Any]) -> tuple[Optional[str], None]:
     """None if the integral is reproduced (same coordinates, same value) and simplifies to 1, else why not."""
     value, coords = job(*args)
     if coords != record.get("coordinates"):
-        return f"coordinates {coords!r} differ from the recorded {record.get('coordinates')!r}"
+        return (f"coordinates {coords!r} differ from the recorded {record.get('coordinates')!r}", None)
     if sp.srepr(value) != record.get("integral"):
-        return f"integral {sstr(value)[:120]} differs from the recorded one"
+        return (f"integral {sstr(value)[:120]} differs from the recorded one", None)
     if value != 1 and _norm_value_job(value, psub) != 1:
-        return f"integral {sstr(value)[:120]} does not simplify to 1"
-    return None
+        return (f"integral {sstr(value)[:120]} does not simplify to 1", None)
+    return (None, None)
 
 
 def replay_normalisation(spec: Spec, record: dict[str, Any], limit: float) -> CheckResult:
     """Re-execute a certificate's integration and simplification (no search) under ``limit`` seconds."""
     t0 = time.monotonic()
     ctx = make_context(spec)
-    run = Runner(Budget(limit))
     label, job, args, psub = _integration(spec, ctx)
-    st, why = run.run(f"certificate replay: {label}", limit, _replay_job, job, args, psub, record)
-    if st != "ok":
-        why = f"replay {st}: {why}" if st == "error" else f"ended by: wall clock {limit:g} s"
+    run, why, _ = replay(f"certificate replay: {label}", limit, _replay_job, job, args, psub, record)
     ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
     if why is not None:
-        run.note("failed: " + why)
-        ev["certificate"] = "failed to replay"
-        return CheckResult(check="normalisation", status="UNKNOWN", method="symbolic (certificate replay)",
-                           message=f"certificate failed to replay: {why}", evidence=ev,
-                           seconds=time.monotonic() - t0)
-    run.note("reproduced")
+        return replay_failure("normalisation", why, ev, t0)
     ev.update(coordinates=record["coordinates"], integral="1", steps=dict(record),
               strategy="sympy integrate + simplify")
-    return CheckResult(check="normalisation", status="PROVED", method="symbolic (certificate replay)",
+    return CheckResult(check="normalisation", status="PROVED", method=REPLAY_METHOD,
                        message="∫ pdf dμ = 1 over the support, for all params in range", evidence=ev,
                        seconds=time.monotonic() - t0)

@@ -20,8 +20,8 @@ import sympy as sp
 from ..budget import Budget
 from ..derive import Derivation
 from ..model import CheckResult, Spec
-from .core import (Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at, piecewise_branches,
-                   proved_positive, variant_sub)
+from .core import (REPLAY_METHOD, Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at,
+                   piecewise_branches, proved_positive, replay, replay_failure, variant_sub)
 
 
 def _nonneg(e: sp.Basic) -> bool:
@@ -183,45 +183,37 @@ def sign_steps(result: CheckResult) -> Optional[dict[str, Any]]:
     return {"parts": {k: list(v["by"]) for k, v in result.evidence["parts"].items()}}
 
 
-def _replay_job(parts: dict[str, sp.Expr], ctx: Context, record: dict[str, Any]) -> Optional[str]:
+def _replay_job(parts: dict[str, sp.Expr], ctx: Context, record: dict[str, Any]) -> tuple[Optional[str], None]:
     """None if every recorded method reproduces its branch's proof of >= 0, else why not."""
     rec = record.get("parts") or {}
     if sorted(rec) != sorted(parts):
-        return f"the certificate covers {sorted(rec)}, the check needs {sorted(parts)}"
+        return (f"the certificate covers {sorted(rec)}, the check needs {sorted(parts)}", None)
     for name, q in parts.items():
         how = list(rec[name])
         brs = piecewise_branches(q)
         if len(brs) != len(how) and len(how) == 1:
             brs = [(q, sp.true)]   # the search proved the unfolded quantity
         if len(brs) != len(how):
-            return f"{name}: {len(brs)} branches, the certificate records {len(how)}"
+            return (f"{name}: {len(brs)} branches, the certificate records {len(how)}", None)
         for i, ((e, cond), method) in enumerate(zip(brs, how)):
             if method == "vacuous":
                 if decide_rel(cond, ctx.interval) is not False:
-                    return f"{name} branch {i}: condition is not false on the box"
+                    return (f"{name} branch {i}: condition is not false on the box", None)
             elif not _nonneg_by(e, str(method), ctx.interval, ctx.inputs):
-                return f"{name} branch {i}: {method} does not prove it nonnegative"
-    return None
+                return (f"{name} branch {i}: {method} does not prove it nonnegative", None)
+    return (None, None)
 
 
 def replay_sign(spec: Spec, deriv: Derivation, record: dict[str, Any], limit: float) -> CheckResult:
     """Re-execute a certificate's recorded sign methods (no search) under ``limit`` seconds."""
     t0 = time.monotonic()
     ctx = make_context(spec)
-    run = Runner(Budget(limit))
-    st, why = run.run("certificate replay", limit, _replay_job, _parts(deriv, ctx), ctx, record)
-    if st != "ok":
-        why = f"replay {st}: {why}" if st == "error" else f"ended by: wall clock {limit:g} s"
+    run, why, _ = replay("certificate replay", limit, _replay_job, _parts(deriv, ctx), ctx, record)
     ev: dict[str, Any] = {"strategy": "structural sign rules after sound normalisation",
                           "assumptions": ctx.assumptions + ctx.interval_assumptions, "tried": run.tried}
     if why is not None:
-        run.note("failed: " + why)
-        ev["certificate"] = "failed to replay"
-        return CheckResult(check="sign", status="UNKNOWN", method="symbolic (certificate replay)",
-                           message=f"certificate failed to replay: {why}", evidence=ev,
-                           seconds=time.monotonic() - t0)
-    run.note("reproduced")
+        return replay_failure("sign", why, ev, t0)
     ev["parts"] = {k: {"status": "PROVED", "by": list(v)} for k, v in record["parts"].items()}
-    return CheckResult(check="sign", status="PROVED", method="symbolic (certificate replay)",
+    return CheckResult(check="sign", status="PROVED", method=REPLAY_METHOD,
                        message="pdf(T(u)), w and p_in are nonnegative on the input box", evidence=ev,
                        seconds=time.monotonic() - t0)
