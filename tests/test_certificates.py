@@ -214,3 +214,15 @@ def test_check_proofs_exits_1_on_a_certificate_that_does_not_replay(tmp_path: Pa
     cert["checks"]["sign"]["parts"]["pdf"] = ["vacuous"]
     spec = _install(tmp_path, GOOD, cert)
     assert main(["prove", str(spec), "--check-proofs", "--quiet", "--jobs", "1", "--timeout", "0"]) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("cert", sorted((ROOT / "specs").glob("**/.proofs/*.json")), ids=lambda p: p.stem)
+def test_every_bundled_certificate_replays(cert: Path) -> None:
+    """Each committed certificate reproduces every check it records, with no search budget."""
+    doc = certificate.load(str(cert))
+    assert doc is not None
+    _, res = _replay_all(cert.parent.parent / (cert.stem + ".yaml"))
+    for name in doc["checks"]:
+        assert res[name] is not None and res[name].status == "PROVED", (name, res[name] and res[name].message)
+        assert res[name].evidence["certificate"] == certificate.REPLAYED
