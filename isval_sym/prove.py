@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Optional
 
-from . import chi2, coverage, numeric, symbolic
+from . import certificate, chi2, coverage, numeric, symbolic
 from . import inverse as inverse_check
 from .budget import Budget
 from .derive import Derivation, derive
@@ -52,6 +52,7 @@ class ProveOptions:
     explain: bool = False
     chi2: bool = False
     chi2_samples: int = 2 ** 16
+    proofs: str = "use"           # proof certificates: "use" (replay), "write" (also write), "off"
 
 
 @dataclass
@@ -62,9 +63,12 @@ class ProveContext:
     spec: Spec
     deriv: Derivation
     opts: ProveOptions
+    prover: certificate.Session   # the symbolic provers: a matching certificate replayed, else the search
 
     def budget(self, step: CheckName) -> Budget:
-        return Budget(SLICES[step] * self.opts.timeout)
+        """This step's fixed slice of ``--timeout``; a larger ``--timeout`` also scales each
+        strategy's own cap."""
+        return Budget(SLICES[step] * self.opts.timeout, scale=max(1.0, self.opts.timeout / 8.0))
 
 
 def _timed(fn: Callable[[], Optional[CheckResult]]) -> Optional[CheckResult]:
@@ -94,8 +98,8 @@ def squared_form_with_numeric_sign(sym: CheckResult, num: CheckResult) -> CheckR
 def identity_and_sign(ctx: ProveContext) -> list[CheckResult]:
     """Symbolic identity + sign (each in its own budget slice), confirmed (or decided) by QMC."""
     spec, deriv, opts = ctx.spec, ctx.deriv, ctx.opts
-    sym = _timed(lambda: symbolic.prove_identity(spec, deriv, ctx.budget(CheckName.IDENTITY)))
-    sign = _timed(lambda: symbolic.prove_sign(spec, deriv, ctx.budget(CheckName.SIGN)))
+    sym = _timed(lambda: ctx.prover.prove_identity(spec, deriv, ctx.budget(CheckName.IDENTITY)))
+    sign = _timed(lambda: ctx.prover.prove_sign(spec, deriv, ctx.budget(CheckName.SIGN)))
     num = _timed(lambda: numeric.check_identity(spec, deriv, points=opts.points, seed=opts.seed))
     assert sym is not None and sign is not None and num is not None
     if num.status == Status.FAILED:
@@ -130,7 +134,7 @@ def _numeric_sign(num: CheckResult) -> CheckResult:
 def normalisation(ctx: ProveContext) -> CheckResult:
     """Symbolic integral within budget, else RQMC; a failure is localised over the support."""
     spec, opts = ctx.spec, ctx.opts
-    sym = _timed(lambda: symbolic.prove_normalisation(spec, ctx.budget(CheckName.NORMALISATION)))
+    sym = _timed(lambda: ctx.prover.prove_normalisation(spec, ctx.budget(CheckName.NORMALISATION)))
     assert sym is not None
     if sym.status == Status.PROVED:
         return sym
@@ -174,7 +178,7 @@ def injectivity(ctx: ProveContext) -> list[CheckResult]:
     out: list[CheckResult] = []
     inv = None
     if spec.inverse is not None:
-        inv = _timed(lambda: symbolic.prove_inverse(spec, ctx.budget(CheckName.INVERSE)))
+        inv = _timed(lambda: ctx.prover.prove_inverse(spec, ctx.budget(CheckName.INVERSE)))
         if inv is None or inv.status not in (Status.PROVED, Status.FAILED):
             num = _timed(lambda: inverse_check.check_inverse_numeric(spec, points=opts.inverse_points,
                                                                      seed=opts.seed))
@@ -208,13 +212,14 @@ def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions(),
                deriv: Optional[Derivation] = None) -> SpecReport:
     """All checks on ``spec``; never raises for a valid spec (internal errors become ERROR reports)."""
     t0 = time.perf_counter()
-    ctx = ProveContext(spec, deriv if deriv is not None else derive(spec), opts)
+    ctx = ProveContext(spec, deriv if deriv is not None else derive(spec), opts,
+                       certificate.Session(spec, opts.proofs))
     checks = prove_checks(opts)
     results = run_checks(checks, ctx)
     explain = symbolic.explain(spec, ctx.deriv, results[0]) if opts.explain else None
-    return SpecReport(path=spec.path, name=spec.name, verdict=combine(results, roles_of(checks)),
-                      assumptions=spec.assumptions(), checks=results,
-                      seconds=time.perf_counter() - t0, expect=spec.expect, explain=explain)
+    return ctx.prover.finish(SpecReport(path=spec.path, name=spec.name, verdict=combine(results, roles_of(checks)),
+                                        assumptions=spec.assumptions(), checks=results,
+                                        seconds=time.perf_counter() - t0, expect=spec.expect, explain=explain))
 
 
 def prove_path(path: str, opts: ProveOptions = ProveOptions()) -> SpecReport:

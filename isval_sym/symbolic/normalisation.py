@@ -26,8 +26,8 @@ from ..localise import name_constant
 from .. import domains
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
-from .core import (Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params, num_at,
-                   resolve_piecewise, sstr)
+from .core import (REPLAY_METHOD, Context, Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params,
+                   num_at, replay, replay_failure, resolve_piecewise, sstr)
 
 
 def _linear_bound(cond: sp.Basic, a: sp.Symbol, sub: dict) -> Optional[tuple[str, sp.Expr]]:
@@ -199,11 +199,8 @@ def _norm_value_job(val: sp.Expr, sub: dict) -> sp.Expr:
     return v
 
 
-def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
-    """Prove ∫_support pdf dμ = 1 for all params in range (dμ includes a measure density)."""
-    t0 = time.monotonic()
-    ctx = make_context(spec)
-    run = Runner(budget)
+def _integration(spec: Spec, ctx: Context) -> Optional[tuple[str, Any, tuple, dict]]:
+    """(label, job, args, param substitution) of the integral ∫_support pdf dμ for ``spec``'s domain."""
     b = ctx.base
     f = spec.pdf
     if spec.measure.kind == "density" and spec.measure.density is not None:
@@ -214,16 +211,29 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
     coords = domains.of(spec).integration(spec)
     where = where + tuple(w.xreplace(b) for w in coords.where)
     if coords.kind == "sphere":
-        st, val = run.run("integrate (sphere, axis coordinates)", 5.0, _sphere_job, f, tuple(spec.outputs), where, psub)
-    elif coords.kind == "triangle":
+        return "integrate (sphere, axis coordinates)", _sphere_job, (f, tuple(spec.outputs), where, psub), psub
+    if coords.kind == "triangle":
         verts = tuple(tuple(exact(c).xreplace(b) for c in v) for v in coords.vertices)
-        st, val = run.run("integrate (triangle, barycentric coordinates)", 5.0, _triangle_job, f,
-                          tuple(spec.outputs), verts, where)
-    elif coords.kind == "box":
+        return ("integrate (triangle, barycentric coordinates)", _triangle_job,
+                (f, tuple(spec.outputs), verts, where), psub)
+    if coords.kind == "box":
         box = tuple((v, exact(lo).xreplace(b), exact(hi).xreplace(b)) for v, lo, hi in coords.box)
-        st, val = run.run("integrate (box)", 5.0, _box_job, f, box, where, psub)
+        return "integrate (box)", _box_job, (f, box, where, psub), psub
+    return None
+
+
+def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
+    """Prove ∫_support pdf dμ = 1 for all params in range (dμ includes a measure density)."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run = Runner(budget)
+    plan = _integration(spec, ctx)
+    if plan is None:
+        st, val, psub = (f"no symbolic integration in {domains.of(spec).integration(spec).kind!r} "
+                         "coordinates"), None, {}
     else:
-        st, val = f"no symbolic integration in {coords.kind!r} coordinates", None
+        label, job, args, psub = plan
+        st, val = run.run(label, 5.0, job, *args)
     ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
 
     def result(status: str, msg: str, **extra: Any) -> CheckResult:
@@ -235,6 +245,7 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
         return result(Status.UNKNOWN, f"integral not evaluated within budget ({st})")
     value, coords = val
     run.note("evaluated")
+    ev["steps"] = {"coordinates": coords, "integral": sp.srepr(value), "simplified": value != 1}
     if value != 1:
         st, v2 = run.run("simplify integral", 3.0, _norm_value_job, value, psub)
         if st == "ok":
@@ -256,3 +267,40 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
                           + ", ".join(f"{k}={x}" for k, x in mid.items()),
                           strategy="sympy integrate", value=v.real, at={str(k): sstr(x) for k, x in mid.items()})
     return result(Status.UNKNOWN, f"integral {sstr(value)[:200]} not simplified to 1")
+
+
+def normalisation_steps(result: CheckResult) -> Optional[dict[str, Any]]:
+    """The replayable record of a PROVED normalisation: coordinates, the integral (srepr), whether simplified."""
+    return dict(result.evidence["steps"]) if result.status == Status.PROVED and "steps" in result.evidence else None
+
+
+def _replay_job(job: Any, args: tuple, psub: dict, record: dict[str, Any]) -> tuple[Optional[str], None]:
+    """None if the integral is reproduced (same coordinates, same value) and simplifies to 1, else why not."""
+    value, coords = job(*args)
+    if coords != record.get("coordinates"):
+        return (f"coordinates {coords!r} differ from the recorded {record.get('coordinates')!r}", None)
+    if sp.srepr(value) != record.get("integral"):
+        return (f"integral {sstr(value)[:120]} differs from the recorded one", None)
+    if value != 1 and _norm_value_job(value, psub) != 1:
+        return (f"integral {sstr(value)[:120]} does not simplify to 1", None)
+    return (None, None)
+
+
+def replay_normalisation(spec: Spec, record: dict[str, Any], limit: float) -> CheckResult:
+    """Re-execute a certificate's integration and simplification (no search) under ``limit`` seconds."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    plan = _integration(spec, ctx)
+    if plan is None:
+        return replay_failure(CheckName.NORMALISATION, "no symbolic integration in this domain's coordinates",
+                              {"assumptions": ctx.assumptions}, t0)
+    label, job, args, psub = plan
+    run, why, _ = replay(f"certificate replay: {label}", limit, _replay_job, job, args, psub, record)
+    ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
+    if why is not None:
+        return replay_failure(CheckName.NORMALISATION, why, ev, t0)
+    ev.update(coordinates=record["coordinates"], integral="1", steps=dict(record),
+              strategy="sympy integrate + simplify")
+    return CheckResult(check=CheckName.NORMALISATION, status=Status.PROVED, method=REPLAY_METHOD,
+                       message="∫ pdf dμ = 1 over the support, for all params in range", evidence=ev,
+                       seconds=time.monotonic() - t0)

@@ -21,8 +21,8 @@ from ..budget import Budget
 from ..derive import Derivation
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
-from .core import (Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at, proved_positive,
-                   variant_sub)
+from .core import (REPLAY_METHOD, Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at,
+                   piecewise_branches, proved_positive, replay, replay_failure, variant_sub)
 
 
 def _nonneg(e: sp.Basic) -> bool:
@@ -71,6 +71,23 @@ def _nonneg_simplify_job(e: sp.Expr, sub: dict[sp.Symbol, sp.Expr], inputs: tupl
     return None
 
 
+def _nonneg_by(e: sp.Expr, method: str, sub: dict[sp.Symbol, sp.Expr], inputs: tuple) -> bool:
+    """Re-run the one normalisation ``method`` (as named by the jobs above) that proves e >= 0."""
+    if method == "structural":
+        return _nonneg(e)
+    if method == "norm":
+        return _nonneg(factor_sums(e))
+    variant, _, how = method.partition("+")
+    if variant not in ("interval", "interval_all"):
+        return False
+    ei = e.xreplace(variant_sub(variant, sub, inputs))
+    if how == "norm":
+        return _nonneg(ei) or _nonneg(factor_sums(ei))
+    if how == "simplify":
+        return _nonneg(factor_sums(sp.simplify(ei)))
+    return False
+
+
 def _negative_job(e: sp.Expr, points: list[dict]) -> Optional[tuple[str, str]]:
     """First grid point where e is negative at 30 and at 50 digits: (point, value)."""
     for pt in points:
@@ -104,12 +121,11 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
     t0 = time.monotonic()
     ctx = make_context(spec)
     run = Runner(budget)
-    parts = {"pdf": deriv.pdf_at_T, "weight": deriv.weight, "input_pdf": deriv.p_in}
+    parts = _parts(deriv, ctx)
     details: dict[str, Any] = {}
     status = Status.PROVED
     where = None
     for name, q in parts.items():
-        q = q.xreplace(ctx.base)
         st, brs = run.run(f"{name}:piecewise_fold", 2.0, fold_job, q) if q.has(sp.Piecewise) \
             else ("ok", [(q, sp.true)])
         if st != "ok":
@@ -125,7 +141,8 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
                     continue
             st, val = run.run(f"{tag}nonneg", 1.5, _nonneg_job, e, ctx.interval, ctx.inputs)
             if not (st == "ok" and val):
-                st, val = run.run(f"{tag}nonneg simplify", 2.0, _nonneg_simplify_job, e, ctx.interval, ctx.inputs)
+                st, val = run.run(f"{tag}nonneg simplify", 2.0, _nonneg_simplify_job, e, ctx.interval, ctx.inputs,
+                                  size=("simplify", e.xreplace(ctx.interval)))
             if st == "ok" and val:
                 run.note(f"nonnegative ({val})")
                 how.append(val)
@@ -153,3 +170,51 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
           + ctx.interval_assumptions, "parts": details, "tried": run.tried}
     return CheckResult(check=CheckName.SIGN, status=status, method="symbolic (sympy)", message=msg,
                        evidence=ev, where=where, seconds=time.monotonic() - t0)
+
+
+def _parts(deriv: Derivation, ctx: Context) -> dict[str, sp.Expr]:
+    return {"pdf": deriv.pdf_at_T.xreplace(ctx.base), "weight": deriv.weight.xreplace(ctx.base),
+            "input_pdf": deriv.p_in.xreplace(ctx.base)}
+
+
+def sign_steps(result: CheckResult) -> Optional[dict[str, Any]]:
+    """The replayable record of a PROVED sign check: per quantity, the method of each branch."""
+    if result.status != Status.PROVED:
+        return None
+    return {"parts": {k: list(v["by"]) for k, v in result.evidence["parts"].items()}}
+
+
+def _replay_job(parts: dict[str, sp.Expr], ctx: Context, record: dict[str, Any]) -> tuple[Optional[str], None]:
+    """None if every recorded method reproduces its branch's proof of >= 0, else why not."""
+    rec = record.get("parts") or {}
+    if sorted(rec) != sorted(parts):
+        return (f"the certificate covers {sorted(rec)}, the check needs {sorted(parts)}", None)
+    for name, q in parts.items():
+        how = list(rec[name])
+        brs = piecewise_branches(q)
+        if len(brs) != len(how) and len(how) == 1:
+            brs = [(q, sp.true)]   # the search proved the unfolded quantity
+        if len(brs) != len(how):
+            return (f"{name}: {len(brs)} branches, the certificate records {len(how)}", None)
+        for i, ((e, cond), method) in enumerate(zip(brs, how)):
+            if method == "vacuous":
+                if decide_rel(cond, ctx.interval) is not False:
+                    return (f"{name} branch {i}: condition is not false on the box", None)
+            elif not _nonneg_by(e, str(method), ctx.interval, ctx.inputs):
+                return (f"{name} branch {i}: {method} does not prove it nonnegative", None)
+    return (None, None)
+
+
+def replay_sign(spec: Spec, deriv: Derivation, record: dict[str, Any], limit: float) -> CheckResult:
+    """Re-execute a certificate's recorded sign methods (no search) under ``limit`` seconds."""
+    t0 = time.monotonic()
+    ctx = make_context(spec)
+    run, why, _ = replay("certificate replay", limit, _replay_job, _parts(deriv, ctx), ctx, record)
+    ev: dict[str, Any] = {"strategy": "structural sign rules after sound normalisation",
+                          "assumptions": ctx.assumptions + ctx.interval_assumptions, "tried": run.tried}
+    if why is not None:
+        return replay_failure(CheckName.SIGN, why, ev, t0)
+    ev["parts"] = {k: {"status": Status.PROVED, "by": list(v)} for k, v in record["parts"].items()}
+    return CheckResult(check=CheckName.SIGN, status=Status.PROVED, method=REPLAY_METHOD,
+                       message="pdf(T(u)), w and p_in are nonnegative on the input box", evidence=ev,
+                       seconds=time.monotonic() - t0)
