@@ -13,18 +13,16 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 from . import __version__
 from .errors import SpecError
 from .model import SpecReport
+from .progress import Progress
 
 
-def _progress(done: int, total: int, report: SpecReport, quiet: bool) -> None:
-    if quiet:
-        return
-    sys.stderr.write(f"[{done}/{total}] {report.path}: {report.verdict} ({report.seconds:.1f}s)\n")
-    sys.stderr.flush()
+def _progress(done: int, total: int, report: SpecReport, bar: Progress) -> None:
+    bar.step(done, f"[{done}/{total}] {report.path}: {report.verdict} ({report.seconds:.1f}s)")
 
 
 def _prove_one(args: tuple[str, object]) -> SpecReport:
@@ -47,10 +45,11 @@ def cmd_prove(ns: argparse.Namespace) -> int:
     jobs = max(1, min(ns.jobs or os.cpu_count() or 1, len(paths)))
     reports: list[Optional[SpecReport]] = [None] * len(paths)
     t0 = time.perf_counter()
+    bar = Progress.on(sys.stderr, len(paths), quiet=ns.quiet, as_json=ns.json)
     if jobs == 1:
         for k, p in enumerate(paths):
             reports[k] = _prove_one((p, opts))
-            _progress(k + 1, len(paths), reports[k], ns.quiet)  # type: ignore[arg-type]
+            _progress(k + 1, len(paths), reports[k], bar)  # type: ignore[arg-type]
     else:
         ctx = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
@@ -61,7 +60,8 @@ def cmd_prove(ns: argparse.Namespace) -> int:
                 k = futures[fut]
                 reports[k] = fut.result()
                 done += 1
-                _progress(done, len(paths), reports[k], ns.quiet)  # type: ignore[arg-type]
+                _progress(done, len(paths), reports[k], bar)  # type: ignore[arg-type]
+    bar.close()
     final = [r for r in reports if r is not None]
     if not ns.quiet:
         sys.stderr.write(f"{len(final)} specs in {time.perf_counter() - t0:.1f}s wall\n")
@@ -69,6 +69,7 @@ def cmd_prove(ns: argparse.Namespace) -> int:
         if r.verdict == "ERROR" and r.error:
             sys.stderr.write(f"isval: error: {r.error}\n")
     write(final, sys.stdout, as_json=ns.json, version=__version__, explain=ns.explain)
+    _html(ns, final, "prove")
     return exit_code(final)
 
 
@@ -99,9 +100,20 @@ def cmd_gen(ns: argparse.Namespace) -> int:
     return 0
 
 
-def _check_progress(name: str) -> None:
-    sys.stderr.write(f"checking {name} ...\n")
-    sys.stderr.flush()
+def _html(ns: argparse.Namespace, reports: list[SpecReport], command: str) -> None:
+    if getattr(ns, "html", None):
+        from .htmlreport import write_html
+        page = write_html(reports, ns.html, version=__version__, command=command)
+        if not ns.quiet:
+            sys.stderr.write(f"wrote {page}\n")
+
+
+def _check_progress(bar: Progress) -> Callable[[str], None]:
+    done = [0]
+    def step(name: str) -> None:
+        bar.step(done[0], f"checking {name} ...")
+        done[0] += 1
+    return step
 
 
 def cmd_check_impl(ns: argparse.Namespace) -> int:
@@ -110,14 +122,18 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     if bool(ns.c) == bool(ns.py):
         raise SpecError("<command line>", "--c/--py", "give exactly one of --c FILE or --py FILE_OR_MODULE")
     cflags = list(ns.cflags or []) + [f"-I{d}" for d in (ns.include or [])]
+    bar = Progress.on(sys.stderr, 5 + ns.compare_samples + bool(ns.inverse) + ns.chi2,  # checks run
+                      quiet=ns.quiet, as_json=ns.json)
     report = check_impl(ns.spec, c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
                         use_float=ns.float, compare_samples=ns.compare_samples, cflags=cflags,
                         points=ns.points, seed=ns.seed, timeout=ns.timeout, chi2=ns.chi2,
-                        progress=None if ns.quiet else _check_progress)
+                        progress=_check_progress(bar))
+    bar.close()
     if report.verdict == "ERROR":
         sys.stderr.write(f"isval: error: {report.error}\n")
         return 2
     write([report], sys.stdout, as_json=ns.json, version=__version__)
+    _html(ns, [report], "check-impl")
     faults = user_code_faults(report, ns.c or ns.py)
     for line in faults[:1]:
         sys.stderr.write(f"isval: error: {line}\n")
@@ -143,6 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--chi2", action="store_true", help="also run a Pearson chi-square test (informational)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    p.add_argument("--html", metavar="DIR", help="also write an HTML report with pictures to DIR/index.html")
     p.set_defaults(func=cmd_prove)
 
     g = sub.add_parser("gen", help="generate reference C and numpy code from specs")
@@ -170,6 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--chi2", action="store_true", help="also run a Pearson chi-square test (informational)")
     c.add_argument("--json", action="store_true")
     c.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    c.add_argument("--html", metavar="DIR", help="also write an HTML report with pictures to DIR/index.html")
     c.set_defaults(func=cmd_check_impl)
     return ap
 

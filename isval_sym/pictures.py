@@ -116,9 +116,13 @@ def _sphere_polygon(phi: Sequence[float], z: Sequence[float]) -> np.ndarray:
     return np.column_stack(hammer(np.clip(edge_p, 0, 2 * math.pi - 1e-9), edge_z))
 
 
+def _num(v: Any) -> str:
+    return f"{v:.3g}" if isinstance(v, (int, float)) else str(v)
+
+
 def _label(s: dict[str, Any]) -> str:
     r = s.get("ratio")
-    return "hole" if s["kind"] == "hole" else (f"×{r:.3g}" if isinstance(r, (int, float)) else str(r))
+    return "hole" if s["kind"] == "hole" else f"×{_num(r)}"
 
 
 def support(path: str, shapes: list[dict[str, Any]], *, cells_per_axis: int, title: str,
@@ -166,7 +170,7 @@ def support(path: str, shapes: list[dict[str, Any]], *, cells_per_axis: int, tit
             poly = np.array([[a, c], [b, c], [b, d], [a, d]])
         ax.add_patch(Polygon(poly, **style))
         cx, cy = poly.mean(axis=0)
-        ax.text(cx, cy, f"{_label(s)}\n{s.get('sample')}/{s.get('pdf')}", ha="center", va="center",
+        ax.text(cx, cy, f"{_label(s)}\n{_num(s.get('sample'))}/{_num(s.get('pdf'))}", ha="center", va="center",
                 fontsize=6.5, color="black")
     for s in shapes:
         if s["kind"] == "fold_pair" and s.get("x"):
