@@ -7,11 +7,13 @@ else (a log, a CI pipe) gets the plain line per step, as before.
 """
 from __future__ import annotations
 
+import re
 import shutil
 import time
 from typing import TextIO
 
 WIDTH = 24
+_COUNT = re.compile(r"^\[\d+/\d+\] ")      # a plain line's own "[3/20] " (the bar shows it)
 
 
 class Progress:
@@ -33,7 +35,7 @@ class Progress:
         done = min(max(done, 0), self.total)
         fill = round(WIDTH * done / self.total)
         text = (f"[{'#' * fill}{'.' * (WIDTH - fill)}] {done}/{self.total} "
-                f"{time.perf_counter() - self.t0:.1f}s  {label}")
+                f"{time.perf_counter() - self.t0:.1f}s  {_COUNT.sub('', label)}")
         return text[:max(20, shutil.get_terminal_size((80, 24)).columns - 1)]
 
     def step(self, done: int, line: str) -> None:
