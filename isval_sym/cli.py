@@ -142,6 +142,13 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     return 0 if report.verdict in ("PROVED", "VERIFIED") else 1
 
 
+def cmd_report(ns: argparse.Namespace) -> int:
+    from .htmlreport import read_results, write_html_docs
+    docs = [d for path in ns.results for d in read_results(path)]
+    print(f"wrote {write_html_docs(docs, ns.html, version=__version__, command='report')}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="isval", description="Prove and check importance samplers.")
     ap.add_argument("--version", action="version", version=f"isval {__version__}")
@@ -189,6 +196,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
     c.add_argument("--html", metavar="DIR", help="also write an HTML report with pictures to DIR/index.html")
     c.set_defaults(func=cmd_check_impl)
+
+    r = sub.add_parser("report", help="write the HTML report of saved --json results")
+    r.add_argument("results", nargs="+", help="files written by isval prove/check-impl --json")
+    r.add_argument("--html", metavar="DIR", required=True, help="write DIR/index.html and its pictures")
+    r.set_defaults(func=cmd_report)
     return ap
 
 

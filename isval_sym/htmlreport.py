@@ -98,31 +98,64 @@ def _rows(evidence: dict[str, Any]) -> list[tuple[str, str]]:
     return rows
 
 
+def is_impl_report(doc: dict[str, Any]) -> bool:
+    """Whether a report (JSON form) is of an implementation (check-impl) rather than a spec."""
+    return any(c.get("check") in ("self-consistency", "pdf-vs-reference") for c in doc.get("checks") or [])
+
+
 def write_html(reports: list[SpecReport], out_dir: str, *, version: str, command: str) -> str:
     """Write ``out_dir/index.html`` and its PNGs for ``reports``; returns the page's path."""
+    from .report import expectation_met, format_table
+    docs = [dict(r.to_json(), expectation_met=expectation_met(r)) for r in reports]
+    return write_html_docs(docs, out_dir, version=version, command=command,
+                           texts=[format_table([r]) for r in reports], summary=format_table(reports).splitlines()[-1])
+
+
+def write_html_docs(docs: list[dict[str, Any]], out_dir: str, *, version: str, command: str,
+                    texts: Optional[list[str]] = None, summary: Optional[str] = None) -> str:
+    """``write_html`` from the reports' JSON form (``isval ... --json`` results)."""
     import jinja2
     from .outlines import outlines
-    from .report import expectation_met, format_table, strict_json
+    from .report import strict_json
     os.makedirs(out_dir, exist_ok=True)
     items = []
-    for k, r in enumerate(reports):
-        doc = strict_json(dict(r.to_json(), expectation_met=expectation_met(r)))
+    for k, raw in enumerate(docs):
+        doc = strict_json(raw)
         shapes = outlines(doc)
-        figures = _pictures(doc, shapes, out_dir, f"r{k}", is_impl=command == "check-impl") \
-            if r.verdict != "ERROR" else []
-        checks = [dict(c, evidence_rows=_rows(c.get("evidence") or {})) for c in doc["checks"]]
+        figures = _pictures(doc, shapes, out_dir, f"r{k}", is_impl=is_impl_report(doc)) \
+            if doc.get("verdict") != "ERROR" else []
+        checks = [dict(c, evidence_rows=_rows(c.get("evidence") or {})) for c in doc.get("checks") or []]
         items.append({"doc": doc, "checks": checks, "figures": figures, "shapes": shapes,
-                      "text": format_table([r])})
+                      "text": texts[k] if texts else ""})
+    if summary is None:
+        verdicts = [d.get("verdict") for d in docs]
+        summary = f"{len(docs)} report(s): " + ", ".join(f"{verdicts.count(v)} {v}" for v in sorted(set(map(str, verdicts))))
     data = {"tool": "isval", "version": version, "command": command,
-            "reports": [{"name": it["doc"]["name"], "path": it["doc"]["path"], "verdict": it["doc"]["verdict"],
-                         "expectation_met": it["doc"]["expectation_met"], "outlines": it["shapes"],
-                         "figures": [f["file"] for f in it["figures"]]} for it in items]}
+            "reports": [{"name": it["doc"].get("name"), "path": it["doc"].get("path"),
+                         "verdict": it["doc"].get("verdict"), "expectation_met": it["doc"].get("expectation_met"),
+                         "outlines": it["shapes"], "figures": [f["file"] for f in it["figures"]]} for it in items]}
     blob = json.dumps(strict_json(data), sort_keys=True, ensure_ascii=False).replace("</", "<\\/")
     env = jinja2.Environment(loader=jinja2.PackageLoader("isval_sym", "templates"),
                              autoescape=True, keep_trailing_newline=True)
     page = env.get_template("report.html.j2").render(items=items, data_json=blob, version=version,
-                                                      command=command, summary=format_table(reports).splitlines()[-1])
+                                                      command=command, summary=summary)
     path = os.path.join(out_dir, PAGE)
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(page)
     return path
+
+
+def read_results(path: str) -> list[dict[str, Any]]:
+    """The ``results`` of an ``isval ... --json`` file; bad input raises SpecError."""
+    from .errors import SpecError
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = json.load(fh)
+    except OSError as err:
+        raise SpecError(path, "path", err.strerror or str(err)) from None
+    except json.JSONDecodeError as err:
+        raise SpecError(path, "json", str(err)) from None
+    results = doc.get("results") if isinstance(doc, dict) else None
+    if not isinstance(results, list) or not all(isinstance(r, dict) and "checks" in r for r in results):
+        raise SpecError(path, "results", "expected the output of isval prove/check-impl --json")
+    return results

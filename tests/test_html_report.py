@@ -89,7 +89,7 @@ def pages(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         "lower": ("prove", "specs/broken/cosine_hemisphere_pdf_lower_hemisphere.yaml", "-j", "1"),
         "branch": ("prove", "specs/broken/concentric_disk_branch_bug.yaml", "-j", "1"),
         "fold": ("check-impl", "specs/uniform_sphere.yaml", "--c", "tests/impls/folds/abs_sphere.c",
-                 "--points", "4096"),
+                 "--points", "4096", "--json"),
     }
     found = {}
     for key, args in runs.items():
@@ -97,6 +97,9 @@ def pages(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         assert res.returncode in (0, 1), res.stderr
         found[key] = out / key / "index.html"
         assert found[key].is_file(), res.stderr
+        if "--json" in args:
+            (out / f"{key}.json").write_text(res.stdout)
+            found[f"{key}_json"] = out / f"{key}.json"
     return found
 
 
@@ -145,6 +148,20 @@ def test_folded_implementation_outlines_the_fold(pages: dict[str, Path]) -> None
         assert p["x"][2] > 0
 
 
+@pytest.mark.slow
+def test_report_command_rebuilds_the_page_from_json(pages: dict[str, Path], tmp_path: Path) -> None:
+    res = isval("report", str(pages["fold_json"]), "--html", str(tmp_path / "again"))
+    assert res.returncode == 0, res.stderr
+    again, first = page_data(tmp_path / "again" / "index.html"), page_data(pages["fold"])
+    assert again["reports"][0]["outlines"] == first["reports"][0]["outlines"]
+    assert again["reports"][0]["figures"] == first["reports"][0]["figures"]
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    res = isval("report", str(bad), "--html", str(tmp_path / "x"))
+    assert res.returncode == 2 and res.stderr.strip() == f"isval: error: {bad}: results: expected the output " \
+        "of isval prove/check-impl --json"
+
+
 def _chromium_ok() -> bool:
     if not os.path.exists(CHROMIUM):
         return False
@@ -164,6 +181,8 @@ def test_pages_load_in_headless_chromium(pages: dict[str, Path]) -> None:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
         try:
             for key, page_path in pages.items():
+                if page_path.suffix != ".html":
+                    continue
                 page = browser.new_page()
                 errors: list[str] = []
                 page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
