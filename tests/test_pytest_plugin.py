@@ -161,6 +161,14 @@ def test_tool_isval_table_collects_without_arguments(tmp_path: Path) -> None:
     assert res.returncode != 0 and "tool.isval.spec: unknown field" in res.stderr
 
 
+def test_xdist_workers_rebuild_items_from_node_ids(tmp_path: Path) -> None:
+    pytest.importorskip("xdist")
+    junit = tmp_path / "j.xml"
+    res = pytest_run(tmp_path, "--isval", str(DISK), str(FOLD_SPEC), "-n", "2", "--junitxml", str(junit))
+    assert res.returncode == 0, res.stdout[-3000:]
+    assert outcomes(junit) == {"uniform_disk_polar": "passed", "fold_abs_sphere": "passed"}
+
+
 @pytest.mark.slow
 def test_sample_project_runs() -> None:
     """examples/pytest: [tool.isval] specs + manifest and a user test file with assert_sampler."""
