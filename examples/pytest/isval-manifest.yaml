@@ -10,6 +10,6 @@ implementations:
     precision: float32
   - name: disk_quadrant_sign_c
     spec: specs/uniform_disk_polar.yaml
-    c: impls/disk_quadrant_sign.c
+    c: ../../tests/impls/folds/quadrant_sign.c   # the repository's fold test case, reused
     # a known fold (4th quadrant mirrored onto the 1st): this item passes because it fails so
     expect: {verdict: FAILED, check: coverage}

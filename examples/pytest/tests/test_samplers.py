@@ -7,6 +7,7 @@ from isval_sym.testing import assert_sampler
 
 HERE = Path(__file__).resolve().parent.parent
 SPEC = str(HERE / "specs" / "uniform_disk_polar.yaml")
+FOLD = str(HERE.parent.parent / "tests" / "impls" / "folds" / "quadrant_sign.py")   # reused from the repo
 
 
 def test_polar_disk_python():
@@ -15,4 +16,4 @@ def test_polar_disk_python():
 
 def test_quadrant_sign_bug_is_caught():
     with pytest.raises(AssertionError, match="coverage: FAILED"):
-        assert_sampler(SPEC, py=str(HERE / "impls" / "disk_quadrant_sign.py"), points=4096)
+        assert_sampler(SPEC, py=FOLD, points=4096)
