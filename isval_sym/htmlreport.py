@@ -63,6 +63,16 @@ def _pictures(doc: dict[str, Any], shapes: list[dict[str, Any]], out_dir: str, p
                  else "residual |det J|·pdf/p_in − 1 of the spec over u")
         pictures.u_space(os.path.join(out_dir, fname), shapes, names, residual, title)
         figs.append({"file": fname, "caption": title + ("" if is_impl else ", log colour") + "; " + what})
+    if spec is not None and spec.params and not is_impl:
+        grid = pictures.residual_param_grid(spec)
+        if grid is not None:
+            fname = f"{prefix}_param_slice.png"
+            u0, p0 = spec.inputs[0].name, spec.params[0]
+            others = ", ".join([f"{u.name} = 1/2" for u in spec.inputs[1:]] +
+                               [f"{p.name} at its centre" for p in spec.params[1:]])
+            title = f"residual over ({u0}, {p0.name})" + (f", {others}" if others else "")
+            pictures.param_slice(os.path.join(out_dir, fname), grid, u0, p0.name, (p0.lo_f, p0.hi_f), title)
+            figs.append({"file": fname, "caption": title + " (log colour, a slice of the spec's residual)"})
     by_check: dict[str, list[dict[str, Any]]] = {}
     for s in shapes:
         if s["space"] == "support":

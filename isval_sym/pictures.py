@@ -4,6 +4,7 @@
   square (2-D inputs; log colour, evaluated here from the spec with ``derive`` and
   ``domain.vectorise``), with the failing u-cells, the bounding box of the failures,
   the worst points and fold pairs u — u' outlined;
+- ``param_slice``: the same residual over (u1, the first param) with the other inputs at 1/2;
 - ``support``: the coverage cells of the output domain coloured by sample/pdf mass
   (on the sphere an equal-area Hammer map of (φ, z): z = sin(latitude) is already
   equal-area), holes and multiply covered cells hatched, fold points T(u) = T(u') marked;
@@ -57,6 +58,42 @@ def residual_grid(spec: Any, params: Optional[dict[str, float]] = None) -> Optio
     return r.reshape(RESOLUTION, RESOLUTION)
 
 
+def residual_param_grid(spec: Any, axis: int = 0, param: int = 0) -> Optional[np.ndarray]:
+    """|q − 1| over (u_axis across, param up: its declared range) with the other inputs at 1/2
+    and the other params at their centre: a slice, RESOLUTION² cell midpoints; None without params."""
+    from .derive import derive
+    from .domain import vectorise
+    if not spec.params:
+        return None
+    t = (np.arange(RESOLUTION) + 0.5) / RESOLUTION
+    U, T = np.meshgrid(t, t)
+    cols = [U.ravel() if k == axis else np.full(U.size, 0.5) for k in range(spec.n)]
+    for j, p in enumerate(spec.params):
+        cols.append(p.lo_f + (p.hi_f - p.lo_f) * T.ravel() if j == param else np.full(U.size, 0.5 * (p.lo_f + p.hi_f)))
+    q = vectorise(derive(spec).ratio, tuple(spec.inputs) + spec.param_symbols)(np.column_stack(cols))
+    return np.abs(np.asarray(q, float) - 1.0).reshape(RESOLUTION, RESOLUTION)
+
+
+def _residual_image(fig: Figure, ax: Any, residual: np.ndarray, extent: tuple[float, float, float, float]) -> None:
+    img = np.ma.masked_invalid(np.maximum(residual, FLOOR))
+    vmax = max(1.0, float(np.nanmax(img)) if img.count() else 1.0)
+    im = ax.imshow(img, origin="lower", extent=extent, cmap="magma", norm=LogNorm(FLOOR, vmax),
+                   interpolation="nearest", aspect="auto")
+    fig.colorbar(im, ax=ax, label="| |det J|·pdf/p_in − 1 |")
+
+
+def param_slice(path: str, residual: np.ndarray, u_name: str, p_name: str, p_range: tuple[float, float],
+                title: str) -> None:
+    """The residual over (u, param) from ``residual_param_grid``."""
+    fig = Figure(figsize=(5.6, 4.0))
+    ax = fig.add_subplot()
+    _residual_image(fig, ax, residual, (0.0, 1.0, p_range[0], p_range[1]))
+    ax.set_xlabel(u_name)
+    ax.set_ylabel(p_name)
+    ax.set_title(title, fontsize=9)
+    _save(fig, path)
+
+
 def _box_xy(box: dict[str, Sequence[float]], names: Sequence[str]) -> tuple[float, float, float, float]:
     (a, b), (c, d) = box.get(names[0], (0.0, 1.0)), box.get(names[1], (0.0, 1.0))
     return a, c, b - a, d - c
@@ -68,11 +105,7 @@ def u_space(path: str, shapes: list[dict[str, Any]], names: Sequence[str],
     fig = Figure(figsize=(5.6, 4.6))
     ax = fig.add_subplot()
     if residual is not None:
-        img = np.ma.masked_invalid(np.maximum(residual, FLOOR))
-        vmax = max(1.0, float(np.nanmax(img)) if img.count() else 1.0)
-        im = ax.imshow(img, origin="lower", extent=(0, 1, 0, 1), cmap="magma", norm=LogNorm(FLOOR, vmax),
-                       interpolation="nearest", aspect="auto")
-        fig.colorbar(im, ax=ax, label="| |det J|·pdf/p_in − 1 |")
+        _residual_image(fig, ax, residual, (0.0, 1.0, 0.0, 1.0))
     checks = list(dict.fromkeys(s["check"] for s in shapes if s["kind"] == "u_cell"))
     for s in shapes:
         if s["space"] != "u":

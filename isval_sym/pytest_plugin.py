@@ -19,6 +19,7 @@ options, so they are rebuilt from the node id on every xdist worker.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Any, Optional
 
@@ -32,11 +33,12 @@ class _Settings:
     """What --isval / [tool.isval] asked for (immutable after configure)."""
 
     def __init__(self, roots: list[Path], manifests: list[Path], timeout: Optional[float],
-                 points: Optional[int]) -> None:
+                 points: Optional[int], html: Optional[Path]) -> None:
         self.roots = roots
         self.manifests = manifests
         self.timeout = timeout
         self.points = points
+        self.html = html
 
     def wants(self, path: Path) -> bool:
         path = path.resolve()
@@ -53,6 +55,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                     help="symbolic budget per spec (default: [tool.isval] timeout, else isval's 8 s)")
     group.addoption("--isval-points", type=int, default=None, metavar="N",
                     help="QMC points per check (default: isval's)")
+    group.addoption("--isval-html", default=None, metavar="DIR",
+                    help="write each item's HTML report to DIR/<node id>/index.html")
 
 
 def _tool_table(config: pytest.Config) -> Optional[dict[str, Any]]:
@@ -107,7 +111,9 @@ def pytest_configure(config: pytest.Config) -> None:
     timeout = config.getoption("isval_timeout")
     if timeout is None and table.get("timeout") is not None:
         timeout = float(table["timeout"])
-    config.stash[_settings_key] = _Settings(roots, manifests, timeout, config.getoption("isval_points"))
+    html = config.getoption("isval_html")
+    config.stash[_settings_key] = _Settings(roots, manifests, timeout, config.getoption("isval_points"),
+                                            Path(html).resolve() if html else None)
 
 
 def pytest_collect_file(file_path: Path, parent: pytest.Collector) -> Optional[pytest.Collector]:
@@ -143,6 +149,8 @@ class _IsvalItem(pytest.Item):
         super().__init__(**kw)
         self.add_marker("isval")
 
+    command = ""
+
     def run_report(self) -> Any:
         raise NotImplementedError
 
@@ -157,6 +165,13 @@ class _IsvalItem(pytest.Item):
         if report.error:
             lines.append(f"error: {report.error}")
         self.add_report_section("call", "isval checks", "\n".join(lines) or report.verdict)
+        html = self.config.stash[_settings_key].html
+        if html is not None:
+            from . import __version__
+            from .htmlreport import write_html
+            page = write_html([report], str(html / re.sub(r"[^\w.-]+", "_", self.nodeid)),
+                              version=__version__, command=self.command)
+            self.user_properties.append(("isval.html", page))
         if not holds(report):
             raise IsvalFailure(report)
 
@@ -174,6 +189,8 @@ class _IsvalItem(pytest.Item):
 class SpecItem(_IsvalItem):
     """``isval prove`` on one spec file."""
 
+    command = "prove"
+
     def run_report(self) -> Any:
         from .prove import ProveOptions, prove_path
         settings = self.config.stash[_settings_key]
@@ -187,6 +204,8 @@ class SpecItem(_IsvalItem):
 
 class ImplItem(_IsvalItem):
     """``isval check-impl`` on one manifest entry."""
+
+    command = "check-impl"
 
     def __init__(self, *, entry: Any, **kw: Any) -> None:
         super().__init__(**kw)

@@ -79,6 +79,15 @@ def test_residual_grid_is_where_the_concentric_branch_bug_is() -> None:
     assert np.all(r[a > b + 0.02] < 1e-9)                     # the other branch is right
 
 
+def test_param_slice_residual_is_zero_for_a_correct_spec_and_not_for_a_broken_one() -> None:
+    good = pictures.residual_param_grid(load_spec(str(ROOT / "specs/ggx_isotropic.yaml")))
+    bad = pictures.residual_param_grid(load_spec(str(ROOT / "specs/broken/ggx_alpha_squared_confusion.yaml")))
+    assert good.shape == bad.shape == (pictures.RESOLUTION, pictures.RESOLUTION)
+    assert np.nanmax(good) < 1e-9
+    assert np.nanmin(bad) > 1e-6
+    assert pictures.residual_param_grid(load_spec(str(ROOT / "specs/uniform_sphere.yaml"))) is None
+
+
 # ----------------------------------------------------------------------------- end to end
 
 

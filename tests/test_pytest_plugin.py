@@ -132,7 +132,7 @@ def test_specs_and_manifest_as_items(tmp_path: Path) -> None:
         """)
     junit = tmp_path / "j.xml"
     res = pytest_run(tmp_path, "--isval", str(DISK), str(FOLD_SPEC), str(manifest), "-k", "not expected",
-                     "--junitxml", str(junit), "-m", "isval")
+                     "--junitxml", str(junit), "-m", "isval", "--isval-html", str(tmp_path / "html"))
     got = outcomes(junit)
     assert got == {"uniform_disk_polar": "passed", "fold_abs_sphere": "passed", "quadrant_fold": "failure"}, \
         res.stdout[-3000:]
@@ -141,6 +141,8 @@ def test_specs_and_manifest_as_items(tmp_path: Path) -> None:
     props = {(p.get("name"), p.get("value")) for p in ET.parse(junit).getroot().iter("property")}
     assert ("isval.check.coverage", "FAILED") in props and ("isval.verdict", "PROVED") in props
     assert "1 deselected" in res.stdout
+    pages = sorted(p.parent.name for p in (tmp_path / "html").glob("*/index.html"))
+    assert len(pages) == 3 and any("quadrant_fold" in p for p in pages), pages
 
 
 def test_bad_manifest_is_a_collection_error(tmp_path: Path) -> None:
