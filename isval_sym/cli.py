@@ -13,20 +13,18 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 from . import __version__
 from .errors import SpecError, printable
 from .isolate import MEMORY_LIMIT_MB, megabytes
 from .model import SpecReport
 from .results import Status
+from .progress import Progress
 
 
-def _progress(done: int, total: int, report: SpecReport, quiet: bool) -> None:
-    if quiet:
-        return
-    sys.stderr.write(f"[{done}/{total}] {printable(report.path)}: {report.verdict} ({report.seconds:.1f}s)\n")
-    sys.stderr.flush()
+def _progress(done: int, total: int, report: SpecReport, bar: Progress) -> None:
+    bar.step(done, f"[{done}/{total}] {printable(report.path)}: {report.verdict} ({report.seconds:.1f}s)")
 
 
 def _prove_one(args: tuple[str, object]) -> SpecReport:
@@ -52,10 +50,11 @@ def cmd_prove(ns: argparse.Namespace) -> int:
     jobs = max(1, min(ns.jobs or os.cpu_count() or 1, len(paths)))
     reports: list[Optional[SpecReport]] = [None] * len(paths)
     t0 = time.perf_counter()
+    bar = Progress.on(sys.stderr, len(paths), quiet=ns.quiet, as_json=ns.json)
     if jobs == 1:
         for k, p in enumerate(paths):
             reports[k] = _prove_one((p, opts))
-            _progress(k + 1, len(paths), reports[k], ns.quiet)  # type: ignore[arg-type]
+            _progress(k + 1, len(paths), reports[k], bar)  # type: ignore[arg-type]
     else:
         ctx = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
@@ -66,7 +65,8 @@ def cmd_prove(ns: argparse.Namespace) -> int:
                 k = futures[fut]
                 reports[k] = fut.result()
                 done += 1
-                _progress(done, len(paths), reports[k], ns.quiet)  # type: ignore[arg-type]
+                _progress(done, len(paths), reports[k], bar)  # type: ignore[arg-type]
+    bar.close()
     final = [r for r in reports if r is not None]
     if not ns.quiet:
         sys.stderr.write(f"{len(final)} specs in {time.perf_counter() - t0:.1f}s wall\n")
@@ -74,6 +74,7 @@ def cmd_prove(ns: argparse.Namespace) -> int:
         if r.verdict == Status.ERROR and r.error:
             sys.stderr.write(f"isval: error: {printable(r.error)}\n")
     write(final, sys.stdout, as_json=ns.json, version=__version__, explain=ns.explain)
+    _html(ns, final, "prove")
     from .certificate import FAILED, problems
     bad = problems(final) if ns.check_proofs else problems(final, (FAILED,))
     for line in bad if not ns.write_proofs else []:
@@ -115,9 +116,20 @@ def cmd_gen(ns: argparse.Namespace) -> int:
     return 0
 
 
-def _check_progress(name: str) -> None:
-    sys.stderr.write(f"checking {name} ...\n")
-    sys.stderr.flush()
+def _html(ns: argparse.Namespace, reports: list[SpecReport], command: str) -> None:
+    if getattr(ns, "html", None):
+        from .htmlreport import write_html
+        page = write_html(reports, ns.html, version=__version__, command=command)
+        if not ns.quiet:
+            sys.stderr.write(f"wrote {page}\n")
+
+
+def _check_progress(bar: Progress) -> Callable[[str], None]:
+    done = [0]
+    def step(name: str) -> None:
+        bar.step(done[0], f"checking {name} ...")
+        done[0] += 1
+    return step
 
 
 def cmd_check_impl(ns: argparse.Namespace) -> int:
@@ -131,17 +143,22 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     if ns.timeout is not None:
         sys.stderr.write("isval: warning: check-impl --timeout is deprecated; it means --user-timeout\n")
         user_timeout = ns.timeout
-    report = check_impl(load_limited(ns.spec), c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
+    spec = load_limited(ns.spec)
+    bar = Progress.on(sys.stderr, 5 + ns.compare_samples + bool(ns.inverse) + ns.chi2,  # checks run
+                      quiet=ns.quiet, as_json=ns.json)
+    report = check_impl(spec, c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
                         use_float=ns.float, compare_samples=ns.compare_samples, cflags=cflags,
                         points=ns.points, fd_points=ns.fd_points, normalisation_points=ns.normalisation_points,
                         coverage_points=ns.coverage_points, inverse_points=ns.inverse_points,
                         seed=ns.seed, user_timeout=user_timeout, chi2=ns.chi2, chi2_samples=ns.chi2_samples,
                         memory_limit=ns.memory_limit,
-                        progress=None if ns.quiet else _check_progress)
+                        progress=_check_progress(bar))
+    bar.close()
     if report.verdict == Status.ERROR:
         sys.stderr.write(f"isval: error: {printable(report.error)}\n")
         return 2
     write([report], sys.stdout, as_json=ns.json, version=__version__)
+    _html(ns, [report], "check-impl")
     faults = user_code_faults(report, ns.c or ns.py)
     for line in faults[:1]:
         sys.stderr.write(f"isval: error: {line}\n")
@@ -160,6 +177,13 @@ def _point_options(p: argparse.ArgumentParser, *, normalisation: int, coverage: 
                    help="QMC points for the numeric inverse round trip (default %(default)s)")
     p.add_argument("--chi2-samples", type=int, default=2 ** 16,
                    help="i.i.d. samples of the --chi2 test (default %(default)s)")
+
+
+def cmd_report(ns: argparse.Namespace) -> int:
+    from .htmlreport import read_results, write_html_docs
+    docs = [d for path in ns.results for d in read_results(path)]
+    print(f"wrote {write_html_docs(docs, ns.html, version=__version__, command='report')}")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -187,6 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--check-proofs", action="store_true",
                    help="fail (exit 1) if a certificate is missing, stale or does not replay")
     p.add_argument("--no-proofs", action="store_true", help="ignore proof certificates (always search)")
+    p.add_argument("--html", metavar="DIR", help="also write an HTML report with pictures to DIR/index.html")
     p.set_defaults(func=cmd_prove)
 
     g = sub.add_parser("gen", help="generate reference C and numpy code from specs")
@@ -223,7 +248,13 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--chi2", action="store_true", help="also run a Pearson chi-square test (informational)")
     c.add_argument("--json", action="store_true")
     c.add_argument("--quiet", "-q", action="store_true", help="no progress on stderr")
+    c.add_argument("--html", metavar="DIR", help="also write an HTML report with pictures to DIR/index.html")
     c.set_defaults(func=cmd_check_impl)
+
+    r = sub.add_parser("report", help="write the HTML report of saved --json results")
+    r.add_argument("results", nargs="+", help="files written by isval prove/check-impl --json")
+    r.add_argument("--html", metavar="DIR", required=True, help="write DIR/index.html and its pictures")
+    r.set_defaults(func=cmd_report)
     return ap
 
 
