@@ -16,6 +16,11 @@ only if that computation gives the literal 0 / 1 again and the recomputed struct
 that does not reproduce is UNKNOWN with "certificate failed to replay" (never a silent
 PROVED, and no search behind it); a missing or stale certificate means the normal search.
 
+A matching certificate fixes the whole symbolic outcome: a check it does not record was
+not proved when it was written, so it is not searched again (UNKNOWN, and the numeric
+checks decide).  The verdict then no longer depends on how fast the machine is;
+``--write-proofs`` or ``--no-proofs`` search again.
+
 :class:`Session` is a drop-in for the four ``symbolic.prove_*`` functions of one spec.
 """
 from __future__ import annotations
@@ -31,7 +36,7 @@ from . import __version__, symbolic
 from .budget import Budget
 from .derive import Derivation
 from .model import CheckResult, Spec, SpecReport
-from .results import Status
+from .results import CheckName, Status
 
 FORMAT = "isval-proof-certificate/1"
 REPLAY_LIMIT_S = 120.0        # outer safety net per replayed check (wall clock)
@@ -39,6 +44,7 @@ CHECKS = ("identity", "sign", "normalisation", "inverse")
 
 # evidence["certificate"] states
 REPLAYED, FAILED, MISSING, STALE = "replayed", "failed to replay", "missing", "stale"
+NOT_RECORDED = "not proved when the certificate was written"
 
 
 def spec_hash(spec: Spec) -> str:
@@ -104,6 +110,7 @@ class Session:
         self.path = path_for(spec) if mode != "off" else None
         self.key = key(spec) if self.path else None
         doc = load(self.path) if self.path else None
+        self.doc = doc
         self.stale = doc is not None and doc.get("key") != self.key
         self.recorded: dict[str, Any] = (doc or {}).get("checks") or {} if not self.stale else {}
         if not isinstance(self.recorded, dict):
@@ -138,6 +145,9 @@ class Session:
             if res.status != Status.PROVED and self.mode == "write":
                 res = search()   # rewriting: the failed certificate is replaced by a fresh search
                 self.state[check] = MISSING if res is not None and res.status == Status.PROVED else FAILED
+        elif self.mode == "use" and self.path and self.doc is not None and not self.stale:
+            res = self._not_recorded(check)
+            self.state[check] = NOT_RECORDED
         else:
             res = search()
             if self.path and res is not None and res.status == Status.PROVED:
@@ -149,10 +159,17 @@ class Session:
             res.evidence["certificate"] = self.state[check]
         return res
 
+    def _not_recorded(self, check: str) -> CheckResult:
+        return CheckResult(check=CheckName(check), status=Status.UNKNOWN,
+                           method="symbolic (certificate: not proved)",
+                           message=("not proved symbolically when this spec's certificate was written, "
+                                    "so not searched again (isval prove --write-proofs searches)"),
+                           evidence={"certificate": NOT_RECORDED, "assumptions": self.spec.assumptions()})
+
     # -- end of the spec -------------------------------------------------------------------
     def document(self) -> Optional[dict[str, Any]]:
-        """The certificate of this run (None if no check was proved symbolically)."""
-        if not self.proved or self.key is None:
+        """The certificate of this run: the checks proved symbolically (possibly none)."""
+        if self.key is None:
             return None
         return {"format": FORMAT, "name": self.spec.name, "key": self.key,
                 "checks": {k: self.proved[k] for k in CHECKS if k in self.proved}}

@@ -37,13 +37,13 @@ def _params_of(doc: dict[str, Any]) -> dict[str, float]:
 def _image(spec: Any, params: dict[str, float]) -> Optional[Any]:
     """Points T(u) of the spec's own transform on a 64² u grid (the grey background of the map)."""
     import numpy as np
-    from .numeric import lambdify_outputs
+    from .compiled import compiled
     if spec.n != 2:
         return None
     t = (np.arange(64) + 0.5) / 64
     u = np.column_stack([a.ravel() for a in np.meshgrid(t, t)])
     P = np.array([float(params.get(p.name, 0.5 * (p.lo_f + p.hi_f))) for p in spec.params])
-    x = lambdify_outputs(spec)(u, P)
+    x = compiled(spec).T(u, P)
     return x[np.all(np.isfinite(x), axis=1)]
 
 

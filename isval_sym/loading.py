@@ -47,9 +47,15 @@ def load_limited(path: str, timeout: float = LOAD_TIMEOUT_S) -> Spec:
     return _run(path, timeout, False, "loading")[0]
 
 
+LOAD_FLOOR_S = 8.0
+"""Loading and derivation in ``prove`` get ``max(--timeout, LOAD_FLOOR_S)`` seconds: a bundled
+spec needs under 1 s even on a busy machine, and ``--timeout 0`` (no symbolic search) must
+still load."""
+
+
 def load_and_derive(path: str, timeout: float) -> tuple[Spec, Derivation]:
-    """Load ``path`` and derive its identity quantities in one child limited to ``timeout`` seconds
-    (``isval prove --timeout``)."""
-    spec, deriv = _run(path, timeout, True, "loading and derivation (--timeout)")
+    """Load ``path`` and derive its identity quantities in one child limited to
+    ``max(timeout, LOAD_FLOOR_S)`` seconds (``isval prove --timeout``)."""
+    spec, deriv = _run(path, max(timeout, LOAD_FLOOR_S), True, "loading and derivation (--timeout)")
     assert deriv is not None
     return spec, deriv

@@ -297,6 +297,53 @@ def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: i
                        evidence=evidence, where=result_where, seconds=time.perf_counter() - t0)
 
 
+def check_sign(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: int = 0,
+               mp_digits: int = 50, mp_points: int = 64) -> CheckResult:
+    """QMC check of ``w·pdf(T(u)) >= 0`` at the identity's Sobol points of inputs x params.
+
+    A point fails when its float64 value is negative and the ``mp_digits``-digit mpmath value
+    at the same exact binary inputs is negative too (so round-off of a pdf that vanishes on
+    a boundary is never a failure); candidates beyond ``mp_points`` leave the check UNKNOWN
+    unless some point already failed.
+    """
+    t0 = time.perf_counter()
+    u, P = input_param_points(spec, points, seed)
+    N = len(u)
+    syms = tuple(spec.inputs) + spec.param_symbols
+    expr = deriv.weight * deriv.pdf_at_T
+    cols = np.hstack([u, P])
+    val = vectorise(expr, syms)(cols)
+    cand = np.flatnonzero(np.isfinite(val) & (val < 0))
+    fmp = lambdify_mp(expr, syms)
+    confirmed = np.zeros(N, dtype=bool)
+    # re-evaluate candidates spread over the whole set, most negative first within each stride
+    for i in cand[np.linspace(0, len(cand) - 1, min(len(cand), mp_points)).astype(int)] if len(cand) else ():
+        v = _mp_value(fmp, cols[i], mp_digits)
+        confirmed[i] = v is not None and v < 0
+    scale = float(np.median(np.abs(val[np.isfinite(val)]))) if np.isfinite(val).any() else 0.0
+    # where: confirmed points and float values far below round-off of the pdf's own scale
+    fail = confirmed | (np.isfinite(val) & (val < -1e-9 * scale)) if confirmed.any() else confirmed
+    evidence: dict[str, Any] = {"points": N, "generator": GENERATOR, "seed": seed,
+                                "precision": (f"float64; negative values re-evaluated with mpmath at "
+                                              f"{mp_digits} digits (at most {mp_points})"),
+                                "float_candidates": int(len(cand))}
+    if fail.any():
+        where = localise(u, fail, u_names=[s.name for s in spec.inputs], params=P,
+                         p_names=[p.name for p in spec.params],
+                         p_ranges=[(p.lo_f, p.hi_f) for p in spec.params], score=-val,
+                         values={"x": compiled(spec).T(u, P), "pdf": val})
+        return CheckResult(check=CheckName.SIGN, status=Status.FAILED, method="qmc",
+                           message=(f"pdf(T(u)) < 0 at {int(fail.sum())} of {N} points (float64; "
+                                    f"{int(confirmed.sum())} of {min(len(cand), mp_points)} re-evaluated "
+                                    f"at {mp_digits} digits confirmed negative)"),
+                           evidence=evidence, where=where, seconds=time.perf_counter() - t0)
+    status = Status.UNKNOWN if len(cand) > mp_points else Status.VERIFIED
+    msg = (f"pdf(T(u)) >= 0 at all {N} points" if status == Status.VERIFIED else
+           f"{len(cand) - mp_points} negative float values not re-evaluated")
+    return CheckResult(check=CheckName.SIGN, status=status, method="qmc", message=msg,
+                       evidence=evidence, seconds=time.perf_counter() - t0)
+
+
 def _rqmc(spec: Spec, pdf: Callable[[np.ndarray, np.ndarray], np.ndarray], pv: np.ndarray,
           points: int, seeds: Sequence[int], warp: bool, bad_points: list) -> dict[str, Any]:
     """Replicate estimates of ∫ pdf dμ at params ``pv``: mean, se and pdf defects."""

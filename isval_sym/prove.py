@@ -103,11 +103,14 @@ def identity_and_sign(ctx: ProveContext) -> list[CheckResult]:
     num = _timed(lambda: numeric.check_identity(spec, deriv, points=opts.points, seed=opts.seed))
     assert sym is not None and sign is not None and num is not None
     if num.status == Status.FAILED:
-        if sym.status == Status.PROVED:
+        if sym.status == Status.PROVED and (sign.status == Status.PROVED or sym.evidence.get("form") == "direct"):
             num.message = ("numerics contradict the symbolic proof (reported as FAILED; "
                            "please report this spec): " + num.message)
+        elif sym.status == Status.PROVED:
+            num.message = ("the squared identity det(JᵀJ)·(w·pdf)² = p_in² is proved, so the ratio is ±1: "
+                           + num.message)
         num.evidence["symbolic"] = {"status": sym.status, "strategy": sym.evidence.get("strategy")}
-        return [num, sign]
+        return [num, sign if sign.status in (Status.PROVED, Status.FAILED) else _qmc_sign(ctx, sign)]
     if sym.status == Status.PROVED:
         if sign.status == Status.PROVED or sym.evidence.get("form") == "direct":
             sym.evidence["numeric_confirmation"] = {"status": num.status, **num.evidence}
@@ -117,10 +120,19 @@ def identity_and_sign(ctx: ProveContext) -> list[CheckResult]:
     if sym.status == Status.FAILED:
         # a symbolic disproof stands; numerics found no failing point (e.g. sets of measure zero)
         sym.evidence["numeric"] = {"status": num.status, **num.evidence}
-        return [sym, sign]
+        return [sym, sign if sign.status in (Status.PROVED, Status.FAILED) else _qmc_sign(ctx, sign)]
     num.evidence["symbolic"] = {"status": sym.status, "tried": sym.evidence.get("tried", [])}
     num.message = (num.message + " " if num.message else "") + "(symbolic simplification did not finish within budget)"
     return [num, sign if sign.status != Status.UNKNOWN else _numeric_sign(num)]
+
+
+def _qmc_sign(ctx: ProveContext, sym: CheckResult) -> CheckResult:
+    """pdf(T(u)) >= 0 decided at the identity's QMC points when the symbolic sign check did not
+    finish, and the identity ratio can't vouch for it (it failed): a negative pdf is then a sign
+    failure where it is negative, not only an identity failure."""
+    res = numeric.check_sign(ctx.spec, ctx.deriv, points=ctx.opts.points, seed=ctx.opts.seed)
+    res.evidence["symbolic"] = {"status": sym.status, "message": sym.message}
+    return res
 
 
 def _numeric_sign(num: CheckResult) -> CheckResult:

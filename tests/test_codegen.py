@@ -518,7 +518,7 @@ def test_write_and_check_generated(tmp_path):
     (specs / "broken").mkdir(parents=True)
     for name in ("cosine_hemisphere.yaml", "box_muller.yaml"):
         shutil.copy(os.path.join(SPEC_DIR, name), specs / name)
-    broken = sorted(os.listdir(os.path.join(SPEC_DIR, "broken")))[0]
+    broken = sorted(f for f in os.listdir(os.path.join(SPEC_DIR, "broken")) if f.endswith(".yaml"))[0]
     shutil.copy(os.path.join(SPEC_DIR, "broken", broken), specs / "broken" / broken)
     out = tmp_path / "generated"
     written = write_generated([str(specs)], str(out))

@@ -26,6 +26,7 @@ import yaml
 
 import namesets
 from isval_sym import codegen, names, numeric
+from isval_sym.compiled import compiled, lambdify_mp
 from isval_sym.errors import SpecError
 from isval_sym.exprparse import check_name
 from isval_sym.spec import load_spec
@@ -133,9 +134,9 @@ def _write(tmp_path, name: str, inp: str, params: list[str], out: str, lets: lis
 
 def _face(spec, u, P):
     """T, pdf (numpy) and the pdf in mpmath at the first point."""
-    x = numeric.lambdify_outputs(spec)(u, P)
-    pdf = numeric.lambdify_pdf(spec)(x, P)
-    fmp = numeric.lambdify_mp(spec.pdf, tuple(spec.outputs) + spec.param_symbols)
+    x = compiled(spec).T(u, P)
+    pdf = compiled(spec).pdf(x, P)
+    fmp = lambdify_mp(spec.pdf, tuple(spec.outputs) + spec.param_symbols)
     with mpmath.workdps(30):
         v = fmp(*[mpmath.mpf(float(t)) for t in list(x[0]) + list(P)])
     return x, pdf, float(v)
@@ -247,8 +248,8 @@ def test_generated_code_with_every_name_compiles_and_imports(tmp_path):
         mod = importlib.util.module_from_spec(mspec)
         mspec.loader.exec_module(mod)
         x = mod.sample(u, P)
-        np.testing.assert_allclose(x, numeric.lambdify_outputs(spec)(u, P), rtol=1e-12)
-        np.testing.assert_allclose(mod.pdf(x, P), numeric.lambdify_pdf(spec)(x, P), rtol=1e-12)
+        np.testing.assert_allclose(x, compiled(spec).T(u, P), rtol=1e-12)
+        np.testing.assert_allclose(mod.pdf(x, P), compiled(spec).pdf(x, P), rtol=1e-12)
 
 
 def test_generated_code_with_header_names_compiles(tmp_path):

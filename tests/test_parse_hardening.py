@@ -282,9 +282,11 @@ def _nested_radical_triangle(depth: int) -> str:
 @pytest.mark.parametrize("name, text", [("chain", _let_chain(40)), ("radicals", _nested_radical_triangle(12))])
 def test_a_spec_too_costly_to_load_is_ended_by_the_budget(tmp_path: Path, name: str, text: str) -> None:
     (tmp_path / f"{name}.yaml").write_text(text)
+    from isval_sym.loading import LOAD_FLOOR_S
     proc = _isval("prove", "--timeout", "2", f"{name}.yaml", cwd=tmp_path)
     line = _one_error_line(proc)
-    assert f"{name}.yaml: spec: loading and derivation (--timeout) exceeded its budget of 2 s" in line
+    assert (f"{name}.yaml: spec: loading and derivation (--timeout) exceeded its budget of "
+            f"{LOAD_FLOOR_S:g} s") in line
     assert "ERROR" in proc.stdout
 
 
