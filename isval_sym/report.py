@@ -21,8 +21,10 @@ CHECK_ORDER = tuple(CheckName)
 def expectation_met(report: SpecReport) -> Optional[bool]:
     """Whether a report matches its spec's ``expect`` block (None when it has none).
 
-    A FAILED expectation is met only if the named check is among the failing ones.
-    A PROVED/VERIFIED expectation is met by any verdict that holds.
+    The one definition, shared by the exit status, the pytest plugin and the tests:
+    ``FAILED`` is met only if the verdict is FAILED and the named check is among the
+    failing ones; ``PROVED`` only by PROVED (certificates make that independent of machine
+    load); ``VERIFIED`` by any verdict that holds (PROVED or VERIFIED).
     """
     exp = report.expect
     if exp is None:
@@ -30,6 +32,8 @@ def expectation_met(report: SpecReport) -> Optional[bool]:
     if exp.verdict == Status.FAILED:
         failed = {c.check for c in report.checks if c.status == Status.FAILED}
         return report.verdict == Status.FAILED and (exp.check is None or exp.check in failed)
+    if exp.verdict == Status.PROVED:
+        return report.verdict == Status.PROVED
     return report.verdict in (Status.PROVED, Status.VERIFIED)
 
 

@@ -22,16 +22,6 @@ def _strip_times(obj):
     return obj
 
 
-@pytest.fixture(scope="module")
-def library() -> dict:
-    res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", "specs", "--json", "--quiet"],
-                         cwd=ROOT, capture_output=True, text=True, timeout=900)
-    assert res.returncode in (0, 1), res.stderr
-    doc = json.loads(res.stdout)
-    doc["_returncode"] = res.returncode
-    return doc
-
-
 def test_library_has_required_samplers() -> None:
     names = {load_spec(p).name for p in SPECS}
     for required in ("uniform_disk_polar", "concentric_disk", "uniform_sphere", "uniform_hemisphere",
@@ -43,7 +33,6 @@ def test_library_has_required_samplers() -> None:
     assert len(broken) >= 10
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("path", SPECS, ids=[Path(p).stem for p in SPECS])
 def test_spec_gives_expected_verdict(library: dict, path: str) -> None:
     rel = str(Path(path).relative_to(ROOT))
@@ -74,7 +63,6 @@ def test_spec_gives_expected_verdict(library: dict, path: str) -> None:
     assert rep["expectation_met"] is True
 
 
-@pytest.mark.slow
 def test_library_exit_code_is_zero_when_all_expectations_met(library: dict) -> None:
     assert library["_returncode"] == 0
     assert library["exit_code"] == 0

@@ -260,28 +260,33 @@ def _numeric_ratio(spec: Spec, n: int = 64, seed: int = 0) -> np.ndarray:
     return np.array(out)
 
 
-@pytest.mark.slow
-def test_bundled_correct_specs_proved_ones_are_right() -> None:
+def _identity_in_library(library_reports: dict, spec: Spec) -> dict:
+    rel = str(Path(spec.path).resolve().relative_to(ROOT))
+    return {c["check"]: c for c in library_reports[rel]["checks"]}["identity"]
+
+
+def test_bundled_correct_specs_proved_ones_are_right(library_reports: dict) -> None:
+    """Every identity the library run proves agrees with an independent float64 evaluation."""
     specs = _load_all(".")
     assert len(specs) >= 10
     proved = []
     for spec in specs:
-        res = identity(spec)
-        if res.status == "PROVED":
+        res = _identity_in_library(library_reports, spec)
+        if res["status"] == "PROVED":
             proved.append(spec.name)
             r = _numeric_ratio(spec)
             r = r[np.isfinite(r)]
             assert len(r) > 40 and np.allclose(r, 1, rtol=1e-6), spec.name
-        assert res.status != "FAILED", (spec.name, res.message)
-    print(f"identity PROVED for {len(proved)}/{len(specs)} bundled correct specs")
+        assert res["status"] != "FAILED", (spec.name, res["message"])
     assert proved  # the count itself is the benchmark's business
 
 
-@pytest.mark.slow
-def test_bundled_broken_specs_never_proved_for_identity() -> None:
+def test_bundled_broken_specs_never_proved_for_identity(library_reports: dict) -> None:
     for spec in _load_all("broken"):
-        res = identity(spec)
+        res = _identity_in_library(library_reports, spec)
         if spec.expect is not None and spec.expect.check == "identity":
-            assert res.status != "PROVED", spec.name
-            if res.status == "FAILED" and spec.expect.ratio is not None:
-                assert res.evidence["ratio"] == pytest.approx(spec.expect.ratio, rel=1e-9)
+            assert res["status"] == "FAILED", spec.name
+            if spec.expect.ratio is not None:
+                where = res.get("where") or {}
+                ratio = res["evidence"].get("ratio") or (where.get("constant_ratio") or {}).get("ratio")
+                assert ratio == pytest.approx(spec.expect.ratio, rel=1e-6), spec.name

@@ -1,0 +1,66 @@
+"""Shared test fixtures and the ``--fast`` selection.
+
+``library`` is one run of ``isval prove specs/ --json`` for the whole session (with
+pytest-xdist, one run shared by every worker through a lock file), read by every test
+that needs the bundled library's verdicts.  ``pytest --fast`` skips the tests marked
+``slow``; the full suite (CI, README) runs them.
+"""
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--fast", action="store_true",
+                     help="skip the tests marked slow (a quick selection for development)")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if not config.getoption("--fast"):
+        return
+    skip = pytest.mark.skip(reason="slow (the full suite runs it; drop --fast)")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
+
+
+def _prove_library() -> dict[str, Any]:
+    res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", "specs", "--json", "--quiet"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    assert res.returncode in (0, 1), res.stderr
+    doc = json.loads(res.stdout)
+    doc["_returncode"] = res.returncode
+    doc["_stderr"] = res.stderr
+    return doc
+
+
+@pytest.fixture(scope="session")
+def library(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """``isval prove specs/ --json`` (specs/ and specs/broken/), run once per test session."""
+    shared = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = shared.parent          # the directory every xdist worker's base temp lives in
+    cache = shared / "library.json"
+    with open(shared / "library.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if cache.exists():
+            return json.loads(cache.read_text())
+        doc = _prove_library()
+        cache.write_text(json.dumps(doc))
+        return doc
+
+
+@pytest.fixture(scope="session")
+def library_reports(library: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The library's reports by spec path relative to the repository (e.g. ``specs/beckmann.yaml``)."""
+    return {r["path"]: r for r in library["results"]}
