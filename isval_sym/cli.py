@@ -100,7 +100,7 @@ def cmd_gen(ns: argparse.Namespace) -> int:
         paths += find_specs(p)
     langs = tuple(ns.lang) if ns.lang else ("c", "numpy")
     if ns.check:
-        stale = codegen.check_generated(paths, ns.output, langs)
+        stale = codegen.check_generated(paths, ns.output, langs, ns.timeout)
         for s in stale:
             print(f"stale: {printable(s)}")
         if stale:
@@ -108,10 +108,7 @@ def cmd_gen(ns: argparse.Namespace) -> int:
             return 1
         print(f"{printable(ns.output)}: up to date ({len(paths)} specs)")
         return 0
-    from .loading import load_limited
-    for p in paths:
-        load_limited(p)  # every spec loads within its budget before codegen loads it again
-    written = codegen.write_generated(paths, ns.output, langs)
+    written = codegen.write_generated(paths, ns.output, langs, ns.timeout)
     print(f"wrote {len(written)} files to {ns.output}")
     return 0
 
@@ -220,6 +217,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--lang", action="append", choices=("c", "numpy"), help="language (repeatable; default both)")
     g.add_argument("--check", action="store_true", help="fail (exit 1) if the output directory is stale")
     g.add_argument("--harness", metavar="DIR", help="write the isval_check.h in-situ harness to DIR")
+    g.add_argument("--timeout", type=float, default=60.0,
+                   help="budget per spec for loading and printing its code, seconds (default %(default)s)")
     g.set_defaults(func=cmd_gen)
 
     c = sub.add_parser("check-impl", help="check a hand-written C or Python implementation against a spec")

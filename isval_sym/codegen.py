@@ -529,33 +529,48 @@ def spec_files(spec_paths: Sequence[str]) -> list[tuple[str, str]]:
     return out
 
 
-def expected_tree(spec_paths: Sequence[str], langs: Sequence[str] = LANGS) -> dict[str, str]:
-    """``{relative_path: text}`` of everything the specs generate (layout: module doc)."""
-    from .spec import load_spec  # the loader (lead-owned); imported lazily
+GEN_TIMEOUT_S = 60.0
+"""Budget of loading plus printing one spec in ``isval gen`` (``--timeout``), seconds."""
 
+
+def _render_all(langs: Sequence[str]) -> Callable[[Spec], tuple[str, dict[str, str]]]:
+    def job(spec: Spec) -> tuple[str, dict[str, str]]:
+        prep = prepare(spec)
+        return spec.name, {lang: render(spec, prep, lang) for lang in langs}
+    return job
+
+
+def expected_tree(spec_paths: Sequence[str], langs: Sequence[str] = LANGS,
+                  timeout: float = GEN_TIMEOUT_S) -> dict[str, str]:
+    """``{relative_path: text}`` of everything the specs generate (layout: module doc).
+
+    Each spec is loaded and printed in a child limited to ``timeout`` seconds
+    (``loading.run_on_spec``), so a spec whose code is too costly to print is a one-line
+    error naming the limit, never a hang."""
+    from .loading import run_on_spec
+
+    for lang in langs:
+        if lang not in TARGETS:
+            raise ValueError(f"unknown language {lang!r}")
     tree: dict[str, str] = {}
     owner: dict[str, str] = {}
     for path, sub in spec_files(spec_paths):
-        spec = load_spec(path)
-        prep = prepare(spec)
+        name, texts = run_on_spec(path, _render_all(tuple(langs)), timeout, "loading and code generation (--timeout)")
         for lang in langs:
-            if lang not in TARGETS:
-                raise ValueError(f"unknown language {lang!r}")
-            text = render(spec, prep, lang)
-            rel = "/".join(x for x in (lang, sub, spec.name + TARGETS[lang].ext) if x)
+            rel = "/".join(x for x in (lang, sub, name + TARGETS[lang].ext) if x)
             if rel in owner:
-                raise SpecError(path, "name", f"{spec.name!r} is also the name of {owner[rel]}; "
+                raise SpecError(path, "name", f"{name!r} is also the name of {owner[rel]}; "
                                               "generated file names would collide")
             owner[rel] = path
-            tree[rel] = text
+            tree[rel] = texts[lang]
     return tree
 
 
 def write_generated(spec_paths: list[str], outdir: str,
-                    langs: Sequence[str] = LANGS) -> list[str]:
+                    langs: Sequence[str] = LANGS, timeout: float = GEN_TIMEOUT_S) -> list[str]:
     """Write the generated files under ``outdir`` (every file rendered first, then each
     written by ``safewrite``: temp file and rename, links refused); returns the paths, sorted."""
-    tree = expected_tree(spec_paths, langs)
+    tree = expected_tree(spec_paths, langs, timeout)
     return write_tree(outdir, {rel: text.encode("utf-8") for rel, text in tree.items()}, "-o")
 
 
@@ -564,7 +579,7 @@ def _sha(text: bytes) -> str:
 
 
 def check_generated(spec_paths: list[str], outdir: str,
-                    langs: Sequence[str] = LANGS) -> list[str]:
+                    langs: Sequence[str] = LANGS, timeout: float = GEN_TIMEOUT_S) -> list[str]:
     """Paths under ``outdir`` that are stale, missing or extra (empty: in sync).
 
     Extra files (a ``.h``/``.py`` that no spec generates) are reported in the output
@@ -573,7 +588,7 @@ def check_generated(spec_paths: list[str], outdir: str,
     """
     if os.path.lexists(outdir) and not os.path.isdir(outdir):
         raise SpecError(outdir, "-o", "exists and is not a directory")
-    tree = expected_tree(spec_paths, langs)
+    tree = expected_tree(spec_paths, langs, timeout)
     bad = []
     for rel, text in sorted(tree.items()):
         path = os.path.join(outdir, *rel.split("/"))

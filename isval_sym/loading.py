@@ -11,7 +11,7 @@ subtrees shared.
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 from .budget import run_limited
 from .derive import Derivation, derive
@@ -40,6 +40,29 @@ def _run(path: str, timeout: float, with_derivation: bool, what: str) -> tuple[S
     if value[0] == "spec-error":
         raise SpecError(value[1], value[2], value[3])
     return value[1], value[2]
+
+
+def _job_in_child(path: str, job: Callable[[Spec], Any]) -> tuple[Any, ...]:
+    from .spec import load_spec
+    try:
+        return ("ok", job(load_spec(path)), None)
+    except SpecError as err:
+        return ("spec-error", err.file, err.field, err.message)
+
+
+def run_on_spec(path: str, job: Callable[[Spec], Any], timeout: float, what: str) -> Any:
+    """``job(load_spec(path))`` in one child killed after ``timeout`` seconds: loading and
+    whatever sympy does for the job (e.g. printing code) share that limit; the result
+    (picklable) comes back, a timeout or error as a one-line SpecError naming ``what``."""
+    status, value = run_limited(_job_in_child, path, job, timeout=timeout)
+    if status == "timeout":
+        raise SpecError(path, "spec", f"{what} exceeded its budget of {timeout:g} s "
+                        "(the spec's expressions are too costly; simplify its lets, constants or vertices)")
+    if status != "ok":
+        raise SpecError(path, "spec", f"{what} failed: {value}")
+    if value[0] == "spec-error":
+        raise SpecError(value[1], value[2], value[3])
+    return value[1]
 
 
 def load_limited(path: str, timeout: float = LOAD_TIMEOUT_S) -> Spec:

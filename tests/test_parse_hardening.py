@@ -298,3 +298,15 @@ def test_loading_under_a_limit_returns_the_same_spec() -> None:
     assert deriv.J.shape == (3, 2)
     with pytest.raises(SpecError, match="No such file"):
         load_limited(path + ".missing")
+
+
+@pytest.mark.parametrize("name, text", [("chain", _let_chain(40)), ("radicals", _nested_radical_triangle(12))])
+def test_gen_ends_a_spec_too_costly_to_load_or_print_by_its_budget(tmp_path: Path, name: str, text: str) -> None:
+    """``isval gen`` loads and prints each spec in one child under ``--timeout``: a spec whose
+    Jacobian is too costly to print (or to load) is one error line naming that limit."""
+    (tmp_path / f"{name}.yaml").write_text(text)
+    proc = _isval("gen", "--timeout", "2", f"{name}.yaml", "-o", "out", cwd=tmp_path)
+    assert proc.returncode == 2
+    line = _one_error_line(proc)
+    assert f"{name}.yaml: spec: loading and code generation (--timeout) exceeded its budget of 2 s" in line
+    assert not (tmp_path / "out").exists()
