@@ -157,14 +157,14 @@ class _IsvalItem(pytest.Item):
     def runtest(self) -> None:
         from .testing import holds
         report = self.run_report()
-        self.user_properties.append(("isval.verdict", report.verdict))
+        self.user_properties.append(("isval.verdict", str(report.verdict)))
         lines = []
         for c in report.checks:
-            self.user_properties.append((f"isval.check.{c.check}", c.status))
+            self.user_properties.append((f"isval.check.{c.check}", str(c.status)))
             lines.append(f"{c.check}: {c.status} by {c.method}" + (f" - {c.message}" if c.message else ""))
         if report.error:
             lines.append(f"error: {report.error}")
-        self.add_report_section("call", "isval checks", "\n".join(lines) or report.verdict)
+        self.add_report_section("call", "isval checks", "\n".join(lines) or str(report.verdict))
         html = self.config.stash[_settings_key].html
         if html is not None:
             from . import __version__

@@ -186,12 +186,17 @@ def test_sample_project_runs() -> None:
 
 
 @pytest.mark.slow
-def test_whole_library_as_tests(tmp_path: Path) -> None:
-    """pytest --isval specs/: every bundled spec holds, every broken showcase fails as it expects."""
+def test_library_as_tests(tmp_path: Path) -> None:
+    """pytest --isval: bundled specs hold, every broken showcase fails as it expects (all of
+    specs/broken/ and two correct specs; the whole library's verdicts are the shared
+    ``library`` run's business, in test_bundled_specs)."""
     junit = tmp_path / "j.xml"
-    res = pytest_run(ROOT, "--isval", str(ROOT / "specs"), "--junitxml", str(junit), "-q", timeout=3000)
+    chosen = [ROOT / "specs" / "broken", ROOT / "specs" / "cosine_hemisphere.yaml",
+              ROOT / "specs" / "uniform_disk_polar.yaml"]
+    res = pytest_run(ROOT, "--isval", *map(str, chosen), "--junitxml", str(junit), "-q", timeout=3000)
     got = outcomes(junit)
-    specs = sorted(p.stem for p in (ROOT / "specs").rglob("*.yaml"))
+    specs = sorted([p.stem for p in (ROOT / "specs" / "broken").glob("*.yaml")]
+                   + ["cosine_hemisphere", "uniform_disk_polar"])
     assert sorted(got) == specs
     assert {k: v for k, v in got.items() if v != "passed"} == {}, res.stdout[-4000:]
     assert res.returncode == 0
