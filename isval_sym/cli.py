@@ -132,9 +132,43 @@ def _check_progress(bar: Progress) -> Callable[[str], None]:
     return step
 
 
+def cmd_check_manifest(ns: argparse.Namespace) -> int:
+    """``check-impl --manifest FILE``: every entry in one process (``batch``); one table for all.
+
+    Exit status by ``report.exit_code``: 2 if any entry is an ERROR (spec that does not
+    load, C that does not compile: one line each on stderr), else 1 if any entry does not
+    hold (an ``expect``ed failure holds), else 0.
+    """
+    from .batch import check_manifest
+    from .cache import ReferenceCache
+    from .manifest import load_manifest
+    from .report import exit_code, write
+    if ns.spec or ns.c or ns.py:
+        raise SpecError("<command line>", "--manifest", "give either --manifest FILE or SPEC with --c/--py")
+    entries = load_manifest(ns.manifest)
+    bar = Progress.on(sys.stderr, len(entries), quiet=ns.quiet, as_json=ns.json)
+    t0 = time.perf_counter()
+    reports = check_manifest(entries, cache=None if ns.no_cache else ReferenceCache(),
+                             jobs=ns.jobs, progress=lambda d, t, r: bar.step(
+                                 d, f"[{d}/{t}] {printable(r.name)}: {r.verdict} ({r.seconds:.1f}s)"))
+    bar.close()
+    if not ns.quiet:
+        sys.stderr.write(f"{len(reports)} implementations in {time.perf_counter() - t0:.1f}s wall\n")
+    for r in reports:
+        if r.verdict == Status.ERROR and r.error:
+            sys.stderr.write(f"isval: error: {r.name}: {printable(r.error)}\n")
+    write(reports, sys.stdout, as_json=ns.json, version=__version__)
+    _html(ns, reports, "check-impl")
+    return exit_code(reports)
+
+
 def cmd_check_impl(ns: argparse.Namespace) -> int:
     from .impl import check_impl
     from .report import user_code_faults, write
+    if ns.manifest:
+        return cmd_check_manifest(ns)
+    if not ns.spec:
+        raise SpecError("<command line>", "spec", "give SPEC with --c/--py, or --manifest FILE")
     if bool(ns.c) == bool(ns.py):
         raise SpecError("<command line>", "--c/--py", "give exactly one of --c FILE or --py FILE_OR_MODULE")
     cflags = list(ns.cflags or []) + [f"-I{d}" for d in (ns.include or [])]
@@ -223,7 +257,15 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(func=cmd_gen)
 
     c = sub.add_parser("check-impl", help="check a hand-written C or Python implementation against a spec")
-    c.add_argument("spec")
+    c.add_argument("spec", nargs="?", help="spec file (or use --manifest)")
+    c.add_argument("--manifest", metavar="FILE",
+                   help="check every implementation of a manifest in one process (see isval_sym/manifest.py); "
+                   "the entries' own fields set their options")
+    c.add_argument("--no-cache", action="store_true",
+                   help="with --manifest: do not read or write the reference cache "
+                   "($ISVAL_CACHE_DIR, default ~/.cache/isval_sym)")
+    c.add_argument("--jobs", "-j", type=int, default=0,
+                   help="with --manifest: compilations and implementations in parallel (default: cores)")
     c.add_argument("--c", metavar="FILE", help="C source implementing <name>_sample and <name>_pdf")
     c.add_argument("--py", metavar="FILE_OR_MODULE", help="Python file or module with sample() and pdf()")
     c.add_argument("--sample", help="sample symbol/function name")

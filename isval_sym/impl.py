@@ -96,10 +96,37 @@ def _edge_points(spec: Spec, precision: str) -> tuple[np.ndarray, np.ndarray]:
 
 # ----------------------------------------------------------------------------- the checks
 
+@dataclasses.dataclass(frozen=True)
+class Reference:
+    """The spec side of a check-impl run that does not depend on the implementation:
+    Sobol points ``u``, ``P`` and the edge probes ``eu``, ``eP`` (per precision), with the
+    spec's T at both (``x_ref``, ``ex_ref``).  Deterministic in (spec, points, seed,
+    precision), so a batch run shares it and ``cache`` stores it."""
+
+    u: np.ndarray
+    P: np.ndarray
+    eu: np.ndarray
+    eP: np.ndarray
+    x_ref: np.ndarray
+    ex_ref: np.ndarray
+
+    FIELDS = ("u", "P", "eu", "eP", "x_ref", "ex_ref")
+
+
+def reference(spec: Spec, points: int, seed: int, precision: str) -> Reference:
+    """The :class:`Reference` of ``spec`` for ``points`` Sobol points, ``seed`` and ``precision``."""
+    u, P = input_param_points(spec, points, seed)
+    eu, eP = _edge_points(spec, precision)
+    T = compiled(spec).T
+    with np.errstate(all="ignore"):
+        return Reference(u=u, P=P, eu=eu, eP=eP, x_ref=T(u, P), ex_ref=T(eu, eP))
+
+
 class _Context:
     """Shared evaluations (one round-trip each) reused by several checks."""
 
-    def __init__(self, spec: Spec, iso: Isolated, tol: Tolerance, points: int, seed: int) -> None:
+    def __init__(self, spec: Spec, iso: Isolated, tol: Tolerance, points: int, seed: int,
+                 ref: Optional[Reference] = None) -> None:
         self.spec, self.iso, self.tol, self.seed = spec, iso, tol, seed
         self.u_names = [s.name for s in spec.inputs]
         self.x_names = [s.name for s in spec.outputs]
@@ -107,12 +134,11 @@ class _Context:
         self.p_ranges = [(p.lo_f, p.hi_f) for p in spec.params]
         self.T = compiled(spec).T
         self.ref_pdf_formula = compiled(spec).pdf
-        self.u, self.P = input_param_points(spec, points, seed)
+        if ref is None:
+            ref = reference(spec, points, seed, tol.precision)
+        self.u, self.P, self.eu, self.eP = ref.u, ref.P, ref.eu, ref.eP
+        self.x_ref, self.ex_ref = ref.x_ref, ref.ex_ref
         self.N = len(self.u)
-        self.eu, self.eP = _edge_points(spec, tol.precision)
-        with np.errstate(all="ignore"):
-            self.x_ref = self.T(self.u, self.P)
-            self.ex_ref = self.T(self.eu, self.eP)
         self._sampled: Optional[tuple] = None
 
     def loc(self, u, P, bad, score=None, values=None) -> dict[str, Any]:
@@ -454,14 +480,17 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
                coverage_points: int = 2 ** 14, inverse_points: int = 2 ** 12,
                chi2: bool = False, chi2_samples: int = 2 ** 16, memory_limit: float = MEMORY_LIMIT_MB,
                progress: Optional[Callable[[str], None]] = None,
-               timeout: Optional[float] = None) -> SpecReport:
+               timeout: Optional[float] = None, lib: Optional[str] = None,
+               ref: Optional[Reference] = None) -> SpecReport:
     """Check the implementation in ``c`` (C file) or ``py`` (Python file/module) against ``spec``.
 
     C symbols default to ``<name>_sample`` / ``<name>_pdf``, Python names to
     ``sample`` / ``pdf``.  ``user_timeout`` limits every batched call into user code.
     ``points``: Sobol points of the comparisons and the sanity check; ``fd_points``,
     ``normalisation_points``, ``coverage_points``, ``inverse_points``: those checks'.
-    ``timeout`` is a deprecated alias of ``user_timeout``.
+    ``timeout`` is a deprecated alias of ``user_timeout``.  Batch mode (``batch``) passes
+    ``lib``, the C file already compiled by ``isolate.compile_c``, and ``ref``, the shared
+    :func:`reference` for (spec, points, seed, precision); neither changes a verdict.
     ``progress(check_name)`` is called before each check.  Returns a SpecReport with
     verdict VERIFIED (every check holds), FAILED (some check failed) or ERROR (bad
     spec, compile error, missing symbol, unloadable module: ``error`` says why).
@@ -494,13 +523,13 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
         symbols = {"sample": sample or "sample", "pdf": pdf or "pdf", "inverse": inverse}
     try:
         iso = (open_c(c, symbols=symbols, m=spec.m, n=spec.n, use_float=use_float, cflags=cflags,
-                      timeout=user_timeout, wait=False, memory_limit=memory_limit) if c else
+                      timeout=user_timeout, wait=False, memory_limit=memory_limit, lib=lib) if c else
                open_py(py, symbols=symbols, m=spec.m, n=spec.n, timeout=user_timeout, wait=False,
                        memory_limit=memory_limit))
     except ImplLoadError as err:
         return error(str(err))
     try:
-        ctx = _Context(spec, iso, Tolerance(precision), points, seed)   # overlaps the worker start
+        ctx = _Context(spec, iso, Tolerance(precision), points, seed, ref)   # overlaps the worker start
         try:
             iso.require(symbols)
         except ImplLoadError as err:

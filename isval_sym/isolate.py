@@ -555,7 +555,7 @@ class Isolated:
 def open_c(source: str, *, symbols: dict[str, str], m: int, n: int, use_float: bool = False,
            cflags: Sequence[str] = (), cc: Optional[str] = None,
            timeout: float = 30.0, wait: bool = True,
-           memory_limit: float = MEMORY_LIMIT_MB) -> Isolated:
+           memory_limit: float = MEMORY_LIMIT_MB, lib: Optional[str] = None) -> Isolated:
     """Compile ``source`` with the batch driver and start a worker that loads it.
 
     ``symbols`` maps role (sample, pdf, optional inverse) to the user's C name.  The
@@ -563,7 +563,8 @@ def open_c(source: str, *, symbols: dict[str, str], m: int, n: int, use_float: b
     the worker is ready and missing symbols raise ImplLoadError on return; without,
     call ``require(symbols)`` later.  The temporary directory (driver, library,
     progress file) is removed on ``close()``.  ``memory_limit`` is the worker's address
-    space in MiB (0: none).
+    space in MiB (0: none).  ``lib``: a library already built by :func:`compile_c` from
+    the same source, symbols and ABI (batch mode compiles in parallel); it is not compiled again.
     """
     work = make_workdir()
     iso = Isolated({"kind": "c", "target": source, "lib": None, "float": use_float,
@@ -572,7 +573,8 @@ def open_c(source: str, *, symbols: dict[str, str], m: int, n: int, use_float: b
     iso._own_workdir = True
     try:
         iso.spawn()
-        lib, _ = compile_c(source, symbols, use_float, work, cflags, cc, timeout=max(timeout, 60.0))
+        if lib is None:
+            lib, _ = compile_c(source, symbols, use_float, work, cflags, cc, timeout=max(timeout, 60.0))
         iso.config["lib"] = lib
         iso.load()
         return iso.require(symbols) if wait else iso

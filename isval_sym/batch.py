@@ -1,0 +1,180 @@
+"""Batch mode: check every entry of an implementation manifest in one process.
+
+What one-at-a-time ``check-impl`` runs repeat is done once here:
+
+- each spec file is loaded once (``loading.load_limited``, under its budget) and compiled
+  once (``compiled.compiled``, cached per spec object);
+- the reference side (``impl.Reference``: Sobol points, edge probes, T at both) is computed
+  once per (spec, points, seed, precision) and, with a ``cache.ReferenceCache``, read from
+  disk on the next run;
+- C files are compiled once per (file, symbols, ABI, flags), in parallel (a thread pool
+  over the compiler);
+- entries are then checked ``jobs`` at a time (threads in this process; each entry's user
+  code still runs in its own isolated worker, as in ``check-impl``).
+
+Every entry goes through ``impl.check_impl`` with the same options as alone, so its
+verdict is the one-at-a-time verdict; the shared pieces are deterministic functions of
+their keys.  A spec that does not load or a C file that does not compile is an ERROR
+report for that entry only (its message names the file); the other entries still run.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable, Optional, Sequence
+
+from .cache import ReferenceCache
+from .compiled import compiled
+from .errors import SpecError
+from .impl import Reference, check_impl, reference
+from .isolate import ImplLoadError, compile_c, make_workdir
+from .loading import load_limited
+from .manifest import Entry
+from .model import Spec, SpecReport
+from .results import Status
+
+
+def _symbols(entry: Entry, spec: Spec) -> dict[str, Optional[str]]:
+    """The C symbol names ``check_impl`` would use for this entry."""
+    return {"sample": entry.sample or f"{spec.name}_sample", "pdf": entry.pdf or f"{spec.name}_pdf",
+            "inverse": entry.inverse}
+
+
+class Batch:
+    """Per-process shared state of batch checks: loaded specs and references (thread-safe).
+
+    ``cache``: a ``ReferenceCache`` (None: compute every reference, store nothing).
+    ``jobs``: compilations and entries run in parallel (default: the number of cores).
+    """
+
+    def __init__(self, cache: Optional[ReferenceCache] = None, jobs: int = 0) -> None:
+        self.cache = cache
+        self.jobs = max(1, jobs or os.cpu_count() or 1)
+        self._specs: dict[str, Spec | SpecError] = {}
+        self._refs: dict[tuple, Reference] = {}
+        self._lock = threading.Lock()
+        self._key_locks: dict[object, threading.Lock] = {}
+
+    def _once(self, key: object) -> threading.Lock:
+        with self._lock:
+            return self._key_locks.setdefault(key, threading.Lock())
+
+    def spec(self, path: str) -> Spec:
+        """The spec at ``path``, loaded once (SpecError, also remembered, if it does not load)."""
+        with self._once(("spec", path)):
+            if path not in self._specs:
+                try:
+                    spec = load_limited(path)
+                    compiled(spec)            # lambdify here, once, not in parallel threads
+                    self._specs[path] = spec
+                except SpecError as err:
+                    self._specs[path] = err
+        got = self._specs[path]
+        if isinstance(got, SpecError):
+            raise got
+        return got
+
+    def reference(self, spec: Spec, points: int, seed: int, precision: str) -> Reference:
+        """The shared reference of (spec, points, seed, precision), from the cache when it has it."""
+        key = (spec.path, points, seed, precision)
+        with self._once(("ref", key)):
+            if key not in self._refs:
+                self._refs[key] = (self.cache.get_or_compute(spec, points, seed, precision)
+                                   if self.cache is not None else reference(spec, points, seed, precision))
+        return self._refs[key]
+
+    def check(self, entry: Entry, lib: Optional[str] = None) -> SpecReport:
+        """Check one entry (``lib``: its C file compiled by :meth:`run`); carries the entry's expect."""
+        t0 = time.perf_counter()
+        precision = entry.precision if entry.c else "float64"
+        try:
+            spec = self.spec(entry.spec)
+        except SpecError as err:
+            return SpecReport(path=entry.spec, name=entry.name, verdict=Status.ERROR, assumptions=[],
+                              checks=[], seconds=time.perf_counter() - t0, error=str(err),
+                              expect=entry.expect)
+        ref = self.reference(spec, entry.points, entry.seed, precision)
+        report = check_impl(spec, c=entry.c, py=entry.py, sample=entry.sample, pdf=entry.pdf,
+                            inverse=entry.inverse, use_float=entry.precision == "float32",
+                            compare_samples=entry.compare_samples, cflags=list(entry.cflags),
+                            points=entry.points, seed=entry.seed, user_timeout=entry.timeout,
+                            lib=lib, ref=ref)
+        return dataclasses.replace(report, name=entry.name, expect=entry.expect,
+                                   seconds=time.perf_counter() - t0)
+
+    def _compile_all(self, entries: Sequence[Entry], work: list[str]
+                     ) -> dict[int, str | ImplLoadError]:
+        """Compile every distinct C build of ``entries`` in a thread pool; entry index -> lib or error."""
+        builds: dict[tuple, list[int]] = {}
+        for k, e in enumerate(entries):
+            if not e.c:
+                continue
+            try:
+                spec = self.spec(e.spec)
+            except SpecError:
+                continue                      # the entry becomes an ERROR report in check()
+            sym = _symbols(e, spec)
+            key = (e.c, tuple(sorted((r, n) for r, n in sym.items() if n)), e.precision, e.cflags)
+            builds.setdefault(key, []).append(k)
+
+        def build(key: tuple) -> str | ImplLoadError:
+            source, sym, precision, cflags = key
+            wd = make_workdir()
+            work.append(wd)
+            try:
+                return compile_c(source, dict(sym), precision == "float32", wd, cflags)[0]
+            except ImplLoadError as err:
+                return err
+
+        out: dict[int, str | ImplLoadError] = {}
+        with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+            for key, lib in zip(builds, pool.map(build, builds)):
+                for k in builds[key]:
+                    out[k] = lib
+        return out
+
+    def run(self, entries: Sequence[Entry],
+            progress: Optional[Callable[[int, int, SpecReport], None]] = None) -> list[SpecReport]:
+        """Check every entry; reports in manifest order.  ``progress(done, total, report)`` after each."""
+        work: list[str] = []
+        try:
+            for path in dict.fromkeys(e.spec for e in entries):   # load each spec once, in order
+                try:
+                    self.spec(path)
+                except SpecError:
+                    pass
+            libs = self._compile_all(entries, work)
+            reports: list[Optional[SpecReport]] = [None] * len(entries)
+            done = [0]
+            lock = threading.Lock()
+
+            def one(k: int) -> None:
+                lib = libs.get(k)
+                e = entries[k]
+                if isinstance(lib, ImplLoadError):
+                    rep = SpecReport(path=e.spec, name=e.name, verdict=Status.ERROR, assumptions=[],
+                                     checks=[], seconds=0.0, error=str(lib), expect=e.expect)
+                else:
+                    rep = self.check(e, lib)
+                reports[k] = rep
+                with lock:
+                    done[0] += 1
+                    if progress:
+                        progress(done[0], len(entries), rep)
+
+            with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+                list(pool.map(one, range(len(entries))))
+            return [r for r in reports if r is not None]
+        finally:
+            for wd in work:
+                shutil.rmtree(wd, ignore_errors=True)
+
+
+def check_manifest(entries: Sequence[Entry], *, cache: Optional[ReferenceCache] = None, jobs: int = 0,
+                   progress: Optional[Callable[[int, int, SpecReport], None]] = None) -> list[SpecReport]:
+    """Check the manifest ``entries`` in one process (module doc); reports in manifest order."""
+    return Batch(cache=cache, jobs=jobs).run(entries, progress)

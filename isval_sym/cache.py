@@ -1,0 +1,99 @@
+"""On-disk cache of the reference side of ``check-impl`` (numpy arrays only, never pickles).
+
+An entry is one ``impl.Reference`` (Sobol points, edge probes and the spec's T at both)
+stored as an ``.npz`` file named by the SHA-256 of its key: the spec's hash
+(``certificate.spec_hash``), the point count, seed and precision, and the isval,
+sympy, numpy and Python versions.  Arrays are read with ``allow_pickle=False``, so a
+cache file can hold data but never code.  A file that is missing, unreadable, truncated
+or of the wrong shape is a miss (the reference is recomputed and the entry rewritten);
+writes go to a temporary file in the same directory and are renamed into place
+(atomic on POSIX), so a concurrent reader sees either the old entry or the new one.
+
+Directory: ``$ISVAL_CACHE_DIR``, else ``~/.cache/isval_sym``.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import tempfile
+from typing import Optional
+
+import numpy as np
+import sympy as sp
+
+from . import __version__
+from .certificate import spec_hash
+from .impl import Reference, reference
+from .model import Spec
+
+FORMAT = 1
+
+
+def default_dir() -> str:
+    """``$ISVAL_CACHE_DIR`` or ``~/.cache/isval_sym``."""
+    return os.environ.get("ISVAL_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "isval_sym")
+
+
+def key(spec: Spec, points: int, seed: int, precision: str) -> str:
+    """The hex digest naming the cache entry of this reference."""
+    doc = {"format": FORMAT, "spec_hash": spec_hash(spec), "points": points, "seed": seed,
+           "precision": precision, "isval": __version__, "sympy": sp.__version__,
+           "numpy": np.__version__, "python": platform.python_version()}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+class ReferenceCache:
+    """``get_or_compute(spec, points, seed, precision) -> Reference``; counts hits and misses."""
+
+    def __init__(self, directory: Optional[str] = None) -> None:
+        self.directory = directory or default_dir()
+        self.hits = self.misses = self.corrupt = 0
+
+    def path(self, digest: str) -> str:
+        return os.path.join(self.directory, "reference", digest[:2], digest + ".npz")
+
+    def load(self, digest: str) -> Optional[Reference]:
+        """The stored reference, or None (absent or unusable: counted in ``corrupt``)."""
+        path = self.path(digest)
+        if not os.path.exists(path):
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                arrays = {f: np.array(z[f], dtype=float) for f in Reference.FIELDS}
+            ref = Reference(**arrays)
+            if not (ref.u.ndim == ref.P.ndim == ref.x_ref.ndim == 2 and len(ref.u) == len(ref.P) == len(ref.x_ref)
+                    and len(ref.eu) == len(ref.eP) == len(ref.ex_ref)):
+                raise ValueError("inconsistent shapes")
+            return ref
+        except Exception:   # any unreadable entry is a miss, never an error
+            self.corrupt += 1
+            return None
+
+    def store(self, digest: str, ref: Reference) -> None:
+        """Write atomically (temporary file + rename); a failed write leaves no entry."""
+        path = self.path(digest)
+        try:
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=os.path.dirname(path))
+            try:
+                with os.fdopen(fd, "wb") as fh:
+                    np.savez(fh, **{f: getattr(ref, f) for f in Reference.FIELDS})
+                os.replace(tmp, path)
+            except BaseException:
+                os.unlink(tmp)
+                raise
+        except OSError:
+            pass   # an unwritable cache only costs time
+
+    def get_or_compute(self, spec: Spec, points: int, seed: int, precision: str) -> Reference:
+        digest = key(spec, points, seed, precision)
+        ref = self.load(digest)
+        if ref is not None:
+            self.hits += 1
+            return ref
+        self.misses += 1
+        ref = reference(spec, points, seed, precision)
+        self.store(digest, ref)
+        return ref
