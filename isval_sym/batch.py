@@ -58,6 +58,7 @@ class Batch:
         self._refs: dict[tuple, Reference] = {}
         self._lock = threading.Lock()
         self._key_locks: dict[object, threading.Lock] = {}
+        self.timings: dict[str, float] = {}   # wall seconds of run()'s phases: load, compile, check
 
     def _once(self, key: object) -> threading.Lock:
         with self._lock:
@@ -142,12 +143,15 @@ class Batch:
         """Check every entry; reports in manifest order.  ``progress(done, total, report)`` after each."""
         work: list[str] = []
         try:
+            t0 = time.perf_counter()
             for path in dict.fromkeys(e.spec for e in entries):   # load each spec once, in order
                 try:
                     self.spec(path)
                 except SpecError:
                     pass
+            t1 = time.perf_counter()
             libs = self._compile_all(entries, work)
+            t2 = time.perf_counter()
             reports: list[Optional[SpecReport]] = [None] * len(entries)
             done = [0]
             lock = threading.Lock()
@@ -168,6 +172,7 @@ class Batch:
 
             with ThreadPoolExecutor(max_workers=self.jobs) as pool:
                 list(pool.map(one, range(len(entries))))
+            self.timings = {"load": t1 - t0, "compile": t2 - t1, "check": time.perf_counter() - t2}
             return [r for r in reports if r is not None]
         finally:
             for wd in work:

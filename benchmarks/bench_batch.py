@@ -1,0 +1,283 @@
+"""Benchmark batch mode: ``isval check-impl --manifest`` over 50 implementations.
+
+The manifest: the generated C reference of each of the 19 bundled correct specs
+(``generated/c/NAME.h`` behind a small wrapper exposing the check-impl ABI,
+``templates/ref_wrapper.c.in``), in double and in float (38 entries), plus the C
+mutants of ``tests/impls/mutants`` (the 8 whose expected failing checks
+``tests/test_impl.py`` states) and the 4 C folds of ``tests/impls/folds``, each with
+``expect: FAILED`` at its check (12 entries).
+
+Measured:
+- cold and warm wall time of the whole run, each in a fresh ``python`` process (import
+  included), cold with an empty ``$ISVAL_CACHE_DIR``, warm with the one cold filled;
+- the phases (import, spec loading, parallel compilation, checks) and per entry the
+  fixed part (worker start, reference, report) vs the checks (per-point work);
+- the same verdicts and per-check statuses as one-at-a-time ``check_impl`` runs
+  (``manifest.check_entry``, one call per entry, no sharing) on a subset, and the wall
+  time of a few separate ``isval check-impl`` processes for comparison;
+- sample/pdf evaluations (rows passed to the user's code) per check, on that subset;
+- detection power: every mutant fails every check ``tests/test_impl.py`` requires.
+
+Goals (issue 15): cold <= 25 s, warm <= 15 s wall on this 2-core machine.
+Writes benchmarks/results/batch.json and batch.md.  Run: ``python benchmarks/bench_batch.py``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "benchmarks" / "results"
+TEMPLATE = ROOT / "benchmarks" / "templates" / "ref_wrapper.c.in"
+GOAL_COLD_S, GOAL_WARM_S = 25.0, 15.0
+
+# (spec, file, checks that must fail): as tests/test_impl.py MUTANTS (C only); folds fail coverage
+MUTANTS = [
+    ("concentric_disk", "mutants/concentric_branch_bug.c", ["self-consistency", "coverage"]),
+    ("uniform_sphere", "mutants/uniform_sphere_pdf101.c", ["self-consistency", "pdf-vs-reference", "normalisation"]),
+    ("ggx_isotropic", "mutants/ggx_alpha_remap.c", ["self-consistency"]),
+    ("uniform_cone", "mutants/uniform_cone_pdf_outside.c", ["pdf-vs-reference"]),
+    ("uniform_sphere", "mutants/uniform_sphere_fold.c", ["coverage"]),
+    ("ggx_anisotropic", "mutants/ggx_aniso_swapped_pdf.c", ["self-consistency", "pdf-vs-reference"]),
+    ("beckmann", "mutants/beckmann_log_u.c", ["sanity"]),
+    ("cosine_hemisphere", "mutants/cosine_hemisphere_area.c", ["self-consistency", "pdf-vs-reference",
+                                                               "normalisation"]),
+    ("concentric_disk", "folds/concentric_swapped_branch.c", ["coverage"]),
+    ("uniform_disk_polar", "folds/quadrant_sign.c", ["coverage"]),
+    ("uniform_sphere", "folds/abs_sphere.c", ["coverage"]),
+    ("uniform_sphere_angles", "folds/atan_for_atan2.c", ["coverage"]),
+]
+# one-at-a-time comparison subset (entry names): double, float, mutants, folds
+SUBSET = ["gen:cosine_hemisphere", "gen:cosine_hemisphere:f", "gen:ggx_anisotropic", "gen:uniform_triangle_3d:f",
+          "gen:box_muller:f", "mut:concentric_branch_bug", "mut:uniform_sphere_pdf101", "mut:beckmann_log_u",
+          "mut:quadrant_sign", "mut:atan_for_atan2"]
+CLI_SUBSET = ["gen:cosine_hemisphere", "gen:ggx_anisotropic:f", "mut:uniform_sphere_fold"]
+
+
+def build_manifest(work: Path) -> Path:
+    """Write the wrappers and the 50-entry manifest into ``work``; return the manifest path."""
+    specs = sorted(p.stem for p in (ROOT / "specs").glob("*.yaml"))
+    template = TEMPLATE.read_text()
+    entries = []
+    for name in specs:
+        c = work / f"ref_{name}.c"
+        c.write_text(template.replace("@NAME@", name))
+        for suffix, precision in (("", "float64"), ("_f", "float32")):
+            entries.append({"name": f"gen:{name}" + (":f" if suffix else ""), "spec": str(ROOT / "specs" / f"{name}.yaml"),
+                            "c": str(c), "sample": f"bench_{name}_sample{suffix}", "pdf": f"bench_{name}_pdf{suffix}",
+                            "precision": precision, "cflags": ["-I", str(ROOT / "generated" / "c")]})
+    for spec, rel, fails in MUTANTS:
+        entries.append({"name": f"mut:{Path(rel).stem}", "spec": str(ROOT / "specs" / f"{spec}.yaml"),
+                        "c": str(ROOT / "tests" / "impls" / rel), "expect": {"verdict": "FAILED", "check": fails[0]}})
+    path = work / "bench-manifest.yaml"
+    path.write_text(json.dumps({"implementations": entries}, indent=1))   # JSON is YAML
+    return path
+
+
+def child(manifest: str, cache_dir: str, out: str) -> None:
+    """One timed batch run in this (fresh) process: import, then ``Batch.run``."""
+    t0 = time.perf_counter()
+    sys.path.insert(0, str(ROOT))
+    from isval_sym import __version__
+    from isval_sym.batch import Batch
+    from isval_sym.cache import ReferenceCache
+    from isval_sym.manifest import load_manifest
+    from isval_sym.report import exit_code, to_json
+    t_import = time.perf_counter() - t0
+    entries = load_manifest(manifest)
+    cache = ReferenceCache(cache_dir)
+    batch = Batch(cache=cache)
+    reports = batch.run(entries)
+    doc = {"import_s": t_import, "phases": batch.timings, "in_process_s": time.perf_counter() - t0,
+           "cache": {"hits": cache.hits, "misses": cache.misses, "corrupt": cache.corrupt},
+           "exit_code": exit_code(reports), "report": json.loads(to_json(reports, __version__))}
+    Path(out).write_text(json.dumps(doc))
+
+
+def timed_run(manifest: Path, cache_dir: str, work: Path, label: str) -> dict:
+    out = work / f"{label}.json"
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, __file__, "--child", str(manifest), cache_dir, str(out)], check=True,
+                   cwd=str(work))
+    wall = time.perf_counter() - t0
+    doc = json.loads(out.read_text())
+    doc["wall_s"] = wall
+    return doc
+
+
+def per_entry(doc: dict) -> list[dict]:
+    rows = []
+    for r in doc["report"]["results"]:
+        checks_s = sum(c.get("seconds") or 0.0 for c in r["checks"])
+        rows.append({"name": r["name"], "verdict": r["verdict"], "expectation_met": r["expectation_met"],
+                     "statuses": {c["check"]: c["status"] for c in r["checks"]},
+                     "seconds": r["seconds"], "checks_s": checks_s, "fixed_s": r["seconds"] - checks_s})
+    return rows
+
+
+def one_at_a_time(manifest: Path, names: list[str]) -> dict:
+    """``check_impl`` per entry, nothing shared; counts rows sent to sample/pdf/inverse per check."""
+    sys.path.insert(0, str(ROOT))
+    import dataclasses
+    from isval_sym import isolate
+    from isval_sym.impl import check_impl
+    from isval_sym.manifest import load_manifest
+    entries = {e.name: e for e in load_manifest(str(manifest))}
+    current = ["setup"]
+    counts: dict[str, dict[str, int]] = {}
+
+    def counting(role: str):
+        orig = getattr(isolate.Isolated, role)
+
+        def call(self, a, params):
+            d = counts.setdefault(current[0], {})
+            d[role] = d.get(role, 0) + len(a)
+            return orig(self, a, params)
+        return orig, call
+
+    saved = {}
+    for role in ("sample", "pdf", "inverse"):
+        saved[role], wrapped = counting(role)
+        setattr(isolate.Isolated, role, wrapped)
+    out = {}
+    try:
+        for name in names:
+            e = entries[name]
+            counts.clear()
+            current[0] = "setup"
+            t0 = time.perf_counter()
+            rep = check_impl(e.spec, c=e.c, py=e.py, sample=e.sample, pdf=e.pdf, inverse=e.inverse,
+                             use_float=e.precision == "float32", compare_samples=e.compare_samples,
+                             cflags=list(e.cflags), points=e.points, seed=e.seed, user_timeout=e.timeout,
+                             progress=lambda check: current.__setitem__(0, str(check)))
+            rep = dataclasses.replace(rep, expect=e.expect)
+            out[name] = {"verdict": str(rep.verdict), "statuses": {str(c.check): str(c.status) for c in rep.checks},
+                         "seconds": time.perf_counter() - t0, "evaluations": {k: dict(v) for k, v in counts.items()}}
+    finally:
+        for role, orig in saved.items():
+            setattr(isolate.Isolated, role, orig)
+    return out
+
+
+def cli_one(manifest: Path, name: str, work: Path) -> float:
+    """Wall time of a separate ``isval check-impl SPEC --c FILE`` process for one entry."""
+    sys.path.insert(0, str(ROOT))
+    from isval_sym.manifest import load_manifest
+    e = next(x for x in load_manifest(str(manifest)) if x.name == name)
+    cmd = [sys.executable, "-m", "isval_sym", "check-impl", e.spec, "--c", e.c, "--json", "-q"]
+    for flag, val in (("--sample", e.sample), ("--pdf", e.pdf)):
+        if val:
+            cmd += [flag, val]
+    if e.precision == "float32":
+        cmd.append("--float")
+    if e.cflags:                      # ["-I", DIR] of the generated-reference wrappers
+        cmd += ["-I", e.cflags[1]]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, cwd=str(work), stdout=subprocess.DEVNULL, check=False)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    work = Path(tempfile.mkdtemp(prefix="isval_bench_batch_"))
+    manifest = build_manifest(work)
+    cache_dir = str(work / "cache")
+    cold = timed_run(manifest, cache_dir, work, "cold")
+    warm = timed_run(manifest, cache_dir, work, "warm")
+    rows_cold, rows_warm = per_entry(cold), per_entry(warm)
+    singles = one_at_a_time(manifest, SUBSET)
+    cli_walls = {n: cli_one(manifest, n, work) for n in CLI_SUBSET}
+
+    by_cold = {r["name"]: r for r in rows_cold}
+    same_cold_warm = all(by_cold[r["name"]]["statuses"] == r["statuses"] and by_cold[r["name"]]["verdict"] == r["verdict"]
+                         for r in rows_warm)
+    mismatches = [n for n, s in singles.items()
+                  if s["verdict"] != by_cold[n]["verdict"] or s["statuses"] != by_cold[n]["statuses"]]
+    detection = []
+    for spec, rel, fails in MUTANTS:
+        r = by_cold[f"mut:{Path(rel).stem}"]
+        detection.append({"name": r["name"], "must_fail": fails,
+                          "failed": sorted(c for c, s in r["statuses"].items() if s == "FAILED"),
+                          "all_required_failed": all(r["statuses"].get(c) == "FAILED" for c in fails)})
+    evals: dict[str, list[int]] = {}
+    for s in singles.values():
+        for check, d in s["evaluations"].items():
+            evals.setdefault(check, []).append(sum(d.values()))
+
+    def summary(doc: dict, rows: list[dict]) -> dict:
+        secs = [r["seconds"] for r in rows]
+        return {"wall_s": round(doc["wall_s"], 2), "import_s": round(doc["import_s"], 2),
+                "phases_s": {k: round(v, 2) for k, v in doc["phases"].items()},
+                "cache": doc["cache"], "exit_code": doc["exit_code"],
+                "median_per_impl_s": round(statistics.median(secs), 3),
+                "sum_per_impl_s": round(sum(secs), 2),
+                "median_fixed_per_impl_s": round(statistics.median(r["fixed_s"] for r in rows), 3),
+                "median_checks_per_impl_s": round(statistics.median(r["checks_s"] for r in rows), 3),
+                "sum_fixed_per_impl_s": round(sum(r["fixed_s"] for r in rows), 2),
+                "sum_checks_s": round(sum(r["checks_s"] for r in rows), 2)}
+
+    doc = {
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                    "load_avg_at_end": os.getloadavg()},
+        "implementations": len(rows_cold),
+        "goals_s": {"cold": GOAL_COLD_S, "warm": GOAL_WARM_S},
+        "cold": summary(cold, rows_cold), "warm": summary(warm, rows_warm),
+        "met": {"cold": cold["wall_s"] <= GOAL_COLD_S, "warm": warm["wall_s"] <= GOAL_WARM_S},
+        "same_verdicts_cold_warm": same_cold_warm,
+        "one_at_a_time": {"entries": SUBSET, "mismatches": mismatches,
+                          "median_in_process_s": round(statistics.median(s["seconds"] for s in singles.values()), 3),
+                          "cli_process_wall_s": {k: round(v, 2) for k, v in cli_walls.items()}},
+        "evaluations_per_check": {k: {"min": min(v), "median": statistics.median(v), "max": max(v)}
+                                  for k, v in evals.items()},
+        "detection": detection,
+        "entries": [dict(r, warm_seconds=rw["seconds"]) for r, rw in zip(rows_cold, rows_warm)],
+    }
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "batch.json").write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+    (RESULTS / "batch.md").write_text(markdown(doc))
+    print(markdown(doc))
+
+
+def markdown(doc: dict) -> str:
+    c, w = doc["cold"], doc["warm"]
+    lines = ["# Batch mode: `isval check-impl --manifest`, 50 implementations", "",
+             f"{doc['implementations']} implementations (38 generated references double+float, 8 C mutants, 4 C folds); "
+             f"{doc['machine']['cpus']} cores, shared; load average at the end {doc['machine']['load_avg_at_end'][0]:.1f}.", "",
+             "| run | wall (s) | goal | import | spec load | compile (parallel) | checks phase | median per impl | median fixed / checks per impl | cache hits/misses |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for label, s, goal in (("cold", c, doc["goals_s"]["cold"]), ("warm", w, doc["goals_s"]["warm"])):
+        p = s["phases_s"]
+        lines.append(f"| {label} | **{s['wall_s']}** | ≤ {goal} | {s['import_s']} | {p['load']} | {p['compile']} | {p['check']} | "
+                     f"{s['median_per_impl_s']} | {s['median_fixed_per_impl_s']} / {s['median_checks_per_impl_s']} | "
+                     f"{s['cache']['hits']}/{s['cache']['misses']} |")
+    o = doc["one_at_a_time"]
+    lines += ["", f"Sum over entries (2 run at a time): fixed {c['sum_fixed_per_impl_s']} s, checks {c['sum_checks_s']} s (cold).",
+              f"Verdicts cold = warm: {doc['same_verdicts_cold_warm']}; one-at-a-time `check_impl` on {len(o['entries'])} "
+              f"entries: {'same verdicts and per-check statuses' if not o['mismatches'] else 'MISMATCH ' + ', '.join(o['mismatches'])}; "
+              f"median {o['median_in_process_s']} s each in process; separate `isval check-impl` processes: "
+              + ", ".join(f"{k} {v} s" for k, v in o["cli_process_wall_s"].items()) + ".", "",
+              "Detection power (every check tests/test_impl.py requires to fail, fails):", ""]
+    for d in doc["detection"]:
+        lines.append(f"- {d['name']}: {'yes' if d['all_required_failed'] else 'NO'} (failed: {', '.join(d['failed'])})")
+    lines += ["", "Rows sent to the user's sample/pdf/inverse per check (one-at-a-time subset):", "",
+              "| check | min | median | max |", "|---|---|---|---|"]
+    for k, v in doc["evaluations_per_check"].items():
+        lines.append(f"| {k} | {v['min']} | {v['median']} | {v['max']} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--child", nargs=3, metavar=("MANIFEST", "CACHE_DIR", "OUT"))
+    ns = ap.parse_args()
+    if ns.child:
+        child(*ns.child)
+    else:
+        main()
