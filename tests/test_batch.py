@@ -1,0 +1,183 @@
+"""Batch mode (``check-impl --manifest``) and the reference cache.
+
+The batch must give every entry the verdict and per-check statuses of a one-at-a-time
+``check_impl`` run, with and without a (warm or corrupt) cache; bad input is one line
+and exit 2, and a C file that does not compile is that entry's ERROR only.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from isval_sym.batch import Batch, check_manifest
+from isval_sym.cache import ReferenceCache
+from isval_sym.cli import main
+from isval_sym.impl import reference
+from isval_sym.manifest import check_entry, load_manifest
+from isval_sym.spec import load_spec
+
+ROOT = Path(__file__).resolve().parent.parent
+IMPLS = ROOT / "tests" / "impls"
+SPECS = ROOT / "specs"
+PTS = 2 ** 12
+
+ENTRIES = [   # a correct C, a float C, a mutant that fails as expected, a Python implementation
+    {"name": "cos_c", "spec": str(SPECS / "cosine_hemisphere.yaml"), "c": str(IMPLS / "cosine_hemisphere.c")},
+    {"name": "cos_c_float", "spec": str(SPECS / "cosine_hemisphere.yaml"),
+     "c": str(IMPLS / "cosine_hemisphere_f.c"), "precision": "float32"},
+    {"name": "sphere_pdf101", "spec": str(SPECS / "uniform_sphere.yaml"),
+     "c": str(IMPLS / "mutants" / "uniform_sphere_pdf101.c"),
+     "expect": {"verdict": "FAILED", "check": "pdf-vs-reference"}},
+    {"name": "cos_py", "spec": str(SPECS / "cosine_hemisphere.yaml"), "py": str(IMPLS / "cosine_hemisphere.py")},
+]
+
+
+def write_manifest(path: Path, entries: list[dict]) -> str:
+    path.write_text(json.dumps({"implementations": [dict(e, points=PTS) for e in entries]}))
+    return str(path)
+
+
+def outcome(report) -> tuple:
+    return report.name, report.verdict, tuple((c.check, c.status) for c in report.checks)
+
+
+@pytest.fixture(scope="module")
+def manifest(tmp_path_factory) -> str:
+    return write_manifest(tmp_path_factory.mktemp("batch") / "m.yaml", ENTRIES)
+
+
+@pytest.fixture(scope="module")
+def individual(manifest) -> list[tuple]:
+    return [outcome(check_entry(e)) for e in load_manifest(manifest)]
+
+
+def test_batch_matches_one_at_a_time(manifest, individual, tmp_path):
+    reports = check_manifest(load_manifest(manifest), cache=ReferenceCache(str(tmp_path)), jobs=2)
+    assert [outcome(r) for r in reports] == individual
+    verdicts = {r.name: r.verdict for r in reports}
+    assert verdicts == {"cos_c": "VERIFIED", "cos_c_float": "VERIFIED", "sphere_pdf101": "FAILED",
+                        "cos_py": "VERIFIED"}
+    assert reports[2].expect is not None
+
+
+def test_warm_and_corrupt_cache_give_the_same_verdicts(manifest, individual, tmp_path):
+    entries = load_manifest(manifest)
+    cold = ReferenceCache(str(tmp_path))
+    check_manifest(entries, cache=cold, jobs=2)
+    # one reference per (spec, points, seed, precision): cosine f64 (C and Python share it), f32, sphere
+    assert (cold.hits, cold.misses) == (0, 3)
+    warm = ReferenceCache(str(tmp_path))
+    assert [outcome(r) for r in check_manifest(entries, cache=warm, jobs=2)] == individual
+    assert (warm.hits, warm.misses, warm.corrupt) == (3, 0, 0)
+    for f in (tmp_path / "reference").rglob("*.npz"):
+        f.write_bytes(b"not an npz file")
+    broken = ReferenceCache(str(tmp_path))
+    assert [outcome(r) for r in check_manifest(entries, cache=broken, jobs=1)] == individual
+    assert (broken.hits, broken.misses, broken.corrupt) == (0, 3, 3)
+
+
+def test_cached_reference_is_exactly_the_computed_one(tmp_path):
+    spec = load_spec(str(SPECS / "ggx_isotropic.yaml"))
+    fresh = reference(spec, PTS, 3, "float32")
+    cache = ReferenceCache(str(tmp_path))
+    first = cache.get_or_compute(spec, PTS, 3, "float32")
+    again = ReferenceCache(str(tmp_path)).get_or_compute(spec, PTS, 3, "float32")
+    for field in fresh.FIELDS:
+        a, b, c = getattr(fresh, field), getattr(first, field), getattr(again, field)
+        assert np.array_equal(a, b, equal_nan=True) and np.array_equal(a, c, equal_nan=True), field
+    # the key covers points, seed and precision: each is its own entry
+    cache.get_or_compute(spec, PTS, 4, "float32")
+    cache.get_or_compute(spec, PTS, 3, "float64")
+    files = list((tmp_path / "reference").rglob("*"))
+    assert len([f for f in files if f.suffix == ".npz"]) == 3
+    assert not [f for f in files if f.name.startswith(".tmp-")]   # atomic writes leave nothing behind
+
+
+def test_truncated_or_misshapen_entry_is_a_miss(tmp_path):
+    spec = load_spec(str(SPECS / "cosine_hemisphere.yaml"))
+    cache = ReferenceCache(str(tmp_path))
+    cache.get_or_compute(spec, PTS, 0, "float64")
+    (path,) = (tmp_path / "reference").rglob("*.npz")
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    c2 = ReferenceCache(str(tmp_path))
+    ref = c2.get_or_compute(spec, PTS, 0, "float64")
+    assert (c2.hits, c2.misses, c2.corrupt) == (0, 1, 1)
+    assert np.array_equal(ref.x_ref, reference(spec, PTS, 0, "float64").x_ref)
+    with open(path, "wb") as fh:   # readable, but the arrays do not fit together
+        np.savez(fh, **{f: np.zeros((3, 2)) if f != "x_ref" else np.zeros((5, 3)) for f in ref.FIELDS})
+    c3 = ReferenceCache(str(tmp_path))
+    c3.get_or_compute(spec, PTS, 0, "float64")
+    assert (c3.hits, c3.corrupt) == (0, 1)
+    c4 = ReferenceCache(str(tmp_path))     # the recomputed entry was written back
+    c4.get_or_compute(spec, PTS, 0, "float64")
+    assert (c4.hits, c4.corrupt) == (1, 0)
+
+
+def _cli(capsys, *args: str) -> tuple[int, str, str]:
+    code = main(["check-impl", *args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_manifest_uses_the_cache_unless_no_cache(tmp_path, capsys, monkeypatch):
+    cache_dir = tmp_path / "cache"
+    monkeypatch.setenv("ISVAL_CACHE_DIR", str(cache_dir))
+    m = write_manifest(tmp_path / "m.yaml", ENTRIES[:1] + ENTRIES[2:3])
+    code, out, _ = _cli(capsys, "--manifest", m, "--no-cache", "--json", "-q")
+    assert code == 0                      # the mutant fails as its expect says: holds
+    doc = json.loads(out)
+    assert [r["verdict"] for r in doc["results"]] == ["VERIFIED", "FAILED"]
+    assert doc["results"][1]["expectation_met"] is True
+    assert not cache_dir.exists()
+    code, out2, _ = _cli(capsys, "--manifest", m, "--json", "-q")
+    assert code == 0 and len(list(cache_dir.rglob("*.npz"))) == 2
+    assert [r["verdict"] for r in json.loads(out2)["results"]] == ["VERIFIED", "FAILED"]
+
+
+def test_unexpected_failure_exits_1(tmp_path, capsys):
+    m = write_manifest(tmp_path / "m.yaml", [dict(ENTRIES[2], expect={"verdict": "FAILED", "check": "coverage"})])
+    code, out, _ = _cli(capsys, "--manifest", m, "--no-cache", "-q")
+    assert code == 1 and "UNEXPECTED" in out
+
+
+def test_bad_manifest_is_one_line_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("implementations:\n  - spec: x.yaml\n    c: a.c\n    colour: red\n")
+    code, out, err = _cli(capsys, "--manifest", str(bad), "--no-cache")
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and "bad.yaml" in err and "colour" in err and "Traceback" not in err
+    code, _, err = _cli(capsys, "--manifest", str(bad), "specs/x.yaml")
+    assert code == 2 and err.count("\n") == 1 and "--manifest" in err
+
+
+def test_compile_error_is_that_entry_error_and_exit_2(tmp_path, capsys):
+    """Decided: a C file that does not compile is bad input, so the batch exits 2 (as
+    ``report.exit_code`` and single check-impl do), after checking and reporting every
+    other entry; stderr has one line per ERROR entry naming the file."""
+    entries = [ENTRIES[0], {"name": "broken_c", "spec": str(SPECS / "cosine_hemisphere.yaml"),
+                            "c": str(IMPLS / "mutants" / "compile_error.c")}]
+    m = write_manifest(tmp_path / "m.yaml", entries)
+    code, out, err = _cli(capsys, "--manifest", m, "--no-cache", "--json", "-q")
+    assert code == 2
+    lines = err.splitlines()
+    assert len(lines) == 1 and "broken_c" in lines[0] and "compile_error.c" in lines[0]
+    assert "Traceback" not in err
+    doc = json.loads(out)
+    assert [r["verdict"] for r in doc["results"]] == ["VERIFIED", "ERROR"]
+    assert "compile_error.c" in doc["results"][1]["error"]
+
+
+def test_spec_that_does_not_load_is_that_entry_error(tmp_path):
+    bad_spec = tmp_path / "bad.yaml"
+    bad_spec.write_text("name: bad\ninputs: [u1]\n")
+    entries = load_manifest(write_manifest(tmp_path / "m.yaml", [
+        ENTRIES[0], {"name": "bad", "spec": str(bad_spec), "c": str(IMPLS / "cosine_hemisphere.c")}]))
+    batch = Batch(jobs=2)
+    reports = batch.run(entries)
+    assert [r.verdict for r in reports] == ["VERIFIED", "ERROR"]
+    assert str(bad_spec) in reports[1].error
+    assert set(batch.timings) == {"load", "compile", "check"}
