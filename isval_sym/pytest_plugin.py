@@ -10,7 +10,8 @@ unless ``--isval`` is given or the project's pyproject.toml has a ``[tool.isval]
     timeout = 8                       # symbolic budget per spec, seconds
 
 ``pytest --isval specs/`` collects each spec as one item (``prove``), each manifest entry
-as one item (``check_impl``).  An item passes when the report holds (``testing.holds``:
+as one item (``check_impl`` through the session's shared ``batch.Batch``, so entries of
+one spec load, compile and compute its reference once).  An item passes when the report holds (``testing.holds``:
 PROVED/VERIFIED, or failing exactly as its ``expect`` says); a failure shows the CLI's
 report text with the localisation.  Each check's status is a report section and a
 ``user_properties`` entry (so ``--junitxml`` records it).  Items carry only paths and
@@ -27,6 +28,7 @@ import pytest
 
 CONFIG_KEYS = ("specs", "manifest", "timeout")
 _settings_key = pytest.StashKey["Optional[_Settings]"]()
+_batch_key = pytest.StashKey[Any]()
 
 
 class _Settings:
@@ -57,6 +59,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                     help="QMC points per check (default: isval's)")
     group.addoption("--isval-html", default=None, metavar="DIR",
                     help="write each item's HTML report to DIR/<node id>/index.html")
+    group.addoption("--isval-no-cache", action="store_true", default=False,
+                    help="do not read or write the reference cache ($ISVAL_CACHE_DIR, default ~/.cache/isval_sym)")
 
 
 def _tool_table(config: pytest.Config) -> Optional[dict[str, Any]]:
@@ -213,13 +217,23 @@ class ImplItem(_IsvalItem):
 
     def run_report(self) -> Any:
         import dataclasses
-        from .manifest import check_entry
         settings = self.config.stash[_settings_key]
         entry = self.entry if settings.points is None else dataclasses.replace(self.entry, points=settings.points)
-        return check_entry(entry)
+        return _batch(self.config).check(entry)
 
     def reportinfo(self) -> tuple[Any, Optional[int], str]:
         return self.path, None, f"isval {self.name}: {os.path.basename(self.entry.c or self.entry.py)}"
+
+
+def _batch(config: pytest.Config) -> Any:
+    """The session's ``batch.Batch``: manifest items share loaded specs and references
+    (and the disk cache), as ``isval check-impl --manifest`` does."""
+    if _batch_key not in config.stash:
+        from .batch import Batch
+        from .cache import ReferenceCache
+        config.stash[_batch_key] = Batch(cache=None if config.getoption("isval_no_cache") else ReferenceCache(),
+                                         jobs=1)
+    return config.stash[_batch_key]
 
 
 class SpecFile(pytest.File):
