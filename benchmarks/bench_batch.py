@@ -56,7 +56,7 @@ MUTANTS = [
     ("uniform_sphere_angles", "folds/atan_for_atan2.c", ["coverage"]),
 ]
 # one-at-a-time comparison subset (entry names): double, float, mutants, folds
-SUBSET = ["gen:cosine_hemisphere", "gen:cosine_hemisphere:f", "gen:ggx_anisotropic", "gen:uniform_triangle_3d:f",
+SUBSET = ["gen:cosine_hemisphere", "gen:cosine_hemisphere:f", "gen:ggx_anisotropic", "gen:uniform_triangle:f",
           "gen:box_muller:f", "mut:concentric_branch_bug", "mut:uniform_sphere_pdf101", "mut:beckmann_log_u",
           "mut:quadrant_sign", "mut:atan_for_atan2"]
 CLI_SUBSET = ["gen:cosine_hemisphere", "gen:ggx_anisotropic:f", "mut:uniform_sphere_fold"]
@@ -121,6 +121,29 @@ def per_entry(doc: dict) -> list[dict]:
                      "statuses": {c["check"]: c["status"] for c in r["checks"]},
                      "seconds": r["seconds"], "checks_s": checks_s, "fixed_s": r["seconds"] - checks_s})
     return rows
+
+
+def breakdown(doc: dict) -> dict:
+    """Where a run's time goes: seconds summed over entries per check and the fixed part,
+    the share of each spec (both precisions), and the slowest entries."""
+    by_check: dict[str, float] = {}
+    by_spec: dict[str, float] = {}
+    slow = []
+    for r in doc["report"]["results"]:
+        for c in r["checks"]:
+            by_check[c["check"]] = by_check.get(c["check"], 0.0) + (c.get("seconds") or 0.0)
+        fixed = r["seconds"] - sum(c.get("seconds") or 0.0 for c in r["checks"])
+        by_check["fixed (worker start, reference, report)"] = by_check.get(
+            "fixed (worker start, reference, report)", 0.0) + fixed
+        spec = os.path.splitext(os.path.basename(r["path"]))[0]
+        by_spec[spec] = by_spec.get(spec, 0.0) + r["seconds"]
+        slow.append((r["seconds"], r["name"], {c["check"]: round(c.get("seconds") or 0.0, 2) for c in r["checks"]}))
+    slow.sort(reverse=True)
+    total = sum(r["seconds"] for r in doc["report"]["results"])
+    return {"entry_seconds_total": round(total, 1),
+            "by_check_s": {k: round(v, 1) for k, v in sorted(by_check.items(), key=lambda kv: -kv[1])},
+            "by_spec_s": {k: round(v, 1) for k, v in sorted(by_spec.items(), key=lambda kv: -kv[1])[:6]},
+            "slowest": [{"name": n, "seconds": round(t, 2), "checks_s": c} for t, n, c in slow[:4]]}
 
 
 def one_at_a_time(manifest: Path, names: list[str]) -> dict:
@@ -237,6 +260,7 @@ def main() -> None:
         "evaluations_per_check": {k: {"min": min(v), "median": statistics.median(v), "max": max(v)}
                                   for k, v in evals.items()},
         "detection": detection,
+        "time_breakdown_cold": breakdown(cold),
         "entries": [dict(r, warm_seconds=rw["seconds"]) for r, rw in zip(rows_cold, rows_warm)],
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
@@ -266,6 +290,13 @@ def markdown(doc: dict) -> str:
               "Detection power (every check tests/test_impl.py requires to fail, fails):", ""]
     for d in doc["detection"]:
         lines.append(f"- {d['name']}: {'yes' if d['all_required_failed'] else 'NO'} (failed: {', '.join(d['failed'])})")
+    b = doc["time_breakdown_cold"]
+    lines += ["", f"Where the time goes (cold; entry seconds summed, {b['entry_seconds_total']} s over 2 threads):", "",
+              "| part | seconds |", "|---|---|"]
+    lines += [f"| {k} | {v} |" for k, v in b["by_check_s"].items()]
+    lines += ["", "Most expensive specs (both precisions and mutants): "
+              + ", ".join(f"{k} {v} s" for k, v in b["by_spec_s"].items()) + ".",
+              "Slowest entries: " + "; ".join(f"{e['name']} {e['seconds']} s {e['checks_s']}" for e in b["slowest"]) + "."]
     lines += ["", "Rows sent to the user's sample/pdf/inverse per check (one-at-a-time subset):", "",
               "| check | min | median | max |", "|---|---|---|---|"]
     for k, v in doc["evaluations_per_check"].items():

@@ -18,8 +18,9 @@ entries (paths are relative to the manifest file)::
         timeout: 30
         expect: {verdict: FAILED, check: coverage}   # a known-bad implementation passes when it fails so
 
-``check_entry`` runs one entry through the public ``isval_sym.check_impl``; a batch
-runner can replace it without changing the format.
+``check_entry`` runs one entry through the public ``isval_sym.check_impl``;
+``batch.Batch`` runs many (``isval check-impl --manifest``, the pytest plugin) with the
+same verdicts, sharing each spec's reference work.
 """
 from __future__ import annotations
 
