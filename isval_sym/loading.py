@@ -21,27 +21,6 @@ from .model import Spec
 LOAD_TIMEOUT_S = 30.0   # loading budget of the commands without --timeout for sympy (gen, check-impl)
 
 
-def _in_child(path: str, with_derivation: bool) -> tuple[Any, ...]:
-    from .spec import load_spec
-    try:
-        spec = load_spec(path)
-        return ("ok", spec, derive(spec) if with_derivation else None)
-    except SpecError as err:
-        return ("spec-error", err.file, err.field, err.message)
-
-
-def _run(path: str, timeout: float, with_derivation: bool, what: str) -> tuple[Spec, Derivation | None]:
-    status, value = run_limited(_in_child, path, with_derivation, timeout=timeout)
-    if status == "timeout":
-        raise SpecError(path, "spec", f"{what} exceeded its budget of {timeout:g} s "
-                        "(the spec's expressions are too costly; simplify its lets, constants or vertices)")
-    if status != "ok":
-        raise SpecError(path, "spec", f"{what} failed: {value}")
-    if value[0] == "spec-error":
-        raise SpecError(value[1], value[2], value[3])
-    return value[1], value[2]
-
-
 def _job_in_child(path: str, job: Callable[[Spec], Any]) -> tuple[Any, ...]:
     from .spec import load_spec
     try:
@@ -65,9 +44,17 @@ def run_on_spec(path: str, job: Callable[[Spec], Any], timeout: float, what: str
     return value[1]
 
 
+def _spec(spec: Spec) -> Spec:
+    return spec
+
+
+def _spec_and_derivation(spec: Spec) -> tuple[Spec, Derivation]:
+    return spec, derive(spec)
+
+
 def load_limited(path: str, timeout: float = LOAD_TIMEOUT_S) -> Spec:
     """``spec.load_spec(path)`` in a child killed after ``timeout`` seconds (SpecError then)."""
-    return _run(path, timeout, False, "loading")[0]
+    return run_on_spec(path, _spec, timeout, "loading")
 
 
 LOAD_FLOOR_S = 8.0
@@ -79,6 +66,5 @@ still load."""
 def load_and_derive(path: str, timeout: float) -> tuple[Spec, Derivation]:
     """Load ``path`` and derive its identity quantities in one child limited to
     ``max(timeout, LOAD_FLOOR_S)`` seconds (``isval prove --timeout``)."""
-    spec, deriv = _run(path, max(timeout, LOAD_FLOOR_S), True, "loading and derivation (--timeout)")
-    assert deriv is not None
-    return spec, deriv
+    return run_on_spec(path, _spec_and_derivation, max(timeout, LOAD_FLOOR_S),
+                       "loading and derivation (--timeout)")
