@@ -317,3 +317,22 @@ def test_codegen_support_pdf_uses_barycentric_conditions():
     assert f(0.3, -0.1, -0.1 * h, h) == 0        # b2 < 0
     assert "triangle in R^3 (area measure) with vertices (0, 0, 0), (1, 0, 0), (0, 1, h)" in \
         "".join(codegen.generate(s, "c").values())
+
+
+def test_margin_of_all_rows_at_once_equals_the_per_row_triangles() -> None:
+    """The vectorised margin (every row's triangle evaluated at once) equals the per-row path."""
+    import numpy as np
+    from isval_sym.domains import triangle as tri
+    from isval_sym.spec import load_spec
+    spec = load_spec(str(Path(__file__).resolve().parents[1] / "specs" / "uniform_triangle_3d.yaml"))
+    rng = np.random.default_rng(1)
+    N = 500
+    P = rng.uniform(0, 2, (N, len(spec.params)))
+    x = rng.normal(size=(N, 3))
+    fast = tri._margin_all_rows(spec, x, P, 1e-9)
+    slow = np.empty(N)
+    for sel, pv in tri.grouped_by_params(P, N):
+        b, off = tri.barycentric(spec, x[sel], pv)
+        slow[sel] = np.where(off <= 1e-9, np.min(b, axis=1), -off)
+    assert fast is not None
+    np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-15)

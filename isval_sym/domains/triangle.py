@@ -47,11 +47,28 @@ class Triangle:
         return np.vstack([self.v0, self.v0 + self.e1, self.v0 + self.e2])
 
 
+@functools.lru_cache(maxsize=64)
+def _vertex_fn(spec: Spec) -> Callable[[np.ndarray], np.ndarray]:
+    """The 9 vertex coordinates as one float64 function of the params (p,) -> (3, 3)."""
+    from ..compiled import vectorise
+    fns = [vectorise(sp.sympify(c), spec.param_symbols) for v in spec.support.vertices for c in v]
+
+    def at(P: np.ndarray) -> np.ndarray:
+        cols = np.asarray(P, dtype=float).reshape(1, -1)
+        return np.array([f(cols)[0] for f in fns], dtype=float).reshape(3, 3)
+    return at
+
+
 @functools.lru_cache(maxsize=256)
 def _at(spec: Spec, params: tuple[float, ...]) -> Triangle:
     P = np.array(params, dtype=float)
-    V = np.array([[real_at(spec, c, P, "triangle vertex coordinate") for c in vert]
-                  for vert in spec.support.vertices], dtype=float)
+    try:
+        V = _vertex_fn(spec)(P)
+    except Exception:   # noqa: BLE001 - the exact path below names what is wrong
+        V = np.full((3, 3), np.nan)
+    if not np.all(np.isfinite(V)):   # exact evaluation, which raises a SpecError naming the coordinate
+        V = np.array([[real_at(spec, c, P, "triangle vertex coordinate") for c in vert]
+                      for vert in spec.support.vertices], dtype=float)
     e1, e2 = V[1] - V[0], V[2] - V[0]
     area = 0.5 * float(np.linalg.norm(np.cross(e1, e2)))
     longest = float(max(np.linalg.norm(e1), np.linalg.norm(e2), np.linalg.norm(e2 - e1)))
@@ -84,6 +101,36 @@ def barycentric(spec: Spec, x: np.ndarray, params: np.ndarray) -> tuple[np.ndarr
         off = np.sqrt(np.sum(r * r, axis=1)) / tri.scale
     b = np.column_stack([1.0 - st[:, 0] - st[:, 1], st[:, 0], st[:, 1]])
     return b, off
+
+
+def _margin_all_rows(spec: Spec, x: np.ndarray, P: np.ndarray, band: float) -> Optional[np.ndarray]:
+    """``TriangleDomain.margin`` with every row's triangle evaluated at once (the same
+    formulas as :func:`barycentric`); None when some row's triangle is not finite or is
+    degenerate, so that the per-row path raises the SpecError naming it."""
+    from ..compiled import vectorise
+    N = len(x)
+    try:
+        V = np.column_stack([vectorise(sp.sympify(c), spec.param_symbols)(P) for v in spec.support.vertices
+                             for c in v]).reshape(N, 3, 3)
+    except Exception:   # noqa: BLE001 - the per-row path names what is wrong
+        return None
+    v0, e1, e2 = V[:, 0], V[:, 1] - V[:, 0], V[:, 2] - V[:, 0]
+    area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
+    longest = np.max(np.stack([np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1),
+                               np.linalg.norm(e2 - e1, axis=1)]), axis=0)
+    if not (np.all(np.isfinite(V)) and np.all(area > 1e-14 * longest * longest) and np.all(area > 0)):
+        return None
+    scale = np.maximum(longest, np.max(np.linalg.norm(V, axis=2), axis=1))
+    a, b, c = (np.sum(e1 * e1, axis=1), np.sum(e1 * e2, axis=1), np.sum(e2 * e2, axis=1))
+    det = a * c - b * b
+    with np.errstate(all="ignore"):
+        d = x - v0
+        p, q = np.sum(d * e1, axis=1), np.sum(d * e2, axis=1)
+        s1, s2 = (c * p - b * q) / det, (a * q - b * p) / det
+        r = d - s1[:, None] * e1 - s2[:, None] * e2
+        off = np.sqrt(np.sum(r * r, axis=1)) / scale
+    bary = np.column_stack([1.0 - s1 - s2, s1, s2])
+    return np.where(off <= band, np.min(bary, axis=1), -off)
 
 
 class TriangleDomain:
@@ -153,6 +200,10 @@ class TriangleDomain:
     def margin(self, spec: Spec, x: np.ndarray, P: np.ndarray, band: float) -> np.ndarray:
         """min(b0, b1, b2) of x's projection onto the plane, or minus x's relative distance
         from the plane when that exceeds ``band``."""
+        x = np.asarray(x, dtype=float).reshape(-1, 3)
+        fast = _margin_all_rows(spec, x, np.asarray(P, dtype=float).reshape(len(x), -1), band)
+        if fast is not None:
+            return fast
         out = np.empty(len(x))
         for sel, pv in grouped_by_params(P, len(x)):
             b, off = barycentric(spec, x[sel], pv)
