@@ -4,7 +4,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -13,26 +12,9 @@ import sympy as sp
 from isval_sym.errors import SpecError
 from isval_sym.exprparse import parse_expression
 from isval_sym.spec import load_spec, load_spec_text
+from specbuild import DISK_YAML
 
-GOOD = textwrap.dedent("""\
-    name: disk
-    description: polar disk
-    inputs: [u1, u2]
-    params:
-      radius: [0.5, 2]
-    let:
-      - r: radius*sqrt(u1)
-      - phi: 2*pi*u2
-    output:
-      - x: r*cos(phi)
-      - y: r*sin(phi)
-    measure: lebesgue
-    pdf: 1/(pi*radius**2)
-    support:
-      domain: box
-      box: {x: [-radius, radius], y: [-radius, radius]}
-      where: ["x**2 + y**2 < radius**2"]
-    """)
+GOOD = DISK_YAML   # the shared valid spec that the cases below mutate
 
 
 def _with(text: str, old: str, new: str) -> str:

@@ -49,13 +49,15 @@ class Triangle:
 
 @functools.lru_cache(maxsize=64)
 def _vertex_fn(spec: Spec) -> Callable[[np.ndarray], np.ndarray]:
-    """The 9 vertex coordinates as one float64 function of the params (p,) -> (3, 3)."""
+    """The 9 vertex coordinates as one float64 function of param rows (N, p) -> (N, 3, 3),
+    compiled once per spec."""
     from ..compiled import vectorise
     fns = [vectorise(sp.sympify(c), spec.param_symbols) for v in spec.support.vertices for c in v]
 
     def at(P: np.ndarray) -> np.ndarray:
-        cols = np.asarray(P, dtype=float).reshape(1, -1)
-        return np.array([f(cols)[0] for f in fns], dtype=float).reshape(3, 3)
+        cols = np.asarray(P, dtype=float)
+        cols = cols.reshape(max(len(cols), 1) if cols.ndim > 1 else 1, -1)
+        return np.column_stack([f(cols) for f in fns]).reshape(-1, 3, 3)
     return at
 
 
@@ -63,7 +65,7 @@ def _vertex_fn(spec: Spec) -> Callable[[np.ndarray], np.ndarray]:
 def _at(spec: Spec, params: tuple[float, ...]) -> Triangle:
     P = np.array(params, dtype=float)
     try:
-        V = _vertex_fn(spec)(P)
+        V = _vertex_fn(spec)(P)[0]
     except Exception:   # noqa: BLE001 - the exact path below names what is wrong
         V = np.full((3, 3), np.nan)
     if not np.all(np.isfinite(V)):   # exact evaluation, which raises a SpecError naming the coordinate
@@ -107,11 +109,9 @@ def _margin_all_rows(spec: Spec, x: np.ndarray, P: np.ndarray, band: float) -> O
     """``TriangleDomain.margin`` with every row's triangle evaluated at once (the same
     formulas as :func:`barycentric`); None when some row's triangle is not finite or is
     degenerate, so that the per-row path raises the SpecError naming it."""
-    from ..compiled import vectorise
     N = len(x)
     try:
-        V = np.column_stack([vectorise(sp.sympify(c), spec.param_symbols)(P) for v in spec.support.vertices
-                             for c in v]).reshape(N, 3, 3)
+        V = _vertex_fn(spec)(P) if N else np.zeros((0, 3, 3))
     except Exception:   # noqa: BLE001 - the per-row path names what is wrong
         return None
     v0, e1, e2 = V[:, 0], V[:, 1] - V[:, 0], V[:, 2] - V[:, 0]
