@@ -240,6 +240,9 @@ def prove_path(path: str, opts: ProveOptions = ProveOptions()) -> SpecReport:
     Loading and derivation run in a child limited to ``opts.timeout`` seconds of their own.
     """
     from .loading import load_and_derive
+    from . import mixture_prove
+    if mixture_prove.is_mixture_path(path):   # select: / preimages: (a multi-lobe sampler)
+        return mixture_prove.prove_mixture_path(path, opts)
     t0 = time.perf_counter()
     try:
         spec, deriv = load_and_derive(path, opts.timeout)

@@ -16,6 +16,7 @@ from .model import CheckResult, SpecReport
 from .results import CheckName, Status
 
 CHECK_ORDER = tuple(CheckName)
+_WORSE = (Status.INFO, Status.SKIPPED, Status.PROVED, Status.VERIFIED, Status.UNKNOWN, Status.ERROR, Status.FAILED)
 
 
 def expectation_met(report: SpecReport) -> Optional[bool]:
@@ -91,7 +92,10 @@ def format_table(reports: list[SpecReport], *, explain: bool = False) -> str:
     head = ["spec", "verdict"] + checks + ["time"]
     rows = []
     for r in reports:
-        by = {c.check: c.status for c in r.checks}
+        by: dict = {}
+        for c in r.checks:   # the worst status per check (a multi-lobe spec has one identity per branch)
+            if c.check not in by or _WORSE.index(c.status) > _WORSE.index(by[c.check]):
+                by[c.check] = c.status
         met = expectation_met(r)
         verdict = r.verdict + (" (expected)" if met and r.verdict == Status.FAILED else "") + \
             (" (UNEXPECTED)" if met is False else "")

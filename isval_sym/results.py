@@ -49,6 +49,8 @@ class CheckName(StrEnum):
     INVERSE = "inverse"
     COVERAGE = "coverage"
     CHI2 = "chi2"
+    WEIGHTS = "weights"            # multi-lobe: selection weights >= 0, summing to 1
+    MIXTURE_PDF = "mixture-pdf"    # multi-lobe: pdf = Σ_i q_i on the support
 
 
 def _fmt_box(box: Mapping[str, Any]) -> str:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import hashlib
 import os
 import stat
-from typing import Any, Mapping, Optional
+from typing import TYPE_CHECKING, Any, Mapping, Optional
 
 import sympy as sp
 import yaml
@@ -25,6 +25,9 @@ from . import domains
 from .model import Expect, Measure, Param, Spec, Support
 from .results import Status
 
+if TYPE_CHECKING:
+    from .mixture import Mixture
+
 MAX_FILE_BYTES = 256 * 1024
 MAX_DIM = 8
 
@@ -34,7 +37,7 @@ REQUIRED = ("name", "description", "inputs", "output", "measure", "pdf", "suppor
 SUPPORT_KEYS = ("domain", "box", "where", "vertices")
 EXPECT_KEYS = ("verdict", "check", "diagnosis", "ratio")
 VERDICTS = (Status.PROVED, Status.VERIFIED, Status.FAILED)
-CHECKS = ("identity", "sign", "normalisation", "coverage", "inverse")
+CHECKS = ("identity", "sign", "normalisation", "coverage", "inverse", "weights", "mixture-pdf")
 
 
 def find_specs(path: str) -> list[str]:
@@ -77,7 +80,7 @@ def _read_regular(path: str) -> bytes:
         os.close(fd)
 
 
-def load_spec(path: str) -> Spec:
+def load_spec(path: str) -> "Spec | Mixture":
     """Read, parse and validate the spec at ``path``."""
     data = _read_regular(path)
     if len(data) > MAX_FILE_BYTES:
@@ -417,10 +420,24 @@ class _Loader:
         return Expect(verdict=verdict, check=check, diagnosis=diagnosis, ratio=ratio)
 
 
-def load_spec_text(text: str, path: str = "<string>", sha256: Optional[str] = None) -> Spec:
+def peek_document(path: str) -> Any:
+    """The parsed YAML document at ``path``, or None if it cannot be read (the loader then says why)."""
+    try:
+        data = _read_regular(path)
+        if len(data) > MAX_FILE_BYTES:
+            return None
+        return _read_yaml(data.decode("utf-8"), path)
+    except (SpecError, UnicodeDecodeError):
+        return None
+
+
+def load_spec_text(text: str, path: str = "<string>", sha256: Optional[str] = None) -> "Spec | Mixture":
     """Parse spec ``text`` (reported as ``path`` in errors)."""
     doc = _read_yaml(text, path)
     if not isinstance(doc, dict):
         raise SpecError(path, "yaml", "the document must be a map of spec fields")
     sha = sha256 or hashlib.sha256(text.encode("utf-8")).hexdigest()
+    from . import mixture_load
+    if mixture_load.is_mixture_doc(doc):     # select: / preimages: (a multi-lobe sampler)
+        return mixture_load.load_mixture(_Loader(doc, path, sha), doc, path)
     return _Loader(doc, path, sha).load()
