@@ -207,7 +207,7 @@ def check_mixture_pdf(mix: Mixture, opts: ProveOptions, flat: Spec) -> CheckResu
                else "pdf - Σ q_i simplifies to a nonzero constant")
         if len(bad):
             i = int(bad[np.argmax(dev[bad])])
-            where["worst"] = {"x": [float(v) for v in x[i]], "params": [float(v) for v in P[i]],
+            where["worst_support_point"] = {"x": [float(v) for v in x[i]], "params": [float(v) for v in P[i]],
                               "pdf": float(a[i]), "sum_q": float(b[i])}
         lone = _single_lobe(mix, f_q, cols, a)
         if lone:

@@ -119,6 +119,9 @@ class Localisation(Mapping):
         pairs and worst points; then each nested part under its name."""
         w = self.fields
         out: list[str] = []
+        for key in ("branch", "diagnosis"):   # a multi-lobe spec's failing branch, and what the failure means
+            if isinstance(w.get(key), str):
+                out.append(f"{indent}{key}: {w[key]}")
         cr = w.get("constant_ratio")
         if cr:
             named = f" (= {cr['named']})" if cr.get("named") else ""

@@ -43,7 +43,9 @@ def test_spec_gives_expected_verdict(library: dict, path: str) -> None:
     checks = {c["check"]: c for c in rep["checks"]}
     if spec.expect.verdict == "FAILED":
         assert rep["verdict"] == "FAILED", rep
-        failing = checks[spec.expect.check]
+        # a multi-lobe spec has one result per branch for identity/sign/inverse/coverage: the failing one
+        failing = next((c for c in rep["checks"] if c["check"] == spec.expect.check and c["status"] == "FAILED"),
+                       checks[spec.expect.check])
         assert failing["status"] == "FAILED", failing
         where = failing.get("where") or {}
         assert where, "a failure must say where"
