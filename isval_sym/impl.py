@@ -171,6 +171,9 @@ class _Context:
                      "precision": self.tol.precision, "tolerance": self.tol.describe()}, **kw)
 
 
+Context = _Context   # the check context, public for the multi-lobe pipeline (mixture_impl)
+
+
 def check_self_consistency(ctx: _Context, points: int, seed: int) -> CheckResult:
     """FD identity on the implementation's own sample and pdf."""
     res = fd_mod.check_fd(ctx.spec, ctx.sample_only, ctx.iso.pdf, precision=ctx.tol.precision,
@@ -506,6 +509,15 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
     except SpecError as err:
         return SpecReport(path=path, name=os.path.basename(path), verdict=Status.ERROR, assumptions=[],
                           checks=[], seconds=time.perf_counter() - t0, error=str(err))
+    from .mixture import Mixture
+    if isinstance(spec, Mixture):   # select: / preimages: (a multi-lobe sampler)
+        from .mixture_impl import check_mixture_impl
+        return check_mixture_impl(spec, c=c, py=py, sample=sample, pdf=pdf, use_float=use_float,
+                                  compare_samples=compare_samples, cflags=cflags, points=points, seed=seed,
+                                  user_timeout=user_timeout, fd_points=fd_points,
+                                  normalisation_points=normalisation_points, coverage_points=coverage_points,
+                                  chi2=chi2, chi2_samples=chi2_samples, memory_limit=memory_limit,
+                                  progress=progress, lib=lib)
     assert isinstance(spec, Spec)
 
     def error(msg: str) -> SpecReport:
