@@ -95,6 +95,12 @@ def lone_lobe(mix: Mixture, f: np.ndarray, x: np.ndarray, P: np.ndarray) -> Opti
             if ok.sum() > N // 2 and np.all(np.abs(v[ok] - f[ok]) <= 1e-4 * np.abs(f[ok])):
                 return (f"pdf equals {branch_label(mix, j)}'s density alone ({what}); "
                         "the mixture needs Σ over branches")
+    if all(not b.weight.free_symbols for b in mix.branches):
+        v = sum(np.broadcast_to(vectorise(b.contribution, xs)(cols), (N,)).astype(float) / float(b.weight)
+                for b in mix.branches)
+        ok = np.isfinite(v) & np.isfinite(f) & (np.abs(f) > 0)
+        if ok.sum() > N // 2 and np.all(np.abs(v[ok] - f[ok]) <= 1e-4 * np.abs(f[ok])):
+            return "pdf equals Σ q_i/w_i: the lobe densities summed without their selection probabilities"
     return None
 
 

@@ -118,7 +118,13 @@ class _MixtureLoader:
                 outputs.append(L.declare(oname, field, real=True))
             outputs = tuple(outputs)
         out_names = {str(o): o for o in outputs} | {p.name: p.symbol for p in params}
-        measure = L.measure(out_names, len(inputs) - (0 if remap is not None else 1), len(outputs))
+        try:
+            measure = L.measure(out_names, len(inputs) - (0 if remap is not None else 1), len(outputs))
+        except SpecError as err:
+            if remap is None:
+                raise self.fail(err.field, f"{err.message} (each branch gets the inputs other than "
+                                f"{selector}; declare select.remap to reuse it)") from None
+            raise
         pdf = L.output_expr(doc["pdf"], out_names, "pdf")
         support = L.support(out_names, list(outputs), len(outputs), measure,
                             len(inputs) - (0 if remap is not None else 1))
