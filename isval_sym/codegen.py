@@ -40,7 +40,7 @@ import os
 import textwrap
 import unicodedata
 from dataclasses import dataclass
-from typing import Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import jinja2
 import sympy as sp
@@ -534,7 +534,11 @@ GEN_TIMEOUT_S = 60.0
 
 
 def _render_all(langs: Sequence[str]) -> Callable[[Spec], tuple[str, dict[str, str]]]:
-    def job(spec: Spec) -> tuple[str, dict[str, str]]:
+    def job(spec: Spec) -> Any:
+        from .mixture import Mixture
+        if isinstance(spec, Mixture):   # the whole sampler and one file per branch
+            from .mixture_codegen import render_mixture
+            return render_mixture(spec, langs, prepare, render)
         prep = prepare(spec)
         return spec.name, {lang: render(spec, prep, lang) for lang in langs}
     return job
@@ -555,14 +559,15 @@ def expected_tree(spec_paths: Sequence[str], langs: Sequence[str] = LANGS,
     tree: dict[str, str] = {}
     owner: dict[str, str] = {}
     for path, sub in spec_files(spec_paths):
-        name, texts = run_on_spec(path, _render_all(tuple(langs)), timeout, "loading and code generation (--timeout)")
-        for lang in langs:
-            rel = "/".join(x for x in (lang, sub, name + TARGETS[lang].ext) if x)
-            if rel in owner:
-                raise SpecError(path, "name", f"{name!r} is also the name of {owner[rel]}; "
-                                              "generated file names would collide")
-            owner[rel] = path
-            tree[rel] = texts[lang]
+        got = run_on_spec(path, _render_all(tuple(langs)), timeout, "loading and code generation (--timeout)")
+        for name, texts in (got if isinstance(got, list) else [got]):   # a multi-lobe spec gives several
+            for lang in langs:
+                rel = "/".join(x for x in (lang, sub, name + TARGETS[lang].ext) if x)
+                if rel in owner:
+                    raise SpecError(path, "name", f"{name!r} is also the name of {owner[rel]}; "
+                                                  "generated file names would collide")
+                owner[rel] = path
+                tree[rel] = texts[lang]
     return tree
 
 
