@@ -97,7 +97,8 @@ def cmd_gen(ns: argparse.Namespace) -> int:
             return 0
     paths: list[str] = []
     for p in ns.paths or ["specs"]:
-        paths += find_specs(p)
+        find_specs(p)            # a missing path is a one-line error here
+        paths.append(p)          # directories stay directories: the generated tree mirrors the spec tree
     langs = tuple(ns.lang) if ns.lang else ("c", "numpy")
     if ns.check:
         stale = codegen.check_generated(paths, ns.output, langs, ns.timeout)
@@ -106,7 +107,7 @@ def cmd_gen(ns: argparse.Namespace) -> int:
         if stale:
             print(f"{len(stale)} generated file(s) out of date; run: isval gen -o {ns.output}")
             return 1
-        print(f"{printable(ns.output)}: up to date ({len(paths)} specs)")
+        print(f"{printable(ns.output)}: up to date ({sum(len(find_specs(p)) for p in paths)} specs)")
         return 0
     written = codegen.write_generated(paths, ns.output, langs, ns.timeout)
     print(f"wrote {len(written)} files to {ns.output}")

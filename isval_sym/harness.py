@@ -12,6 +12,7 @@ from importlib import resources
 from .safewrite import write_tree
 
 HEADER = "isval_check.h"
+MIXTURE_HEADER = "isval_check_mixture.h"   # mixture mode: per-branch checks of a multi-lobe sampler
 
 
 def harness_path() -> str:
@@ -22,7 +23,8 @@ def harness_path() -> str:
 
 
 def write_harness(directory: str) -> str:
-    """Copy ``isval_check.h`` into ``directory`` (created if needed; links refused, see
-    ``safewrite``); return the new path."""
-    data = (resources.files("isval_sym") / "data" / HEADER).read_bytes()
-    return write_tree(directory, {HEADER: data}, "--harness")[0]
+    """Copy ``isval_check.h`` and its mixture mode ``isval_check_mixture.h`` into ``directory``
+    (created if needed; links refused, see ``safewrite``); return the path of ``isval_check.h``."""
+    data = {h: (resources.files("isval_sym") / "data" / h).read_bytes() for h in (HEADER, MIXTURE_HEADER)}
+    paths = write_tree(directory, data, "--harness")
+    return next(p for p in paths if p.endswith(HEADER))

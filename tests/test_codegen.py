@@ -148,7 +148,14 @@ def bundled() -> list[tuple[Spec, str]]:
     """(spec, subdir) for every bundled spec, loaded once."""
     from isval_sym.spec import load_spec
     if not _BUNDLED:
-        _BUNDLED.extend((load_spec(p), sub) for p, sub in codegen.spec_files([SPEC_DIR]))
+        from isval_sym.mixture import Mixture, branch_spec, flat_spec
+        for p, sub in codegen.spec_files([SPEC_DIR]):
+            spec = load_spec(p)
+            if isinstance(spec, Mixture):   # generated as the whole sampler and one file per branch
+                _BUNDLED.append((flat_spec(spec), sub))
+                _BUNDLED.extend((branch_spec(spec, i), sub) for i in range(len(spec.branches)))
+            else:
+                _BUNDLED.append((spec, sub))
     return _BUNDLED
 
 
