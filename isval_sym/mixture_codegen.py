@@ -27,7 +27,7 @@ def _mixture_note(mix: Mixture, prefix: str) -> str:
             f"{names}.").replace("\n", "\n" + prefix)
 
 
-def _fix(text: str, mix: Mixture, lang: str) -> str:
+def annotate(text: str, mix: Mixture, lang: str) -> str:
     """The single-map identity sentence replaced by the mixture's (it does not hold for the whole map)."""
     if lang == "c":
         if _C_IDENTITY not in text:
@@ -44,7 +44,7 @@ def render_mixture(mix: Mixture, langs: Sequence[str], prepare: Callable[[Any], 
     """``[(file stem, {lang: text})]``: the whole sampler, then each branch."""
     flat = flat_spec(mix)
     prep = prepare(flat)
-    out = [(mix.name, {lang: _fix(render(flat, prep, lang), mix, lang) for lang in langs})]
+    out = [(mix.name, {lang: annotate(render(flat, prep, lang), mix, lang) for lang in langs})]
     for i, b in enumerate(mix.branches):
         spec = branch_spec(mix, i)
         bp = prepare(spec)

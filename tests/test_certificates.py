@@ -48,15 +48,36 @@ def _rekeyed(cert: dict, spec_path: Path) -> dict:
     return out
 
 
-def _replay_all(spec_path: Path) -> tuple[certificate.Session, dict[str, CheckResult]]:
-    """Every symbolic check of the spec through a Session with no search budget."""
-    spec = load_spec(str(spec_path))
+def _replay_all(spec_path: Path, cert: Path | None = None) -> tuple[certificate.Session, dict[str, CheckResult]]:
+    """Every symbolic check of the spec (or of the certificate's mixture branch) through a
+    Session with no search budget."""
+    spec, s = _certified(spec_path, cert)
     deriv = derive(spec)
-    s = certificate.Session(spec)
     nil = Budget(0.0)
     res = {"identity": s.prove_identity(spec, deriv, nil), "sign": s.prove_sign(spec, deriv, nil),
            "normalisation": s.prove_normalisation(spec, nil), "inverse": s.prove_inverse(spec, nil)}
     return s, res
+
+
+def _spec_file(cert: Path) -> Path:
+    """The spec a certificate belongs to: <stem>.yaml, or <mixture>.yaml for <mixture>.<branch>.json."""
+    return cert.parent.parent / (cert.stem.split(".")[0] + ".yaml")
+
+
+def _certified(spec_path: Path, cert: Path | None = None) -> tuple:
+    """(the single-map spec the certificate keys, its Session): the spec itself; for a multi-lobe
+    spec the whole sampler (its own certificate) or the branch named by the certificate."""
+    from isval_sym.mixture import Mixture, branch_spec, flat_spec
+    from isval_sym.mixture_prove import BranchSession, branch_certificate_path
+    spec = load_spec(str(spec_path))
+    if not isinstance(spec, Mixture):
+        return spec, certificate.Session(spec)
+    if cert is None or "." not in cert.stem:
+        flat = flat_spec(spec)
+        return flat, certificate.Session(flat)
+    (i,) = [i for i in range(len(spec.branches)) if branch_certificate_path(spec, i) == str(cert)]
+    b = branch_spec(spec, i)
+    return b, BranchSession(b, "use", str(cert))
 
 
 # ---------------------------------------------------------------- key and format
@@ -66,10 +87,10 @@ def test_bundled_certificates_match_their_specs() -> None:
     certs = sorted((ROOT / "specs").glob("**/.proofs/*.json"))
     assert len(certs) >= 15
     for c in certs:
-        spec = c.parent.parent / (c.stem + ".yaml")
+        spec = _spec_file(c)
         assert spec.is_file(), c
         doc = certificate.load(str(c))
-        assert doc is not None and doc["key"] == certificate.key(load_spec(str(spec))), c
+        assert doc is not None and doc["key"] == certificate.key(_certified(spec, c)[0]), c
         assert c.read_text() == certificate.dumps(doc), f"{c}: bytes not canonical"
 
 
@@ -222,7 +243,7 @@ def test_every_bundled_certificate_replays(cert: Path) -> None:
     """Each committed certificate reproduces every check it records, with no search budget."""
     doc = certificate.load(str(cert))
     assert doc is not None
-    _, res = _replay_all(cert.parent.parent / (cert.stem + ".yaml"))
+    _, res = _replay_all(_spec_file(cert), cert)
     for name in doc["checks"]:
         assert res[name] is not None and res[name].status == "PROVED", (name, res[name] and res[name].message)
         assert res[name].evidence["certificate"] == certificate.REPLAYED

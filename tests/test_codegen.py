@@ -141,6 +141,7 @@ def hand_specs() -> list[Spec]:
 
 
 _BUNDLED: list[tuple[Spec, str]] = []
+_MIXTURE_OF: dict[str, object] = {}   # whole-sampler spec name -> its multi-lobe spec
 _GENERATED: dict[tuple[str, str, str, str], str] = {}
 
 
@@ -153,6 +154,7 @@ def bundled() -> list[tuple[Spec, str]]:
             spec = load_spec(p)
             if isinstance(spec, Mixture):   # generated as the whole sampler and one file per branch
                 _BUNDLED.append((flat_spec(spec), sub))
+                _MIXTURE_OF[spec.name] = spec
                 _BUNDLED.extend((branch_spec(spec, i), sub) for i in range(len(spec.branches)))
             else:
                 _BUNDLED.append((spec, sub))
@@ -557,7 +559,11 @@ def test_repo_generated_in_sync():
     want = {}
     for spec, sub in bundled():
         for lang, ext in (("c", ".h"), ("numpy", ".py")):
-            want["/".join(x for x in (lang, sub, spec.name + ext) if x)] = gen(spec, lang)
+            text = gen(spec, lang)
+            if spec.name in _MIXTURE_OF:   # the whole sampler's header states the per-branch identity
+                from isval_sym.mixture_codegen import annotate
+                text = annotate(text, _MIXTURE_OF[spec.name], lang)
+            want["/".join(x for x in (lang, sub, spec.name + ext) if x)] = text
     have = {}
     for lang, ext in (("c", ".h"), ("numpy", ".py")):
         for dirpath, _, files in os.walk(os.path.join(out, lang)):

@@ -315,8 +315,9 @@ def _spec_entry(spec) -> dict:
 @pytest.fixture(scope="module")
 def spec_results(tmp_path_factory) -> tuple[dict[str, dict], dict[str, object]]:
     tmp = tmp_path_factory.mktemp("specs")
-    paths = sorted(glob.glob(os.path.join(ROOT, "specs", "*.yaml")) +
-                   glob.glob(os.path.join(ROOT, "specs", "broken", "*.yaml")))
+    from isval_sym.mixture_prove import is_mixture_path   # multi-lobe specs: test_harness_mixture
+    paths = sorted(p for p in glob.glob(os.path.join(ROOT, "specs", "*.yaml")) +
+                   glob.glob(os.path.join(ROOT, "specs", "broken", "*.yaml")) if not is_mixture_path(p))
     specs = [load_spec(p) for p in paths]
     codegen.write_generated([os.path.join(ROOT, "specs")], str(tmp / "gen"), ["c"])
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(HERE), undefined=jinja2.StrictUndefined)

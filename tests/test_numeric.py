@@ -254,8 +254,11 @@ def test_bundled_concentric_branch_bug_localised():
 @pytest.mark.slow
 def test_all_bundled_specs_match_expectations():
     from isval_sym.spec import find_specs
+    from isval_sym.mixture import Mixture
     for path in find_specs(str(SPECS)):
         s = load_spec(path)
+        if isinstance(s, Mixture):
+            continue   # multi-lobe specs: per-branch checks in test_mixture
         ri = check_identity(s, derive(s))
         rn = check_normalisation(s)
         e = s.expect

@@ -34,7 +34,8 @@ from isval_sym.spec import load_spec
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 CORRECT = sorted(SPECS.glob("*.yaml"))
-BROKEN = sorted((SPECS / "broken").glob("*.yaml"))
+BROKEN = sorted(p for p in (SPECS / "broken").glob("*.yaml")
+                if not p.stem.startswith("mix_"))   # multi-lobe showcases: test_mixture, test_bundled_specs
 
 SEED = 20240611
 N_POINTS = 400                 # pointwise checks

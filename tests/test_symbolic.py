@@ -243,7 +243,8 @@ def test_explain_is_deterministic_strings() -> None:
 
 def _load_all(sub: str) -> list:
     from isval_sym.spec import load_spec
-    return [load_spec(str(p)) for p in sorted((ROOT / "specs" / sub).glob("*.yaml"))]
+    from isval_sym.mixture_prove import is_mixture_path   # multi-lobe specs: test_mixture
+    return [load_spec(str(p)) for p in sorted((ROOT / "specs" / sub).glob("*.yaml")) if not is_mixture_path(str(p))]
 
 
 def _numeric_ratio(spec: Spec, n: int = 64, seed: int = 0) -> np.ndarray:
