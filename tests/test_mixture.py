@@ -228,3 +228,38 @@ def test_cli_prove_mixture_dir_exit_code(tmp_path: Path) -> None:
                          env=dict(os.environ))
     assert res.returncode == 0, res.stderr
     assert '"mixture-pdf"' in res.stdout
+
+
+# -- gen ------------------------------------------------------------------------------------------
+def test_generated_numpy_mixture_passes_check_impl() -> None:
+    """The generated whole sampler (numpy) is a correct mixture implementation."""
+    gen = ROOT / "generated"
+    rep = _check("mis_cosine_uniform.yaml", py=str(gen / "numpy" / "mixtures" / "mis_cosine_uniform.py"))
+    assert rep.verdict == "VERIFIED", [(c.check, c.status, c.message) for c in rep.checks]
+
+
+@pytest.mark.slow
+def test_generated_c_mixture_passes_check_impl(tmp_path: Path) -> None:
+    """The generated whole sampler (C double) is a correct mixture implementation."""
+    gen = ROOT / "generated"
+    wrap = tmp_path / "w.c"
+    wrap.write_text(f'#include "{gen / "c" / "mixtures" / "two_lobe_interval.h"}"\n'
+                    "void s(const double *u, const double *p, double *x) { two_lobe_interval_sample(u, p, x); }\n"
+                    "double f(const double *x, const double *p) { return two_lobe_interval_pdf(x, p); }\n")
+    rep = _check("two_lobe_interval.yaml", c=str(wrap), sample="s", pdf="f")
+    assert rep.verdict == "VERIFIED", [(c.check, c.status, c.message) for c in rep.checks]
+
+
+def test_generated_branch_file_is_the_branch(tmp_path: Path) -> None:
+    """<name>__<label>.py samples branch i from its own inputs and returns q_i as its pdf."""
+    import importlib.util
+    import numpy as np
+    path = ROOT / "generated" / "numpy" / "mixtures" / "two_lobe_interval__sqrt.py"
+    spec = importlib.util.spec_from_file_location("b", path)
+    mod = importlib.util.module_from_spec(spec)
+    assert spec.loader is not None
+    spec.loader.exec_module(mod)
+    t = np.linspace(0.01, 0.99, 9)[:, None]
+    x = mod.sample(t)
+    assert np.allclose(x[:, 0], np.sqrt(t[:, 0])) and np.allclose(mod.pdf(x), x[:, 0])
+    assert "Multi-lobe sampler" in (path.parent / "two_lobe_interval.py").read_text()
