@@ -19,10 +19,12 @@ PAGE = "index.html"
 def _spec(path: str) -> Optional[Any]:
     from .errors import SpecError
     from .spec import load_spec
+    from .mixture import Mixture
     try:
-        return load_spec(path)
+        spec = load_spec(path)
     except (SpecError, OSError):
         return None
+    return None if isinstance(spec, Mixture) else spec   # no single-map residual picture for a multi-lobe spec
 
 
 def _params_of(doc: dict[str, Any]) -> dict[str, float]:
