@@ -161,10 +161,14 @@ def check_mixture_impl(mix: Mixture, *, c: Optional[str] = None, py: Optional[st
     """Check an implementation of the multi-lobe spec ``mix`` (module doc)."""
     t0 = time.perf_counter()
     flat = flat_spec(mix)
+
     def error(msg: str) -> SpecReport:
         return SpecReport(path=mix.path, name=mix.name, verdict=Status.ERROR, assumptions=mix.assumptions(),
                           checks=[], seconds=time.perf_counter() - t0, error=msg)
 
+    if any(b.weight.free_symbols & set(mix.param_symbols) for b in mix.branches):
+        return error("check-impl does not support branch weights that depend on params yet "
+                     "(the finite-difference engine takes an input density of the inputs only)")
     setup = _open(flat, c=c, py=py, sample=sample, pdf=pdf, use_float=use_float, cflags=cflags,
                   points=points, seed=seed, user_timeout=user_timeout,
                   memory_limit=MEMORY_LIMIT_MB if memory_limit is None else memory_limit, lib=lib)

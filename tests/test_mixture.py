@@ -263,3 +263,22 @@ def test_generated_branch_file_is_the_branch(tmp_path: Path) -> None:
     x = mod.sample(t)
     assert np.allclose(x[:, 0], np.sqrt(t[:, 0])) and np.allclose(mod.pdf(x), x[:, 0])
     assert "Multi-lobe sampler" in (path.parent / "two_lobe_interval.py").read_text()
+
+
+PARAM_WEIGHT = (ONE_D.replace("inputs: [u]\n", "inputs: [u]\nparams:\n  k: [0.25, 0.75]\n")
+                .replace("weight: 1/2\n      output:\n        - x: t\n      pdf: 1/2",
+                         "weight: k\n      output:\n        - x: t\n      pdf: k\n      inverse: {t: x}")
+                .replace("weight: 1/2\n      output:\n        - x: sqrt(t)\n      pdf: x",
+                         "weight: 1 - k\n      output:\n        - x: sqrt(t)\n      pdf: 2*(1 - k)*x\n"
+                         "      inverse: {t: x**2}")
+                .replace("pdf: 1/2 + x", "pdf: k + 2*(1 - k)*x"))
+
+
+def test_param_dependent_weights_prove_and_are_refused_by_check_impl(tmp_path: Path) -> None:
+    p = tmp_path / "k.yaml"
+    p.write_text(PARAM_WEIGHT)
+    rep = prove_path(str(p), FAST)
+    assert rep.verdict == "VERIFIED", [(c.check, c.status, c.message) for c in rep.checks]
+    from isval_sym.impl import check_impl
+    rep = check_impl(str(p), py=str(IMPLS / "mis_cosine_uniform.py"))
+    assert rep.verdict == "ERROR" and "depend on params" in (rep.error or "")
