@@ -322,6 +322,10 @@ class _MixtureLoader:
         if not isinstance(raw, str) or not raw.endswith((".yaml", ".yml")):
             raise self.fail(field, "expected the relative path of a .yaml spec file")
         target = os.path.normpath(os.path.join(os.path.dirname(self.path), raw))
+        from .spec import peek_document
+        doc = peek_document(target)
+        if isinstance(doc, dict) and is_mixture_doc(doc):   # refused before loading: no reference cycles
+            raise self.fail(field, "a branch may refer to a single-map spec only, not to another mixture")
         try:
             ref = load_spec(target)
         except SpecError as err:

@@ -119,6 +119,14 @@ def test_referenced_branch_binds_params_and_checks_ranges(tmp_path: Path) -> Non
         load_spec(str(tmp_path / "m.yaml"))
 
 
+def test_a_branch_may_not_refer_to_a_mixture(tmp_path: Path) -> None:
+    a = tmp_path / "a.yaml"
+    a.write_text(_with(ONE_D, "      output:\n        - x: sqrt(t)\n      pdf: x\n", "      spec: a.yaml\n"))
+    with pytest.raises(SpecError, match="not to another mixture") as err:
+        load_spec(str(a))
+    assert err.value.field == "select.branches[1].spec"
+
+
 def test_preimages_spec_has_interval_branches() -> None:
     mix = load_spec(str(MIX / "hemisphere_folded_two_to_one.yaml"))
     assert isinstance(mix, Mixture) and mix.kind == "preimages"
