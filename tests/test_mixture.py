@@ -230,6 +230,7 @@ def test_mixture_mutants_fail(name: str, ext: str) -> None:
     assert _failing(rep, "coverage")
 
 
+@pytest.mark.slow
 def test_cli_prove_mixture_dir_exit_code(tmp_path: Path) -> None:
     res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", str(MIX / "two_lobe_interval.yaml"),
                           "--quiet", "--json"], capture_output=True, text=True, timeout=120, cwd=ROOT,
