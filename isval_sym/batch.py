@@ -70,7 +70,8 @@ class Batch:
             if path not in self._specs:
                 try:
                     spec = load_limited(path)
-                    compiled(spec)            # lambdify here, once, not in parallel threads
+                    if isinstance(spec, Spec):   # a multi-lobe spec compiles its branches per check
+                        compiled(spec)            # lambdify here, once, not in parallel threads
                     self._specs[path] = spec
                 except SpecError as err:
                     self._specs[path] = err
@@ -98,7 +99,7 @@ class Batch:
             return SpecReport(path=entry.spec, name=entry.name, verdict=Status.ERROR, assumptions=[],
                               checks=[], seconds=time.perf_counter() - t0, error=str(err),
                               expect=entry.expect)
-        ref = self.reference(spec, entry.points, entry.seed, precision)
+        ref = self.reference(spec, entry.points, entry.seed, precision) if isinstance(spec, Spec) else None
         report = check_impl(spec, c=entry.c, py=entry.py, sample=entry.sample, pdf=entry.pdf,
                             inverse=entry.inverse, use_float=entry.precision == "float32",
                             compare_samples=entry.compare_samples, cflags=list(entry.cflags),

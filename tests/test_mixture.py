@@ -291,3 +291,16 @@ def test_param_dependent_weights_prove_and_are_refused_by_check_impl(tmp_path: P
     from isval_sym.impl import check_impl
     rep = check_impl(str(p), py=str(IMPLS / "mis_cosine_uniform.py"))
     assert rep.verdict == "ERROR" and "depend on params" in (rep.error or "")
+
+
+@pytest.mark.slow
+def test_manifest_checks_a_mixture_entry(tmp_path: Path) -> None:
+    man = tmp_path / "m.yaml"
+    man.write_text("implementations:\n"
+                   f"  - spec: {MIX / 'mis_cosine_uniform.yaml'}\n    c: {IMPLS / 'mis_cosine_uniform.c'}\n"
+                   f"  - spec: {MIX / 'mis_cosine_uniform.yaml'}\n"
+                   f"    py: {IMPLS / 'mutants' / 'mis_single_lobe_pdf.py'}\n"
+                   "    expect: {verdict: FAILED, check: pdf-vs-reference}\n")
+    res = subprocess.run([sys.executable, "-m", "isval_sym", "check-impl", "--manifest", str(man), "--no-cache",
+                          "--quiet", "--points", "4096"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-2000:]
