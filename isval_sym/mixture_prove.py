@@ -137,8 +137,7 @@ def check_weights(mix: Mixture, opts: ProveOptions) -> CheckResult:
     where: dict[str, Any] = {}
     if symbolic is False or len(bad_sum):
         i = int(bad_sum[0]) if len(bad_sum) else 0
-        value = sp.nsimplify(total) if not total.free_symbols else float(vals[i].sum())
-        where = {"sum_of_weights": str(value) if not total.free_symbols else float(vals[i].sum()),
+        where = {"sum_of_weights": sp.sstr(total) if not total.free_symbols else float(vals[i].sum()),
                  "at": {str(s): float(pts[i, k]) for k, s in enumerate(cols)} if total.free_symbols else {},
                  "branches": {branch_label(mix, j): float(vals[i, j]) for j in range(len(ws))},
                  "meaning": "the selection thresholds c_i = w_1 + … + w_i must end at 1; otherwise part of "
