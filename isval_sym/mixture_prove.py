@@ -8,8 +8,8 @@ With ``c_i = w_1 + … + w_i`` and branch ``i`` the single-map spec ``mixture.br
 - per branch, reusing ``prove``'s units unchanged: **identity** ``|det J_i|·q_i(T_i) = w_i``
   and **sign** ``q_i(T_i) >= 0`` (symbolic + QMC), **inverse** / **coverage** (the branch
   is injective and its image density is ``q_i``); every result names its branch;
-- **mixture-pdf**: ``pdf = Σ q_i`` (symbolic, else at support points with evidence; a
-  failure says whether the pdf is one branch's density alone);
+- **mixture-pdf**: every ``q_i >= 0`` at support points, and ``pdf = Σ q_i`` (symbolic, else
+  at the same points, with evidence; a failure says whether the pdf is one branch's density alone);
 - **normalisation** ``∫ pdf dμ = 1`` and **coverage** of the whole sampler (selection,
   remap and branches as one piecewise map: ``mixture.flat_spec``).
 
@@ -195,6 +195,18 @@ def check_mixture_pdf(mix: Mixture, opts: ProveOptions, flat: Spec) -> CheckResu
     evidence: dict[str, Any] = {"points": N, "generator": "scrambled Sobol on the support", "seed": opts.seed,
                                 "param_vectors": len(grid), "tolerance": 1e-8, "precision": "float64",
                                 "contributions": [sp.sstr(q) for q in qs]}
+    for j, f in enumerate(f_q):   # a contribution is a density: q_j < 0 anywhere on the support is a bug
+        qv = np.broadcast_to(f(cols), (N,)).astype(float)
+        neg = np.flatnonzero(np.isfinite(qv) & (qv < -1e-12 * np.maximum(np.abs(a), 1.0)))
+        if len(neg):
+            i = int(neg[np.argmin(qv[neg])])
+            where = {"branch": branch_label(mix, j), "failing_points": int(len(neg)), "of": N,
+                     "worst_support_point": {"x": [float(v) for v in x[i]], "params": [float(v) for v in P[i]],
+                                             f"q_{j + 1}": float(qv[i])}}
+            return CheckResult(CheckName.MIXTURE_PDF, Status.FAILED, "support points",
+                               f"{branch_label(mix, j)}: its contribution q_{j + 1} is negative at {len(neg)} of "
+                               f"{N} support points (min {float(qv[i]):.6g})", evidence, Localisation(where),
+                               time.perf_counter() - t0)
     if symbolic is True and not len(bad):
         return CheckResult(CheckName.MIXTURE_PDF, Status.PROVED, "symbolic (pdf - Σ q_i simplifies to 0)",
                            "pdf = Σ_i q_i identically (confirmed at every support point)", evidence, None,

@@ -180,6 +180,15 @@ def test_weights_not_summing_and_single_lobe_pdf_fail_their_checks(tmp_path: Pat
     assert "branch 2 (sqrt)'s density alone" in bad.message
 
 
+def test_negative_contribution_fails_mixture_pdf(tmp_path: Path) -> None:
+    """q_1 = 1/2 - (x - 1/2)·4 is negative near x = 1: pdf = Σ q_i alone would not see it."""
+    p = tmp_path / "neg.yaml"
+    p.write_text(_with(ONE_D, "      pdf: 1/2\n", "      pdf: 1/2 - 4*(x - 1/2)\n").replace("pdf: 1/2 + x", "pdf: 1/2 - 3*x + 2"))
+    rep = prove_path(str(p), FAST)
+    (bad,) = _failing(rep, "mixture-pdf")
+    assert bad.where["branch"] == "branch 1 (linear)" and "negative" in bad.message
+
+
 # -- check-impl -------------------------------------------------------------------------------
 def _check(spec: str, **kw):
     from isval_sym.impl import check_impl
