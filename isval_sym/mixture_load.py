@@ -220,7 +220,9 @@ class _MixtureLoader:
             if key in rb:
                 raise self.fail(f"{field}.{key}", "only a branch with spec: FILE takes this key")
         scope = dict(c["scope"])
+        taken = dict(self.L.taken)   # a branch's let names are its own: the next branch may reuse them
         lets = self.lets(rb["let"], f"{field}.let", scope, c["lets"]) if "let" in rb else dict(c["lets"])
+        self.L.taken = taken
         outs = rb["output"]
         if not isinstance(outs, list) or len(outs) != len(c["outputs"]):
             raise self.fail(f"{field}.output", f"expected {len(c['outputs'])} '- name: expression' entries "

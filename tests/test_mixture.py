@@ -103,6 +103,16 @@ def test_bad_mixture_names_file_and_field(text: str, field: str) -> None:
     assert err.value.field == field, str(err.value)
 
 
+def test_branch_lets_are_local_to_their_branch() -> None:
+    text = (_with(ONE_D, "      output:\n        - x: t\n", "      let:\n        - r: t\n      output:\n        - x: r\n")
+            .replace("      output:\n        - x: sqrt(t)\n", "      let:\n        - r: sqrt(t)\n      output:\n        - x: r\n"))
+    mix = load_spec_text(text, "lets.yaml")
+    assert [b.transform for b in mix.branches] == [(mix.remap,), (sp.sqrt(mix.remap),)]
+    with pytest.raises(SpecError) as err:   # but not a top-level name
+        load_spec_text(text.replace("- r: sqrt(t)", "- u: sqrt(t)"), "lets.yaml")
+    assert err.value.field == "select.branches[1].let.u"
+
+
 def test_referenced_branch_binds_params_and_checks_ranges(tmp_path: Path) -> None:
     mix = load_spec(str(MIX / "diffuse_ggx.yaml"))
     assert isinstance(mix, Mixture)
