@@ -512,7 +512,7 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
     from .mixture import Mixture
     if isinstance(spec, Mixture):   # select: / preimages: (a multi-lobe sampler)
         from .mixture_impl import check_mixture_impl
-        return check_mixture_impl(spec, c=c, py=py, sample=sample, pdf=pdf, use_float=use_float,
+        return check_mixture_impl(spec, c=c, py=py, sample=sample, pdf=pdf, inverse=inverse, use_float=use_float,
                                   compare_samples=compare_samples, cflags=cflags, points=points, seed=seed,
                                   user_timeout=user_timeout, fd_points=fd_points,
                                   normalisation_points=normalisation_points, coverage_points=coverage_points,

@@ -151,7 +151,8 @@ def _open(flat: Spec, *, c: Optional[str], py: Optional[str], sample: Optional[s
 
 
 def check_mixture_impl(mix: Mixture, *, c: Optional[str] = None, py: Optional[str] = None,
-                       sample: Optional[str] = None, pdf: Optional[str] = None, use_float: bool = False,
+                       sample: Optional[str] = None, pdf: Optional[str] = None, inverse: Optional[str] = None,
+                       use_float: bool = False,
                        compare_samples: bool = False, cflags: Sequence[str] = (), points: int = 2 ** 14,
                        seed: int = 0, user_timeout: float = 30.0, fd_points: int = 2 ** 14,
                        normalisation_points: int = 2 ** 14, coverage_points: int = 2 ** 14,
@@ -166,6 +167,8 @@ def check_mixture_impl(mix: Mixture, *, c: Optional[str] = None, py: Optional[st
         return SpecReport(path=mix.path, name=mix.name, verdict=Status.ERROR, assumptions=mix.assumptions(),
                           checks=[], seconds=time.perf_counter() - t0, error=msg)
 
+    if inverse:
+        return error("--inverse is not supported for a multi-lobe spec (the whole sampler is not injective)")
     if any(b.weight.free_symbols & set(mix.param_symbols) for b in mix.branches):
         return error("check-impl does not support branch weights that depend on params yet "
                      "(the finite-difference engine takes an input density of the inputs only)")

@@ -281,7 +281,8 @@ def branch_checks(mix: Mixture, i: int, deriv: Derivation, opts: ProveOptions) -
 BRANCH_ROLES = {CheckName.IDENTITY: Role.REQUIRED, CheckName.SIGN: Role.REQUIRED,
                 CheckName.INVERSE: Role.INJECTIVITY, CheckName.COVERAGE: Role.INJECTIVITY}
 MIXTURE_ROLES = {CheckName.WEIGHTS: Role.REQUIRED, CheckName.MIXTURE_PDF: Role.REQUIRED,
-                 CheckName.NORMALISATION: Role.REQUIRED, CheckName.COVERAGE: Role.REQUIRED}
+                 CheckName.NORMALISATION: Role.REQUIRED, CheckName.COVERAGE: Role.REQUIRED,
+                 CheckName.CHI2: Role.INFO}
 
 
 def worst(statuses: list[Status]) -> Status:
@@ -306,6 +307,9 @@ def prove_mixture(mix: Mixture, opts: ProveOptions, derivs: list[Derivation]) ->
     cov = coverage.check_coverage(flat, points=opts.coverage_points, seed=opts.seed)
     cov.message = "whole sampler (selection, remap, every branch): " + cov.message
     mine += [norm, cov]
+    if opts.chi2:   # INFO: Pearson χ² of the whole sampler against the mixture pdf
+        from . import chi2
+        mine.append(chi2.chi2_check(flat, samples=opts.chi2_samples, seed=opts.seed))
     fsession.finish(SpecReport(path=mix.path, name=mix.name, verdict=Status.UNKNOWN, assumptions=[], checks=[norm]))
     groups.append(combine(mine, MIXTURE_ROLES))
     checks = mine[:1] + branch_results + mine[1:]
