@@ -19,6 +19,7 @@ Every field error is a one-line :class:`SpecError` naming file and field.
 from __future__ import annotations
 
 import os
+import re
 from typing import Any, Mapping, Optional
 
 import sympy as sp
@@ -35,6 +36,7 @@ SELECT_KEYS = ("input", "remap", "branches")
 BRANCH_KEYS = ("label", "weight", "let", "output", "pdf", "inverse", "spec", "bind", "inputs")
 PREIMAGE_BRANCH_KEYS = ("label", "below", "pdf", "inverse")
 MAX_BRANCHES = 8
+_LABEL = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,31}")
 
 
 def is_mixture_doc(doc: Mapping[str, Any]) -> bool:
@@ -171,6 +173,13 @@ class _MixtureLoader:
             scope[str(sym)] = sym
         return out
 
+    def label(self, rb: Mapping[str, Any], field: str, i: int) -> str:
+        """A branch label: it names generated files and certificates, so an identifier."""
+        label = rb.get("label", f"b{i + 1}")
+        if not isinstance(label, str) or not _LABEL.fullmatch(label):
+            raise self.fail(f"{field}.label", "expected a short identifier ([A-Za-z][A-Za-z0-9_]*, at most 32 characters)")
+        return label
+
     def weight(self, text: Any, field: str, c: dict) -> sp.Expr:
         w = self.L.expr(text, c["scope"], field).xreplace(c["lets"])
         bad = w.free_symbols & ({c["selector"]} | ({c["remap"]} if c["remap"] is not None else set()))
@@ -205,9 +214,7 @@ class _MixtureLoader:
 
     def select_branch(self, raw: Any, field: str, c: dict, i: int) -> Branch:
         rb = self._map(raw, field, BRANCH_KEYS)
-        label = rb.get("label", f"b{i + 1}")
-        if not isinstance(label, str) or not label.strip() or len(label) > 40:
-            raise self.fail(f"{field}.label", "expected a short text label")
+        label = self.label(rb, field, i)
         if "weight" not in rb:
             raise self.fail(f"{field}.weight", "required key is missing")
         w = self.weight(rb["weight"], f"{field}.weight", c)
@@ -339,9 +346,7 @@ class _MixtureLoader:
     def preimage_branch(self, raw: Any, field: str, c: dict, raw_T: list[sp.Expr], lower: sp.Expr,
                         i: int, last: bool) -> tuple[Branch, sp.Expr]:
         rb = self._map(raw, field, PREIMAGE_BRANCH_KEYS)
-        label = rb.get("label", f"b{i + 1}")
-        if not isinstance(label, str) or not label.strip() or len(label) > 40:
-            raise self.fail(f"{field}.label", "expected a short text label")
+        label = self.label(rb, field, i)
         if last:
             if "below" in rb:
                 raise self.fail(f"{field}.below", "the last branch ends at 1 (omit below)")

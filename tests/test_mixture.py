@@ -92,6 +92,7 @@ BAD = [
     ("missing referenced spec", _with(ONE_D, "      output:\n        - x: sqrt(t)\n      pdf: x\n",
                                       "      spec: nowhere.yaml\n"), "select.branches[1].spec"),
     ("duplicate labels", _with(ONE_D, "label: sqrt", "label: linear"), "select.branches"),
+    ("label not an identifier", _with(ONE_D, "label: sqrt", "label: 'sq rt'"), "select.branches[1].label"),
 ]
 
 
