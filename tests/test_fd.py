@@ -305,6 +305,7 @@ def test_deterministic():
 
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
+    from isval_sym.mixture_prove import is_mixture_path
     out = tmp_path_factory.mktemp("gen")
     paths = codegen.write_generated([os.path.join(ROOT, "specs")], str(out), langs=["numpy"])
     mods = {}
@@ -312,10 +313,13 @@ def generated(tmp_path_factory):
         rel = os.path.relpath(p, out).replace(os.sep, "/")
         sub = "broken" if "/broken/" in rel else ""
         name = os.path.splitext(os.path.basename(p))[0]
+        spec_path = os.path.join(ROOT, "specs", sub, name + ".yaml")
+        if not os.path.isfile(spec_path) or is_mixture_path(spec_path):
+            continue   # multi-lobe specs' whole samplers and branches: tests/test_mixture.py
         ms = importlib.util.spec_from_file_location(f"isval_gen_{sub}_{name}", p)
         mod = importlib.util.module_from_spec(ms)
         ms.loader.exec_module(mod)
-        mods[(sub, name)] = (load_spec(os.path.join(ROOT, "specs", sub, name + ".yaml")), mod)
+        mods[(sub, name)] = (load_spec(spec_path), mod)
     return mods
 
 
