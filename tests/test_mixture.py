@@ -324,3 +324,10 @@ def test_manifest_checks_a_mixture_entry(tmp_path: Path) -> None:
     res = subprocess.run([sys.executable, "-m", "isval_sym", "check-impl", "--manifest", str(man), "--no-cache",
                           "--quiet", "--points", "4096"], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-2000:]
+
+
+def test_docs_worked_example_loads() -> None:
+    text = (ROOT / "docs" / "spec-format.md").read_text()
+    block = text.split("### Worked example: two lobes on [0, 1)")[1].split("```yaml\n")[1].split("```")[0]
+    mix = load_spec_text(block, "doc.yaml")
+    assert isinstance(mix, Mixture) and [b.label for b in mix.branches] == ["linear", "sqrt"]
