@@ -91,16 +91,17 @@ class Batch:
     def check(self, entry: Entry, lib: Optional[str] = None) -> SpecReport:
         """Check one entry (``lib``: its C file compiled by :meth:`run`); carries the entry's expect."""
         t0 = time.perf_counter()
-        precision = entry.precision if entry.c else "float64"
         try:
             spec = self.spec(entry.spec)
         except SpecError as err:
             return SpecReport(path=entry.spec, name=entry.name, verdict=Status.ERROR, assumptions=[],
                               checks=[], seconds=time.perf_counter() - t0, error=str(err),
                               expect=entry.expect)
-        ref = self.reference(spec, entry.points, entry.seed, precision)
+        def ref(precision: str) -> Reference:
+            return self.reference(spec, entry.points, entry.seed, precision)
+
         report = check_impl(spec, c=entry.c, py=entry.py, sample=entry.sample, pdf=entry.pdf,
-                            inverse=entry.inverse, use_float=entry.precision == "float32",
+                            inverse=entry.inverse, precision=entry.precision,
                             compare_samples=entry.compare_samples, cflags=list(entry.cflags),
                             points=entry.points, seed=entry.seed, user_timeout=entry.timeout,
                             lib=lib, ref=ref)

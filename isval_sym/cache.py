@@ -39,7 +39,7 @@ def default_dir() -> str:
 def key(spec: Spec, points: int, seed: int, precision: str) -> str:
     """The hex digest naming the cache entry of this reference."""
     doc = {"format": FORMAT, "spec_hash": spec_hash(spec), "points": points, "seed": seed,
-           "precision": precision, "isval": __version__, "sympy": sp.__version__,
+           "precision": precision, "reference": Reference.VERSION, "isval": __version__, "sympy": sp.__version__,
            "numpy": np.__version__, "python": platform.python_version()}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 

@@ -178,7 +178,8 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
     bar = Progress.on(sys.stderr, 5 + ns.compare_samples + bool(ns.inverse) + ns.chi2,  # checks run
                       quiet=ns.quiet, as_json=ns.json)
     report = check_impl(spec, c=ns.c, py=ns.py, sample=ns.sample, pdf=ns.pdf, inverse=ns.inverse,
-                        use_float=ns.float, compare_samples=ns.compare_samples, cflags=cflags,
+                        use_float=ns.float, precision=ns.precision,
+                        compare_samples=ns.compare_samples, cflags=cflags,
                         points=ns.points, fd_points=ns.fd_points, normalisation_points=ns.normalisation_points,
                         coverage_points=ns.coverage_points, inverse_points=ns.inverse_points,
                         seed=ns.seed, user_timeout=user_timeout, chi2=ns.chi2, chi2_samples=ns.chi2_samples,
@@ -190,11 +191,10 @@ def cmd_check_impl(ns: argparse.Namespace) -> int:
         return 2
     write([report], sys.stdout, as_json=ns.json, version=__version__)
     _html(ns, [report], "check-impl")
-    faults = user_code_faults(report, ns.c or ns.py)
-    for line in faults[:1]:
+    # a crash, NaN or hang of user code is a finding about the implementation: FAILED, exit 1
+    # (as the JSON's exit_code says); exit 2 is only for input that cannot be checked
+    for line in user_code_faults(report, ns.c or ns.py)[:1]:
         sys.stderr.write(f"isval: error: {line}\n")
-    if faults:
-        return 2
     return 0 if report.verdict in (Status.PROVED, Status.VERIFIED) else 1
 
 
@@ -270,7 +270,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--sample", help="sample symbol/function name")
     c.add_argument("--pdf", help="pdf symbol/function name")
     c.add_argument("--inverse", help="inverse symbol/function name (checked as T⁻¹(T(u)) = u)")
-    c.add_argument("--float", action="store_true", help="C float ABI (const float*, float*)")
+    c.add_argument("--float", action="store_true", help="C float ABI (const float*, float*); = --precision float32")
+    c.add_argument("--precision", choices=("float32", "float64", "auto"), default="auto",
+                   help="precision model of every check (default auto: C follows its ABI, Python the "
+                        "dtype of the arrays it returns)")
     c.add_argument("--compare-samples", action="store_true", help="also compare samples with the reference map")
     c.add_argument("--cflags", action="append", help="extra compiler flag (repeatable); $CC is respected")
     c.add_argument("-I", dest="include", action="append", help="include directory (repeatable)")

@@ -42,7 +42,7 @@ from .isolate import MEMORY_LIMIT_MB, ImplLoadError, Isolated, UserCodeError, op
 from .localise import constant_ratio, localise, rounded
 from .model import CheckResult, Spec, SpecReport
 from .numeric import check_normalisation
-from .precision import U_HI, Tolerance
+from .precision import COND_C, PRECISIONS, U_HI, Tolerance, from_dtype
 from .qmc import input_param_points, param_bounds, param_grid
 from .pipeline import Check, Role, combine, roles_of, run_checks
 from .results import CheckName, Localisation, Status
@@ -111,12 +111,17 @@ class Reference:
     ex_ref: np.ndarray
 
     FIELDS = ("u", "P", "eu", "eP", "x_ref", "ex_ref")
+    VERSION = 2     # 2: u and params rounded to the precision
 
 
 def reference(spec: Spec, points: int, seed: int, precision: str) -> Reference:
-    """The :class:`Reference` of ``spec`` for ``points`` Sobol points, ``seed`` and ``precision``."""
+    """The :class:`Reference` of ``spec`` for ``points`` Sobol points, ``seed`` and ``precision``
+    (points and params rounded to the precision: the reference sees what the implementation sees)."""
+    tol = Tolerance(precision)
     u, P = input_param_points(spec, points, seed)
+    u, P = tol.round_inputs(u), tol.round_params(P)      # the inputs the implementation sees
     eu, eP = _edge_points(spec, precision)
+    eP = tol.round_params(eP)
     T = compiled(spec).T
     with np.errstate(all="ignore"):
         return Reference(u=u, P=P, eu=eu, eP=eP, x_ref=T(u, P), ex_ref=T(eu, eP))
@@ -153,6 +158,17 @@ class _Context:
             f = np.where(domains.margin(self.spec, x, P, self.tol.band) > 0, f, 0.0)
         return f
 
+    def pdf_conditioning(self, x: np.ndarray, P: np.ndarray, value: Optional[np.ndarray]) -> np.ndarray:
+        """How much the spec pdf moves at x when x and params move by one rounding (N,)."""
+        return self.tol.conditioning(self.ref_pdf_formula, x, P, seed=self.seed + 7, value=value)
+
+    def margin_conditioning(self, u: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """How much the support margin of the spec's T(u) moves when u, params move by one rounding."""
+        def marg(uu: np.ndarray, PP: np.ndarray) -> np.ndarray:
+            return domains.margin(self.spec, self.T(uu, PP), PP, self.tol.band)
+        c = self.tol.conditioning(marg, u, P, seed=self.seed + 11, clip=(0.0, self.tol.u_hi))
+        return np.where(np.isfinite(c), c, 0.0)
+
     def sample_only(self, u: np.ndarray, P: np.ndarray) -> np.ndarray:
         """The implementation's x = sample(u) (without a returned pdf)."""
         return self.iso.sample(u, P)[0]
@@ -168,7 +184,8 @@ class _Context:
 
     def evidence(self, **kw: Any) -> dict[str, Any]:
         return dict({"points": self.N, "generator": GENERATOR, "seed": self.seed,
-                     "precision": self.tol.precision, "tolerance": self.tol.describe()}, **kw)
+                     "precision": self.tol.precision, "tolerance": self.tol.describe(),
+                     "precision_model": self.tol.model()}, **kw)
 
 
 def check_self_consistency(ctx: _Context, points: int, seed: int) -> CheckResult:
@@ -210,14 +227,20 @@ def check_pdf_vs_reference(ctx: _Context) -> CheckResult:
     in_band = np.abs(marg_c) <= tol.band
     rc = np.where(marg_c > 0, ctx.ref_pdf(xc, Pc, masked=False), 0.0)
 
-    def compare(fi, ri, use):
+    cond_a = ctx.pdf_conditioning(xa, ctx.P, ra)
+    cond_b = ctx.pdf_conditioning(xb, ctx.P, rb)
+    cond_c = np.where(marg_c > 0, ctx.pdf_conditioning(xc, Pc, None), 0.0)
+
+    def compare(fi, ri, use, cond):
         ok_ref = np.isfinite(ri)
-        bad = use & ok_ref & ~(np.isfinite(fi) & tol.close(fi, ri))
+        bad = use & ok_ref & ~(np.isfinite(fi) & tol.close(fi, ri, cond))
         return bad, int((use & ~ok_ref).sum())
 
-    bad_a, skip_a = compare(fa, ra, fin_a)
-    bad_b, skip_b = compare(fb, rb, fin_b)
-    bad_c, skip_c = compare(fc, rc, ~in_band)
+    bad_a, skip_a = compare(fa, ra, fin_a, cond_a)
+    bad_b, skip_b = compare(fb, rb, fin_b, cond_b)
+    bad_c, skip_c = compare(fc, rc, ~in_band, cond_c)
+    n_cond = int((tol.close(fa, ra, cond_a) & ~tol.close(fa, ra) & fin_a).sum()
+                 + (tol.close(fb, rb, cond_b) & ~tol.close(fb, rb) & fin_b).sum())
     outside = marg_c < -tol.band
     parts = {
         "at_own_samples": {"points": int(fin_a.sum()), "failing": int(bad_a.sum()),
@@ -231,6 +254,7 @@ def check_pdf_vs_reference(ctx: _Context) -> CheckResult:
                          "failing_outside_support": int((bad_c & outside).sum())},
     }
     ev = ctx.evidence(parts=parts, reference="spec pdf (sympy lambdify, float64), 0 off the support",
+                      accepted_by_conditioning=n_cond,
                       support_points=f"domains.sample_support, {per} per param set, seeds {ctx.seed + 1}..")
     if not (bad_a.any() or bad_b.any() or bad_c.any()):
         return CheckResult(CheckName.PDF_VS_REFERENCE, Status.VERIFIED, "compare",
@@ -316,47 +340,76 @@ def check_sample_vs_reference(ctx: _Context) -> CheckResult:
 
 
 def check_sanity(ctx: _Context) -> CheckResult:
-    """Finite samples inside the support, finite positive pdf at them, returned pdf = pdf(x)."""
+    """Finite samples inside the support, finite positive pdf at them, returned pdf = pdf(x).
+
+    Support membership: a sample is outside when its relative margin is below
+    ``-(band + COND_C·cond)`` (cond: the margin's conditioning at u, ``precision``).  At an
+    exact edge of the input cube (a probe with some u_k in {0, U_HI}) a finite sample off
+    the support by at most ``edge_bound`` is an *edge warning* (printed with its distance;
+    not a failure); beyond it, or at a Sobol point, it is a failure.  NaN/Inf is a failure
+    everywhere, edges included (u = 0 occurs with float RNGs).
+    """
     spec, tol, iso = ctx.spec, ctx.tol, ctx.iso
     x, rp, ex, erp = ctx.sampled()
     u = np.vstack([ctx.u, ctx.eu])
     P = np.vstack([ctx.P, ctx.eP])
     X = np.vstack([x, ex])
     Xref = np.vstack([ctx.x_ref, ctx.ex_ref])
+    N = ctx.N
+    at_edge = np.zeros(len(u), dtype=bool)
+    at_edge[N:] = True
     ref_ok = np.all(np.isfinite(Xref), axis=1)     # where T(u) itself is finite
     fin = np.all(np.isfinite(X), axis=1)
-    f = iso.pdf(np.where(fin[:, None], X, 0.0), P)
-    fref = ctx.ref_pdf(np.where(fin[:, None], X, 0.0), P, masked=False)
-    marg = domains.margin(spec, np.where(fin[:, None], X, 0.0), P, tol.band)
+    Xs = np.where(fin[:, None], X, 0.0)
+    f = iso.pdf(Xs, P)
+    fref = ctx.ref_pdf(Xs, P, masked=False)
+    cond_f = ctx.pdf_conditioning(Xs, P, fref)
+    marg = domains.margin(spec, Xs, P, tol.band)
+    bound = tol.band + COND_C * ctx.margin_conditioning(u, P)
+    off = fin & (marg < -bound)
+    edge_warn = off & at_edge & (marg >= -np.maximum(tol.edge_bound, bound))
     problems: dict[str, np.ndarray] = {}
     problems["nonfinite_sample"] = ref_ok & ~fin
-    problems["outside_support"] = fin & (marg < -tol.band)
+    problems["outside_support"] = off & ~edge_warn
     problems["nonfinite_pdf"] = fin & ~np.isfinite(f) & np.isfinite(fref)
     problems["negative_pdf"] = fin & (f < 0)
-    # pdf == 0 at a sample: a bug unless the true pdf there is itself below ATOL (underflow)
-    problems["zero_pdf"] = fin & (f == 0) & (np.abs(fref) > tol.atol) & (marg > tol.band)
-    underflow = fin & (f == 0) & ~(np.abs(fref) > tol.atol)
+    # pdf == 0 at a sample: a bug unless the true pdf there is within the underflow floor
+    # (plus the formula's conditioning): float32 underflow is round-off
+    floor = tol.atol + COND_C * cond_f
+    problems["zero_pdf"] = fin & (f == 0) & (np.abs(fref) > floor) & (marg > bound)
+    underflow = fin & (f == 0) & ~(np.abs(fref) > floor)
     returned = None
     if rp is not None:
         returned = np.concatenate([rp, erp])
         with np.errstate(all="ignore"):
-            problems["returned_pdf_differs"] = fin & np.isfinite(f) & ~tol.close(returned, f)
-    N = ctx.N
+            problems["returned_pdf_differs"] = fin & np.isfinite(f) & ~tol.close(returned, f, cond_f)
     counts = {k: {"sobol": int(v[:N].sum()), "edges": int(v[N:].sum())} for k, v in problems.items()}
-    ev = ctx.evidence(edge_probes=len(ctx.eu), edge_levels="u_k in {0, 1/8, ..., 7/8, largest below 1}, "
+    warnings = _edge_warnings(ctx, u, P, X, marg, edge_warn)
+    ev = ctx.evidence(edge_probes=len(ctx.eu),
+                      edge_levels=f"u_k in {{0, 1/8, ..., 7/8, {tol.u_hi!r} (largest {tol.precision} below 1)}}, "
                       "at least one coordinate at an edge; params at lo, centre, hi",
-                      support_band=f"relative margin {tol.band:.3g} (64*eps)", counts=counts,
+                      support_band=f"relative margin {tol.band:.3g} (64*eps) + {COND_C:g}*conditioning "
+                                   "of the margin at u",
+                      edge_bound=f"off the support by <= {tol.edge_bound:.3g} (8*sqrt(eps)) at an exact "
+                                 "edge: warning",
+                      counts=counts, edge_warnings=warnings,
                       zero_pdf_underflow=int(underflow.sum()),
                       skipped_reference_nonfinite=int((~ref_ok).sum()),
                       returned_pdf=rp is not None)
+    warn_msg = ""
+    if warnings["count"]:
+        worst = warnings["worst"][0]
+        warn_msg = (f"; warning: {warnings['count']} sample(s) at exact edges of [0,1)^n just off the "
+                    f"support (max distance {warnings['max_distance']:.3g} <= {tol.edge_bound:.3g}, "
+                    f"e.g. u={worst['u']})")
     bad = np.zeros(len(u), dtype=bool)
     for v in problems.values():
         bad |= v
     if not bad.any():
         return CheckResult(CheckName.SANITY, Status.VERIFIED, "pointwise",
                            f"samples finite and inside the support, pdf finite and > 0 at {len(u)} "
-                           "samples (incl. edges)" + (", returned pdf = pdf(x)" if rp is not None else ""),
-                           ev)
+                           "samples (incl. edges)" + (", returned pdf = pdf(x)" if rp is not None else "")
+                           + warn_msg, ev)
     values = {"x": X, "pdf": f}
     if returned is not None:
         values["returned_pdf"] = returned
@@ -373,6 +426,8 @@ def check_sanity(ctx: _Context) -> CheckResult:
         if key == "returned_pdf_differs":
             with np.errstate(all="ignore"):
                 score = np.abs(returned - f) / np.maximum(np.abs(f), tol.atol)
+        elif key == "outside_support":
+            score = -marg
         w = ctx.loc(u, P, mask, score=score, values=values)
         if key == "returned_pdf_differs":
             with np.errstate(all="ignore"):
@@ -383,10 +438,32 @@ def check_sanity(ctx: _Context) -> CheckResult:
         w["at_edges"] = int(mask[N:].sum())
         where[key] = w
         n_e = int(mask[N:].sum())
+        first = int(np.flatnonzero(mask)[0])
+        at = "" if key == "outside_support" else f", first at u={_fmt_u(u[first])}"
+        if key == "outside_support":
+            at = f", max distance {float(np.max(-marg[mask])):.3g} (bound {float(np.max(bound[mask])):.3g})"
         msgs.append(f"{labels[key]} at {int(mask.sum())} point(s)"
-                    + (f" ({n_e} at the edges of [0,1)^n)" if n_e else ""))
-    return CheckResult(CheckName.SANITY, Status.FAILED, "pointwise", "; ".join(msgs), ev,
+                    + (f" ({n_e} at the edges of [0,1)^n)" if n_e else "") + at)
+    return CheckResult(CheckName.SANITY, Status.FAILED, "pointwise", "; ".join(msgs) + warn_msg, ev,
                        Localisation.nested(where))
+
+
+def _fmt_u(u: np.ndarray) -> str:
+    return "(" + ", ".join(repr(float(v)) for v in u) + ")"
+
+
+def _edge_warnings(ctx: _Context, u: np.ndarray, P: np.ndarray, X: np.ndarray, marg: np.ndarray,
+                   mask: np.ndarray) -> dict[str, Any]:
+    """The edge-warning class: count, max distance off the support, the worst points."""
+    idx = np.flatnonzero(mask)
+    out: dict[str, Any] = {"count": int(len(idx)), "bound": ctx.tol.edge_bound}
+    if not len(idx):
+        return out
+    order = idx[np.argsort(marg[idx])][:5]
+    out["max_distance"] = float(-marg[order[0]])
+    out["worst"] = [{"u": [float(v) for v in u[i]], "params": [float(v) for v in P[i]],
+                     "x": [float(v) for v in X[i]], "distance": float(-marg[i])} for i in order]
+    return out
 
 
 def check_normalisation_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
@@ -444,6 +521,24 @@ def check_inverse_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
 
 # ----------------------------------------------------------------------------- entry point
 
+PROBE_POINTS = 8
+
+
+def _probe_precision(spec: Spec, iso: Isolated, seed: int) -> str:
+    """float32 if the implementation returns float32 (or float16) arrays from sample or pdf.
+
+    One small call of each at interior points; a user error here leaves float64 (the
+    checks then report that error themselves, the role being poisoned)."""
+    u, P = input_param_points(spec, PROBE_POINTS, seed)
+    u = np.clip(u, 0.125, 0.875)
+    try:
+        x, _ = iso.sample(u, P)
+        iso.pdf(np.where(np.isfinite(x), x, 0.0), P)
+    except UserCodeError:
+        pass
+    return from_dtype(*iso.dtypes.get("sample", []), *iso.dtypes.get("pdf", []))
+
+
 def impl_checks(*, compare_samples: bool, inverse: bool, chi2: bool, fd_points: int,
                 normalisation_points: int, coverage_points: int, inverse_points: int,
                 chi2_samples: int, seed: int) -> list[Check["_Context"]]:
@@ -481,7 +576,8 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
                chi2: bool = False, chi2_samples: int = 2 ** 16, memory_limit: float = MEMORY_LIMIT_MB,
                progress: Optional[Callable[[str], None]] = None,
                timeout: Optional[float] = None, lib: Optional[str] = None,
-               ref: Optional[Reference] = None) -> SpecReport:
+               ref: Optional[Reference | Callable[[str], Reference]] = None,
+               precision: Optional[str] = None) -> SpecReport:
     """Check the implementation in ``c`` (C file) or ``py`` (Python file/module) against ``spec``.
 
     C symbols default to ``<name>_sample`` / ``<name>_pdf``, Python names to
@@ -494,6 +590,11 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
     ``progress(check_name)`` is called before each check.  Returns a SpecReport with
     verdict VERIFIED (every check holds), FAILED (some check failed) or ERROR (bad
     spec, compile error, missing symbol, unloadable module: ``error`` says why).
+
+    ``precision`` (``precision.Tolerance``): ``float32``, ``float64`` or ``auto`` (default).
+    C: float32 is the float ABI (``use_float`` is a synonym); auto follows the ABI.
+    Python: auto reads it from the dtype of the arrays the implementation returns
+    (float32/float16 -> float32).  ``ref`` may be a function of the precision.
     """
     t0 = time.perf_counter()
     if timeout is not None:
@@ -515,7 +616,17 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
 
     if bool(c) == bool(py):
         return error("give exactly one of c= (C file) or py= (Python file or module)")
-    precision = "float32" if (use_float and c) else "float64"
+    if precision not in (None, "auto", *PRECISIONS):
+        return error(f"precision must be float32, float64 or auto, not {precision!r}")
+    if c:
+        if use_float and precision == "float64":
+            return error("--float is the float32 ABI; it contradicts precision float64")
+        use_float = use_float or precision == "float32"
+        precision = "float32" if use_float else "float64"
+    elif use_float and precision in (None, "auto"):
+        precision = "float32"
+    precision_source = ("C float ABI" if use_float else "C double ABI") if c else \
+        ("given" if precision in PRECISIONS else "auto: dtype of the arrays the implementation returns")
     if c:
         symbols = {"sample": sample or f"{spec.name}_sample", "pdf": pdf or f"{spec.name}_pdf",
                    "inverse": inverse}
@@ -529,7 +640,14 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
     except ImplLoadError as err:
         return error(str(err))
     try:
-        ctx = _Context(spec, iso, Tolerance(precision), points, seed, ref)   # overlaps the worker start
+        if precision in (None, "auto"):
+            try:
+                iso.require(symbols)
+            except ImplLoadError as err:
+                return error(str(err))
+            precision = _probe_precision(spec, iso, seed)
+        the_ref = ref(precision) if callable(ref) else ref
+        ctx = _Context(spec, iso, Tolerance(precision), points, seed, the_ref)   # overlaps the worker start
         try:
             iso.require(symbols)
         except ImplLoadError as err:
@@ -542,7 +660,8 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
     finally:
         iso.close()
     target = c or py
+    model = dict(ctx.tol.model(), summary=ctx.tol.summary(), source=precision_source)
     return SpecReport(path=spec.path, name=f"{spec.name} [{os.path.basename(str(target))}]",
                       verdict=combine(results, roles_of(checks)), assumptions=spec.assumptions(),
                       checks=results,
-                      seconds=time.perf_counter() - t0, expect=None)
+                      seconds=time.perf_counter() - t0, expect=None, precision=model)

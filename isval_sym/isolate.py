@@ -295,7 +295,9 @@ class Isolated:
     """A user implementation living in a child worker; use as a context manager.
 
     ``sample(u, params) -> (x, pdf_or_None)``, ``pdf(x, params) -> (N,)``,
-    ``inverse(x, params) -> u``: float64 arrays in and out, one round-trip each.
+    ``inverse(x, params) -> u``: float64 arrays in and out, one round-trip each;
+    ``dtypes[role]`` are the dtypes the user code itself returned in the last call
+    (``precision.from_dtype`` reads the implementation's precision from them).
     ``names[role]`` is the user's name for the role, ``has(role)`` whether it exists.
     """
 
@@ -318,6 +320,7 @@ class Isolated:
         self._proc: Optional[subprocess.Popen] = None
         self._loaded = self._ready = False
         self.calls = 0
+        self.dtypes: dict[str, list[Optional[str]]] = {}   # role -> dtypes the user code returned last
 
     # -- lifecycle
     @property
@@ -515,6 +518,7 @@ class Isolated:
                                 else f"{name}: {header.get('message', '')}")
             self._poisoned[role] = err
             raise err
+        self.dtypes[role] = header.get("dtypes") or []
         return out
 
     @staticmethod
@@ -643,15 +647,15 @@ class _CBackend:
             m = int(hdr["m"])
             x = np.zeros((N, m), dtype=self.dtype)
             self.lib.isval_batch_sample(N, ptr(A), k, ptr(Pm), p, ptr(x), m)
-            return [x.astype(np.float64)]
+            return [x.astype(np.float64)], [np.dtype(self.dtype).str]
         if role == "pdf":
             out = np.zeros(max(N, 1), dtype=self.dtype)
             self.lib.isval_batch_pdf(N, ptr(A), k, ptr(Pm), p, ptr(out))
-            return [out[:N].astype(np.float64)]
+            return [out[:N].astype(np.float64)], [np.dtype(self.dtype).str]
         n = int(hdr["n"])
         u = np.zeros((N, n), dtype=self.dtype)
         self.lib.isval_batch_inverse(N, ptr(A), k, ptr(Pm), p, ptr(u), n)
-        return [u.astype(np.float64)]
+        return [u.astype(np.float64)], [np.dtype(self.dtype).str]
 
 
 class _PyBackend:
@@ -694,15 +698,24 @@ class _PyBackend:
                 res, pdf = res
             x = _as_matrix(res, N, int(hdr["m"]), "x")
             if pdf is None:
-                return [x]
-            return [x, _as_vector(pdf, N, "the returned pdf")]
+                return [x], [_dtype_of(res)]
+            return [x, _as_vector(pdf, N, "the returned pdf")], [_dtype_of(res), _dtype_of(pdf)]
         if role == "pdf":
-            return [_as_vector(res, N, "pdf")]
-        return [_as_matrix(res, N, int(hdr["n"]), "u")]
+            return [_as_vector(res, N, "pdf")], [_dtype_of(res)]
+        return [_as_matrix(res, N, int(hdr["n"]), "u")], [_dtype_of(res)]
 
 
 class _BadOutput(Exception):
     pass
+
+
+def _dtype_of(v: Any) -> Optional[str]:
+    """The dtype (``numpy.dtype.str``) of what user code returned, None if not an array."""
+    dt = getattr(v, "dtype", None)
+    try:
+        return np.dtype(dt).str if dt is not None else None
+    except TypeError:
+        return None
 
 
 def _as_matrix(v: Any, N: int, k: int, what: str) -> np.ndarray:
@@ -766,14 +779,14 @@ def _worker_main() -> int:
         if header.get("op") == "exit":
             return 0
         try:
-            out = backend.call(header["role"], arrays, header)
+            out, dtypes = backend.call(header["role"], arrays, header)
         except _BadOutput as e:
             _send(proto, {"ok": False, "kind": "bad_output", "message": str(e)})
             continue
         except BaseException as e:  # noqa: BLE001 - user code may raise anything
             _send(proto, {"ok": False, "kind": "exception", "message": _one_line(e)[:500]})
             continue
-        _send(proto, {"ok": True}, out)
+        _send(proto, {"ok": True, "dtypes": dtypes}, out)
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["worker"]:

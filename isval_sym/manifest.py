@@ -10,7 +10,8 @@ entries (paths are relative to the manifest file)::
         sample: cosine_hemisphere_sample        # optional symbol names (defaults as check-impl)
         pdf: cosine_hemisphere_pdf
         inverse: cosine_hemisphere_inverse      # optional; checked as T⁻¹(T(u)) = u
-        precision: float32                      # float64 (default) or float32 (C only)
+        precision: float32                      # float32, float64 or auto (default; C: the double ABI,
+                                                #   Python: the dtype the implementation returns)
         compare_samples: false
         cflags: [-O2]
         points: 16384
@@ -49,7 +50,7 @@ class Entry:
     sample: Optional[str] = None
     pdf: Optional[str] = None
     inverse: Optional[str] = None
-    precision: str = "float64"
+    precision: str = "auto"
     compare_samples: bool = False
     cflags: tuple[str, ...] = ()
     points: int = 2 ** 14
@@ -106,11 +107,9 @@ def _entry(path: str, k: int, doc: Any) -> Entry:
     base = os.path.dirname(os.path.abspath(path))
     s = {key: _typed(path, f"{where}.{key}", doc[key], str)
          for key in ("spec", "c", "py", "name", "sample", "pdf", "inverse", "precision") if key in doc}
-    precision = s.get("precision", "float64")
-    if precision not in ("float64", "float32"):
-        raise SpecError(path, f"{where}.precision", "expected float64 or float32")
-    if precision == "float32" and "py" in doc:
-        raise SpecError(path, f"{where}.precision", "float32 is a C ABI; Python implementations are float64")
+    precision = s.get("precision", "auto")
+    if precision not in ("float64", "float32", "auto"):
+        raise SpecError(path, f"{where}.precision", "expected float64, float32 or auto")
     cflags = doc.get("cflags", [])
     if not isinstance(cflags, list) or not all(isinstance(f, str) for f in cflags):
         raise SpecError(path, f"{where}.cflags", "expected a list of compiler flags")
@@ -165,7 +164,7 @@ def check_entry(entry: Entry) -> SpecReport:
     """Check one implementation (one ``check_impl`` call); the report carries the entry's expect."""
     from . import check_impl
     report = check_impl(entry.spec, c=entry.c, py=entry.py, sample=entry.sample, pdf=entry.pdf,
-                        inverse=entry.inverse, use_float=entry.precision == "float32",
+                        inverse=entry.inverse, precision=entry.precision,
                         compare_samples=entry.compare_samples, cflags=list(entry.cflags),
                         points=entry.points, seed=entry.seed, timeout=entry.timeout)
     return dataclasses.replace(report, name=entry.name, expect=entry.expect)

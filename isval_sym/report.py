@@ -108,6 +108,8 @@ def format_table(reports: list[SpecReport], *, explain: bool = False) -> str:
             continue
         if r.assumptions:
             out.append(f"  assumptions: {', '.join(r.assumptions)}")
+        if r.precision:
+            out.append(f"  precision model: {r.precision.get('summary')} ({r.precision.get('source')})")
         for c in sorted(r.checks, key=lambda c: CHECK_ORDER.index(c.check) if c.check in CHECK_ORDER else 99):
             ev = _fmt_evidence(c)
             out.append(f"  {c.check}: {c.status} by {c.method}" + (f" ({ev})" if ev else ""))

@@ -216,6 +216,7 @@ class SpecReport:
     error: Optional[str] = None
     expect: Optional[Any] = None          # model.Expect
     explain: Optional[dict[str, str]] = None
+    precision: Optional[dict[str, Any]] = None   # check-impl: the precision model (precision.Tolerance)
 
     def __post_init__(self) -> None:
         self.verdict = Status(self.verdict)
@@ -230,4 +231,5 @@ class SpecReport:
             "seconds": round(self.seconds, 3),
             "error": self.error,
             "explain": self.explain,
+            **({"precision": self.precision} if self.precision is not None else {}),
         }

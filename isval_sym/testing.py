@@ -26,10 +26,11 @@ def failure_text(report: SpecReport) -> str:
 
 
 def assert_sampler(spec: str, *, c: Optional[str] = None, py: Optional[str] = None,
-                   precision: str = "float64", **options: Any) -> SpecReport:
+                   precision: str = "auto", **options: Any) -> SpecReport:
     """Assert that ``spec`` holds, or, given ``c=`` (C file) or ``py=`` (Python file or
-    module), that the implementation matches ``spec`` at ``precision`` (float64, or
-    float32 for the C float ABI).  ``options`` go to ``isval_sym.check_impl`` (sample=,
+    module), that the implementation matches ``spec`` at ``precision`` (``float32``,
+    ``float64`` or ``auto``: C follows its ABI, float32 being the C float ABI; Python
+    reads it from the dtype the implementation returns; ``precision.Tolerance``).  ``options`` go to ``isval_sym.check_impl`` (sample=,
     pdf=, inverse=, points=, seed=, ...) or, without an implementation, to
     ``ProveOptions`` (timeout=, points=, ...).
 
@@ -37,15 +38,13 @@ def assert_sampler(spec: str, *, c: Optional[str] = None, py: Optional[str] = No
     returns the report otherwise.
     """
     __tracebackhide__ = True
-    if precision not in ("float64", "float32"):
-        raise ValueError(f"precision must be float64 or float32, not {precision!r}")
+    if precision not in ("float64", "float32", "auto"):
+        raise ValueError(f"precision must be float64, float32 or auto, not {precision!r}")
     if c and py:
         raise ValueError("give at most one of c= and py=")
     if c or py:
-        if precision == "float32" and py:
-            raise ValueError("float32 is the C float ABI; Python implementations are checked in float64")
         from . import check_impl
-        report = check_impl(spec, c=c, py=py, use_float=precision == "float32", **options)
+        report = check_impl(spec, c=c, py=py, precision=precision, **options)
     else:
         from .prove import ProveOptions, prove_path
         report = prove_path(spec, ProveOptions(**options))
