@@ -103,8 +103,15 @@ def localise(u: np.ndarray, bad: np.ndarray, *, u_names: Sequence[str],
     return out
 
 
+# common decimal/rational stand-ins for pi in code: a pdf written with one of them is off by pi/a
+PI_APPROXIMATIONS = (("3.14", 3.14), ("3.1416", 3.1416), ("22/7", 22 / 7), ("3.14159", 3.14159),
+                     ("3.1415927", 3.1415927), ("355/113", 355 / 113))
+
+
 def name_constant(k: float, rel: float = 1e-6) -> Optional[str]:
-    """Name ``k`` as ``(p/q) * pi**e`` (q <= 12, |e| <= 2) when it is one to ``rel``."""
+    """Name ``k`` as ``(p/q) * pi**e`` (q <= 12, |e| <= 2), or as ``(pi/a)**e`` for a common
+    approximation ``a`` of pi (3.14, 3.1416, 22/7, ...), when it is one to ``rel``
+    (``rel`` is the estimate's own relative precision: a name is never looser than it)."""
     if not math.isfinite(k) or k == 0:
         return None
     for e in (0, 1, -1, 2, -2):
@@ -118,14 +125,23 @@ def name_constant(k: float, rel: float = 1e-6) -> Optional[str]:
                 return f"{num}*{pi}" if num else pi
             pi = "pi" if e == -1 else "pi**2"
             return f"{num}/{pi}" if num else f"1/{pi}"
+    for text, a in PI_APPROXIMATIONS:
+        text = f"({text})" if "/" in text else text
+        for e, form in ((1, "pi/{a}"), (-1, "{a}/pi"), (2, "(pi/{a})**2"), (-2, "({a}/pi)**2")):
+            if abs((math.pi / a) ** e - k) <= rel * abs(k):
+                return form.format(a=text) + f" (pi written as {text.strip('()')})"
     return None
+
+
+NAME_REL_FLOOR = 1e-12
 
 
 def constant_ratio(ratio: np.ndarray, rel_spread: float = 1e-6,
                    min_points: int = 8) -> Optional[dict[str, Any]]:
     """If the finite, nonzero values of ``ratio = |det J|·pdf/p_in`` are one constant k != 1, describe it.
 
-    The spread test is ``(max - min) <= rel_spread * |median|``.  k > 1: the claimed pdf
+    The spread test is ``(max - min) <= rel_spread * |median|``; the constant is named
+    (``name_constant``) only to its own precision 2·(max − min)/|median| (``name_rel``).  k > 1: the claimed pdf
     is k times the density T actually produces (a missing 1/pi gives k = pi; a k-to-1
     map with a pdf normalised over its image gives k); k < 1: the pdf is too small.
     """
@@ -136,7 +152,9 @@ def constant_ratio(ratio: np.ndarray, rel_spread: float = 1e-6,
     med = float(np.median(r))
     if r.max() - r.min() > rel_spread * abs(med) or abs(med - 1.0) <= rel_spread:
         return None
-    return {"ratio": rounded(med, 10), "named": name_constant(med, rel=1e-4),
+    # name within the estimate's own precision: the observed spread (never looser than 1e-4)
+    prec = min(1e-4, max(NAME_REL_FLOOR, 2.0 * float(r.max() - r.min()) / abs(med)))
+    return {"ratio": rounded(med, 10), "named": name_constant(med, rel=prec), "name_rel": prec,
             "meaning": ("the pdf is this factor too large for the density T produces: a missing "
                         "normalisation constant, or a k-to-1 map with a pdf normalised over its image")
             if med > 1 else
