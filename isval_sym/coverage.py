@@ -275,8 +275,10 @@ def _input_weight_bound(spec: Spec, p_in, u: np.ndarray, w: np.ndarray) -> float
 
 
 def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, N: int, seed: int, k: int,
-                 scales: np.ndarray, p_in) -> dict[str, Any]:
-    """N jittered u, T(u), unit coordinates, cells, and the weighted terms Y = w/B."""
+                 scales: np.ndarray, p_in, band: float = 0.0) -> dict[str, Any]:
+    """N jittered u, T(u), unit coordinates, cells, and the weighted terms Y = w/B.
+    ``band`` > 0: a sample within that relative margin of a ``where`` boundary is inside
+    (the round-off of a lower-precision implementation; its sanity check judges membership)."""
     u = qmc.stratified(spec.n, N, seed)
     raw = np.asarray(sample_fn(u, param_cols(spec, theta, N).copy()))
     x = raw.astype(float).reshape(N, spec.m)
@@ -285,7 +287,11 @@ def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, N: int, see
     finite = np.all(np.isfinite(x), axis=1)
     xc = np.where(finite[:, None], x, np.nan)
     cell = domains.cell_of(spec, xc, theta, k)
-    inside = finite & (cell >= 0) & domains.where_mask(spec, xc, theta)
+    inside_where = domains.where_mask(spec, xc, theta)
+    if band > 0:
+        inside_where |= finite & (domains.margin(spec, np.where(finite[:, None], xc, 0.0),
+                                                 np.broadcast_to(theta, (N, len(theta))), band) >= -band)
+    inside = finite & (cell >= 0) & inside_where
     t, axes, d = domains.unit_coords(spec, xc, theta, cell)
     t = np.where(inside[:, None], t, np.nan)
     cell = np.where(inside, cell, -1)
@@ -355,10 +361,10 @@ def _pdf_side(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, fam: regions.Family,
 
 def _test_param_vector(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, theta: np.ndarray, *,
                        u_seed: int, support_seed: int, N: int, k: int, alpha: float, p_in,
-                       scale_fn: Callable[[np.ndarray], np.ndarray]) -> dict[str, Any]:
+                       scale_fn: Callable[[np.ndarray], np.ndarray], band: float = 0.0) -> dict[str, Any]:
     """Both sides at one param vector and every row's tail bound (module doc)."""
     scales = scale_fn(theta)
-    S = _sample_side(spec, sample_fn, theta, N, u_seed, k, scales, p_in)
+    S = _sample_side(spec, sample_fn, theta, N, u_seed, k, scales, p_in, band)
     sup = domains.support_replicates(spec, theta, PDF_POINTS, support_seed, PDF_REPLICATES, k)
     fam = regions.family(S["axes"], S["d"], tuple(sup.cell_names))
     S["binned"] = regions.bin_points(fam, S["t"], S["cell"])
@@ -413,10 +419,11 @@ def _failing(res: dict[str, Any], kind: Optional[str], over: bool) -> list[dict[
 
 def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points: int = 2 ** 12,
                        seed: int = 0, param_sets: int = 3, cells_per_axis: int = 4,
-                       alpha: float = ALPHA) -> CheckResult:
+                       alpha: float = ALPHA, band: float = 0.0) -> CheckResult:
     """Exact stratified region test of ``sample_fn`` against ``pdf_fn`` on ``spec``'s support
     (module doc): ``points`` sample evaluations per param vector (``qmc.param_grid(spec,
-    param_sets, seed)``), false-alarm probability at most ``alpha`` per param vector."""
+    param_sets, seed)``), false-alarm probability at most ``alpha`` per param vector.
+    ``band``: the implementation precision's support band (``precision.Tolerance``)."""
     t0 = time.perf_counter()
     N = max(1, int(points))
     k = int(cells_per_axis)
@@ -427,7 +434,7 @@ def check_coverage_fns(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, points
     scale_fn = _moment_scale_fn(spec)
     results = [_test_param_vector(spec, sample_fn, pdf_fn, theta, u_seed=seeds[2 * i],
                                   support_seed=seeds[2 * i + 1], N=N, k=k, alpha=alpha, p_in=p_in,
-                                  scale_fn=scale_fn)
+                                  scale_fn=scale_fn, band=band)
                for i, theta in enumerate(thetas)]
     per_theta = []
     for res in results:

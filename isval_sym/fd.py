@@ -620,18 +620,42 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
                        evidence=evidence, where=where)
 
 
+def degenerate_roundoff(res: FDResult, roundoff: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+                        ) -> np.ndarray:
+    """Points whose FD Jacobian is exactly degenerate (jac = 0: a stencil column did not move)
+    at a finite sample with a finite pdf > 0, where ``roundoff(u, P, x)`` says the sample is
+    the reference T(u) to the precision's sqrt(eps) class: the precision cannot resolve
+    the map there (a float32 Phong lobe at u1 > 1 - 2^-24 (e+1) gives cos = 1 exactly,
+    sin = 0), so those points are UNRESOLVED, not FAIL/NONFINITE."""
+    cand = (np.isin(res.status, (FAIL, NONFINITE)) & (res.jac == 0) & np.all(np.isfinite(res.x), axis=1)
+            & np.isfinite(res.pdf) & (res.pdf > 0))
+    out = np.zeros(len(cand), dtype=bool)
+    if cand.any():
+        out[cand] = np.asarray(roundoff(res.u[cand], res.params[cand], res.x[cand]), dtype=bool)
+    return out
+
+
 def check_fd(spec: Spec, sample_fn: SampleFn, pdf_fn: PdfFn, *, precision: str = "float64",
-             points: int = 2 ** 14, seed: int = 0) -> CheckResult:
+             points: int = 2 ** 14, seed: int = 0,
+             roundoff: Optional[Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]] = None
+             ) -> CheckResult:
     """FD identity check of ``sample_fn``/``pdf_fn`` against ``spec``'s measure and input pdf.
 
     Points: ``points`` (rounded up to a power of two) scrambled Sobol points over
-    u × params (seeded), params mapped linearly to their ranges.
+    u × params (seeded), params mapped linearly to their ranges.  ``roundoff``: see
+    :func:`degenerate_roundoff` (check-impl passes "x is the spec's T(u) to 8·sqrt(eps)").
     """
     t0 = time.perf_counter()
     u, P = input_param_points(spec, points, seed)
     res = fd_identity(sample_fn, pdf_fn, u, P, m=spec.m, precision=precision,
                       p_in_fn=compiled(spec).input_pdf, weight_fn=compiled(spec).density,
                       measure=spec.measure.kind)
+    if roundoff is not None:
+        ro = degenerate_roundoff(res, roundoff)
+        res.status[ro] = UNRESOLVED
+        res.evidence["roundoff_unresolved"] = int(ro.sum())
+        res.evidence["roundoff_rule"] = ("jac = 0 at a finite sample with pdf > 0 that equals the spec's "
+                                         "T(u) to 8*sqrt(eps): the precision cannot resolve J there")
     out = summarise(res, u_names=[str(s) for s in spec.inputs], p_names=[p.name for p in spec.params],
                     p_ranges=[(p.lo_f, p.hi_f) for p in spec.params], seed=seed, generator=GENERATOR)
     out.seconds = time.perf_counter() - t0

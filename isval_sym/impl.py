@@ -190,8 +190,16 @@ class _Context:
 
 def check_self_consistency(ctx: _Context, points: int, seed: int) -> CheckResult:
     """FD identity on the implementation's own sample and pdf."""
-    res = fd_mod.check_fd(ctx.spec, ctx.sample_only, ctx.iso.pdf, precision=ctx.tol.precision,
-                          points=points, seed=seed)
+    tol = ctx.tol
+
+    def roundoff(u: np.ndarray, P: np.ndarray, x: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            ref = ctx.T(u, P)
+            err = np.max(np.abs(x - ref) / np.maximum(1.0, np.abs(ref)), axis=1)
+        return np.all(np.isfinite(ref), axis=1) & (err <= tol.rtol)
+
+    res = fd_mod.check_fd(ctx.spec, ctx.sample_only, ctx.iso.pdf, precision=tol.precision,
+                          points=points, seed=seed, roundoff=roundoff)
     msg = res.message
     if res.status == Status.FAILED and msg and not msg.startswith("implementation"):
         msg = f"implementation's own sample and pdf disagree: {msg}"
@@ -500,9 +508,28 @@ def _rejudge_low_precision(res: CheckResult, tol: Tolerance) -> CheckResult:
 
 
 def check_coverage_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
-    """Global coverage of the implementation's samples against its own pdf (coverage module)."""
-    return coverage_mod.check_coverage_fns(ctx.spec, ctx.sample_only, ctx.iso.pdf,
-                                           points=points, seed=seed)
+    """Global coverage of the implementation's samples against its own pdf (coverage module).
+
+    Coverage tests the distribution; membership is the sanity check's (at the precision's
+    band).  So below float64, a direction within ``edge_bound`` of the unit sphere is
+    normalised before it is binned (a float32 GGX normal at small alpha is ~1e-5 off the
+    sphere: cancellation in 1 + (alpha^2 - 1) u1), and a sample within the support band
+    of a ``where`` boundary counts inside."""
+    sample_fn = ctx.sample_only
+    if ctx.tol.precision != "float64" and ctx.spec.support.domain == "sphere":
+        lim = ctx.tol.edge_bound
+
+        def sample_fn(u: np.ndarray, P: np.ndarray) -> np.ndarray:
+            x = ctx.sample_only(u, P)
+            with np.errstate(all="ignore"):
+                r = np.sqrt(np.sum(x * x, axis=1))
+                near = np.isfinite(r) & (np.abs(r - 1.0) <= lim)
+                return np.where(near[:, None], x / np.where(near, r, 1.0)[:, None], x)
+    band = ctx.tol.band if ctx.tol.precision != "float64" else 0.0
+    res = coverage_mod.check_coverage_fns(ctx.spec, sample_fn, ctx.iso.pdf, points=points, seed=seed,
+                                          band=band)
+    res.evidence = dict(res.evidence, precision=ctx.tol.precision)
+    return res
 
 
 def check_inverse_impl(ctx: _Context, points: int, seed: int) -> CheckResult:

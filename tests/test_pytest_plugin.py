@@ -69,7 +69,7 @@ def test_manifest_resolves_paths_and_defaults(tmp_path: Path) -> None:
     ("implementations:\n  - {spec: a.yaml, c: a.c, colour: red}\n", "implementations[0].colour"),
     ("implementations:\n  - {spec: a.yaml}\n", "implementations[0]"),
     ("implementations:\n  - {spec: a.yaml, c: a.c, py: a.py}\n", "implementations[0]"),
-    ("implementations:\n  - {spec: a.yaml, py: a.py, precision: float32}\n", "implementations[0].precision"),
+    ("implementations:\n  - {spec: a.yaml, py: a.py, precision: half}\n", "implementations[0].precision"),
     ("implementations:\n  - {spec: a.yaml, c: a.c, points: many}\n", "implementations[0].points"),
     ("implementations:\n  - {spec: a.yaml, c: a.c, expect: {verdict: PASS}}\n", "implementations[0].expect.verdict"),
     ("implementations:\n  - {spec: a.yaml, c: a.c}\n  - {spec: a.yaml, c: a.c}\n", "implementations[1].name"),
@@ -93,7 +93,7 @@ def test_assert_sampler_raises_with_the_report_text() -> None:
     text = str(err.value)
     assert "coverage: FAILED" in text and "over-covered" in text and "fold:" in text
     with pytest.raises(ValueError):
-        assert_sampler(str(DISK), py=str(QUADRANT_PY), precision="float32")
+        assert_sampler(str(DISK), py=str(QUADRANT_PY), precision="double")
 
 
 # ----------------------------------------------------------------------------- the plugin
