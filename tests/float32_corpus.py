@@ -63,6 +63,7 @@ MUTANTS = {   # file in tests/impls/float32/mutants: (spec, check that must fail
     "ggx_alpha_remap": ("ggx_isotropic", "self-consistency"),
     "box_muller_missing_two": ("box_muller", "self-consistency"),
     "disk_linear_radius": ("uniform_disk_polar", "self-consistency"),
+    "disk_clamped": ("uniform_disk_polar", "self-consistency"),
     "beckmann_returned_pdf_1pct": ("beckmann", "sanity"),
     "sphere_nan_at_edge": ("uniform_sphere", "sanity"),
 }
