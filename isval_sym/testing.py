@@ -30,8 +30,9 @@ def assert_sampler(spec: str, *, c: Optional[str] = None, py: Optional[str] = No
     """Assert that ``spec`` holds, or, given ``c=`` (C file) or ``py=`` (Python file or
     module), that the implementation matches ``spec`` at ``precision`` (``float32``,
     ``float64`` or ``auto``: C follows its ABI, float32 being the C float ABI; Python
-    reads it from the dtype the implementation returns; ``precision.Tolerance``).  ``options`` go to ``isval_sym.check_impl`` (sample=,
-    pdf=, inverse=, points=, seed=, ...) or, without an implementation, to
+    reads it from the dtype the implementation returns; ``precision.Tolerance``).
+    ``options`` go to ``isval_sym.check_impl`` (sample=, pdf=, inverse=, points=, seed=,
+    ...) or, without an implementation, to
     ``ProveOptions`` (timeout=, points=, ...).
 
     Raises AssertionError with the report text (verdicts, evidence, where it fails);
