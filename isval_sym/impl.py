@@ -554,7 +554,7 @@ def check_inverse_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
 PROBE_POINTS = 8
 
 
-def _probe_precision(spec: Spec, iso: Isolated, seed: int) -> str:
+def probe_precision(spec: Spec, iso: Isolated, seed: int) -> str:
     """float32 if the implementation returns float32 (or float16) arrays from sample or pdf.
 
     One small call of each at interior points; a user error here leaves float64 (the
@@ -641,7 +641,7 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
     if isinstance(spec, Mixture):   # select: / preimages: (a multi-lobe sampler)
         from .mixture_impl import check_mixture_impl
         return check_mixture_impl(spec, c=c, py=py, sample=sample, pdf=pdf, inverse=inverse, use_float=use_float,
-                                  compare_samples=compare_samples, cflags=cflags, points=points, seed=seed,
+                                  precision=precision, compare_samples=compare_samples, cflags=cflags, points=points, seed=seed,
                                   user_timeout=user_timeout, fd_points=fd_points,
                                   normalisation_points=normalisation_points, coverage_points=coverage_points,
                                   chi2=chi2, chi2_samples=chi2_samples, memory_limit=memory_limit,
@@ -684,7 +684,7 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
                 iso.require(symbols)
             except ImplLoadError as err:
                 return error(str(err))
-            precision = _probe_precision(spec, iso, seed)
+            precision = probe_precision(spec, iso, seed)
         the_ref = ref(precision) if callable(ref) else ref
         ctx = _Context(spec, iso, Tolerance(precision), points, seed, the_ref)   # overlaps the worker start
         try:

@@ -24,10 +24,10 @@ import numpy as np
 
 from . import fd as fd_mod
 from .compiled import vectorise
-from .impl import Context, guarded, impl_checks
+from .impl import Context, guarded, impl_checks, probe_precision
 from .isolate import MEMORY_LIMIT_MB, ImplLoadError, open_c, open_py
 from .model import Spec
-from .precision import Tolerance
+from .precision import PRECISIONS, Tolerance
 from .mixture import Mixture, branch_label, branch_spec, cumulative, flat_spec
 from .mixture_prove import worst
 from .pipeline import Role, combine, roles_of, run_checks
@@ -126,12 +126,20 @@ def _diagnose_pdf(mix: Mixture, ctx: Context, res: CheckResult) -> CheckResult:
 
 def _open(flat: Spec, *, c: Optional[str], py: Optional[str], sample: Optional[str], pdf: Optional[str],
           use_float: bool, cflags: Sequence[str], points: int, seed: int, user_timeout: float,
-          memory_limit: float, lib: Optional[str]) -> "tuple[Context, Any] | str":
+          memory_limit: float, lib: Optional[str], precision: Optional[str] = None
+          ) -> "tuple[Context, Any] | str":
     """The isolated implementation and the check context on the whole sampler (as ``impl.check_impl``),
     or the one-line error."""
     if bool(c) == bool(py):
         return "give exactly one of c= (C file) or py= (Python file or module)"
-    precision = "float32" if (use_float and c) else "float64"
+    if precision not in (None, "auto", *PRECISIONS):
+        return f"precision must be float32, float64 or auto, not {precision!r}"
+    if c:
+        if use_float and precision == "float64":
+            return "--float is the float32 ABI; it contradicts precision float64"
+        precision = "float32" if (use_float or precision == "float32") else "float64"
+    elif use_float and precision in (None, "auto"):
+        precision = "float32"
     symbols = ({"sample": sample or f"{flat.name}_sample", "pdf": pdf or f"{flat.name}_pdf", "inverse": None}
                if c else {"sample": sample or "sample", "pdf": pdf or "pdf", "inverse": None})
     try:
@@ -141,18 +149,20 @@ def _open(flat: Spec, *, c: Optional[str], py: Optional[str], sample: Optional[s
                        memory_limit=memory_limit))
     except ImplLoadError as err:
         return str(err)
-    ctx = Context(flat, iso, Tolerance(precision), points, seed)
     try:
         iso.require(symbols)
     except ImplLoadError as err:
         iso.close()
         return str(err)
+    if precision in (None, "auto"):
+        precision = probe_precision(flat, iso, seed)
+    ctx = Context(flat, iso, Tolerance(precision), points, seed)
     return ctx, iso
 
 
 def check_mixture_impl(mix: Mixture, *, c: Optional[str] = None, py: Optional[str] = None,
                        sample: Optional[str] = None, pdf: Optional[str] = None, inverse: Optional[str] = None,
-                       use_float: bool = False,
+                       use_float: bool = False, precision: Optional[str] = None,
                        compare_samples: bool = False, cflags: Sequence[str] = (), points: int = 2 ** 14,
                        seed: int = 0, user_timeout: float = 30.0, fd_points: int = 2 ** 14,
                        normalisation_points: int = 2 ** 14, coverage_points: int = 2 ** 14,
@@ -172,7 +182,7 @@ def check_mixture_impl(mix: Mixture, *, c: Optional[str] = None, py: Optional[st
     if any(b.weight.free_symbols & set(mix.param_symbols) for b in mix.branches):
         return error("check-impl does not support branch weights that depend on params yet "
                      "(the finite-difference engine takes an input density of the inputs only)")
-    setup = _open(flat, c=c, py=py, sample=sample, pdf=pdf, use_float=use_float, cflags=cflags,
+    setup = _open(flat, c=c, py=py, sample=sample, pdf=pdf, use_float=use_float, precision=precision, cflags=cflags,
                   points=points, seed=seed, user_timeout=user_timeout,
                   memory_limit=MEMORY_LIMIT_MB if memory_limit is None else memory_limit, lib=lib)
     if isinstance(setup, str):
@@ -210,6 +220,7 @@ def check_mixture_impl(mix: Mixture, *, c: Optional[str] = None, py: Optional[st
     target = c or py
     return SpecReport(path=mix.path, name=f"{mix.name} [{os.path.basename(str(target))}]",
                       verdict=worst(groups), assumptions=mix.assumptions(), checks=results,
-                      seconds=time.perf_counter() - t0, expect=None)
+                      seconds=time.perf_counter() - t0, expect=None,
+                      precision=dict(ctx.tol.model(), summary=ctx.tol.summary()))
 
 

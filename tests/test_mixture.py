@@ -223,6 +223,7 @@ def test_single_lobe_pdf_mutant_is_named() -> None:
 
 CORRECT = [("mis_cosine_uniform.yaml", "mis_cosine_uniform_f.c", True),
            ("mis_cosine_uniform.yaml", "mis_cosine_uniform.py", False),
+           ("mis_cosine_uniform.yaml", "mis_cosine_uniform_f32.py", False),
            ("diffuse_ggx.yaml", "diffuse_ggx.c", False),
            ("diffuse_ggx.yaml", "diffuse_ggx_f.c", True),
            ("fresnel_reflect_transmit.yaml", "fresnel_reflect_transmit.py", False)]
@@ -234,6 +235,7 @@ def test_correct_mixture_implementations_pass(spec: str, impl: str, flt: bool) -
     kind = "py" if impl.endswith(".py") else "c"
     rep = _check(spec, **{kind: str(IMPLS / impl)}, use_float=flt)
     assert rep.verdict == "VERIFIED", [(c.check, c.status, c.message) for c in rep.checks]
+    assert rep.precision["precision"] == ("float32" if flt or impl.endswith("_f32.py") else "float64")
 
 
 MUTANTS = {"mis_single_lobe_pdf": "pdf-vs-reference", "mis_selection_probability_forgotten": "pdf-vs-reference",
