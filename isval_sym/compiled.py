@@ -36,8 +36,29 @@ def lambdify_exprs(args: Sequence[sp.Symbol], exprs: Any, *, backend: Backend = 
     """``f(*values)`` evaluating ``exprs`` (one expression or a sequence) at ``args``:
     numpy + scipy.special (vectorised) or mpmath (scalar).  The only call of
     ``sympy.lambdify`` in the package, through ``names.safe_lambdify``: the evaluator
-    sees the user's symbols only as positional names, never under their own."""
+    sees the user's symbols only as positional names, never under their own.
+
+    For numpy, rationals whose numerator or denominator lies beyond int64 become
+    30-digit Floats first (numpy ufuncs refuse Python ints that large, e.g.
+    ``sqrt(12841030332937052279121932632245663770770)``); the float64 value is the same,
+    and mpmath keeps the exact rationals."""
+    if backend == "numpy":
+        exprs = _big_rationals_as_floats(exprs)
     return safe_lambdify(tuple(args), exprs, modules=_MODULES[backend])
+
+
+_INT64 = 2 ** 63 - 1
+
+
+def _big_rationals_as_floats(exprs: Any) -> Any:
+    """``exprs`` (one expression or a sequence) with every Rational beyond int64 as a Float."""
+    if isinstance(exprs, (list, tuple)):
+        return type(exprs)(_big_rationals_as_floats(e) for e in exprs)
+    if not isinstance(exprs, sp.Basic):
+        return exprs
+    big = {r: sp.Float(r, 30) for r in exprs.atoms(sp.Rational)
+           if abs(r.p) > _INT64 or abs(r.q) > _INT64}
+    return exprs.xreplace(big) if big else exprs
 
 
 def vectorise(expr: sp.Basic, symbols: Sequence[sp.Symbol],

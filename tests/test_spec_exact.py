@@ -27,9 +27,6 @@ def test_spec_holds(name: str) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="domain.vectorise passes integer constants beyond int64 (here "
-                   "sqrt(12841030332937052279121932632245663770770)) to numpy as Python ints; the fix "
-                   "belongs to the numeric printer, not to the parser")
 def test_decimal_triangle_with_an_irrational_area_holds() -> None:
     assert _prove("decimal_triangle_irrational_area.yaml").verdict in ("PROVED", "VERIFIED")
 
