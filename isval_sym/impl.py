@@ -34,6 +34,7 @@ from . import chi2 as chi2_mod
 from . import coverage as coverage_mod
 from . import fd as fd_mod
 from . import inverse as inverse_mod
+from . import impl_normalisation
 from . import domains
 from .compiled import compiled
 from .domains import sample_support
@@ -390,7 +391,11 @@ def check_sanity(ctx: _Context) -> CheckResult:
 
 
 def check_normalisation_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
-    """∫_support pdf dμ = 1 for the implementation's pdf."""
+    """∫_support pdf dμ = 1 for the implementation's pdf: importance-sampled with the spec's
+    sampler plus the stray mass (``impl_normalisation``); plain RQMC for a broken spec."""
+    if impl_normalisation.is_reference(ctx.spec):
+        return impl_normalisation.check(ctx.spec, ctx.iso.pdf, points=points, seed=seed, eps=ctx.tol.eps,
+                                        band=ctx.tol.band, precision=ctx.tol.precision)
     res = check_normalisation(ctx.spec, pdf_fn=ctx.iso.pdf, points=points, seed=seed)
     res.evidence = dict(res.evidence, precision=ctx.tol.precision, pdf="implementation (isolated)")
     if ctx.tol.precision != "float64" and res.status == Status.FAILED:
@@ -456,7 +461,7 @@ def impl_checks(*, compare_samples: bool, inverse: bool, chi2: bool, fd_points: 
               unit(CheckName.PDF_VS_REFERENCE, "compare", check_pdf_vs_reference)]
     if compare_samples:
         checks.append(unit(CheckName.SAMPLE_VS_REFERENCE, "compare", check_sample_vs_reference))
-    checks += [unit(CheckName.NORMALISATION, "rqmc",
+    checks += [unit(CheckName.NORMALISATION, "importance sampling",
                     lambda ctx: check_normalisation_impl(ctx, normalisation_points, seed)),
                unit(CheckName.SANITY, "pointwise", check_sanity),
                unit(CheckName.COVERAGE, "coverage", lambda ctx: check_coverage_impl(ctx, coverage_points, seed))]
