@@ -18,10 +18,10 @@ identity, sign, normalisation and inverse are all proved symbolically; VERIFIED 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Optional
 
-from . import certificate, chi2, coverage, numeric, symbolic
+from . import certificate, chi2, coverage, image_normalisation, numeric, symbolic
 from . import inverse as inverse_check
 from .budget import Budget
 from .derive import Derivation, derive
@@ -64,6 +64,7 @@ class ProveContext:
     deriv: Derivation
     opts: ProveOptions
     prover: certificate.Session   # the symbolic provers: a matching certificate replayed, else the search
+    seen: dict[str, CheckResult] = field(default_factory=dict)   # results so far, by check name
 
     def budget(self, step: CheckName) -> Budget:
         """This step's fixed slice of ``--timeout``; a larger ``--timeout`` also scales each
@@ -144,12 +145,19 @@ def _numeric_sign(num: CheckResult) -> CheckResult:
 
 
 def normalisation(ctx: ProveContext) -> CheckResult:
-    """Symbolic integral within budget, else RQMC; a failure is localised over the support."""
+    """Symbolic integral within budget; else, when the identity, the sign and the inverse hold,
+    the change of variables (1 over T's image) plus the stray mass (``image_normalisation``);
+    else RQMC over the support.  A failure is localised over the support."""
     spec, opts = ctx.spec, ctx.opts
     sym = _timed(lambda: ctx.prover.prove_normalisation(spec, ctx.budget(CheckName.NORMALISATION)))
     assert sym is not None
     if sym.status == Status.PROVED:
         return sym
+    premises = _image_premises(ctx)
+    if sym.status != Status.FAILED and premises is not None:
+        res = _by_image(ctx, sym, premises)
+        if res is not None:
+            return res
     num = _timed(lambda: numeric.check_normalisation(spec, points=opts.normalisation_points, seed=opts.seed))
     assert num is not None
     if sym.status == Status.FAILED:
@@ -165,6 +173,40 @@ def normalisation(ctx: ProveContext) -> CheckResult:
     if res.status == Status.FAILED:
         extra = mass_mismatch(spec, opts)
         res.where = res.where.merged(extra) if res.where is not None else Localisation(extra)
+    return res
+
+
+def _image_premises(ctx: ProveContext) -> Optional[str]:
+    """How the identity, the sign and a left inverse were established, when all three hold."""
+    got = [ctx.seen.get(name) for name in (CheckName.IDENTITY, CheckName.SIGN, CheckName.INVERSE)]
+    if ctx.spec.inverse is None or any(r is None or not r.status.holds for r in got):
+        return None
+    return ", ".join(f"{r.check} {r.status}" for r in got if r is not None)
+
+
+def _by_image(ctx: ProveContext, sym: CheckResult, premises: str) -> Optional[CheckResult]:
+    """The change-of-variables normalisation; a FAILED that plain RQMC contradicts (it resolves
+    ∫ = 1) is UNKNOWN with both estimates; an unresolved one falls back to RQMC (None)."""
+    spec, opts = ctx.spec, ctx.opts
+    res = _timed(lambda: image_normalisation.check(spec, points=opts.normalisation_points, seed=opts.seed,
+                                                   premises=premises))
+    assert res is not None
+    res.evidence["symbolic"] = {"status": sym.status, "message": sym.message}
+    if res.status == Status.VERIFIED:
+        return res
+    if res.status == Status.UNKNOWN:
+        return None
+    num = _timed(lambda: numeric.check_normalisation(spec, points=opts.normalisation_points, seed=opts.seed))
+    assert num is not None
+    res.evidence["rqmc_cross_check"] = {"status": num.status, "message": num.message}
+    res.seconds += num.seconds
+    if num.status == Status.VERIFIED:
+        res.status, res.where = Status.UNKNOWN, None
+        res.message = ("the change of variables finds stray mass but RQMC over the support resolves ∫ = 1: "
+                       + res.message)
+        return res
+    extra = mass_mismatch(spec, opts)
+    res.where = res.where.merged(extra) if res.where is not None else Localisation(extra)
     return res
 
 
@@ -206,12 +248,33 @@ def injectivity(ctx: ProveContext) -> list[CheckResult]:
     return out
 
 
+ORDER = (CheckName.IDENTITY, CheckName.SIGN, CheckName.NORMALISATION, CheckName.INVERSE,
+         CheckName.COVERAGE, CheckName.CHI2)
+"""The order of checks in a report (whatever order they ran in)."""
+
+
+def _recorded(fn: Callable[[ProveContext], list[CheckResult]]) -> Callable[[ProveContext], list[CheckResult]]:
+    """``fn`` with its results kept in ``ctx.seen`` for the later checks."""
+    def run(ctx: ProveContext) -> list[CheckResult]:
+        out = fn(ctx)
+        ctx.seen.update({r.check: r for r in out})
+        return out
+    return run
+
+
+def _in_order(results: list[CheckResult]) -> list[CheckResult]:
+    rank = {name: i for i, name in enumerate(ORDER)}
+    return sorted(results, key=lambda r: rank.get(r.check, len(rank)))
+
+
 def prove_checks(opts: ProveOptions) -> list[Check[ProveContext]]:
     """The checks of ``prove``, in order, with their roles in the verdict."""
     checks: list[Check[ProveContext]] = [
-        Check(CheckName.IDENTITY, Role.REQUIRED, identity_and_sign, roles={CheckName.SIGN: Role.REQUIRED}),
+        Check(CheckName.IDENTITY, Role.REQUIRED, _recorded(identity_and_sign), roles={CheckName.SIGN: Role.REQUIRED}),
+        # injectivity runs before normalisation (which may use the inverse); the report keeps ORDER
+        Check(CheckName.INVERSE, Role.INJECTIVITY, _recorded(injectivity),
+              roles={CheckName.COVERAGE: Role.INJECTIVITY}),
         Check(CheckName.NORMALISATION, Role.REQUIRED, normalisation),
-        Check(CheckName.INVERSE, Role.INJECTIVITY, injectivity, roles={CheckName.COVERAGE: Role.INJECTIVITY}),
     ]
     if opts.chi2:
         checks.append(Check(CheckName.CHI2, Role.INFO,
@@ -227,7 +290,7 @@ def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions(),
     ctx = ProveContext(spec, deriv if deriv is not None else derive(spec), opts,
                        certificate.Session(spec, opts.proofs))
     checks = prove_checks(opts)
-    results = run_checks(checks, ctx)
+    results = _in_order(run_checks(checks, ctx))
     explain = symbolic.explain(spec, ctx.deriv, results[0]) if opts.explain else None
     return ctx.prover.finish(SpecReport(path=spec.path, name=spec.name, verdict=combine(results, roles_of(checks)),
                                         assumptions=spec.assumptions(), checks=results,
