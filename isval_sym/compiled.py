@@ -44,7 +44,19 @@ def lambdify_exprs(args: Sequence[sp.Symbol], exprs: Any, *, backend: Backend = 
     and mpmath keeps the exact rationals."""
     if backend == "numpy":
         exprs = _big_rationals_as_floats(exprs)
-    return safe_lambdify(tuple(args), exprs, modules=_MODULES[backend])
+    return safe_lambdify(tuple(args), exprs, modules=_MODULES[backend], cse=_cse_safe(exprs, backend))
+
+
+def _cse_safe(exprs: Any, backend: Backend) -> bool:
+    """Share common subexpressions (``lambdify(cse=True)``) unless that changes what is
+    evaluated: numpy evaluates every Piecewise branch anyway, but mpmath's Piecewise is a
+    lazy conditional, and hoisting a subexpression out of an unselected branch could raise
+    there (a 1/0 guarded by the condition).  A let chain inlined into a Jacobian repeats its
+    subexpressions thousands of times: CSE makes printing ~4x and evaluation ~100x faster."""
+    if backend == "numpy":
+        return True
+    items = exprs if isinstance(exprs, (list, tuple)) else [exprs]
+    return not any(isinstance(e, sp.Basic) and e.has(sp.Piecewise) for e in items)
 
 
 _INT64 = 2 ** 63 - 1

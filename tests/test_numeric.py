@@ -258,6 +258,10 @@ def test_all_bundled_specs_match_expectations():
         s = load_spec(path)
         ri = check_identity(s, derive(s))
         rn = check_normalisation(s)
+        if rn.status == "UNKNOWN" and s.inverse is not None:
+            # peaky or singular pdfs (ggx_reflection, spherical_triangle): prove's change of variables
+            from isval_sym import image_normalisation
+            rn = image_normalisation.check(s)
         e = s.expect
         if e is None or e.verdict in ("PROVED", "VERIFIED"):
             assert (ri.status, rn.status) == ("VERIFIED", "VERIFIED"), path
