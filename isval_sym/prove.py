@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
-from . import certificate, chi2, coverage, image_normalisation, numeric, symbolic
+from . import certificate, chi2, coverage, deadline, image_normalisation, numeric, symbolic
 from . import inverse as inverse_check
 from .budget import Budget
 from .derive import Derivation, derive
@@ -37,12 +37,31 @@ SLICES = {CheckName.IDENTITY: 0.39, CheckName.SIGN: 0.13, CheckName.NORMALISATIO
 is independent of how long the others took (reproducible verdicts); they are in proportion
 to the longest successful proof of each step over the bundled library."""
 
+NUMERIC_FACTOR = 2.0
+"""The numeric checks of one spec (lambdify and printing included) get NUMERIC_FACTOR x
+``--timeout`` seconds of CPU time in all, in fixed slices (``NUMERIC_SLICES``)."""
+NUMERIC_SLICES = {CheckName.IDENTITY: 0.35, CheckName.SIGN: 0.10, CheckName.NORMALISATION: 0.25,
+                  CheckName.INVERSE: 0.10, CheckName.COVERAGE: 0.20}
+WALL_FACTOR = 3.0
+"""Wall-clock backstop of a numeric slice: WALL_FACTOR x its CPU seconds (a shared machine)."""
+LOAD_SHARE = 1.0
+"""Loading and deriving a spec run in a child limited to LOAD_SHARE x ``--timeout`` (``loading``)."""
+
+
+def total_bound(timeout: float) -> dict[str, float]:
+    """The stated wall-clock bound of ``prove`` on one spec at ``--timeout`` (seconds): loading,
+    the symbolic slices, the numeric slices' wall backstops; certificate replays and process
+    start-up are outside it."""
+    numeric = WALL_FACTOR * NUMERIC_FACTOR * timeout
+    return {"load": LOAD_SHARE * timeout, "symbolic": timeout, "numeric_wall": numeric,
+            "numeric_cpu": NUMERIC_FACTOR * timeout, "total": LOAD_SHARE * timeout + timeout + numeric}
+
 
 @dataclass(frozen=True)
 class ProveOptions:
     """Knobs of ``isval prove`` (defaults are the CLI's)."""
 
-    timeout: float = 8.0          # symbolic budget per spec, seconds (wall clock, enforced)
+    timeout: float = 8.0          # per-spec budget, seconds: symbolic slices (wall), numeric slices (CPU); total_bound()
     points: int = 4096            # QMC points for the identity check
     normalisation_points: int = 2 ** 13   # RQMC points per replicate for normalisation
     coverage_points: int = 2 ** 12        # jittered u points per param vector for coverage
@@ -65,11 +84,43 @@ class ProveContext:
     opts: ProveOptions
     prover: certificate.Session   # the symbolic provers: a matching certificate replayed, else the search
     seen: dict[str, CheckResult] = field(default_factory=dict)   # results so far, by check name
+    spent: dict[str, float] = field(default_factory=dict)        # numeric CPU seconds used, by step
 
     def budget(self, step: CheckName) -> Budget:
         """This step's fixed slice of ``--timeout``; a larger ``--timeout`` also scales each
         strategy's own cap."""
         return Budget(SLICES[step] * self.opts.timeout, scale=max(1.0, self.opts.timeout / 8.0))
+
+
+    def numeric_slice(self, step: CheckName) -> float:
+        """CPU seconds left of this step's numeric slice."""
+        total = NUMERIC_SLICES[step] * NUMERIC_FACTOR * self.opts.timeout
+        return max(0.0, total - self.spent.get(step, 0.0))
+
+    def bounded(self, step: CheckName, check: CheckName, what: str, fn: Callable[[], CheckResult],
+                progress: Optional[list] = None) -> CheckResult:
+        """``fn()`` within what is left of ``step``'s numeric slice (``deadline``); when the slice
+        runs out, an UNKNOWN ``check`` naming the budget and what was done.  ``progress`` is the
+        [done, total] list the check's progress callback fills."""
+        cpu = self.numeric_slice(step)
+        res, use = deadline.run(fn, cpu, WALL_FACTOR * cpu)
+        self.spent[step] = self.spent.get(step, 0.0) + use.cpu
+        budget = dict(use.to_json(), step=str(step), timeout=self.opts.timeout,
+                      slice=f"{NUMERIC_SLICES[step]:g} x {NUMERIC_FACTOR:g} x --timeout CPU s, wall backstop "
+                            f"{WALL_FACTOR:g}x")
+        if res is not None:
+            res.evidence["budget"] = budget
+            return res
+        done = ""
+        if progress:
+            done = f"; done: {progress[0]} of {progress[1]} evaluations"
+        return CheckResult(check=check, status=Status.UNKNOWN, method="qmc",
+                           message=(f"{what} did not finish within its numeric budget ({use.ended_by}: "
+                                    f"{cpu:.3g} s CPU, {WALL_FACTOR * cpu:.3g} s wall, of --timeout "
+                                    f"{self.opts.timeout:g}){done}"),
+                           evidence={"budget": budget, "points": progress[1] if progress else 0,
+                                     "precision": "float64", "done": progress[0] if progress else 0},
+                           seconds=use.wall)
 
 
 def _timed(fn: Callable[[], Optional[CheckResult]]) -> Optional[CheckResult]:
@@ -101,7 +152,13 @@ def identity_and_sign(ctx: ProveContext) -> list[CheckResult]:
     spec, deriv, opts = ctx.spec, ctx.deriv, ctx.opts
     sym = _timed(lambda: ctx.prover.prove_identity(spec, deriv, ctx.budget(CheckName.IDENTITY)))
     sign = _timed(lambda: ctx.prover.prove_sign(spec, deriv, ctx.budget(CheckName.SIGN)))
-    num = _timed(lambda: numeric.check_identity(spec, deriv, points=opts.points, seed=opts.seed))
+    seen = [0, 0]
+
+    def rec(done: int, total: int) -> None:
+        seen[:] = [done, total]
+    num = _timed(lambda: ctx.bounded(
+        CheckName.IDENTITY, CheckName.IDENTITY, "the numeric identity check",
+        lambda: numeric.check_identity(spec, deriv, points=opts.points, seed=opts.seed, progress=rec), seen))
     assert sym is not None and sign is not None and num is not None
     if num.status == Status.FAILED:
         if sym.status == Status.PROVED and (sign.status == Status.PROVED or sym.evidence.get("form") == "direct"):
@@ -131,7 +188,8 @@ def _qmc_sign(ctx: ProveContext, sym: CheckResult) -> CheckResult:
     """pdf(T(u)) >= 0 decided at the identity's QMC points when the symbolic sign check did not
     finish, and the identity ratio can't vouch for it (it failed): a negative pdf is then a sign
     failure where it is negative, not only an identity failure."""
-    res = numeric.check_sign(ctx.spec, ctx.deriv, points=ctx.opts.points, seed=ctx.opts.seed)
+    res = ctx.bounded(CheckName.SIGN, CheckName.SIGN, "the numeric sign check",
+                      lambda: numeric.check_sign(ctx.spec, ctx.deriv, points=ctx.opts.points, seed=ctx.opts.seed))
     res.evidence["symbolic"] = {"status": sym.status, "message": sym.message}
     return res
 
@@ -158,7 +216,9 @@ def normalisation(ctx: ProveContext) -> CheckResult:
         res = _by_image(ctx, sym, premises)
         if res is not None:
             return res
-    num = _timed(lambda: numeric.check_normalisation(spec, points=opts.normalisation_points, seed=opts.seed))
+    num = _timed(lambda: ctx.bounded(
+        CheckName.NORMALISATION, CheckName.NORMALISATION, "the RQMC normalisation check",
+        lambda: numeric.check_normalisation(spec, points=opts.normalisation_points, seed=opts.seed)))
     assert num is not None
     if sym.status == Status.FAILED:
         # the symbolic value decides; the RQMC estimate is shown beside it as a cross-check
@@ -171,9 +231,20 @@ def normalisation(ctx: ProveContext) -> CheckResult:
         num.evidence["symbolic"] = {"status": sym.status, "message": sym.message}
         res = num
     if res.status == Status.FAILED:
-        extra = mass_mismatch(spec, opts)
-        res.where = res.where.merged(extra) if res.where is not None else Localisation(extra)
+        _localise_mass(ctx, res)
     return res
+
+
+def _localise_mass(ctx: ProveContext, res: CheckResult) -> None:
+    """Add the coverage cells of a failed normalisation (within the step's numeric slice)."""
+    box: list[dict] = []
+
+    def run() -> CheckResult:
+        box.append(mass_mismatch(ctx.spec, ctx.opts))
+        return CheckResult(check=CheckName.NORMALISATION, status=Status.INFO, method="coverage", message="")
+    ctx.bounded(CheckName.NORMALISATION, CheckName.NORMALISATION, "localising the mass", run)
+    if box:
+        res.where = res.where.merged(box[0]) if res.where is not None else Localisation(box[0])
 
 
 def _image_premises(ctx: ProveContext) -> Optional[str]:
@@ -188,15 +259,19 @@ def _by_image(ctx: ProveContext, sym: CheckResult, premises: str) -> Optional[Ch
     """The change-of-variables normalisation; a FAILED that plain RQMC contradicts (it resolves
     ∫ = 1) is UNKNOWN with both estimates; an unresolved one falls back to RQMC (None)."""
     spec, opts = ctx.spec, ctx.opts
-    res = _timed(lambda: image_normalisation.check(spec, points=opts.normalisation_points, seed=opts.seed,
-                                                   premises=premises))
+    res = _timed(lambda: ctx.bounded(
+        CheckName.NORMALISATION, CheckName.NORMALISATION, "the change-of-variables normalisation",
+        lambda: image_normalisation.check(spec, points=opts.normalisation_points, seed=opts.seed,
+                                          premises=premises)))
     assert res is not None
     res.evidence["symbolic"] = {"status": sym.status, "message": sym.message}
     if res.status == Status.VERIFIED:
         return res
     if res.status == Status.UNKNOWN:
         return None
-    num = _timed(lambda: numeric.check_normalisation(spec, points=opts.normalisation_points, seed=opts.seed))
+    num = _timed(lambda: ctx.bounded(
+        CheckName.NORMALISATION, CheckName.NORMALISATION, "the RQMC normalisation check",
+        lambda: numeric.check_normalisation(spec, points=opts.normalisation_points, seed=opts.seed)))
     assert num is not None
     res.evidence["rqmc_cross_check"] = {"status": num.status, "message": num.message}
     res.seconds += num.seconds
@@ -205,8 +280,7 @@ def _by_image(ctx: ProveContext, sym: CheckResult, premises: str) -> Optional[Ch
         res.message = ("the change of variables finds stray mass but RQMC over the support resolves ∫ = 1: "
                        + res.message)
         return res
-    extra = mass_mismatch(spec, opts)
-    res.where = res.where.merged(extra) if res.where is not None else Localisation(extra)
+    _localise_mass(ctx, res)
     return res
 
 
@@ -234,15 +308,18 @@ def injectivity(ctx: ProveContext) -> list[CheckResult]:
     if spec.inverse is not None:
         inv = _timed(lambda: ctx.prover.prove_inverse(spec, ctx.budget(CheckName.INVERSE)))
         if inv is None or inv.status not in (Status.PROVED, Status.FAILED):
-            num = _timed(lambda: inverse_check.check_inverse_numeric(spec, points=opts.inverse_points,
-                                                                     seed=opts.seed))
+            num = _timed(lambda: ctx.bounded(
+                CheckName.INVERSE, CheckName.INVERSE, "the numeric inverse round trip",
+                lambda: inverse_check.check_inverse_numeric(spec, points=opts.inverse_points, seed=opts.seed)))
             assert num is not None
             if inv is not None:
                 num.evidence["symbolic"] = {"status": inv.status, "message": inv.message}
             inv = num
         out.append(inv)
     if inv is None or inv.status != Status.PROVED:
-        cov = _timed(lambda: coverage.check_coverage(spec, points=opts.coverage_points, seed=opts.seed))
+        cov = _timed(lambda: ctx.bounded(
+            CheckName.COVERAGE, CheckName.COVERAGE, "the coverage check",
+            lambda: coverage.check_coverage(spec, points=opts.coverage_points, seed=opts.seed)))
         assert cov is not None
         out.append(cov)
     return out

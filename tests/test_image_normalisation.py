@@ -104,11 +104,21 @@ def test_impl_uses_plain_rqmc_for_a_broken_reference() -> None:
     assert impl_normalisation.is_reference(spec("cosine_hemisphere"))
 
 
-def test_prove_reaches_the_image_method_with_its_point_count() -> None:
-    """Without symbolic budget the normalisation of a spec with a verified identity and
-    inverse is the change of variables, at --normalisation-points."""
-    opts = ProveOptions(timeout=0.01, points=1024, normalisation_points=512, inverse_points=512,
-                        coverage_points=256, proofs="off")
+@pytest.fixture
+def no_symbolic_normalisation(monkeypatch):
+    """The symbolic integral does not finish (as for a peaky pdf)."""
+    from isval_sym import certificate
+    from isval_sym.results import CheckResult
+
+    def unknown(self, spec, budget):
+        return CheckResult(check="normalisation", status="UNKNOWN", method="symbolic", message="(test) no integral")
+    monkeypatch.setattr(certificate.Session, "prove_normalisation", unknown)
+
+
+def test_prove_reaches_the_image_method_with_its_point_count(no_symbolic_normalisation) -> None:
+    """When the integral is not found symbolically, the normalisation of a spec with a proved
+    identity and inverse is the change of variables, at --normalisation-points."""
+    opts = ProveOptions(points=1024, normalisation_points=512, inverse_points=512, coverage_points=256)
     rep = prove_spec(spec("cosine_hemisphere"), opts)
     norm = next(c for c in rep.checks if c.check == "normalisation")
     assert norm.status == "VERIFIED" and norm.method.startswith("change of variables"), norm.message
@@ -116,9 +126,9 @@ def test_prove_reaches_the_image_method_with_its_point_count() -> None:
     assert [c.check for c in rep.checks][:3] == ["identity", "sign", "normalisation"]
 
 
-def test_prove_image_method_fails_the_lower_hemisphere_pdf() -> None:
-    opts = ProveOptions(timeout=0.01, points=1024, normalisation_points=512, inverse_points=512,
-                        coverage_points=256, mass_points=256, proofs="off")
+def test_prove_image_method_fails_the_lower_hemisphere_pdf(no_symbolic_normalisation) -> None:
+    opts = ProveOptions(points=1024, normalisation_points=512, inverse_points=512, coverage_points=256,
+                        mass_points=256)
     rep = prove_spec(spec("broken/cosine_hemisphere_pdf_lower_hemisphere"), opts)
     norm = next(c for c in rep.checks if c.check == "normalisation")
     assert rep.verdict == "FAILED" and norm.status == "FAILED", norm.message

@@ -1,0 +1,89 @@
+"""In-process limits for numeric work (lambdify, printing, numpy, mpmath re-evaluation).
+
+Symbolic steps run in killed children (``budget.run_limited``); numeric checks run in the
+parent, because what they compile (lambdified functions) is reused and cannot cross a
+process boundary.  ``run(fn, cpu_s, wall_s)`` evaluates ``fn()`` with two interval timers:
+
+- ``ITIMER_PROF`` after ``cpu_s`` seconds of this process's CPU time (user + system): the
+  primary limit, nearly independent of how loaded the machine is, so verdicts reproduce;
+- ``ITIMER_REAL`` after ``wall_s`` seconds of wall clock: the backstop that bounds the run.
+
+Either raises :class:`OutOfTime` (a ``BaseException``, so no ``except Exception`` in a
+library swallows it) at the next Python bytecode; ``run`` returns ``(value, usage)`` or
+``(None, usage)`` with ``usage.ended_by`` naming the limit.  Timers work in the main thread
+only; elsewhere ``fn`` runs unlimited and ``usage.limited`` is False.  Not reentrant.
+"""
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Optional, TypeVar
+
+T = TypeVar("T")
+
+
+class OutOfTime(BaseException):
+    """A numeric step reached its CPU or wall-clock limit."""
+
+    def __init__(self, kind: str) -> None:
+        super().__init__(kind)
+        self.kind = kind
+
+
+@dataclass
+class Usage:
+    """What one limited call used, and which limit (if any) ended it."""
+
+    cpu_limit: float
+    wall_limit: float
+    cpu: float = 0.0
+    wall: float = 0.0
+    ended_by: Optional[str] = None      # None, "cpu time" or "wall clock"
+    limited: bool = True
+
+    def to_json(self) -> dict[str, Any]:
+        def g(v: float) -> float:
+            return float(f"{v:.4g}")
+        return {"cpu_limit_s": g(self.cpu_limit), "wall_limit_s": g(self.wall_limit),
+                "cpu_s": g(self.cpu), "wall_s": g(self.wall), "ended_by": self.ended_by,
+                "enforced": self.limited}
+
+
+def _raise(kind: str) -> Callable[[int, Any], None]:
+    def handler(signum: int, frame: Any) -> None:
+        raise OutOfTime(kind)
+    return handler
+
+
+def run(fn: Callable[[], T], cpu_s: float, wall_s: float) -> tuple[Optional[T], Usage]:
+    """``fn()`` under the two limits (module doc)."""
+    use = Usage(cpu_limit=float(cpu_s), wall_limit=float(wall_s))
+    c0, w0 = time.process_time(), time.monotonic()
+    if threading.current_thread() is not threading.main_thread():
+        use.limited = False
+        value = fn()
+        use.cpu, use.wall = time.process_time() - c0, time.monotonic() - w0
+        return value, use
+    if cpu_s <= 0 or wall_s <= 0:
+        use.ended_by = "cpu time" if cpu_s <= 0 else "wall clock"
+        return None, use
+    old_prof = signal.signal(signal.SIGPROF, _raise("cpu time"))
+    old_alrm = signal.signal(signal.SIGALRM, _raise("wall clock"))
+    value: Optional[T] = None
+    try:
+        signal.setitimer(signal.ITIMER_PROF, cpu_s)
+        signal.setitimer(signal.ITIMER_REAL, wall_s)
+        try:
+            value = fn()
+        finally:
+            signal.setitimer(signal.ITIMER_PROF, 0)
+            signal.setitimer(signal.ITIMER_REAL, 0)
+    except OutOfTime as exc:
+        value, use.ended_by = None, exc.kind
+    finally:
+        signal.signal(signal.SIGPROF, old_prof)
+        signal.signal(signal.SIGALRM, old_alrm)
+        use.cpu, use.wall = time.process_time() - c0, time.monotonic() - w0
+    return value, use
