@@ -225,8 +225,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("prove", help="prove specs symbolically, then check them numerically")
     p.add_argument("paths", nargs="+", help="spec files or directories")
     p.add_argument("--timeout", type=float, default=8.0,
-                   help="symbolic budget per spec in seconds (default %(default)s); loading and "
-                   "derivation get a budget of the same size")
+                   help="budget per spec in seconds (default %(default)s): loading and derivation get "
+                   "as much, the symbolic steps as much in slices, the numeric checks 2x as much CPU time "
+                   "(3x that of wall clock) in slices; a check out of budget is UNKNOWN")
     p.add_argument("--points", type=int, default=4096,
                    help="QMC points for the identity check (default %(default)s)")
     _point_options(p, normalisation=2 ** 13, coverage=2 ** 12, inverse=2 ** 12)
