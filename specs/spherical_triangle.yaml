@@ -12,6 +12,10 @@ description: >-
   the pole, so C' is the point of the arc AC with the longitude of P: with g = -(12x + 8y)/21
   and R = sqrt(g^2 + (8/21)^2 (x^2 + y^2)), C'.B = -g/R; u2 = (1 - z)/(1 - C'.B) and
   u1 = area(A, B, C')/Omega, the area by the formula of Van Oosterom and Strackee.
+  Written without cancellation: with h = sin(u1 Omega/2), u = 2 h sin(alpha - u1 Omega/2) and
+  1 - q = (2 v h^2 + 2 h sin(alpha - u1 Omega/2) sin(u1 Omega))/((v s + u t) sin(alpha)),
+  sqrt(1 - q^2) = sqrt((1 - q)(1 + q)); likewise 1 - z = u2 (1 - C'.B) (q -> 1 as u1 -> 0, where
+  1 - q^2 computed directly loses half the digits, and a float32 twin returned NaN).
 inputs: [u1, u2]
 let:
   - Ax: 2/3
@@ -35,15 +39,18 @@ let:
   - alpha: acos(ca)
   - s: sin(u1*Omega - alpha)
   - t: cos(u1*Omega - alpha)
-  - uu: t - ca
+  - h: sin(u1*Omega/2)
+  - uu: 2*h*sin(alpha - u1*Omega/2)
   - vv: s + sa*cosc
-  - q: ((vv*t - uu*s)*ca - vv)/((vv*s + uu*t)*sa)
-  - r: sqrt(1 - q**2)
+  - omq: (2*vv*h**2 + 2*h*sin(alpha - u1*Omega/2)*sin(u1*Omega))/((vv*s + uu*t)*sa)
+  - q: 1 - omq
+  - r: sqrt(omq*(2 - omq))
   - Chx: q*Ax + r*q2x/n2
   - Chy: q*Ay + r*q2y/n2
   - Chz: q*Az + r*q2z/n2
-  - zz: 1 - u2*(1 - Chz)
-  - w: sqrt(1 - zz**2)/sqrt(Chx**2 + Chy**2)
+  - omz: u2*(1 - Chz)
+  - zz: 1 - omz
+  - w: sqrt(omz*(2 - omz))/sqrt(Chx**2 + Chy**2)
 output:
   - x: w*Chx
   - y: w*Chy

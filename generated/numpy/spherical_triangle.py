@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: spherical_triangle.yaml
-# spec sha256: 2aad514d1058606fd1ade0b50b2f51826da44b56e856759c9e414eaf4c3eecb0
+# spec sha256: 7a83860f203f9ddf6d51e71f500d1b58ad6557f0846bb27aa2d7f44e3642d0ed
 # Uniform sampling of a spherical triangle by area (Arvo 1995, "Stratified sampling of
 # spherical triangles", SIGGRAPH '95): with alpha the angle at vertex A, c the arc AB
 # and Omega the solid angle, a sub-triangle of area u1*Omega fixes C' on the arc AC, s =
@@ -23,6 +23,11 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 # pole, so C' is the point of the arc AC with the longitude of P: with g = -(12x +
 # 8y)/21 and R = sqrt(g^2 + (8/21)^2 (x^2 + y^2)), C'.B = -g/R; u2 = (1 - z)/(1 - C'.B)
 # and u1 = area(A, B, C')/Omega, the area by the formula of Van Oosterom and Strackee.
+# Written without cancellation: with h = sin(u1 Omega/2), u = 2 h sin(alpha - u1
+# Omega/2) and 1 - q = (2 v h^2 + 2 h sin(alpha - u1 Omega/2) sin(u1 Omega))/((v s + u
+# t) sin(alpha)), sqrt(1 - q^2) = sqrt((1 - q)(1 + q)); likewise 1 - z = u2 (1 - C'.B)
+# (q -> 1 as u1 -> 0, where 1 - q^2 computed directly loses half the digits, and a
+# float32 twin returned NaN).
 #
 # dimensions: n = 2 inputs (u1, u2) in [0,1)^n, m = 3 outputs (x, y, z)
 # input pdf: 1
@@ -55,15 +60,18 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 #   alpha = acos(ca)
 #   s = sin(Omega*u1 - alpha)
 #   t = cos(Omega*u1 - alpha)
-#   uu = -ca + t
+#   h = sin(Omega*u1/2)
+#   uu = -2*h*sin(Omega*u1/2 - alpha)
 #   vv = cosc*sa + s
-#   q = (ca*(-s*uu + t*vv) - vv)/(sa*(s*vv + t*uu))
-#   r = sqrt(1 - q**2)
+#   omq = (2*h**2*vv - 2*h*sin(Omega*u1)*sin(Omega*u1/2 - alpha))/(sa*(s*vv + t*uu))
+#   q = 1 - omq
+#   r = sqrt(omq*(2 - omq))
 #   Chx = Ax*q + q2x*r/n2
 #   Chy = Ay*q + q2y*r/n2
 #   Chz = Az*q + q2z*r/n2
-#   zz = -u2*(1 - Chz) + 1
-#   w = sqrt(1 - zz**2)/sqrt(Chx**2 + Chy**2)
+#   omz = u2*(1 - Chz)
+#   zz = 1 - omz
+#   w = sqrt(omz*(2 - omz))/sqrt(Chx**2 + Chy**2)
 #   x = Chx*w
 #   y = Chy*w
 #   z = zz
@@ -82,7 +90,7 @@ N_OUT = 3
 N_PARAMS = 0
 PARAMS = []
 MEASURE = "surface"
-SPEC_SHA256 = "2aad514d1058606fd1ade0b50b2f51826da44b56e856759c9e414eaf4c3eecb0"
+SPEC_SHA256 = "7a83860f203f9ddf6d51e71f500d1b58ad6557f0846bb27aa2d7f44e3642d0ed"
 HAS_INVERSE = True
 
 
@@ -136,19 +144,26 @@ def sample(u, params=None, dtype=numpy.float64):
         ca = t0*(q1x*q2x + q1y*q2y + q1z*q2z)/numpy.sqrt(q1x**2 + q1y**2 + q1z**2)  # let
         sa = numpy.sqrt(1 - ca**2)  # let
         alpha = numpy.arccos(ca)  # let
-        t1 = Omega*u1 - alpha
-        s = numpy.sin(t1)  # let
-        t = numpy.cos(t1)  # let
-        uu = -ca + t  # let
+        t1 = -alpha
+        t2 = Omega*u1
+        t3 = t1 + t2
+        s = numpy.sin(t3)  # let
+        t = numpy.cos(t3)  # let
+        t4 = (1/2)*t2
+        h = numpy.sin(t4)  # let
+        t5 = 2*h*numpy.sin(t1 + t4)
+        uu = -t5  # let
         vv = cosc*sa + s  # let
-        q = (ca*(-s*uu + t*vv) - vv)/(sa*(s*vv + t*uu))  # let
-        r = numpy.sqrt(1 - q**2)  # let
-        t2 = r*t0
-        Chx = Ax*q + q2x*t2  # let
-        Chy = Ay*q + q2y*t2  # let
-        Chz = Az*q + q2z*t2  # let
-        zz = -u2*(1 - Chz) + 1  # let
-        w = numpy.sqrt(1 - zz**2)/numpy.sqrt(Chx**2 + Chy**2)  # let
+        omq = (2*h**2*vv - t5*numpy.sin(t2))/(sa*(s*vv + t*uu))  # let
+        q = 1 - omq  # let
+        r = numpy.sqrt(omq*(2 - omq))  # let
+        t6 = r*t0
+        Chx = Ax*q + q2x*t6  # let
+        Chy = Ay*q + q2y*t6  # let
+        Chz = Az*q + q2z*t6  # let
+        omz = u2*(1 - Chz)  # let
+        zz = 1 - omz  # let
+        w = numpy.sqrt(omz*(2 - omz))/numpy.sqrt(Chx**2 + Chy**2)  # let
         x = numpy.empty((n_pts, N_OUT), dtype=dtype)
         x[:, 0] = Chx*w
         x[:, 1] = Chy*w
@@ -182,64 +197,71 @@ def jacobian(u, params=None, dtype=numpy.float64):
     with numpy.errstate(all="ignore"):
         t0 = numpy.sqrt(85)
         t1 = numpy.arctan(4/33)
-        t2 = 2*t1
-        t3 = (7/85)*t0
-        t4 = t2*u1 - numpy.arccos(t3)
-        t5 = numpy.sin(t4)
-        t6 = (4/85)*t0 + t5
-        t7 = numpy.cos(t4)
-        t8 = t6*t7
-        t9 = -t3 + t7
-        t10 = (7/85)*t0*(-t5*t9 + t8) - t6
-        t11 = t5*t6
-        t12 = t7*t9
-        t13 = t11 + t12
-        t14 = t0/t13
-        t15 = (1/9)*t14
-        t16 = t10*t15
-        t17 = numpy.sqrt(17)
-        t18 = t13**(-2)
-        t19 = t10**2
-        t20 = numpy.sqrt(-85/36*t18*t19 + 1)
-        t21 = t17*t20
-        t22 = t16 + (7/51)*t21 - 1
-        t23 = (1/t20)
-        t24 = 4*t1
-        t25 = 2*t1*t5**2 + 2*t1*t7**2 - t11*t2 - t12*t2
-        t26 = t10*t18
-        t27 = -85/72*t26*((14/85)*t0*t25 - t24*t7) - 85/72*t19*(4*t1*t5*t9 - t24*t8)/t13**3
-        t28 = t17*t23*t27
-        t29 = -t2*t7 + t25*t3
-        t30 = t0*t26*(2*t1*t5*t9 - t2*t8)
-        t31 = t15*t29 + (1/9)*t30
-        t32 = -7/51*t28 - t31
-        t33 = t32*u2
-        t34 = t16 - 2/51*t21
-        t35 = t34**2
-        t36 = t10*t14
-        t37 = (10/51)*t21 - 1/18*t36
-        t38 = t37**2
-        t39 = (1/2)*t34
-        t40 = (1/2)*t37
-        t41 = t22*u2 + 1
-        t42 = t41**2
-        t43 = 1 - t42
-        t44 = numpy.sqrt(t43)
-        t45 = t35 + t38
-        t46 = (1/numpy.sqrt(t45))
-        t47 = t44*t46
-        t48 = t41*t46/t44
-        t49 = t33*t48
-        t50 = t14*t29
-        t51 = t44*(-t39*(-4/51*t28 + (2/9)*t30 + (2/9)*t50) - t40*((20/51)*t17*t23*t27 - t31))/t45**(3/2)
-        t52 = t34*t49 + t34*t51 + t47*(-2/51*t28 + t31)
-        t53 = (14/51)*t21 + (2/9)*t36 - 2
-        t54 = t48*t53
-        t55 = t37*t49 + t37*t51 + t47*((10/51)*t17*t23*t27 - 1/18*t30 - 1/18*t50)
-        t56 = (1/4)*t42*t53**2/(t43*t45)
-        t57 = -t22*t33 - t39*t52*t54 - t40*t54*t55
+        t2 = t1*u1
+        t3 = 2*t2
+        t4 = -numpy.arccos((7/85)*t0)
+        t5 = t3 + t4
+        t6 = numpy.cos(t5)
+        t7 = 2*t6
+        t8 = numpy.sin(t2)
+        t9 = t2 + t4
+        t10 = numpy.sin(t9)
+        t11 = t10*t8
+        t12 = numpy.sin(t5)
+        t13 = (4/85)*t0 + t12
+        t14 = -t11*t7 + t12*t13
+        t15 = (1/t14)
+        t16 = 2*numpy.sin(t3)
+        t17 = t8**2
+        t18 = 2*t13
+        t19 = -t11*t16 + t17*t18
+        t20 = t15*t19
+        t21 = t0*t20
+        t22 = (1/9)*t21
+        t23 = 2 - 1/6*t21
+        t24 = 17**(3/4)*5**(1/4)*numpy.sqrt(6)*numpy.sqrt(t20*t23)
+        t25 = (7/306)*t24
+        t26 = t22 - t25 + 1/3
+        t27 = -t26
+        t28 = t1*t16
+        t29 = numpy.cos(t9)
+        t30 = numpy.cos(t2)
+        t31 = t15*(-4*t1*t11*numpy.cos(t3) + 4*t1*t13*t30*t8 + 4*t1*t17*t6 - t10*t28*t30 - t28*t29*t8)
+        t32 = (1/2)*t23
+        t33 = t1*t12
+        t34 = t19*(2*t1*t10*t30*t6 - t1*t18*t6 + 2*t1*t29*t6*t8 - 4*t11*t33 - t33*t7)/t14**2
+        t35 = t0*t31
+        t36 = t0*t34
+        t37 = t14*((1/2)*t20*(-1/6*t35 - 1/6*t36) + t31*t32 + t32*t34)/(t19*t23)
+        t38 = (1/9)*t35 + (1/9)*t36
+        t39 = -t25*t37 + t38
+        t40 = (1/153)*t24
+        t41 = -t22 - t40 + 2/3
+        t42 = (1/2)*t41
+        t43 = numpy.sqrt(u2)
+        t44 = t26*u2
+        t45 = 2 - t44
+        t46 = numpy.sqrt(t26*t45)
+        t47 = (5/153)*t24
+        t48 = (1/18)*t21 + t47 - 1/3
+        t49 = t41**2 + t48**2
+        t50 = t46/numpy.sqrt(t49)
+        t51 = t50/t43
+        t52 = t43*t50
+        t53 = t52/t45
+        t54 = t27*t53
+        t55 = t42*t51 + t42*t54
+        t56 = t24*t37
+        t57 = (1/2)*t48
+        t58 = t43*t46*(-t42*(-2/9*t35 - 2/9*t36 - 2/153*t56) - t57*(t38 + (10/153)*t56))/t49**(3/2)
+        t59 = t53*(-1/2*t39*t44 + (1/2)*t39*t45)/t26
+        t60 = t41*t58 + t41*t59 + t52*(-t37*t40 - t38)
+        t61 = t51*t57 + t54*t57
+        t62 = (1/18)*t0
+        t63 = t48*t58 + t48*t59 + t52*(t31*t62 + t34*t62 + t37*t47)
+        t64 = -t27*t39*u2 + t55*t60 + t61*t63
         out = numpy.empty((n_pts,), dtype=dtype)
-        out[:] = numpy.sqrt(-t57**2 + (t22**2 + t35*t56 + t38*t56)*(t32**2*u2**2 + t52**2 + t55**2))
+        out[:] = numpy.sqrt(-t64**2 + (t27**2 + t55**2 + t61**2)*(t39**2*u2**2 + t60**2 + t63**2))
     return out
 
 
