@@ -38,8 +38,11 @@ is independent of how long the others took (reproducible verdicts); they are in 
 to the longest successful proof of each step over the bundled library."""
 
 NUMERIC_FACTOR = 2.0
-"""The numeric checks of one spec (lambdify and printing included) get NUMERIC_FACTOR x
-``--timeout`` seconds of CPU time in all, in fixed slices (``NUMERIC_SLICES``)."""
+NUMERIC_FLOOR = 2.0
+"""The numeric checks of one spec (lambdify and printing included) get
+max(NUMERIC_FLOOR, NUMERIC_FACTOR x ``--timeout``) seconds of CPU time in all, in fixed
+slices (``NUMERIC_SLICES``); the floor keeps ``--timeout 0`` (no symbolic search) a numeric
+run (``ProveOptions.numeric_floor``)."""
 NUMERIC_SLICES = {CheckName.IDENTITY: 0.35, CheckName.SIGN: 0.10, CheckName.NORMALISATION: 0.25,
                   CheckName.INVERSE: 0.10, CheckName.COVERAGE: 0.20}
 WALL_FACTOR = 3.0
@@ -48,13 +51,18 @@ LOAD_SHARE = 1.0
 """Loading and deriving a spec run in a child limited to LOAD_SHARE x ``--timeout`` (``loading``)."""
 
 
-def total_bound(timeout: float) -> dict[str, float]:
+def numeric_cpu(timeout: float, floor: float = NUMERIC_FLOOR) -> float:
+    """CPU seconds of all numeric checks of one spec at ``--timeout``."""
+    return max(float(floor), NUMERIC_FACTOR * timeout)
+
+
+def total_bound(timeout: float, floor: float = NUMERIC_FLOOR) -> dict[str, float]:
     """The stated wall-clock bound of ``prove`` on one spec at ``--timeout`` (seconds): loading,
     the symbolic slices, the numeric slices' wall backstops; certificate replays and process
     start-up are outside it."""
-    numeric = WALL_FACTOR * NUMERIC_FACTOR * timeout
+    numeric = WALL_FACTOR * numeric_cpu(timeout, floor)
     return {"load": LOAD_SHARE * timeout, "symbolic": timeout, "numeric_wall": numeric,
-            "numeric_cpu": NUMERIC_FACTOR * timeout, "total": LOAD_SHARE * timeout + timeout + numeric}
+            "numeric_cpu": numeric_cpu(timeout, floor), "total": LOAD_SHARE * timeout + timeout + numeric}
 
 
 @dataclass(frozen=True)
@@ -72,6 +80,7 @@ class ProveOptions:
     chi2: bool = False
     chi2_samples: int = 2 ** 16
     proofs: str = "use"           # proof certificates: "use" (replay), "write" (also write), "off"
+    numeric_floor: float = NUMERIC_FLOOR   # least CPU seconds of all numeric checks (numeric_cpu)
 
 
 @dataclass
@@ -94,7 +103,7 @@ class ProveContext:
 
     def numeric_slice(self, step: CheckName) -> float:
         """CPU seconds left of this step's numeric slice."""
-        total = NUMERIC_SLICES[step] * NUMERIC_FACTOR * self.opts.timeout
+        total = NUMERIC_SLICES[step] * numeric_cpu(self.opts.timeout, self.opts.numeric_floor)
         return max(0.0, total - self.spent.get(step, 0.0))
 
     def bounded(self, step: CheckName, check: CheckName, what: str, fn: Callable[[], CheckResult],
@@ -106,8 +115,8 @@ class ProveContext:
         res, use = deadline.run(fn, cpu, WALL_FACTOR * cpu)
         self.spent[step] = self.spent.get(step, 0.0) + use.cpu
         budget = dict(use.to_json(), step=str(step), timeout=self.opts.timeout,
-                      slice=f"{NUMERIC_SLICES[step]:g} x {NUMERIC_FACTOR:g} x --timeout CPU s, wall backstop "
-                            f"{WALL_FACTOR:g}x")
+                      slice=f"{NUMERIC_SLICES[step]:g} x max({self.opts.numeric_floor:g}, {NUMERIC_FACTOR:g} x "
+                            f"--timeout) CPU s, wall backstop {WALL_FACTOR:g}x")
         if res is not None:
             res.evidence["budget"] = budget
             return res

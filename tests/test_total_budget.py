@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from isval_sym import deadline
-from isval_sym.prove import NUMERIC_FACTOR, NUMERIC_SLICES, ProveOptions, prove_path, prove_spec, total_bound
+from isval_sym.prove import NUMERIC_FACTOR, NUMERIC_FLOOR, NUMERIC_SLICES, ProveOptions, prove_path, prove_spec, total_bound
 from isval_sym.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,12 +43,13 @@ def test_total_bound_is_stated_in_parts() -> None:
     b = total_bound(8.0)
     assert b["total"] == b["load"] + b["symbolic"] + b["numeric_wall"]
     assert b["numeric_cpu"] == NUMERIC_FACTOR * 8.0
+    assert total_bound(0.0)["numeric_cpu"] == NUMERIC_FLOOR          # --timeout 0 still runs numerics
     assert sum(NUMERIC_SLICES.values()) == pytest.approx(1.0)
 
 
 def test_numeric_checks_out_of_budget_are_unknown_with_what_was_done() -> None:
     spec = load_spec(str(ROOT / "specs" / "cosine_hemisphere.yaml"))
-    rep = prove_spec(spec, ProveOptions(timeout=1e-4, proofs="off"))
+    rep = prove_spec(spec, ProveOptions(timeout=1e-4, proofs="off", numeric_floor=0.0))
     st = {c.check: c for c in rep.checks}
     assert rep.verdict == "UNKNOWN"
     ident = st["identity"]
