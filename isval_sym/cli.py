@@ -226,7 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("paths", nargs="+", help="spec files or directories")
     p.add_argument("--timeout", type=float, default=8.0,
                    help="budget per spec in seconds (default %(default)s): loading and derivation get "
-                   "as much, the symbolic steps as much in slices, the numeric checks 2x as much CPU time "
+                   "as much, the symbolic steps as much in slices, the numeric checks 2x as much CPU time (at least 2 s) "
                    "(3x that of wall clock) in slices; a check out of budget is UNKNOWN")
     p.add_argument("--points", type=int, default=4096,
                    help="QMC points for the identity check (default %(default)s)")
