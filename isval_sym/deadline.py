@@ -46,9 +46,11 @@ class Usage:
     def to_json(self) -> dict[str, Any]:
         def g(v: float) -> float:
             return float(f"{v:.4g}")
+        # the measured times go under "seconds" (like every timing of a report): the rest is
+        # deterministic, so two runs' JSON agree once timings are stripped
         return {"cpu_limit_s": g(self.cpu_limit), "wall_limit_s": g(self.wall_limit),
-                "cpu_s": g(self.cpu), "wall_s": g(self.wall), "ended_by": self.ended_by,
-                "enforced": self.limited}
+                "ended_by": self.ended_by, "enforced": self.limited,
+                "seconds": {"cpu": g(self.cpu), "wall": g(self.wall)}}
 
 
 def _raise(kind: str) -> Callable[[int, Any], None]:
