@@ -5,7 +5,8 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (N, N_IN), ``x`` of shape (N, N_OUT) and ``params`` of shape (N_PARAMS,) or
 (N, N_PARAMS).  ``dtype=numpy.float32`` evaluates every operation in float32
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
-``_f`` functions.  Multi-lobe sampler (2 branches, selected by u1): pdf is the mixture sum of the branch contributions q_i, and per branch i (the one selected at u) jacobian(u) * w(x) * q_i(x) = w_i(u) at x = sample(u); q_i and branch i's own map are in mix_weights_not_summing__cosine, mix_weights_not_summing__uniform; ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
+``_f`` functions; ``sample_f32``, ``pdf_f32`` (and ``inverse_f32``) are those float32
+twins with the two-argument signature of ``isval check-impl --py``.  Multi-lobe sampler (2 branches, selected by u1): pdf is the mixture sum of the branch contributions q_i, and per branch i (the one selected at u) jacobian(u) * w(x) * q_i(x) = w_i(u) at x = sample(u); q_i and branch i's own map are in mix_weights_not_summing__cosine, mix_weights_not_summing__uniform; ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 """
 # spec file: mix_weights_not_summing.yaml
@@ -143,3 +144,13 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.sqrt(-t31**2 + (numpy.where(t7, t23*t26, t26*t27) + numpy.where(t7, t23*t29, t27*t29))*(numpy.where(t7, t24*t30, t20**2) + numpy.where(t7, t28*t30, t22**2) + numpy.where(t7, (25/9)/(1 - 10/3*u1), 25/9)))
     return out
+
+
+def sample_f32(u, params=None):
+    """``sample`` evaluated in float32 (the twin of the C ``_f`` function); returns float32."""
+    return sample(u, params, dtype=numpy.float32)
+
+
+def pdf_f32(x, params=None):
+    """``pdf`` evaluated in float32; returns float32."""
+    return pdf(x, params, dtype=numpy.float32)

@@ -5,7 +5,8 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (N, N_IN), ``x`` of shape (N, N_OUT) and ``params`` of shape (N_PARAMS,) or
 (N, N_PARAMS).  ``dtype=numpy.float32`` evaluates every operation in float32
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
-``_f`` functions.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
+``_f`` functions; ``sample_f32``, ``pdf_f32`` (and ``inverse_f32``) are those float32
+twins with the two-argument signature of ``isval check-impl --py``.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
@@ -127,3 +128,18 @@ def inverse(x, params=None, dtype=numpy.float64):
         u[:, 0] = x_**2 + y**2
         u[:, 1] = numpy.where((t0 < 0), t1 + 1, t1)
     return u
+
+
+def sample_f32(u, params=None):
+    """``sample`` evaluated in float32 (the twin of the C ``_f`` function); returns float32."""
+    return sample(u, params, dtype=numpy.float32)
+
+
+def pdf_f32(x, params=None):
+    """``pdf`` evaluated in float32; returns float32."""
+    return pdf(x, params, dtype=numpy.float32)
+
+
+def inverse_f32(x, params=None):
+    """``inverse`` evaluated in float32; returns float32."""
+    return inverse(x, params, dtype=numpy.float32)

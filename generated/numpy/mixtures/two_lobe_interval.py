@@ -5,7 +5,8 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 (N, N_IN), ``x`` of shape (N, N_OUT) and ``params`` of shape (N_PARAMS,) or
 (N, N_PARAMS).  ``dtype=numpy.float32`` evaluates every operation in float32
 (numpy's scalar promotion keeps Python-number literals weak), mirroring the C
-``_f`` functions.  Multi-lobe sampler (2 branches, selected by u): pdf is the mixture sum of the branch contributions q_i, and per branch i (the one selected at u) jacobian(u) * w(x) * q_i(x) = w_i(u) at x = sample(u); q_i and branch i's own map are in two_lobe_interval__linear, two_lobe_interval__sqrt; ``jacobian`` is |det J| with J = dx/du.
+``_f`` functions; ``sample_f32``, ``pdf_f32`` (and ``inverse_f32``) are those float32
+twins with the two-argument signature of ``isval check-impl --py``.  Multi-lobe sampler (2 branches, selected by u): pdf is the mixture sum of the branch contributions q_i, and per branch i (the one selected at u) jacobian(u) * w(x) * q_i(x) = w_i(u) at x = sample(u); q_i and branch i's own map are in two_lobe_interval__linear, two_lobe_interval__sqrt; ``jacobian`` is |det J| with J = dx/du.
 The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 """
 # spec file: two_lobe_interval.yaml
@@ -96,3 +97,13 @@ def jacobian(u, params=None, dtype=numpy.float64):
         out = numpy.empty((n_pts,), dtype=dtype)
         out[:] = numpy.abs(numpy.where((u_ < 1/2), 2, (1/numpy.sqrt(2*u_ - 1))))
     return out
+
+
+def sample_f32(u, params=None):
+    """``sample`` evaluated in float32 (the twin of the C ``_f`` function); returns float32."""
+    return sample(u, params, dtype=numpy.float32)
+
+
+def pdf_f32(x, params=None):
+    """``pdf`` evaluated in float32; returns float32."""
+    return pdf(x, params, dtype=numpy.float32)
