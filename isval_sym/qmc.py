@@ -30,7 +30,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.stats import qmc
 
 from .model import Spec
 
@@ -47,6 +46,7 @@ def sobol(dim: int, n: int, seed: int) -> np.ndarray:
     N = pow2_at_least(n)
     if dim == 0:
         return np.zeros((N, 0))
+    from scipy.stats import qmc   # lazily: scipy.stats costs ~0.7 s of import that gen and bad input never need
     pts = qmc.Sobol(d=dim, scramble=True, bits=53, seed=seed).random_base2(int(math.log2(N)))
     return np.clip(pts, _NUDGE, 1.0 - _NUDGE)
 
@@ -71,6 +71,7 @@ def lms_replicates(dim: int, n: int, seed: int, r: int) -> np.ndarray:
     m = int(math.log2(N))
     if dim == 0:
         return np.zeros((r, N, 0))
+    from scipy.stats import qmc
     base = qmc.Sobol(d=dim, scramble=False, bits=_BITS).random_base2(m)
     ints = np.ldexp(base, _BITS).astype(np.uint64)         # exact: points are k·2**-53, k < 2**53
     cols = ints[(1 << np.arange(1, m + 1)) - 1]             # (m, dim) generator columns v_j

@@ -185,18 +185,28 @@ def test_sample_project_runs() -> None:
     assert "6 passed" in res.stdout
 
 
+# one broken showcase spec per kind of expected failure (check, diagnosis)
+BROKEN_KINDS = ["missing_sin_theta", "cosine_hemisphere_missing_inv_pi", "cosine_hemisphere_pdf_lower_hemisphere",
+                "fold_quadrant_sign", "uniform_cone_sign_flip"]
+
+
 @pytest.mark.slow
 def test_library_as_tests(tmp_path: Path) -> None:
-    """pytest --isval: bundled specs hold, every broken showcase fails as it expects (all of
-    specs/broken/ and two correct specs; the whole library's verdicts are the shared
-    ``library`` run's business, in test_bundled_specs)."""
+    """pytest --isval: every spec of specs/broken/ (and two correct ones) is collected; the correct
+    specs pass and a broken showcase spec of each kind of expected failure (identity region and
+    constant ratio, normalisation, coverage fold, sign) passes because it fails as it expects.
+    The pass rule is ``testing.holds`` = the expectation ``isval prove`` applies; every bundled
+    spec's expectation is checked on the shared ``library`` run (test_bundled_specs)."""
     junit = tmp_path / "j.xml"
     chosen = [ROOT / "specs" / "broken", ROOT / "specs" / "cosine_hemisphere.yaml",
               ROOT / "specs" / "uniform_disk_polar.yaml"]
-    res = pytest_run(ROOT, "--isval", *map(str, chosen), "--junitxml", str(junit), "-q", timeout=3000)
+    broken = sorted(p.stem for p in (ROOT / "specs" / "broken").glob("*.yaml"))
+    assert set(BROKEN_KINDS) <= set(broken)
+    run = BROKEN_KINDS + ["cosine_hemisphere", "uniform_disk_polar"]
+    res = pytest_run(ROOT, "--isval", *map(str, chosen), "--junitxml", str(junit), "-q",
+                     "-k", " or ".join(run), timeout=3000)
     got = outcomes(junit)
-    specs = sorted([p.stem for p in (ROOT / "specs" / "broken").glob("*.yaml")]
-                   + ["cosine_hemisphere", "uniform_disk_polar"])
-    assert sorted(got) == specs
+    assert sorted(got) == sorted(run)
     assert {k: v for k, v in got.items() if v != "passed"} == {}, res.stdout[-4000:]
+    assert f"{len(broken) - len(BROKEN_KINDS)} deselected" in res.stdout, res.stdout[-2000:]
     assert res.returncode == 0
