@@ -349,7 +349,7 @@ def _rqmc(spec: Spec, pdf: Callable[[np.ndarray, np.ndarray], np.ndarray], pv: n
     """Replicate estimates of ∫ pdf dμ at params ``pv``: mean, se and pdf defects."""
     vals, nonfinite, negative, N = [], 0, 0, 0
     for s in seeds:
-        S = sample_support(spec, pv, points, s, warp=warp)
+        S = sample_support(spec, pv, points, s, warp=warp, cells=False)   # the integral needs no cell ids
         N = len(S.x)
         with np.errstate(all="ignore"):
             f = np.asarray(pdf(S.x, np.broadcast_to(pv, (N, len(pv)))), dtype=float).reshape(N)

@@ -81,7 +81,8 @@ def _warp(v: np.ndarray, on: bool) -> tuple[np.ndarray, np.ndarray]:
     return t, 140.0 * (a * (1.0 - a)) ** 3
 
 
-def _from_unit(spec: Spec, params: np.ndarray, v: np.ndarray, k: int, warp: bool) -> SupportSample:
+def _from_unit(spec: Spec, params: np.ndarray, v: np.ndarray, k: int, warp: bool,
+               cells: bool = True) -> SupportSample:
     dom = of(spec)
     t, dt = _warp(v, warp)
     N = len(t)
@@ -90,16 +91,21 @@ def _from_unit(spec: Spec, params: np.ndarray, v: np.ndarray, k: int, warp: bool
     dens = compiled(spec).density
     if dens is not None:
         weight = weight * dens(x, params)
+    if not cells:
+        return SupportSample(x=x, weight=weight, inside=where_mask(spec, x, params),
+                             cell=np.full(N, -1), n_cells=0, cell_names=[])
     return SupportSample(x=x, weight=weight, inside=where_mask(spec, x, params),
                          cell=cell_of(spec, x, params, k), n_cells=dom.n_cells(spec, k),
                          cell_names=dom.cell_names(spec, params, k))
 
 
 def sample_support(spec: Spec, params: np.ndarray, n: int, seed: int,
-                   cells_per_axis: int = 4, *, warp: bool = False) -> SupportSample:
-    """Quadrature points of the support at ``params`` (p,) (module doc)."""
+                   cells_per_axis: int = 4, *, warp: bool = False, cells: bool = True) -> SupportSample:
+    """Quadrature points of the support at ``params`` (p,) (module doc).  ``cells=False``:
+    the same x, weight and inside without the cell ids (``cell`` all -1, no names), for
+    integrals that do not need them (a third of the cost on the sphere)."""
     params = np.asarray(params, dtype=float).reshape(len(spec.params))
-    return _from_unit(spec, params, sobol(of(spec).dim(spec), n, seed), int(cells_per_axis), warp)
+    return _from_unit(spec, params, sobol(of(spec).dim(spec), n, seed), int(cells_per_axis), warp, cells)
 
 
 def support_replicates(spec: Spec, params: np.ndarray, n: int, seed: int, replicates: int,
