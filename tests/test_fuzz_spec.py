@@ -21,6 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from isval_sym.budget import run_limited
+from cli_each import isval_each
 from specbuild import DISK_YAML
 
 LIMIT_S = 900.0   # far above a property's cost (seconds); only a hang reaches it
@@ -208,20 +209,41 @@ def test_valid_random_specs_give_no_internal_error() -> None:
 CLI_GUARD_S = 600  # a subprocess that hangs fails after this long
 
 
+CLI_EXAMPLES = 6
+
+
+def _cli_examples() -> list[str]:
+    """The mutated specs hypothesis draws for this test (derandomized: the same every run)."""
+    texts: list[str] = []
+
+    @settings(max_examples=CLI_EXAMPLES, **SETTINGS)
+    @given(mutated_good())
+    def collect(text: str) -> None:
+        texts.append(text)
+
+    collect()
+    return texts
+
+
 @pytest.mark.slow
-@settings(max_examples=6, **SETTINGS)
-@given(mutated_good())
-def test_cli_gives_one_error_line_or_a_verdict(tmp_path_factory, text: str) -> None:
-    """Through a real subprocess (prove forks its own budgeted children, so not from a forked child)."""
-    path = os.path.join(tmp_path_factory.mktemp("fuzz"), "spec.yaml")
-    with open(path, "w", encoding="utf-8", errors="surrogatepass") as fh:
-        fh.write(text)
-    proc = subprocess.run([sys.executable, "-m", "isval_sym", "prove", "-q", "-j", "1", "--timeout", "1",
-                           "--points", "64", "--coverage-points", "256", path],
-                          capture_output=True, text=True, timeout=CLI_GUARD_S, errors="replace")
-    rc, out, err = proc.returncode, proc.stdout, proc.stderr
-    assert "Traceback" not in err and "internal error" not in err + out, err
-    if rc == 2:
-        assert len([ln for ln in err.splitlines() if ln.startswith("isval: error:")]) == 1, err
-    else:
-        assert rc in (0, 1) and any(v in out for v in ("PROVED", "VERIFIED", "FAILED", "UNKNOWN")), out
+def test_cli_gives_one_error_line_or_a_verdict(tmp_path_factory) -> None:
+    """Through a real subprocess (prove forks its own budgeted children, so not from a forked
+    child): ``cli.main`` on each of hypothesis' mutated specs, all in one interpreter
+    (tests/cli_each.py: one process start instead of one per example)."""
+    texts = _cli_examples()
+    assert len(set(texts)) > 1
+    d = tmp_path_factory.mktemp("fuzz")
+    argvs = []
+    for k, text in enumerate(texts):
+        path = os.path.join(d, f"spec{k}.yaml")
+        with open(path, "w", encoding="utf-8", errors="surrogatepass") as fh:
+            fh.write(text)
+        argvs.append(["prove", "-q", "-j", "1", "--timeout", "1", "--points", "64", "--coverage-points", "256",
+                      path])
+    for argv, proc in zip(argvs, isval_each(argvs, d, CLI_GUARD_S)):
+        rc, out, err = proc.returncode, proc.stdout, proc.stderr
+        assert "Traceback" not in err and "internal error" not in err + out, (argv[-1], err)
+        if rc == 2:
+            assert len([ln for ln in err.splitlines() if ln.startswith("isval: error:")]) == 1, err
+        else:
+            assert rc in (0, 1) and any(v in out for v in ("PROVED", "VERIFIED", "FAILED", "UNKNOWN")), out

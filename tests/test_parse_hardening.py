@@ -19,6 +19,7 @@ import sympy as sp
 from isval_sym.errors import SpecError, printable
 from isval_sym.exprparse import MAX_CONST_BITS, parse_expression
 from isval_sym.spec import load_spec, load_spec_text
+from cli_each import isval_each
 from specbuild import DISK_YAML
 
 GUARD_S = 300  # a regression that hangs fails after this long instead of hanging the suite
@@ -107,36 +108,6 @@ def test_constants_within_the_bound_are_kept(text: str) -> None:
     assert max((int(a.p).bit_length() for a in value.atoms(sp.Rational)), default=0) <= MAX_CONST_BITS
 
 
-# Runs ``cli.main`` (what ``python -m isval_sym`` runs: ``sys.exit(main())``) once per argv in one
-# fresh interpreter, each with its own captured stderr: one process start for many commands,
-# and a hang still fails after GUARD_S instead of hanging the suite.
-_MAIN_EACH = """
-import contextlib, io, json, sys, traceback
-from isval_sym.cli import main
-out = []
-for argv in json.load(sys.stdin):
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        try:
-            rc = main(argv)
-        except SystemExit as exc:
-            rc = exc.code
-        except BaseException:
-            rc, _ = None, err.write(traceback.format_exc())
-    out.append([rc, err.getvalue()])
-print(json.dumps(out))
-"""
-
-
-def _isval_each(argvs: list[list[str]], cwd: Path) -> list[subprocess.CompletedProcess]:
-    """``isval ARGV`` for each argv, as ``_isval`` would give them, from one interpreter."""
-    proc = subprocess.run([sys.executable, "-c", _MAIN_EACH], input=json.dumps(argvs), cwd=cwd,
-                          capture_output=True, text=True, timeout=GUARD_S, errors="surrogateescape")
-    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr[-3000:]
-    return [subprocess.CompletedProcess(argv, rc, "", err)
-            for argv, (rc, err) in zip(argvs, json.loads(proc.stdout))]
-
-
 def test_constant_attacks_through_the_cli_exit_2(tmp_path: Path) -> None:
     """A 4000-digit integer, log(0) and a power tower as YAML values: one error line each, exit 2,
     from prove, check-impl and gen (``cli.main``; ``python -m isval_sym`` is covered below)."""
@@ -148,7 +119,7 @@ def test_constant_attacks_through_the_cli_exit_2(tmp_path: Path) -> None:
         (tmp_path / f"{name}.yaml").write_text(text)
     argvs = [cmd + [f"{name}.yaml"] for name in cases
              for cmd in (["prove", "-q"], ["check-impl", "--py", "nosuch_module"], ["gen", "-o", str(tmp_path / "g")])]
-    for argv, proc in zip(argvs, _isval_each(argvs, tmp_path)):
+    for argv, proc in zip(argvs, isval_each(argvs, tmp_path, GUARD_S)):
         line = _one_error_line(proc)
         assert f"{argv[-1]}: " in line, (argv, line)
     # the real entry point, once per command (the same main() behind it)
