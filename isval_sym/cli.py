@@ -33,6 +33,19 @@ def _prove_one(args: tuple[str, object]) -> SpecReport:
     return prove_path(path, opts)  # type: ignore[arg-type]
 
 
+def _once_each(paths: list[str]) -> list[str]:
+    """Each spec file once, in first-named order (``prove specs/ specs/broken/``: specs/ already
+    holds specs/broken/), compared by real path."""
+    seen: set[str] = set()
+    out = []
+    for p in paths:
+        key = os.path.realpath(p)
+        if key not in seen:
+            seen.add(key)
+            out.append(p)
+    return out
+
+
 def cmd_prove(ns: argparse.Namespace) -> int:
     from .prove import ProveOptions
     from .report import exit_code, write
@@ -42,6 +55,7 @@ def cmd_prove(ns: argparse.Namespace) -> int:
         paths += find_specs(p)
     if not paths:
         raise SpecError(ns.paths[0], "path", "no *.yaml specs found")
+    paths = _once_each(paths)
     opts = ProveOptions(timeout=ns.timeout, points=ns.points, seed=ns.seed, explain=ns.explain,
                         chi2=ns.chi2, coverage_points=ns.coverage_points,
                         normalisation_points=ns.normalisation_points, inverse_points=ns.inverse_points,

@@ -140,3 +140,15 @@ def test_check_impl_cli_exit_codes(tmp_path: Path) -> None:
     assert len(err.stderr.strip().splitlines()) == 1, err.stderr
     usage = isval("check-impl", "specs/cosine_hemisphere.yaml")
     assert usage.returncode == 2 and "--c" in usage.stderr
+
+
+def test_a_spec_named_twice_is_proved_once(tmp_path: Path) -> None:
+    """``prove specs/ specs/broken/`` proves each broken spec once (specs/ already holds them)."""
+    from isval_sym.cli import _once_each
+    d = tmp_path / "specs"
+    (d / "broken").mkdir(parents=True)
+    for p in (d / "a.yaml", d / "broken" / "b.yaml"):
+        p.write_text("x")
+    got = _once_each([str(d / "a.yaml"), str(d / "broken" / "b.yaml"), str(d / "broken" / "b.yaml"),
+                      str(d / "broken" / ".." / "a.yaml"), str(d / "broken" / "c.yaml")])
+    assert got == [str(d / "a.yaml"), str(d / "broken" / "b.yaml"), str(d / "broken" / "c.yaml")]

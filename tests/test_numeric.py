@@ -251,22 +251,40 @@ def test_bundled_concentric_branch_bug_localised():
                          ((0.75, 1.0), (0.25, 0.5)), ((0.75, 1.0), (0.5, 0.75))}
 
 
+def _numeric_identity(check: dict) -> tuple[str, dict]:
+    """(status, where) of the QMC identity check inside a library report's identity check:
+    the check itself when numerics decided it, else the numeric run recorded beside the
+    symbolic result (``prove`` always runs ``check_identity`` with its defaults)."""
+    if check["method"] == "qmc":
+        return check["status"], check.get("where") or {}
+    ev = check["evidence"]
+    num = ev.get("numeric_confirmation") or ev.get("numeric")
+    assert num is not None, check
+    return num["status"], {}
+
+
 @pytest.mark.slow
-def test_all_bundled_specs_match_expectations():
+def test_all_bundled_specs_match_expectations(library_reports):
+    """Numerics alone give every bundled spec its expected identity and normalisation verdict.
+    The identity's QMC run is the one the shared ``library`` run recorded (the same
+    ``check_identity`` defaults); the RQMC normalisation runs here (``prove`` skips it when the
+    integral is proved)."""
     from isval_sym.spec import find_specs
     for path in find_specs(str(SPECS)):
         s = load_spec(path)
-        ri = check_identity(s, derive(s))
+        rel = str(Path(path).relative_to(SPECS.parent))
+        check = {c["check"]: c for c in library_reports[rel]["checks"]}["identity"]
+        ri_status, ri_where = _numeric_identity(check)
         rn = check_normalisation(s)
         e = s.expect
         if e is None or e.verdict in ("PROVED", "VERIFIED"):
-            assert (ri.status, rn.status) == ("VERIFIED", "VERIFIED"), path
+            assert (ri_status, rn.status) == ("VERIFIED", "VERIFIED"), path
         elif e.check == "identity":
-            assert ri.status == "FAILED", path
+            assert ri_status == "FAILED", path
             if e.ratio is not None and e.diagnosis != "region":
-                assert ri.where["constant_ratio"]["ratio"] == pytest.approx(e.ratio, rel=1e-9), path
+                assert ri_where["constant_ratio"]["ratio"] == pytest.approx(e.ratio, rel=1e-9), path
         elif e.check == "normalisation":
-            assert ri.status == "VERIFIED" and rn.status == "FAILED", path
+            assert ri_status == "VERIFIED" and rn.status == "FAILED", path
         # coverage / sign / inverse failures are other checks' business: nothing asserted here
 
 
