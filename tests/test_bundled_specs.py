@@ -68,11 +68,15 @@ def test_library_exit_code_is_zero_when_all_expectations_met(library: dict) -> N
     assert library["exit_code"] == 0
 
 
-def test_output_is_deterministic() -> None:
+def test_output_is_deterministic(library: dict) -> None:
+    """A second run (one job, in its own process) gives the shared library run's reports (a
+    pool of workers) byte for byte, times and attempt logs aside."""
     few = [p for p in SPECS if Path(p).stem in ("cosine_hemisphere", "concentric_disk")][:2]
     broken = [p for p in SPECS if "/broken/" in p.replace("\\", "/")][:1]
-    cmd = [sys.executable, "-m", "isval_sym", "prove", *few, *broken, "--json", "--quiet", "-j", "1"]
-    runs = [subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300) for _ in range(2)]
-    docs = [_strip_times(json.loads(r.stdout)) for r in runs]
-    assert len(docs[0]["results"]) == 3
-    assert docs[0] == docs[1]
+    rels = [str(Path(p).relative_to(ROOT)) for p in few + broken]
+    cmd = [sys.executable, "-m", "isval_sym", "prove", *rels, "--json", "--quiet", "-j", "1"]
+    run = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    again = _strip_times(json.loads(run.stdout)["results"])
+    first = {r["path"]: r for r in _strip_times(library["results"])}
+    assert [r["path"] for r in again] == rels
+    assert again == [first[p] for p in rels]
