@@ -27,6 +27,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -104,12 +105,16 @@ def child(manifest: str, cache_dir: str, out: str) -> None:
 
 def timed_run(manifest: Path, cache_dir: str, work: Path, label: str) -> dict:
     out = work / f"{label}.json"
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    c0 = ru.ru_utime + ru.ru_stime
     t0 = time.perf_counter()
     subprocess.run([sys.executable, __file__, "--child", str(manifest), cache_dir, str(out)], check=True,
                    cwd=str(work))
     wall = time.perf_counter() - t0
     doc = json.loads(out.read_text())
     doc["wall_s"] = wall
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    doc["cpu_s"] = ru.ru_utime + ru.ru_stime - c0   # the run, its compilers and its workers
     return doc
 
 
@@ -236,7 +241,7 @@ def main() -> None:
 
     def summary(doc: dict, rows: list[dict]) -> dict:
         secs = [r["seconds"] for r in rows]
-        return {"wall_s": round(doc["wall_s"], 2), "import_s": round(doc["import_s"], 2),
+        return {"wall_s": round(doc["wall_s"], 2), "cpu_s": round(doc["cpu_s"], 2), "import_s": round(doc["import_s"], 2),
                 "phases_s": {k: round(v, 2) for k, v in doc["phases"].items()},
                 "cache": doc["cache"], "exit_code": doc["exit_code"],
                 "median_per_impl_s": round(statistics.median(secs), 3),
@@ -274,15 +279,17 @@ def markdown(doc: dict) -> str:
     lines = ["# Batch mode: `isval check-impl --manifest`, 50 implementations", "",
              f"{doc['implementations']} implementations (38 generated references double+float, 8 C mutants, 4 C folds); "
              f"{doc['machine']['cpus']} cores, shared; load average at the end {doc['machine']['load_avg_at_end'][0]:.1f}.", "",
-             "| run | wall (s) | goal | import | spec load | compile (parallel) | checks phase | median per impl | median fixed / checks per impl | cache hits/misses |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| run | wall (s) | CPU (s) | goal | import | spec load | compile (parallel) | checks phase | median per impl | median fixed / checks per impl | cache hits/misses |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, s, goal in (("cold", c, doc["goals_s"]["cold"]), ("warm", w, doc["goals_s"]["warm"])):
         p = s["phases_s"]
-        lines.append(f"| {label} | **{s['wall_s']}** | ≤ {goal} | {s['import_s']} | {p['load']} | {p['compile']} | {p['check']} | "
+        lines.append(f"| {label} | **{s['wall_s']}** | {s.get('cpu_s', '-')} | ≤ {goal} | {s['import_s']} | {p['load']} | {p['compile']} | {p['check']} | "
                      f"{s['median_per_impl_s']} | {s['median_fixed_per_impl_s']} / {s['median_checks_per_impl_s']} | "
                      f"{s['cache']['hits']}/{s['cache']['misses']} |")
     o = doc["one_at_a_time"]
-    lines += ["", f"Sum over entries (2 run at a time): fixed {c['sum_fixed_per_impl_s']} s, checks {c['sum_checks_s']} s (cold).",
+    lines += ["", "CPU = user + system seconds of the batch process, its compilers and its isolated workers "
+              "(on an idle 2-core machine the wall time is at least CPU / 2).", "",
+              f"Sum over entries (2 run at a time): fixed {c['sum_fixed_per_impl_s']} s, checks {c['sum_checks_s']} s (cold).",
               f"Verdicts cold = warm: {doc['same_verdicts_cold_warm']}; one-at-a-time `check_impl` on {len(o['entries'])} "
               f"entries: {'same verdicts and per-check statuses' if not o['mismatches'] else 'MISMATCH ' + ', '.join(o['mismatches'])}; "
               f"median {o['median_in_process_s']} s each in process; separate `isval check-impl` processes: "

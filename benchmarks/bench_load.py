@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -28,12 +29,22 @@ BURN_MAX_S = 1800          # a burner stops on its own after this, whatever happ
 BURNER = f"import time\nt = time.monotonic() + {BURN_MAX_S}\nwhile time.monotonic() < t:\n    pass\n"
 
 
+CPU = {"last": 0.0}   # CPU seconds (user + system, all processes of the run) of the last prove()
+
+
+def _children_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def prove(paths: list[str], extra: list[str]) -> tuple[float, dict[str, str], int]:
-    """(wall seconds, {path: verdict}, exit code) of one ``isval prove`` run."""
+    """(wall seconds, {path: verdict}, exit code) of one ``isval prove`` run (its CPU time in CPU)."""
+    c0 = _children_cpu()
     t0 = time.perf_counter()
     res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", *paths, "--json", "--quiet", *extra],
                          cwd=ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    CPU["last"] = _children_cpu() - c0   # the burners are reaped after this, so not counted
     doc = json.loads(res.stdout)
     return wall, {r["path"]: r["verdict"] for r in doc["results"]}, res.returncode
 
@@ -60,8 +71,11 @@ def main() -> int:
     ns = ap.parse_args()
     extra = ["--no-proofs"] if ns.no_proofs else []
     paths = ["specs/", "specs/broken/"]
+    load0 = os.getloadavg()[0]
     idle_wall, idle, _ = prove(paths, extra)
+    idle_cpu = CPU["last"]
     lib_wall, lib, _ = prove(["specs/"], extra)
+    lib_cpu = CPU["last"]
     runs = []
     for _ in range(ns.runs):
         burners = start_burners()
@@ -70,13 +84,16 @@ def main() -> int:
         finally:
             stop(burners)
         diff = {p: {"idle": idle.get(p), "loaded": v} for p, v in verdicts.items() if idle.get(p) != v}
-        runs.append({"wall_seconds": round(wall, 1), "exit_code": code, "proved_correct": proved_correct(verdicts),
+        runs.append({"wall_seconds": round(wall, 1), "cpu_seconds": round(CPU["last"], 1),
+                     "load_average_after": round(os.getloadavg()[0], 1), "exit_code": code, "proved_correct": proved_correct(verdicts),
                      "differences": diff})
     summary = {
         "certificates": not ns.no_proofs, "cores": os.cpu_count(),
-        "idle_wall_seconds": round(idle_wall, 1), "idle_proved_correct": proved_correct(idle),
+        "idle_wall_seconds": round(idle_wall, 1), "idle_cpu_seconds": round(idle_cpu, 1),
+        "load_average_at_start": round(load0, 1), "idle_proved_correct": proved_correct(idle),
         "correct_specs": sum("/broken/" not in p for p in idle), "specs": len(idle),
-        "library_wall_seconds": round(lib_wall, 1), "library_target_seconds": 15,
+        "library_wall_seconds": round(lib_wall, 1), "library_cpu_seconds": round(lib_cpu, 1),
+        "library_target_seconds": 15,
         "loaded_runs": runs,
         "all_loaded_runs_match_idle": all(not r["differences"] for r in runs),
         "min_proved_correct": min([proved_correct(idle)] + [r["proved_correct"] for r in runs]),
@@ -88,15 +105,20 @@ def main() -> int:
                                                  sort_keys=True) + "\n")
     lines = [f"# isval prove under load ({'with' if not ns.no_proofs else 'without'} proof certificates)", "",
              f"{summary['specs']} specs, {os.cpu_count()} cores, two CPU burners beside each loaded run. "
-             "'Idle' is the same machine without the burners (other work may be running).", "",
-             "| run | wall (s) | PROVED (correct specs) | verdicts differing from idle |", "|---|---|---|---|",
-             f"| idle | {summary['idle_wall_seconds']} | {summary['idle_proved_correct']}/{summary['correct_specs']} | - |"]
+             "'Idle' is the same machine without the burners (other work may be running: load average "
+             f"{summary['load_average_at_start']} at the start). CPU = user + system seconds of the "
+             "`isval` run and its children.", "",
+             "| run | wall (s) | CPU (s) | PROVED (correct specs) | verdicts differing from idle |", "|---|---|---|---|---|",
+             f"| idle | {summary['idle_wall_seconds']} | {summary['idle_cpu_seconds']} | "
+             f"{summary['idle_proved_correct']}/{summary['correct_specs']} | - |"]
     for i, r in enumerate(runs, 1):
         d = ", ".join(f"{Path(p).stem}: {x['idle']} -> {x['loaded']}"
                       for p, x in r["differences"].items()) or "none"
-        lines.append(f"| loaded {i} | {r['wall_seconds']} | {r['proved_correct']}/{summary['correct_specs']} | {d} |")
-    lines += ["", f"`isval prove specs/` (library only, no burners): {summary['library_wall_seconds']} s wall "
-              f"(target <= 15 s with certificates).", ""]
+        lines.append(f"| loaded {i} | {r['wall_seconds']} | {r['cpu_seconds']} | "
+                     f"{r['proved_correct']}/{summary['correct_specs']} | {d} |")
+    lines += ["", f"`isval prove specs/` (library only, no burners): {summary['library_wall_seconds']} s wall, "
+              f"{summary['library_cpu_seconds']} s CPU (target <= 15 s wall with certificates on an idle "
+              "2-core machine).", ""]
     (OUT / f"{name}.md").write_text("\n".join(lines))
     print("\n".join(lines))
     ok = summary["all_loaded_runs_match_idle"] and summary["min_proved_correct"] >= 15
