@@ -32,7 +32,8 @@ _MODULES = {"numpy": ["scipy", "numpy"], "mpmath": "mpmath"}
 ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def lambdify_exprs(args: Sequence[sp.Symbol], exprs: Any, *, backend: Backend = "numpy") -> Callable[..., Any]:
+def lambdify_exprs(args: Sequence[sp.Symbol], exprs: Any, *, backend: Backend = "numpy"
+                   ) -> Callable[..., Any]:
     """``f(*values)`` evaluating ``exprs`` (one expression or a sequence) at ``args``:
     numpy + scipy.special (vectorised) or mpmath (scalar).  The only call of
     ``sympy.lambdify`` in the package, through ``names.safe_lambdify``: the evaluator
@@ -100,7 +101,9 @@ def vectorise(expr: sp.Basic, symbols: Sequence[sp.Symbol],
 
 def lambdify_mp(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., Any]:
     """Scalar mpmath evaluator of ``expr``; sympy Floats are replaced by the exact
-    decimal they print as (so ``0.1`` means 1/10 at any precision)."""
+    decimal they print as (so ``0.1`` means 1/10 at any precision).  Common subexpressions
+    are evaluated once (5-9x faster on the GGX/Beckmann ratios), except under a Piecewise,
+    whose unselected branches must stay unevaluated (they may divide by zero there)."""
     exact = expr.xreplace({f: sp.Rational(str(f)) for f in expr.atoms(sp.Float)})
     return lambdify_exprs(symbols, exact, backend="mpmath")
 

@@ -19,6 +19,7 @@ import sympy as sp
 from isval_sym.errors import SpecError, printable
 from isval_sym.exprparse import MAX_CONST_BITS, parse_expression
 from isval_sym.spec import load_spec, load_spec_text
+from cli_each import isval_each
 from specbuild import DISK_YAML
 
 GUARD_S = 300  # a regression that hangs fails after this long instead of hanging the suite
@@ -108,17 +109,22 @@ def test_constants_within_the_bound_are_kept(text: str) -> None:
 
 
 def test_constant_attacks_through_the_cli_exit_2(tmp_path: Path) -> None:
-    """A 4000-digit integer, log(0) and a power tower as YAML values: one error line each, exit 2."""
+    """A 4000-digit integer, log(0) and a power tower as YAML values: one error line each, exit 2,
+    from prove, check-impl and gen (``cli.main``; ``python -m isval_sym`` is covered below)."""
     cases = {"digits": "1" * 3990, "log0": "log(0)", "tower": "'((((10**30)**64)**64)**64)**64'",
              "param": None}
     for name, pdf in cases.items():
         text = GOOD.replace("pdf: 1/(pi*radius**2)", f"pdf: {pdf}") if pdf else \
             GOOD.replace("radius: [0.5, 2]", "radius: [0.5, " + "9" * 4000 + "]")
         (tmp_path / f"{name}.yaml").write_text(text)
-    for name in cases:
-        for cmd in (["prove", "-q"], ["check-impl", "--py", "nosuch_module"], ["gen", "-o", str(tmp_path / "g")]):
-            line = _one_error_line(_isval(*cmd, f"{name}.yaml", cwd=tmp_path))
-            assert f"{name}.yaml: " in line
+    argvs = [cmd + [f"{name}.yaml"] for name in cases
+             for cmd in (["prove", "-q"], ["check-impl", "--py", "nosuch_module"], ["gen", "-o", str(tmp_path / "g")])]
+    for argv, proc in zip(argvs, isval_each(argvs, tmp_path, GUARD_S)):
+        line = _one_error_line(proc)
+        assert f"{argv[-1]}: " in line, (argv, line)
+    # the real entry point, once per command (the same main() behind it)
+    for cmd in (["prove", "-q"], ["gen", "-o", str(tmp_path / "g")]):
+        assert "tower.yaml: " in _one_error_line(_isval(*cmd, "tower.yaml", cwd=tmp_path))
 
 
 def test_infinite_bounds_are_still_allowed() -> None:
