@@ -38,6 +38,15 @@ def tmp_dirs() -> set[str]:
     return set(glob.glob(os.path.join(tempfile.gettempdir(), "isval_impl_*")))
 
 
+@pytest.fixture
+def private_tmp(tmp_path, monkeypatch):
+    """A temp dir of this test's own, so that check-impl runs of other tests (xdist workers)
+    cannot add ``isval_impl_*`` directories to what ``tmp_dirs`` sees."""
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    return tmp_path
+
+
 # ----------------------------------------------------------------------------- correct implementations
 
 CORRECT = [
@@ -196,7 +205,7 @@ def test_fold_is_reported_by_coverage(mutant_reports):
 
 # ----------------------------------------------------------------------------- crashes, hangs, errors
 
-def test_segfault_is_a_failed_check_with_the_point():
+def test_segfault_is_a_failed_check_with_the_point(private_tmp):
     before = tmp_dirs()
     rep = run("uniform_cone", MUT / "uniform_cone_crash.c")
     st = status(rep)
@@ -228,7 +237,7 @@ def test_python_exception_is_a_failed_check():
             assert c.status == "FAILED" and "TypeError" in c.message and "pdf raised" in c.message
 
 
-def test_compile_error_is_a_clean_error():
+def test_compile_error_is_a_clean_error(private_tmp):
     before = tmp_dirs()
     rep = run("cosine_hemisphere", MUT / "compile_error.c")
     assert rep.verdict == "ERROR" and rep.checks == []
