@@ -282,6 +282,9 @@ def region_rules() -> dict[str, Callable[[np.ndarray, np.ndarray, np.ndarray], n
         "ggx_anisotropic_swapped_alphas": aniso_swap,
         # pdf 1/(xy-projected area) = 2 instead of 2/sqrt(1 + h^2)
         "triangle_3d_projected_area": lambda u, p, x: np.sqrt(1 + p[:, 0] ** 2),
+        # the missing reflection Jacobian: ratio 4 |wo.h| = 2 |wo + wi|, wo = (sin t, 0, cos t)
+        "ggx_reflection_missing_jacobian": lambda u, p, x: 2 * np.sqrt(
+            (x[:, 0] + np.sin(p[:, 1])) ** 2 + x[:, 1] ** 2 + (x[:, 2] + np.cos(p[:, 1])) ** 2),
     }
 
 

@@ -32,4 +32,4 @@ inverse:
     /(((x + sin(theta_o))**2 + y**2 + (z + cos(theta_o))**2) + (alpha**2 - 1)*(z + cos(theta_o))**2)
   u2: >-
     Mod(atan2(y, x + sin(theta_o))/(2*pi) + where(z + cos(theta_o) < 0, 1/2, 0) + 1, 1)
-expect: {verdict: FAILED, check: identity}
+expect: {verdict: FAILED, check: identity, diagnosis: region}
