@@ -29,6 +29,7 @@ from ..budget import Budget
 from ..derive import Derivation, det_explicit, jacobian
 from ..localise import name_constant
 from .. import domains
+from . import branches
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from .core import (MIN_SLICE, REPLAY_METHOD, STRATEGIES, Context, Runner, apply_strategy, canon, common_factor,
@@ -137,6 +138,20 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
                        step={"kind": "vacuous"})
             return out
         reachable = True if (st == "ok" and val is True) else None
+        if reachable is None:
+            st, val = run.run(f"{tag}decide condition (interval arithmetic)", 1.0, branches.vacuous_job, cond, ctx)
+            if st == "ok" and val is not None:
+                out.update(status=Status.PROVED, strategy=f"vacuous: condition false (interval arithmetic, {val} boxes)",
+                           step={"kind": "vacuous_interval"})
+                return out
+    if branches.applies(r):
+        st, val = run.run(f"{tag}resolve |.|, sign, Max, Min (interval arithmetic)", 3.0, branches.resolved_job,
+                          r, cond, ctx)
+        if st == "ok" and val is not None:
+            run.note("zero after resolution")
+            out.update(status=Status.PROVED, strategy=_step_label(val), step=val,
+                       assumptions=ctx.variant_assumptions(val["variant"]) + _sign_assumptions(r))
+            return out
     st, val = run.run(f"{tag}probe", 1.5, _probe_job, r, B, cond, ctx.probes)
     nonzero = False
     if st == "ok":
@@ -287,6 +302,8 @@ def _replay_step(step: dict, rb: sp.Expr, B: sp.Expr, cond: sp.Basic, ctx: Conte
                  stepwise: Optional[tuple]) -> Optional[str]:
     """Re-execute one recorded step on branch residual ``rb``; None if it reproduces the proof, else why not."""
     kind, variant = step.get("kind"), step.get("variant")
+    if kind in ("resolved", "vacuous_interval"):
+        return branches.replay_step(step, rb, cond, ctx)
     if kind == "vacuous":
         return None if decide_rel(cond, ctx.interval) is False else "condition is not false on the box"
     if variant not in ("raw", "interval", "interval_all"):
@@ -336,7 +353,7 @@ def _replay_job(forms: dict[str, tuple], ctx: Context, record: dict[str, Any]) -
         if why is not None:
             return (f"branch {c}: {why}", [])
         step = br["step"]
-        extra = [] if step.get("kind") == "vacuous" else \
+        extra = [] if step.get("kind") in ("vacuous", "vacuous_interval") else \
             ctx.variant_assumptions(step["variant"]) + _sign_assumptions(rb)
         out.append({"condition": c, "status": Status.PROVED, "step": step, "assumptions": extra,
                     "strategy": _step_label(step)})
@@ -346,6 +363,10 @@ def _replay_job(forms: dict[str, tuple], ctx: Context, record: dict[str, Any]) -
 def _step_label(step: dict) -> str:
     if step.get("kind") == "vacuous":
         return "vacuous: condition false on the input box"
+    if step.get("kind") == "vacuous_interval":
+        return "vacuous: condition false (interval arithmetic)"
+    if step.get("kind") == "resolved":
+        return f"{step['variant']}+{step['strategy']} after resolving |.|, sign, Max, Min (interval arithmetic)"
     what = {"stepwise": "stepwise", "stepwise_ratio": "stepwise ratio"}.get(step["kind"], step.get("strategy"))
     return f"{step['variant']}+{what}" + (" (ratio)" if step["kind"] == "ratio" else "")
 

@@ -21,6 +21,7 @@ from ..budget import Budget
 from ..derive import Derivation
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
+from . import interval_sign
 from .core import (REPLAY_METHOD, Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at,
                    piecewise_branches, proved_positive, replay, replay_failure, variant_sub)
 
@@ -88,6 +89,13 @@ def _nonneg_by(e: sp.Expr, method: str, sub: dict[sp.Symbol, sp.Expr], inputs: t
     return False
 
 
+def _nonneg_by_any(e: sp.Expr, cond: sp.Basic, method: str, ctx: Context) -> bool:
+    """Replay one recorded method: interval arithmetic (:mod:`.interval_sign`) or a normalisation."""
+    if interval_sign.is_method(method):
+        return interval_sign.replay(e, cond, method, ctx, _nonneg_by)
+    return _nonneg_by(e, method, ctx.interval, ctx.inputs)
+
+
 def _negative_job(e: sp.Expr, points: list[dict]) -> Optional[tuple[str, str]]:
     """First grid point where e is negative at 30 and at 50 digits: (point, value)."""
     for pt in points:
@@ -141,6 +149,9 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
                     continue
             st, val = run.run(f"{tag}nonneg", 1.5, _nonneg_job, e, ctx.interval, ctx.inputs)
             if not (st == "ok" and val):
+                st, val = run.run(f"{tag}interval arithmetic", 2.0, interval_sign.nonneg_job, e, cond, ctx,
+                                  _nonneg_job)
+            if not (st == "ok" and val):
                 st, val = run.run(f"{tag}nonneg simplify", 2.0, _nonneg_simplify_job, e, ctx.interval, ctx.inputs,
                                   size=("simplify", e.xreplace(ctx.interval)))
             if st == "ok" and val:
@@ -161,7 +172,7 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
         details[name] = {"status": Status.UNKNOWN}
         status = Status.UNKNOWN
     if status == Status.PROVED:
-        msg = "pdf(T(u)), w and p_in are nonnegative on the input box"
+        msg = "pdf(T(u)), w and p_in are nonnegative on the input box" + interval_sign.summary(details)
     elif status == Status.FAILED:
         msg = f"{where['quantity']} is negative at {where['point']} (value {where['value']}, 50-digit evaluation)"
     else:
@@ -200,7 +211,7 @@ def _replay_job(parts: dict[str, sp.Expr], ctx: Context, record: dict[str, Any])
             if method == "vacuous":
                 if decide_rel(cond, ctx.interval) is not False:
                     return (f"{name} branch {i}: condition is not false on the box", None)
-            elif not _nonneg_by(e, str(method), ctx.interval, ctx.inputs):
+            elif not _nonneg_by_any(e, cond, str(method), ctx):
                 return (f"{name} branch {i}: {method} does not prove it nonnegative", None)
     return (None, None)
 

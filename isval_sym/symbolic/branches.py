@@ -1,0 +1,104 @@
+"""Branch resolution by interval arithmetic: per-cell rewriting of |a|, sign(a), Max, Min.
+
+On a branch cell ``{cond} ∩ box`` of a piecewise residual, ``Abs(a)`` is ``a`` where
+``a >= 0`` holds on the cell and ``-a`` where ``a <= 0`` does; ``sign(a)`` is ``±1``
+likewise (the null set ``a = 0`` is printed as excluded); ``Max(a, b)`` is ``a`` where
+``a - b >= 0``, and ``Min`` symmetrically.  Each such fact is proved by the interval
+branch-and-bound of :mod:`.interval` (inequalities only).  The rewritten residual is
+then an ordinary elementary expression, simplified by the sound strategies of
+:mod:`.core`; it is PROVED only when a strategy returns the literal 0.  A cell
+condition that interval arithmetic proves false on the whole box makes the branch
+vacuous.  Replays recompute the resolutions (deterministic) and re-run the strategy.
+"""
+from __future__ import annotations
+
+from typing import Any, Optional
+
+import sympy as sp
+
+from .core import Context, apply_strategy, is_zero, sstr
+from .interval import decide_boxes, initial_box, nonneg_boxes
+
+PLAN: tuple[tuple[str, str], ...] = (("raw", "cancel"), ("raw", "canon"), ("interval", "canon"),
+                                     ("raw", "simplify"), ("interval", "simplify"))
+_KINDS = (sp.Abs, sp.sign, sp.Max, sp.Min)
+
+
+def applies(e: sp.Expr) -> bool:
+    """Whether ``e`` has a term this module can resolve."""
+    return any(e.has(k) for k in _KINDS)
+
+
+def _resolve_one(x: sp.Expr, cond: sp.Basic, box: dict) -> Optional[tuple[sp.Expr, str]]:
+    def ge0(a: sp.Expr) -> bool:
+        return nonneg_boxes(a, cond, box) is not None
+    if isinstance(x, (sp.Abs, sp.sign)):
+        a = x.args[0]
+        if ge0(a):
+            return (a if isinstance(x, sp.Abs) else sp.Integer(1)), f"{sstr(a)} >= 0"
+        if ge0(-a):
+            return (-a if isinstance(x, sp.Abs) else sp.Integer(-1)), f"{sstr(a)} <= 0"
+        return None
+    if isinstance(x, (sp.Max, sp.Min)) and len(x.args) == 2:
+        a, b = sorted(x.args, key=sstr)
+        first, second = (a, b) if isinstance(x, sp.Max) else (b, a)
+        if ge0(first - second):
+            return (a if isinstance(x, sp.Max) else b), f"{sstr(a)} >= {sstr(b)}"
+        if ge0(second - first):
+            return (b if isinstance(x, sp.Max) else a), f"{sstr(b)} >= {sstr(a)}"
+    return None
+
+
+def resolve(e: sp.Expr, cond: sp.Basic, ctx: Context) -> Optional[tuple[sp.Expr, list[str]]]:
+    """``e`` with every Abs/sign/Max/Min resolved on the cell, and the facts used; None if
+    some term is not resolved.  Innermost terms first."""
+    box = initial_box(ctx.inputs, ctx.ranges)
+    facts: list[str] = []
+    for _ in range(64):
+        terms = [t for t in sp.preorder_traversal(e) if isinstance(t, _KINDS)
+                 and not any(s.has(*_KINDS) for s in t.args)]
+        if not terms:
+            return e, facts
+        t = sorted(set(terms), key=sstr)[0]
+        got = _resolve_one(t, cond, box)
+        if got is None:
+            return None
+        e = e.xreplace({t: got[0]})
+        facts.append(got[1])
+    return None
+
+
+def vacuous_job(cond: sp.Basic, ctx: Context) -> Optional[int]:
+    """Boxes of an interval proof that ``cond`` is false on the whole box (None if not proved)."""
+    got = decide_boxes(cond, initial_box(ctx.inputs, ctx.ranges))
+    return got[1] if got is not None and got[0] is False else None
+
+
+def resolved_job(r: sp.Expr, cond: sp.Basic, ctx: Context) -> Optional[dict[str, Any]]:
+    """The step of a proof of ``r ≡ 0`` on the cell after resolution (None if none)."""
+    got = resolve(r, cond, ctx)
+    if got is None:
+        return None
+    e, facts = got
+    for variant, strat in PLAN:
+        try:
+            val = apply_strategy(e, variant, strat, ctx.interval, ctx.inputs)
+        except Exception:
+            continue
+        if is_zero(val):
+            return {"kind": "resolved", "variant": variant, "strategy": strat, "facts": facts}
+    return None
+
+
+def replay_step(step: dict, r: sp.Expr, cond: sp.Basic, ctx: Context) -> Optional[str]:
+    """None if a recorded ``resolved``/``vacuous_interval`` step proves the branch again, else why not."""
+    if step.get("kind") == "vacuous_interval":
+        return None if vacuous_job(cond, ctx) is not None else "interval arithmetic does not show the cell empty"
+    got = resolve(r, cond, ctx)
+    if got is None:
+        return "interval arithmetic does not resolve the branch's |.|, sign, Max, Min"
+    variant, strat = step.get("variant"), step.get("strategy")
+    if (variant, strat) not in PLAN:
+        return f"unknown resolved strategy {variant}+{strat}"
+    val = apply_strategy(got[0], variant, strat, ctx.interval, ctx.inputs)
+    return None if is_zero(val) else f"resolved {variant}+{strat} gives {sstr(val)[:120]}, not 0"

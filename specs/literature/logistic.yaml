@@ -1,0 +1,19 @@
+name: lit_logistic
+description: >-
+  Logistic distribution by inversion (Devroye 1986, "Non-Uniform Random Variate
+  Generation", ch. II.2.1): F(x) = 1/(1 + exp(-(x - mu)/s)), so x = mu + s log(u1/(1 - u1))
+  and the pdf is exp(-(x - mu)/s)/(s (1 + exp(-(x - mu)/s))^2). Inverse: u1 = F(x).
+inputs: [u1]
+params:
+  mu: [-2, 2]
+  s: [0.1, 3]
+output:
+  - x: mu + s*log(u1/(1 - u1))
+measure: lebesgue
+pdf: exp(-(x - mu)/s)/(s*(1 + exp(-(x - mu)/s))**2)
+support:
+  domain: box
+  box: {x: [-oo, oo]}
+inverse:
+  u1: 1/(1 + exp(-(x - mu)/s))
+expect: {verdict: VERIFIED}
