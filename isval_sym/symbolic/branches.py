@@ -102,3 +102,55 @@ def replay_step(step: dict, r: sp.Expr, cond: sp.Basic, ctx: Context) -> Optiona
         return f"unknown resolved strategy {variant}+{strat}"
     val = apply_strategy(got[0], variant, strat, ctx.interval, ctx.inputs)
     return None if is_zero(val) else f"resolved {variant}+{strat} gives {sstr(val)[:120]}, not 0"
+
+
+# ----------------------------------------------------------------------------
+# inverse-trig compositions: atan(tan t), asin(sin t), acos(cos t)
+# ----------------------------------------------------------------------------
+
+def _in_range(t: sp.Expr, lo: sp.Expr, hi: sp.Expr, box: dict) -> bool:
+    """lo <= t <= hi on the whole closed box (interval arithmetic).  Closed is enough:
+    asin(sin t) = t and acos(cos t) = t hold on the closed ranges, and atan(tan t) = t on
+    the open one, tan t being undefined at its ends."""
+    return (nonneg_boxes(t - lo, sp.true, box) is not None
+            and nonneg_boxes(hi - t, sp.true, box) is not None)
+
+
+def _reduce_one(x: sp.Expr, box: dict) -> Optional[sp.Expr]:
+    inner = x.args[0]
+    t = inner.args[0]
+    pi = sp.pi
+    if isinstance(x, sp.atan) and isinstance(inner, sp.tan):
+        for k in range(-2, 3):                     # atan(tan t) = t - k pi on (k pi - pi/2, k pi + pi/2)
+            if _in_range(t, k * pi - pi / 2, k * pi + pi / 2, box):
+                return t - k * pi
+    if isinstance(x, sp.asin) and isinstance(inner, sp.sin):
+        if _in_range(t, -pi / 2, pi / 2, box):
+            return t
+        if _in_range(t, pi / 2, 3 * pi / 2, box):
+            return pi - t
+    if isinstance(x, sp.acos) and isinstance(inner, sp.cos):
+        if _in_range(t, sp.Integer(0), pi, box):
+            return t
+        if _in_range(t, -pi, sp.Integer(0), box):
+            return -t
+    return None
+
+
+def reduce_inverse_trig(exprs: list[sp.Expr], ctx: Context) -> list[sp.Expr]:
+    """Each ``atan(tan t)`` (``asin(sin t)``, ``acos(cos t)``) whose argument ``t`` lies in one
+    branch interval on the whole box, by interval arithmetic, replaced by ``t - kπ`` (resp.
+    ``t``, ``π - t``, ``±t``); terms not so proved are left as they are."""
+    box = initial_box(ctx.inputs, ctx.ranges)
+    out = []
+    for e in exprs:
+        terms = sorted({a for a in sp.preorder_traversal(e)
+                        if isinstance(a, (sp.atan, sp.asin, sp.acos)) and isinstance(a.args[0], (sp.tan, sp.sin, sp.cos))},
+                       key=sstr)
+        repl = {}
+        for a in terms:
+            r = _reduce_one(a, box)
+            if r is not None:
+                repl[a] = r
+        out.append(e.xreplace(repl) if repl else e)
+    return out

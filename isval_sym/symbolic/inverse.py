@@ -22,6 +22,7 @@ from ..budget import Budget
 from ..derive import output_substitution
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
+from . import branches as inverse_trig
 from .core import (OPS_LIMITS, REPLAY_METHOD, STRATEGIES, Context, Runner, Undecided, apply_strategy, common_factor,
                    decide_rel, factor_sums, is_zero, make_context, num_at, ops, piecewise_branches,
                    proved_positive, replay, replay_failure, resolve_piecewise, sstr)
@@ -178,6 +179,8 @@ def prove_inverse(spec: Spec, budget: Budget) -> Optional[CheckResult]:
     if st != "ok":
         return result(Status.UNKNOWN, f"could not compose T⁻¹∘T ({st})")
     res, atans = val
+    st, val = run.run("atan(tan t) = t - k pi (interval arithmetic)", 2.0, inverse_trig.reduce_inverse_trig, res, ctx)
+    res = val if st == "ok" else res
     names = [str(u) for u in ctx.inputs]
     st, bad = run.run("probe", 2.0, _inverse_probe_job, res, ctx.probes, names)
     if st == "ok" and bad:
@@ -245,6 +248,7 @@ def inverse_steps(result: Optional[CheckResult]) -> Optional[dict[str, Any]]:
 def _replay_job(spec_inverse: tuple, out_sub: dict, ctx: Context, record: dict[str, Any]) -> tuple[Optional[str], None]:
     """None if every recomputed proof unit is proved by its recorded steps, else why not."""
     res, atans = _inverse_setup(spec_inverse, out_sub, ctx.base, ctx.inputs, ctx.interval)
+    res = inverse_trig.reduce_inverse_trig(res, ctx)
     units, _, _ = _units(res, atans, [str(u) for u in ctx.inputs], ctx)
     rec = record.get("units") or []
     if len(units) != len(rec):

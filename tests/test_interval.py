@@ -1,0 +1,131 @@
+"""Interval arithmetic (arb branch-and-bound) and the strategies built on it: sound
+enclosures, proofs of inequalities, and the refusals (never an equality, never a
+near-miss, never where an expression is not real)."""
+from __future__ import annotations
+
+import random
+
+import pytest
+import sympy as sp
+from flint import arb
+
+from isval_sym.budget import Budget
+from isval_sym.derive import derive
+from isval_sym.model import Measure, Spec, Support
+from isval_sym import symbolic
+from isval_sym.symbolic import branches, interval, interval_sign
+from isval_sym.symbolic.core import make_context
+
+u, v = sp.symbols("u1 u2", positive=True)
+g = sp.Symbol("g", positive=True)
+x = sp.Symbol("x", real=True)
+BOX = interval.initial_box((u,), {})
+BOX_G = interval.initial_box((u,), {g: (sp.Rational(1, 10), sp.Rational(9, 10))})
+HALF = sp.Rational(1, 2)
+
+
+def _contains(iv: tuple, val: float) -> bool:
+    lo, hi = iv
+    lo_ok = (isinstance(lo, float) and lo < 0) or float(lo) <= val + 1e-12 * (1 + abs(val))
+    hi_ok = (isinstance(hi, float) and hi > 0) or float(hi) >= val - 1e-12 * (1 + abs(val))
+    return lo_ok and hi_ok
+
+
+@pytest.mark.parametrize("expr", [
+    sp.sqrt(-2 * sp.log(u)) * sp.cos(2 * sp.pi * u), sp.erfinv(2 * u - 1), sp.atan(sp.tan(u) / 3),
+    (1 + g ** 2 - ((1 - g ** 2) / (1 - g + 2 * g * u)) ** 2) / (2 * g), sp.Abs(u - HALF) * sp.exp(-u / g),
+    sp.Max(u, 1 - u) - sp.Min(u, g), u ** g * (1 - u) ** (1 / g), sp.real_root(u - HALF, 3),
+])
+def test_enclosure_contains_every_sampled_value(expr: sp.Expr) -> None:
+    f = interval.compile_expr(expr)
+    lam = sp.lambdify((u, g), expr, modules=["mpmath"])
+    rnd = random.Random(1)
+    for _ in range(40):
+        a, b = sorted(rnd.uniform(0.01, 0.99) for _ in range(2))
+        ga, gb = sorted(rnd.uniform(0.1, 0.9) for _ in range(2))
+        box = {u: (arb(a), arb(b)), g: (arb(ga), arb(gb))}
+        enc = f(box)
+        for _ in range(5):
+            uu, gg = rnd.uniform(a, b), rnd.uniform(ga, gb)
+            val = complex(lam(uu, gg))
+            assert abs(val.imag) < 1e-12
+            assert _contains(enc, val.real), (expr, (a, b), (ga, gb), enc, val)
+
+
+def test_proves_inequalities_on_the_declared_box() -> None:
+    assert interval.nonneg_boxes(u * (1 - u), sp.true, BOX) is not None
+    assert interval.nonneg_boxes(sp.exp(-sp.erfinv(2 * u - 1) ** 2), sp.true, BOX) is not None
+    assert interval.nonneg_boxes(1 + g ** 2 - 2 * g * (2 * u - 1), sp.true, BOX_G, strict=True) is not None
+    assert interval.nonneg_boxes(u - HALF, u > HALF, BOX) is not None
+
+
+def test_refuses_a_near_identity_off_by_1e_20() -> None:
+    """1 - 1e-20 >= 1 is false: no enclosure proves it, however fine the boxes."""
+    near = 1 - sp.Rational(1, 10 ** 20) + 0 * u
+    assert interval.nonneg_boxes(near - 1, sp.true, BOX) is None
+    assert interval.nonneg_boxes(u * (1 - sp.Rational(1, 10 ** 20)) - u, sp.true, BOX) is None
+    # and an exact identity is not an inequality it proves strictly
+    assert interval.nonneg_boxes(sp.cos(u) ** 2 + sp.sin(u) ** 2 - 1, sp.true, BOX, strict=True) is None
+
+
+def test_refuses_where_negative_or_not_real() -> None:
+    assert interval.nonneg_boxes(u - HALF, sp.true, BOX) is None
+    assert interval.nonneg_boxes(1 - g - g * u, sp.true, BOX_G) is None           # < 0 at g = 0.9, u = 1
+    assert interval.nonneg_boxes(sp.sqrt(u - HALF), sp.true, BOX) is None         # not real for u < 1/2
+    assert interval.nonneg_boxes(sp.log(u - HALF) + 10, sp.true, BOX) is None
+    assert interval.nonneg_boxes(sp.Symbol("w") + 1, sp.true, BOX) is None       # no declared range
+
+
+def test_exact_zero_at_a_branch_boundary_by_monotonicity() -> None:
+    """1 - sqrt(2u) vanishes at u = 1/2: proved >= 0 on u < 1/2 (decreasing, exact 0 at the end)."""
+    e = 1 - sp.sqrt(2) * sp.sqrt(u)
+    assert interval.nonneg_boxes(e, u < HALF, BOX) is not None
+    assert interval.nonneg_boxes(-e, u < HALF, BOX) is None
+
+
+def test_decides_conditions() -> None:
+    assert interval.decide_boxes(u ** 2 < 2, BOX) == (True, 1)
+    assert interval.decide_boxes(u < HALF, BOX) is None
+    assert interval.decide_boxes(sp.And(u < sp.Rational(1, 4), u > sp.Rational(3, 4)), BOX)[0] is False
+
+
+def _spec(inputs, outputs, transform, pdf, box, params=()) -> Spec:
+    return Spec(path="<t>", source_sha256="0" * 64, name="t", description="t", inputs=tuple(inputs),
+                input_pdf=sp.Integer(1), params=tuple(params), lets=(), outputs=tuple(outputs),
+                transform_raw=tuple(transform), transform=tuple(transform), measure=Measure("lebesgue"),
+                pdf=pdf, support=Support("box", tuple(box), ()))
+
+
+def _tent() -> Spec:
+    t = sp.Piecewise((-1 + sp.sqrt(2 * u), u < HALF), (1 - sp.sqrt(2 * (1 - u)), True))
+    return _spec([u], [x], [t], 1 - sp.Abs(x), [(x, -1, 1)])
+
+
+def test_branch_resolution_rewrites_abs_per_cell() -> None:
+    ctx = make_context(_tent())
+    got = branches.resolve(sp.Abs(2 * u - 1) + u, u < HALF, ctx)
+    assert got is not None and sp.expand(got[0] - (1 - u)) == 0
+    assert branches.resolve(sp.Abs(2 * u - 1), sp.true, ctx) is None              # changes sign on the box
+
+
+def test_tent_identity_and_sign_proved_by_resolution() -> None:
+    spec = _tent()
+    d = derive(spec)
+    idn = symbolic.prove_identity(spec, d, Budget(8))
+    assert idn.status == "PROVED", idn.message
+    assert any(br["step"]["kind"] == "resolved" for br in idn.evidence["branches"])
+    sg = symbolic.prove_sign(spec, d, Budget(8))
+    assert sg.status == "PROVED", sg.message
+
+
+def test_sign_interval_strategy_records_and_refuses() -> None:
+    good = _spec([u], [x], [sp.sqrt(2) * sp.erfinv(2 * u - 1)], sp.exp(-x ** 2 / 2) / sp.sqrt(2 * sp.pi),
+                 [(x, -sp.oo, sp.oo)])
+    res = symbolic.prove_sign(good, derive(good), Budget(8))
+    assert res.status == "PROVED" and "interval arithmetic" in res.message
+    assert any(interval_sign.is_method(m) for p in res.evidence["parts"].values() for m in p["by"])
+    # a pdf negative on part of the box: never PROVED (the negative search names a point)
+    bad = _spec([u], [x], [sp.sqrt(2) * sp.erfinv(2 * u - 1)],
+                (x - sp.Rational(1, 10)) * sp.exp(-x ** 2 / 2), [(x, -sp.oo, sp.oo)])
+    r2 = symbolic.prove_sign(bad, derive(bad), Budget(8))
+    assert r2.status != "PROVED"
