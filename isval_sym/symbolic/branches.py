@@ -8,7 +8,9 @@ branch-and-bound of :mod:`.interval` (inequalities only).  The rewritten residua
 then an ordinary elementary expression, simplified by the sound strategies of
 :mod:`.core`; it is PROVED only when a strategy returns the literal 0.  A cell
 condition that interval arithmetic proves false on the whole box makes the branch
-vacuous.  Replays recompute the resolutions (deterministic) and re-run the strategy.
+vacuous.  A term not decided on the whole cell is replaced by its definition as branches
+(``|a| = a`` on ``a >= 0``, ...), which cuts the cell into sub-cells proved one by one.
+Replays recompute the resolutions (deterministic) and re-run the strategy.
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from typing import Any, Optional
 
 import sympy as sp
 
-from .core import Context, apply_strategy, is_zero, sstr
+from .core import Context, apply_strategy, is_zero, piecewise_branches, sstr
 from .interval import decide_boxes, initial_box, nonneg_boxes
 
 PLAN: tuple[tuple[str, str], ...] = (("raw", "cancel"), ("raw", "canon"), ("interval", "canon"),
@@ -74,26 +76,79 @@ def vacuous_job(cond: sp.Basic, ctx: Context) -> Optional[int]:
     return got[1] if got is not None and got[0] is False else None
 
 
-def resolved_job(r: sp.Expr, cond: sp.Basic, ctx: Context) -> Optional[dict[str, Any]]:
-    """The step of a proof of ``r ≡ 0`` on the cell after resolution (None if none)."""
-    got = resolve(r, cond, ctx)
-    if got is None:
-        return None
-    e, facts = got
+def _as_piecewise(e: sp.Expr) -> sp.Expr:
+    """|a| = a on a >= 0 else -a; sign(a) = 1 on a > 0 else -1 (a = 0 excluded as a null set);
+    Max, Min of two arguments likewise: the definitions, written as branches."""
+    def pw(x: sp.Expr) -> sp.Expr:
+        if isinstance(x, sp.Abs):
+            a = x.args[0]
+            return sp.Piecewise((a, a >= 0), (-a, True))
+        if isinstance(x, sp.sign):
+            a = x.args[0]
+            return sp.Piecewise((1, a > 0), (-1, True))
+        if isinstance(x, (sp.Max, sp.Min)) and len(x.args) == 2:
+            a, b = sorted(x.args, key=sstr)
+            return sp.Piecewise((a, a >= b), (b, True)) if isinstance(x, sp.Max) else sp.Piecewise((a, a <= b), (b, True))
+        return x
+    return e.replace(lambda x: isinstance(x, _KINDS), pw)
+
+
+def _zero_step(e: sp.Expr, ctx: Context) -> Optional[tuple[str, str]]:
     for variant, strat in PLAN:
         try:
             val = apply_strategy(e, variant, strat, ctx.interval, ctx.inputs)
         except Exception:
             continue
         if is_zero(val):
-            return {"kind": "resolved", "variant": variant, "strategy": strat, "facts": facts}
+            return variant, strat
     return None
+
+
+def _split_pieces(r: sp.Expr, cond: sp.Basic) -> list[tuple[sp.Expr, sp.Basic]]:
+    """The sub-cells of the branch ``cond`` that the unresolved |.|, sign, Max, Min define."""
+    return [(e, sp.And(cond, c)) for e, c in piecewise_branches(_as_piecewise(r))]
+
+
+def resolved_job(r: sp.Expr, cond: sp.Basic, ctx: Context) -> Optional[dict[str, Any]]:
+    """The step of a proof of ``r ≡ 0`` on the cell: after resolving the |.|, sign, Max, Min
+    that interval arithmetic decides on the whole cell; else on each sub-cell that their
+    definitions as branches cut the cell into (a sub-cell shown empty by interval
+    arithmetic is vacuous).  None if not proved."""
+    got = resolve(r, cond, ctx)
+    if got is not None:
+        found = _zero_step(got[0], ctx)
+        if found is not None:
+            return {"kind": "resolved", "variant": found[0], "strategy": found[1], "facts": got[1]}
+    pieces = []
+    for e, c in _split_pieces(r, cond):
+        if vacuous_job(c, ctx) is not None:
+            pieces.append(["vacuous"])
+            continue
+        found = _zero_step(e, ctx)
+        if found is None:
+            return None
+        pieces.append(list(found))
+    return {"kind": "resolved", "variant": "raw", "strategy": "split", "pieces": pieces}
 
 
 def replay_step(step: dict, r: sp.Expr, cond: sp.Basic, ctx: Context) -> Optional[str]:
     """None if a recorded ``resolved``/``vacuous_interval`` step proves the branch again, else why not."""
     if step.get("kind") == "vacuous_interval":
         return None if vacuous_job(cond, ctx) is not None else "interval arithmetic does not show the cell empty"
+    if step.get("strategy") == "split":
+        pieces = _split_pieces(r, cond)
+        rec = step.get("pieces") or []
+        if len(pieces) != len(rec):
+            return f"{len(pieces)} sub-cells, the certificate records {len(rec)}"
+        for (e, c), how in zip(pieces, rec):
+            if how == ["vacuous"]:
+                if vacuous_job(c, ctx) is None:
+                    return f"sub-cell {sstr(c)[:120]} is not shown empty"
+                continue
+            if len(how) != 2 or tuple(how) not in PLAN or not is_zero(apply_strategy(e, how[0], how[1], ctx.interval,
+                                                                                      ctx.inputs)):
+                return f"sub-cell {sstr(c)[:120]}: {how} does not give 0"
+        return None
     got = resolve(r, cond, ctx)
     if got is None:
         return "interval arithmetic does not resolve the branch's |.|, sign, Max, Min"

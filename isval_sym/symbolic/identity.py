@@ -365,6 +365,8 @@ def _step_label(step: dict) -> str:
         return "vacuous: condition false on the input box"
     if step.get("kind") == "vacuous_interval":
         return "vacuous: condition false (interval arithmetic)"
+    if step.get("kind") == "resolved" and step.get("strategy") == "split":
+        return "per sub-cell of |.|, sign, Max, Min (empty ones by interval arithmetic)"
     if step.get("kind") == "resolved":
         return f"{step['variant']}+{step['strategy']} after resolving |.|, sign, Max, Min (interval arithmetic)"
     what = {"stepwise": "stepwise", "stepwise_ratio": "stepwise ratio"}.get(step["kind"], step.get("strategy"))

@@ -2,7 +2,10 @@ name: lit_logistic
 description: >-
   Logistic distribution by inversion (Devroye 1986, "Non-Uniform Random Variate
   Generation", ch. II.2.1): F(x) = 1/(1 + exp(-(x - mu)/s)), so x = mu + s log(u1/(1 - u1))
-  and the pdf is exp(-(x - mu)/s)/(s (1 + exp(-(x - mu)/s))^2). Inverse: u1 = F(x).
+  and the pdf is exp(-(x - mu)/s)/(s (1 + exp(-(x - mu)/s))^2), written in the equivalent
+  even form exp(-|x - mu|/s)/(s (1 + exp(-|x - mu|/s))^2) that does not overflow in
+  float64 in the far tails.
+  Inverse: u1 = F(x).
 inputs: [u1]
 params:
   mu: [-2, 2]
@@ -10,7 +13,7 @@ params:
 output:
   - x: mu + s*log(u1/(1 - u1))
 measure: lebesgue
-pdf: exp(-(x - mu)/s)/(s*(1 + exp(-(x - mu)/s))**2)
+pdf: exp(-Abs(x - mu)/s)/(s*(1 + exp(-Abs(x - mu)/s))**2)
 support:
   domain: box
   box: {x: [-oo, oo]}
