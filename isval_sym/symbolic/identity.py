@@ -29,7 +29,7 @@ from ..budget import Budget
 from ..derive import Derivation, det_explicit, jacobian
 from ..localise import name_constant
 from .. import domains
-from . import branches
+from . import branches, inverse_side
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from .core import (MIN_SLICE, REPLAY_METHOD, STRATEGIES, Context, Runner, apply_strategy, canon, common_factor,
@@ -278,6 +278,9 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
     t0 = time.monotonic()
     ctx = make_context(spec)
     run = Runner(budget)
+    side = inverse_side.prove(spec, ctx, run, budget) if inverse_side.applies(spec) else None
+    if side is not None:
+        return side
     forms = _forms(spec, deriv, ctx)
     A, B, power, plan, stepwise = forms["squared"]
     res = _prove_form(A, B, power, ctx, run, plan, stepwise)
@@ -292,6 +295,8 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
 def identity_steps(result: CheckResult) -> Optional[dict[str, Any]]:
     """The replayable record of a PROVED identity: its form and each branch's condition and step."""
     ev = result.evidence or {}
+    if ev.get("form") == inverse_side.FORM:
+        return inverse_side.steps(result)
     if result.status != Status.PROVED or any("step" not in br for br in ev.get("branches", [])):
         return None
     return {"form": ev["form"], "branches": [{"condition": br["condition"], "step": br["step"]}
@@ -381,6 +386,8 @@ def replay_identity(spec: Spec, deriv: Derivation, record: dict[str, Any], limit
     """
     t0 = time.monotonic()
     ctx = make_context(spec)
+    if record.get("form") == inverse_side.FORM:
+        return inverse_side.replay(spec, ctx, record, limit)
     run, why, branches = replay("certificate replay", limit, _replay_job, _forms(spec, deriv, ctx), ctx, record)
     if why is not None:
         return replay_failure(CheckName.IDENTITY, why, {"tried": run.tried}, t0)
