@@ -24,6 +24,7 @@ from .interval import decide_boxes, initial_box, nonneg_boxes
 PLAN: tuple[tuple[str, str], ...] = (("raw", "cancel"), ("raw", "canon"), ("interval", "canon"),
                                      ("raw", "simplify"), ("interval", "simplify"))
 _KINDS = (sp.Abs, sp.sign, sp.Max, sp.Min)
+RESOLVE_BOXES = 2000       # per sign decision (a decision that needs more is left to sub-cells)
 
 
 def applies(e: sp.Expr) -> bool:
@@ -33,7 +34,7 @@ def applies(e: sp.Expr) -> bool:
 
 def _resolve_one(x: sp.Expr, cond: sp.Basic, box: dict) -> Optional[tuple[sp.Expr, str]]:
     def ge0(a: sp.Expr) -> bool:
-        return nonneg_boxes(a, cond, box) is not None
+        return nonneg_boxes(a, cond, box, RESOLVE_BOXES) is not None
     if isinstance(x, (sp.Abs, sp.sign)):
         a = x.args[0]
         if ge0(a):

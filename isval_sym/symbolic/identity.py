@@ -145,7 +145,7 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
                            step={"kind": "vacuous_interval"})
                 return out
     if branches.applies(r):
-        st, val = run.run(f"{tag}resolve |.|, sign, Max, Min (interval arithmetic)", 3.0, branches.resolved_job,
+        st, val = run.run(f"{tag}resolve |.|, sign, Max, Min (interval arithmetic)", 1.0, branches.resolved_job,
                           r, cond, ctx)
         if st == "ok" and val is not None:
             run.note("zero after resolution")
@@ -277,10 +277,10 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
     """Prove det(JᵀJ)(w·pdf)² − p_in² ≡ 0 (and, for m == n, |det J|·w·pdf − p_in ≡ 0)."""
     t0 = time.monotonic()
     ctx = make_context(spec)
+    outer, side = budget, inverse_side.applies(spec)
+    if side:       # the forward search gets 60 %, the inverse side (:mod:`.inverse_side`) the rest
+        budget = Budget(budget.remaining() * inverse_side.FORWARD_SHARE, budget.scale)
     run = Runner(budget)
-    side = inverse_side.prove(spec, ctx, run, budget) if inverse_side.applies(spec) else None
-    if side is not None:
-        return side
     forms = _forms(spec, deriv, ctx)
     A, B, power, plan, stepwise = forms["squared"]
     res = _prove_form(A, B, power, ctx, run, plan, stepwise)
@@ -289,6 +289,12 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
         direct = _prove_form(A, B, power, ctx, run, plan, stepwise)
         if direct["status"] == Status.PROVED or (direct["status"] == Status.FAILED and res["status"] == Status.UNKNOWN):
             res = direct
+    if side and res["status"] == Status.UNKNOWN:
+        run2 = Runner(outer)
+        run2.tried = run.tried
+        got = inverse_side.prove(spec, ctx, run2, outer)
+        if got is not None:
+            return got
     return _identity_result(spec, ctx, run, res, time.monotonic() - t0)
 
 

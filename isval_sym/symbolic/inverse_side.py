@@ -33,6 +33,7 @@ from .core import REPLAY_METHOD, Context, Runner, apply_strategy, is_zero, piece
 from .interval import initial_box, nonneg_boxes
 
 FORM = "inverse_side"
+FORWARD_SHARE = 0.6        # of the identity budget, for the forward search tried first
 _PLAN: tuple[tuple[str, str], ...] = (("raw", "cancel"), ("raw", "canon"), ("raw", "simplify"))
 
 

@@ -7,6 +7,10 @@ description: >-
   t2 = (1 - s) sqrt(1 - t1^2) + s t2, Nh = t1 T1 + t2 T2 + sqrt(max(0, 1 - t1^2 - t2^2)) Vh,
   Ne = normalize(ax Nh.x, ay Nh.y, max(0, Nh.z)); pdf D_Ve(N) = G1(Ve) max(0, Ve.N) D(N)/Ve.z
   with D(N) = 1/(pi ax ay (x^2/ax^2 + y^2/ay^2 + z^2)^2) and G1 = 2/(1 + sqrt(1 + ax^2 tan^2 th)).
+  The listing's two max(0, .) clamps in the map (no-ops on the exact map: 1 - t1^2 - t2^2 >= 0
+  on the disk, Nh.z >= 0 on the hemisphere; they guard float round-off) are left out here
+  because `isval gen` cannot print the branches they put into the Jacobian; the one in the
+  pdf is kept.
 inputs: [u1, u2]
 params:
   ax: [0.1, 1]
@@ -32,15 +36,15 @@ let:
   - p1: rr*cos(ph)
   - s: (1 + vhz)/2
   - p2: (1 - s)*sqrt(1 - p1**2) + s*rr*sin(ph)
-  - pz: sqrt(Max(0, 1 - p1**2 - p2**2))
+  - pz: sqrt(1 - p1**2 - p2**2)
   - nhx: p1*t1x + p2*t2x + pz*vhx
   - nhy: p1*t1y + p2*t2y + pz*vhy
   - nhz: p1*t1z + p2*t2z + pz*vhz
-  - nl: sqrt((ax*nhx)**2 + (ay*nhy)**2 + Max(0, nhz)**2)
+  - nl: sqrt((ax*nhx)**2 + (ay*nhy)**2 + nhz**2)
 output:
   - x: ax*nhx/nl
   - y: ay*nhy/nl
-  - z: Max(0, nhz)/nl
+  - z: nhz/nl
 measure: surface
 pdf: 2/(1 + sqrt(1 + ax**2*tan(th)**2))*Max(0, sin(th)*x + cos(th)*z)/(pi*ax*ay*(x**2/ax**2 + y**2/ay**2 + z**2)**2*cos(th))
 support:
