@@ -89,7 +89,7 @@ def test_decides_conditions() -> None:
     assert interval.decide_boxes(sp.And(u < sp.Rational(1, 4), u > sp.Rational(3, 4)), BOX)[0] is False
 
 
-def _spec(inputs, outputs, transform, pdf, box, params=()) -> Spec:
+def _spec(inputs, outputs, transform, pdf, box, params=()) -> Spec:  # noqa: D103
     return Spec(path="<t>", source_sha256="0" * 64, name="t", description="t", inputs=tuple(inputs),
                 input_pdf=sp.Integer(1), params=tuple(params), lets=(), outputs=tuple(outputs),
                 transform_raw=tuple(transform), transform=tuple(transform), measure=Measure("lebesgue"),
@@ -129,3 +129,36 @@ def test_sign_interval_strategy_records_and_refuses() -> None:
                 (x - sp.Rational(1, 10)) * sp.exp(-x ** 2 / 2), [(x, -sp.oo, sp.oo)])
     r2 = symbolic.prove_sign(bad, derive(bad), Budget(8))
     assert r2.status != "PROVED"
+
+
+# ---------------------------------------------------------------------------- inverse side
+
+def _weibull(pdf_factor=1, lo=0) -> Spec:
+    from isval_sym.model import Param
+    lam, k = sp.Symbol("lam", positive=True), sp.Symbol("k", positive=True)
+    xs = sp.Symbol("x", real=True)
+    spec = _spec([u], [xs], [lam * (-sp.log(1 - u)) ** (1 / k)],
+                 pdf_factor * k / lam * (xs / lam) ** (k - 1) * sp.exp(-(xs / lam) ** k), [(xs, lo, sp.oo)],
+                 params=(Param("lam", lam, sp.Rational(1, 5), sp.Integer(5)), Param("k", k, sp.Rational(1, 2), sp.Integer(5))))
+    from dataclasses import replace
+    return replace(spec, inverse=(1 - sp.exp(-(xs / lam) ** k),))
+
+
+def test_inverse_side_proves_weibull_and_replays() -> None:
+    from isval_sym.symbolic import inverse_side
+    from isval_sym.symbolic.core import Runner
+    spec = _weibull()
+    ctx = make_context(spec)
+    res = inverse_side.prove(spec, ctx, Runner(Budget(20)), Budget(20))
+    assert res is not None and res.status == "PROVED" and res.evidence["form"] == "inverse_side"
+    again = symbolic.replay_identity(spec, derive(spec), symbolic.identity_steps(res), 60)
+    assert again.status == "PROVED", again.message
+
+
+def test_inverse_side_refuses_wrong_pdf_and_map_leaving_the_box() -> None:
+    from isval_sym.symbolic import inverse_side
+    from isval_sym.symbolic.core import Runner
+    wrong = _weibull(pdf_factor=2)                 # pdf twice the push-forward density
+    assert inverse_side.prove(wrong, make_context(wrong), Runner(Budget(20)), Budget(20)) is None
+    outside = _weibull(lo=1)                       # T(u) < 1 for small u: not inside the declared box
+    assert inverse_side.prove(outside, make_context(outside), Runner(Budget(20)), Budget(20)) is None
