@@ -162,3 +162,15 @@ def test_inverse_side_refuses_wrong_pdf_and_map_leaving_the_box() -> None:
     assert inverse_side.prove(wrong, make_context(wrong), Runner(Budget(20)), Budget(20)) is None
     outside = _weibull(lo=1)                       # T(u) < 1 for small u: not inside the declared box
     assert inverse_side.prove(outside, make_context(outside), Runner(Budget(20)), Budget(20)) is None
+
+
+def test_min_max_resolution_and_no_monotonicity_across_jumps() -> None:
+    ctx = make_context(_tent())
+    lo, hi = sp.Rational(1, 4), sp.Rational(3, 4)
+    assert branches.resolve(sp.Min(u, 1 + u), sp.true, ctx)[0] == u
+    assert branches.resolve(sp.Max(u, 1 + u), sp.true, ctx)[0] == 1 + u
+    assert branches.resolve(sp.Min(u, HALF), u < lo, ctx)[0] == u
+    assert branches.resolve(sp.Max(u, HALF), u > hi, ctx)[0] == u
+    # a jump at u = 1/2 with zero derivative on both sides: never "monotone", never proved >= 0
+    step = sp.Piecewise((sp.Integer(1), u < HALF), (sp.Integer(-1), True))
+    assert interval.nonneg_boxes(step, sp.true, BOX) is None

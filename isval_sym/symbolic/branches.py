@@ -44,11 +44,11 @@ def _resolve_one(x: sp.Expr, cond: sp.Basic, box: dict) -> Optional[tuple[sp.Exp
         return None
     if isinstance(x, (sp.Max, sp.Min)) and len(x.args) == 2:
         a, b = sorted(x.args, key=sstr)
-        first, second = (a, b) if isinstance(x, sp.Max) else (b, a)
-        if ge0(first - second):
-            return (a if isinstance(x, sp.Max) else b), f"{sstr(a)} >= {sstr(b)}"
-        if ge0(second - first):
-            return (b if isinstance(x, sp.Max) else a), f"{sstr(b)} >= {sstr(a)}"
+        is_max = isinstance(x, sp.Max)
+        if ge0(a - b):
+            return (a if is_max else b), f"{sstr(a)} >= {sstr(b)}"
+        if ge0(b - a):
+            return (b if is_max else a), f"{sstr(b)} >= {sstr(a)}"
     return None
 
 

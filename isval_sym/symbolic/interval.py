@@ -508,7 +508,7 @@ def nonneg_boxes(e: sp.Expr, cond: sp.Basic, box: Box, max_boxes: int = MAX_BOXE
         except Undefined:
             return None
         widths = {s: (float(hi - lo) if not (_isinf(lo) or _isinf(hi)) else 1.0) or 1.0 for s, (lo, hi) in box.items()}
-        mono = _Monotone(e, sorted(box, key=str))
+        mono = _Monotone(e, sorted(box, key=str)) if not e.has(*_JUMPS) else None
         stack: list[tuple[Box, int]] = [(box, 0)]
         done = 0
         while stack:
@@ -528,7 +528,7 @@ def nonneg_boxes(e: sp.Expr, cond: sp.Basic, box: Box, max_boxes: int = MAX_BOXE
                     return None                    # refuted on a whole box
             except Undefined:
                 pass
-            if not strict and depth >= _MONO_DEPTH and mono.min_nonneg(b):
+            if mono is not None and not strict and depth >= _MONO_DEPTH and mono.min_nonneg(b):
                 continue
             if depth >= MAX_DEPTH:
                 return None
@@ -541,12 +541,15 @@ def nonneg_boxes(e: sp.Expr, cond: sp.Basic, box: Box, max_boxes: int = MAX_BOXE
 
 
 _MONO_DEPTH = 8
+# functions with jumps: the monotonicity argument needs e continuous on the box
+_JUMPS = (sp.Piecewise, sp.sign, sp.floor, sp.ceiling, sp.Mod, sp.atan2, sp.Heaviside, sp.frac)
 _MAX_EXACT = 12        # exact (sympy) vertex evaluations per search
 
 
 class _Monotone:
     """Monotonicity reduction for a box where the enclosure touches 0 (an exact zero of
-    ``e`` on the box, e.g. at a branch boundary): if ``∂e/∂s`` has a constant sign on the
+    ``e`` on the box, e.g. at a branch boundary), for ``e`` continuous on the box (no
+    jumps: Piecewise, sign, floor, ... excluded): if ``∂e/∂s`` has a constant sign on the
     box (interval arithmetic), min e is attained on the face s = lo (or hi); fix s there
     and recurse.  At a vertex (all coordinates exact rationals) ``e`` is evaluated
     exactly by sympy and must be provably >= 0."""
