@@ -16,4 +16,4 @@ support:
   box: {x: [-oo, oo]}
 inverse:
   u1: 1/2 + atan((x - x0)/g)/pi
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

@@ -15,4 +15,4 @@ support:
   box: {x: [0, oo]}
 inverse:
   u1: 1 - exp(-lam*x)
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

@@ -17,4 +17,4 @@ support:
   box: {x: [-oo, oo]}
 inverse:
   u1: (1 + erf((x - mu)/(sigma*sqrt(2))))/2
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

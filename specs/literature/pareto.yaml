@@ -16,4 +16,4 @@ support:
   box: {x: [xm, oo]}
 inverse:
   u1: 1 - (xm/x)**a
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

@@ -16,4 +16,4 @@ support:
   box: {x: [0, oo]}
 inverse:
   u1: 1 - exp(-x**2/(2*sigma**2))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

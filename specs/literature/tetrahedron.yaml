@@ -23,4 +23,4 @@ inverse:
   u1: 1 - (1 - x)**3
   u2: 1 - ((1 - x - y)/(1 - x))**2
   u3: z/(1 - x - y)
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

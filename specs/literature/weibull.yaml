@@ -16,4 +16,4 @@ support:
   box: {x: [0, oo]}
 inverse:
   u1: 1 - exp(-(x/lam)**k)
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}
