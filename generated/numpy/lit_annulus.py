@@ -10,8 +10,8 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: annulus.yaml
-# spec sha256: eb036c8e78a6da3dd8f066853d3dab80ce7701c1de22da1df1157f8f84a5a5d8
-# Uniform annulus r0 < r < r1 by inverting the radial cdf (Dutre, Bekaert and Bala,
+# spec sha256: e75c1d5744093f9fb91c0269c9ae37c582c1dde57f90001635ba89a2c68008a8
+# Uniform annulus r0 < r < r1 by inverting the radial cdf (Dutre, Bekaert and Bala 2006,
 # "Advanced Global Illumination", 2nd ed., and the Global Illumination Compendium, sec.
 # 18): r = sqrt(r0^2 + u1 (r1^2 - r0^2)), phi = 2 pi u2; pdf 1/(pi (r1^2 - r0^2)).
 # Inverse: u1 = (x^2 + y^2 - r0^2)/(r1^2 - r0^2), u2 = atan2(y, x)/(2 pi) mod 1.
@@ -44,7 +44,7 @@ N_OUT = 2
 N_PARAMS = 2
 PARAMS = [("r0", 0.10000000000000001, 0.5), ("r1", 0.59999999999999998, 2.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "eb036c8e78a6da3dd8f066853d3dab80ce7701c1de22da1df1157f8f84a5a5d8"
+SPEC_SHA256 = "e75c1d5744093f9fb91c0269c9ae37c582c1dde57f90001635ba89a2c68008a8"
 HAS_INVERSE = True
 
 

@@ -10,12 +10,12 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: bilinear.yaml
-# spec sha256: 7b29301e26e1aa4bffe1a7fa619bd51062a7b071d48a1c0553bc3aed1e0f4d77
+# spec sha256: 1e107f454c2ebaac763daf9df2d2d6083332ead55e56b89a92e3594db680d420
 # Bilinear patch density on [0, 1]^2 with corner weights w0..w3 (Pharr, Jakob and
-# Humphreys, "Physically Based Rendering", 4th ed., sec. A.5.1, SampleBilinear): y is
-# sampled from the linear marginal between w0 + w1 and w2 + w3, then x from the linear
-# conditional between lerp(y, w0, w2) and lerp(y, w1, w3) (SampleLinear, the stable
-# root); pdf 4 bilerp(x, y)/(w0 + w1 + w2 + w3). Inverse: the two linear cdfs.
+# Humphreys 2023, "Physically Based Rendering", 4th ed., sec. A.5.1, SampleBilinear): y
+# is sampled from the linear marginal between w0 + w1 and w2 + w3, then x from the
+# linear conditional between lerp(y, w0, w2) and lerp(y, w1, w3) (SampleLinear, the
+# stable root); pdf 4 bilerp(x, y)/(w0 + w1 + w2 + w3). Inverse: the two linear cdfs.
 #
 # dimensions: n = 2 inputs (u1, u2) in [0,1)^n, m = 2 outputs (x, y)
 # input pdf: 1
@@ -50,7 +50,7 @@ N_OUT = 2
 N_PARAMS = 4
 PARAMS = [("w0", 0.20000000000000001, 2.0), ("w1", 0.20000000000000001, 2.0), ("w2", 0.20000000000000001, 2.0), ("w3", 0.20000000000000001, 2.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "7b29301e26e1aa4bffe1a7fa619bd51062a7b071d48a1c0553bc3aed1e0f4d77"
+SPEC_SHA256 = "1e107f454c2ebaac763daf9df2d2d6083332ead55e56b89a92e3594db680d420"
 HAS_INVERSE = True
 
 

@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: cauchy.yaml
-# spec sha256: 3c270f7fe78d6b429eb59a931dee54525d94a17a2c72848a8e82cc0f4c259c18
+# spec sha256: dc086e6044f797b393531a8480129ab63ed39c6d71476974a34fa29dbf2e3f3a
 # Cauchy distribution by inversion (Devroye 1986, "Non-Uniform Random Variate
 # Generation", ch. II.2.1, example 2.1): x = x0 + g tan(pi (u1 - 1/2)), pdf 1/(pi g (1 +
 # ((x - x0)/g)^2)) on the real line. Inverse: u1 = 1/2 + atan((x - x0)/g)/pi.
@@ -37,7 +37,7 @@ N_OUT = 1
 N_PARAMS = 2
 PARAMS = [("x0", -2.0, 2.0), ("g", 0.10000000000000001, 5.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "3c270f7fe78d6b429eb59a931dee54525d94a17a2c72848a8e82cc0f4c259c18"
+SPEC_SHA256 = "dc086e6044f797b393531a8480129ab63ed39c6d71476974a34fa29dbf2e3f3a"
 HAS_INVERSE = True
 
 

@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: cosine_cap.yaml
-# spec sha256: fb4262afb222f3df246a3e9439d3154d4eb4beb55c5ecd78210637fb5d5af749
+# spec sha256: 6f893a11e6e42397f6876687b86c99df048f517018d8541366f43b28e2269449
 # Cosine-weighted spherical cap z > cm by Malley's method on a disk of radius
 # sin(theta_max) (Dutre, "Global Illumination Compendium", 2003, sec. 35; Malley 1988):
 # rho = sqrt(u1 (1 - cm^2)), phi = 2 pi u2, z = sqrt(1 - rho^2); pdf z/(pi (1 - cm^2))
@@ -43,7 +43,7 @@ N_OUT = 3
 N_PARAMS = 1
 PARAMS = [("cm", 0.10000000000000001, 0.90000000000000002)]
 MEASURE = "surface"
-SPEC_SHA256 = "fb4262afb222f3df246a3e9439d3154d4eb4beb55c5ecd78210637fb5d5af749"
+SPEC_SHA256 = "6f893a11e6e42397f6876687b86c99df048f517018d8541366f43b28e2269449"
 HAS_INVERSE = True
 
 

@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: exponential.yaml
-# spec sha256: dbb2c3b6c45555e3ac99fcabb668d84dad7e3adb9e505be93b6b552616250dcc
+# spec sha256: 732f443dbaf529e9bb161b6d33abcf2124b6f674e899cb3357b5198e41094070
 # Exponential distribution by inversion of its cdf (Devroye 1986, "Non-Uniform Random
 # Variate Generation", ch. II.2.1): F(x) = 1 - exp(-lam x), so x = -log(1 - u1)/lam and
 # the pdf is lam exp(-lam x) on [0, oo). Inverse: u1 = 1 - exp(-lam x).
@@ -36,7 +36,7 @@ N_OUT = 1
 N_PARAMS = 1
 PARAMS = [("lam", 0.10000000000000001, 10.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "dbb2c3b6c45555e3ac99fcabb668d84dad7e3adb9e505be93b6b552616250dcc"
+SPEC_SHA256 = "732f443dbaf529e9bb161b6d33abcf2124b6f674e899cb3357b5198e41094070"
 HAS_INVERSE = True
 
 

@@ -10,10 +10,10 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: henyey_greenstein.yaml
-# spec sha256: 904e252d13fddbfd2199af60769f3458f7e4396a508e51d85e9c115886831be3
+# spec sha256: 34905518c8fdf305d74f9a09a73f53e62f9ed4b5acb13e559afb24170e6f31bd
 # Henyey-Greenstein phase function (Henyey and Greenstein 1941, "Diffuse radiation in
 # the galaxy", ApJ 93) sampled by inverting the cdf of cos(theta) (Pharr, Jakob and
-# Humphreys, "Physically Based Rendering", 4th ed., sec. 11.3.1,
+# Humphreys 2023, "Physically Based Rendering", 4th ed., sec. 11.3.1,
 # SampleHenyeyGreenstein): cos(theta) = (1 + g^2 - ((1 - g^2)/(1 - g + 2 g u1))^2)/(2
 # g), phi = 2 pi u2; pdf (1 - g^2)/(4 pi (1 + g^2 - 2 g z)^(3/2)) per steradian.
 #
@@ -44,7 +44,7 @@ N_OUT = 3
 N_PARAMS = 1
 PARAMS = [("g", 0.10000000000000001, 0.90000000000000002)]
 MEASURE = "surface"
-SPEC_SHA256 = "904e252d13fddbfd2199af60769f3458f7e4396a508e51d85e9c115886831be3"
+SPEC_SHA256 = "34905518c8fdf305d74f9a09a73f53e62f9ed4b5acb13e559afb24170e6f31bd"
 HAS_INVERSE = True
 
 

@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: normal_erfinv.yaml
-# spec sha256: 88ffe793690dd7cdac2d4e5b85d5ec3a1822ef36dc9097d6dfa61becbd184ecf
+# spec sha256: dc93c307e19e4fb1e00aba20065e25bae5e98d09c90f60478d2fe3f0c368708f
 # Normal distribution by inversion with the inverse error function (Devroye 1986,
 # "Non-Uniform Random Variate Generation", ch. II.2.1; Giles 2012, "Approximating the
 # erfinv function", GPU Computing Gems): x = mu + sigma sqrt(2) erfinv(2 u1 - 1); pdf
@@ -40,7 +40,7 @@ N_OUT = 1
 N_PARAMS = 2
 PARAMS = [("mu", -2.0, 2.0), ("sigma", 0.10000000000000001, 3.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "88ffe793690dd7cdac2d4e5b85d5ec3a1822ef36dc9097d6dfa61becbd184ecf"
+SPEC_SHA256 = "dc93c307e19e4fb1e00aba20065e25bae5e98d09c90f60478d2fe3f0c368708f"
 HAS_INVERSE = True
 
 

@@ -10,11 +10,11 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: parallelogram.yaml
-# spec sha256: 08cd1bc625a6fb4559354f6a07208aaf5fdbd1ef09439f996102d00f9c7be0ac
+# spec sha256: 84021d0f39137eabba1c0a3b960eb346ccd9554e51768ae002a4739b4e7cd205
 # Uniform parallelogram spanned by (1, 0) and (s, h), the affine image of the unit
 # square (Arvo 2001, "Stratified sampling of 2-manifolds", SIGGRAPH course notes, sec.
-# 2; Pharr, Jakob and Humphreys, "Physically Based Rendering", 4th ed., sec. A.5): (x,
-# y) = (u1 + s u2, h u2), |det J| = h, pdf 1/h. Inverse: u2 = y/h, u1 = x - s y/h.
+# 2; Pharr, Jakob and Humphreys 2023, "Physically Based Rendering", 4th ed., sec. A.5):
+# (x, y) = (u1 + s u2, h u2), |det J| = h, pdf 1/h. Inverse: u2 = y/h, u1 = x - s y/h.
 #
 # dimensions: n = 2 inputs (u1, u2) in [0,1)^n, m = 2 outputs (x, y)
 # input pdf: 1
@@ -42,7 +42,7 @@ N_OUT = 2
 N_PARAMS = 2
 PARAMS = [("s", 0.0, 1.0), ("h", 0.5, 2.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "08cd1bc625a6fb4559354f6a07208aaf5fdbd1ef09439f996102d00f9c7be0ac"
+SPEC_SHA256 = "84021d0f39137eabba1c0a3b960eb346ccd9554e51768ae002a4739b4e7cd205"
 HAS_INVERSE = True
 
 

@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: pareto.yaml
-# spec sha256: a259e2a23f915543a8f947ab9276d44373115ce4d0bfb902011a6a5432946bce
+# spec sha256: c4dad2a54a43d1b3ba6068b217851ece82ac873b955ff7bc8a64c53748c73ae0
 # Pareto distribution by inversion (Devroye 1986, "Non-Uniform Random Variate
 # Generation", ch. II.2.1): F(x) = 1 - (xm/x)^a on [xm, oo), so x = xm (1 - u1)^(-1/a)
 # and the pdf is a xm^a/x^(a+1). Inverse: u1 = 1 - (xm/x)^a.
@@ -37,7 +37,7 @@ N_OUT = 1
 N_PARAMS = 2
 PARAMS = [("xm", 0.5, 3.0), ("a", 0.5, 5.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "a259e2a23f915543a8f947ab9276d44373115ce4d0bfb902011a6a5432946bce"
+SPEC_SHA256 = "c4dad2a54a43d1b3ba6068b217851ece82ac873b955ff7bc8a64c53748c73ae0"
 HAS_INVERSE = True
 
 

@@ -10,12 +10,12 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: piecewise_constant3.yaml
-# spec sha256: 6800eff9651152f302ff8c6d5872adab57ece93de98345f8d03aad057e8da6ba
+# spec sha256: 4288f03184afb9d913adf789524f218726f053e6f49767d805447e356f6149fc
 # A 3-bin piecewise-constant density on [0, 1] sampled by inverting its piecewise-linear
-# cdf (Pharr, Jakob and Humphreys, "Physically Based Rendering", 4th ed., sec. A.4.6,
-# PiecewiseConstant1D::Sample) with bin masses 1/2, 1/3, 1/6 on [0, 1/3), [1/3, 2/3),
-# [2/3, 1]: pdf 3/2, 1, 1/2. x = 2 u1/3, u1 - 1/6, or 2/3 + 2 (u1 - 5/6) on the cdf
-# intervals [0, 1/2), [1/2, 5/6), [5/6, 1). Inverse: the cdf.
+# cdf (Pharr, Jakob and Humphreys 2023, "Physically Based Rendering", 4th ed., sec.
+# A.4.6, PiecewiseConstant1D::Sample) with bin masses 1/2, 1/3, 1/6 on [0, 1/3), [1/3,
+# 2/3), [2/3, 1]: pdf 3/2, 1, 1/2. x = 2 u1/3, u1 - 1/6, or 2/3 + 2 (u1 - 5/6) on the
+# cdf intervals [0, 1/2), [1/2, 5/6), [5/6, 1). Inverse: the cdf.
 #
 # dimensions: n = 1 inputs (u1) in [0,1)^n, m = 1 outputs (x)
 # input pdf: 1
@@ -37,7 +37,7 @@ N_OUT = 1
 N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
-SPEC_SHA256 = "6800eff9651152f302ff8c6d5872adab57ece93de98345f8d03aad057e8da6ba"
+SPEC_SHA256 = "4288f03184afb9d913adf789524f218726f053e6f49767d805447e356f6149fc"
 HAS_INVERSE = True
 
 

@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: rayleigh.yaml
-# spec sha256: f223e639d0ac1898d696d9b5124af79a59695b50abef20eff38f2c133d31b89c
+# spec sha256: b0135ef0b9bea383758554adb9017bd766372634c1ea20f1d2a476005920e4e2
 # Rayleigh distribution by inversion (Devroye 1986, "Non-Uniform Random Variate
 # Generation", ch. II.2.1): F(x) = 1 - exp(-x^2/(2 sigma^2)), so x = sigma sqrt(-2 log(1
 # - u1)) and the pdf is x/sigma^2 exp(-x^2/(2 sigma^2)) on [0, oo). Inverse: u1 = F(x).
@@ -36,7 +36,7 @@ N_OUT = 1
 N_PARAMS = 1
 PARAMS = [("sigma", 0.10000000000000001, 5.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "f223e639d0ac1898d696d9b5124af79a59695b50abef20eff38f2c133d31b89c"
+SPEC_SHA256 = "b0135ef0b9bea383758554adb9017bd766372634c1ea20f1d2a476005920e4e2"
 HAS_INVERSE = True
 
 

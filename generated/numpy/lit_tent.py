@@ -10,8 +10,8 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: tent.yaml
-# spec sha256: 1910cdf2c42a4f102207b62fdb6766f6d031896898834fe7c7fbf2a0fdda3fa9
-# Tent (triangle) filter on [-r, r] (Pharr, Jakob and Humphreys, "Physically Based
+# spec sha256: 3151692f15002e6b49226ac5c9c1aa886d7e7b8c6b7781444924eb2b25cbb213
+# Tent (triangle) filter on [-r, r] (Pharr, Jakob and Humphreys 2023, "Physically Based
 # Rendering", 4th ed., sec. A.4.4, SampleTent): the sample picks a side with u1 < 1/2
 # and inverts the linear ramp on it: x = r(-1 + sqrt(2 u1)) or r(1 - sqrt(2 (1 - u1)));
 # pdf (r - |x|)/r^2. Inverse: u1 = (1 + x/r)^2/2 on x < 0, 1 - (1 - x/r)^2/2 on x >= 0.
@@ -37,7 +37,7 @@ N_OUT = 1
 N_PARAMS = 1
 PARAMS = [("r", 0.20000000000000001, 3.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "1910cdf2c42a4f102207b62fdb6766f6d031896898834fe7c7fbf2a0fdda3fa9"
+SPEC_SHA256 = "3151692f15002e6b49226ac5c9c1aa886d7e7b8c6b7781444924eb2b25cbb213"
 HAS_INVERSE = True
 
 

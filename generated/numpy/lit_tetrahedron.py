@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: tetrahedron.yaml
-# spec sha256: 460ca2ad48d8303f90c35c362e5c9b18da19448ca5ee7272f6b6f834c76ebd1c
+# spec sha256: aae9c3df55c5b86ab76949850f1b63e405643b2125e27162627a3a62183e4ee6
 # Uniform point in the simplex x, y, z >= 0, x + y + z <= 1 by sequential conditional
 # inversion (Devroye 1986, "Non-Uniform Random Variate Generation", ch. V.2; the
 # marginal of x is 3 (1 - x)^2): x = 1 - cbrt(1 - u1), y = (1 - x)(1 - sqrt(1 - u2)), z
@@ -44,7 +44,7 @@ N_OUT = 3
 N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
-SPEC_SHA256 = "460ca2ad48d8303f90c35c362e5c9b18da19448ca5ee7272f6b6f834c76ebd1c"
+SPEC_SHA256 = "aae9c3df55c5b86ab76949850f1b63e405643b2125e27162627a3a62183e4ee6"
 HAS_INVERSE = True
 
 

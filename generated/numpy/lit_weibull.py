@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: weibull.yaml
-# spec sha256: 13b8270d4fbf1ae47b9b78eabf70dff6623345f5de400e9733b69091a8ceb879
+# spec sha256: 5f4e85b0bd437a651faf53b67ef4f321d42eb1577be71962d09152fa6788e93a
 # Weibull distribution by inversion (Devroye 1986, "Non-Uniform Random Variate
 # Generation", ch. II.2.1): F(x) = 1 - exp(-(x/lam)^k), so x = lam (-log(1 - u1))^(1/k)
 # and the pdf is (k/lam) (x/lam)^(k-1) exp(-(x/lam)^k) on [0, oo). Inverse: u1 = F(x).
@@ -37,7 +37,7 @@ N_OUT = 1
 N_PARAMS = 2
 PARAMS = [("lam", 0.20000000000000001, 5.0), ("k", 0.5, 5.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "13b8270d4fbf1ae47b9b78eabf70dff6623345f5de400e9733b69091a8ceb879"
+SPEC_SHA256 = "5f4e85b0bd437a651faf53b67ef4f321d42eb1577be71962d09152fa6788e93a"
 HAS_INVERSE = True
 
 

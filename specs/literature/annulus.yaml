@@ -1,6 +1,6 @@
 name: lit_annulus
 description: >-
-  Uniform annulus r0 < r < r1 by inverting the radial cdf (Dutre, Bekaert and Bala,
+  Uniform annulus r0 < r < r1 by inverting the radial cdf (Dutre, Bekaert and Bala 2006,
   "Advanced Global Illumination", 2nd ed., and the Global Illumination Compendium,
   sec. 18): r = sqrt(r0^2 + u1 (r1^2 - r0^2)), phi = 2 pi u2; pdf 1/(pi (r1^2 - r0^2)).
   Inverse: u1 = (x^2 + y^2 - r0^2)/(r1^2 - r0^2), u2 = atan2(y, x)/(2 pi) mod 1.

@@ -1,7 +1,7 @@
 name: lit_bilinear
 description: >-
   Bilinear patch density on [0, 1]^2 with corner weights w0..w3 (Pharr, Jakob and
-  Humphreys, "Physically Based Rendering", 4th ed., sec. A.5.1, SampleBilinear): y is
+  Humphreys 2023, "Physically Based Rendering", 4th ed., sec. A.5.1, SampleBilinear): y is
   sampled from the linear marginal between w0 + w1 and w2 + w3, then x from the linear
   conditional between lerp(y, w0, w2) and lerp(y, w1, w3) (SampleLinear, the stable
   root); pdf 4 bilerp(x, y)/(w0 + w1 + w2 + w3). Inverse: the two linear cdfs.

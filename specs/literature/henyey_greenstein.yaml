@@ -1,7 +1,7 @@
 name: lit_henyey_greenstein
 description: >-
   Henyey-Greenstein phase function (Henyey and Greenstein 1941, "Diffuse radiation in the
-  galaxy", ApJ 93) sampled by inverting the cdf of cos(theta) (Pharr, Jakob and Humphreys,
+  galaxy", ApJ 93) sampled by inverting the cdf of cos(theta) (Pharr, Jakob and Humphreys 2023,
   "Physically Based Rendering", 4th ed., sec. 11.3.1, SampleHenyeyGreenstein):
   cos(theta) = (1 + g^2 - ((1 - g^2)/(1 - g + 2 g u1))^2)/(2 g), phi = 2 pi u2;
   pdf (1 - g^2)/(4 pi (1 + g^2 - 2 g z)^(3/2)) per steradian.

@@ -2,7 +2,7 @@ name: lit_parallelogram
 description: >-
   Uniform parallelogram spanned by (1, 0) and (s, h), the affine image of the unit square
   (Arvo 2001, "Stratified sampling of 2-manifolds", SIGGRAPH course notes, sec. 2;
-  Pharr, Jakob and Humphreys, "Physically Based Rendering", 4th ed., sec. A.5):
+  Pharr, Jakob and Humphreys 2023, "Physically Based Rendering", 4th ed., sec. A.5):
   (x, y) = (u1 + s u2, h u2), |det J| = h, pdf 1/h. Inverse: u2 = y/h, u1 = x - s y/h.
 inputs: [u1, u2]
 params:

@@ -1,7 +1,7 @@
 name: lit_piecewise_constant3
 description: >-
   A 3-bin piecewise-constant density on [0, 1] sampled by inverting its piecewise-linear
-  cdf (Pharr, Jakob and Humphreys, "Physically Based Rendering", 4th ed., sec. A.4.6,
+  cdf (Pharr, Jakob and Humphreys 2023, "Physically Based Rendering", 4th ed., sec. A.4.6,
   PiecewiseConstant1D::Sample) with bin masses 1/2, 1/3, 1/6 on [0, 1/3), [1/3, 2/3),
   [2/3, 1]: pdf 3/2, 1, 1/2. x = 2 u1/3, u1 - 1/6, or 2/3 + 2 (u1 - 5/6) on the cdf
   intervals [0, 1/2), [1/2, 5/6), [5/6, 1). Inverse: the cdf.
