@@ -122,6 +122,19 @@ def _stepwise_job(J: sp.Matrix, T: tuple, inputs: tuple, wp: sp.Expr, p_in: sp.E
     return ("nonzero", res, canon(g * f ** 2 / pin ** 2), how)
 
 
+def _resolved(r: sp.Expr, cond: sp.Basic, ctx: Context, run: Runner, tag: str,
+              out: dict[str, Any]) -> Optional[dict[str, Any]]:
+    """The branch record if :mod:`.branches` proves ``r ≡ 0`` on the cell, else None."""
+    st, val = run.run(f"{tag}resolve |.|, sign, Max, Min (interval arithmetic)", 1.0, branches.resolved_job,
+                      r, cond, ctx)
+    if st != "ok" or val is None:
+        return None
+    run.note("zero after resolution")
+    out.update(status=Status.PROVED, strategy=_step_label(val), step=val,
+               assumptions=ctx.variant_assumptions(val["variant"]) + _sign_assumptions(r))
+    return out
+
+
 def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Context,
                   run: Runner, plan: tuple, tag: str, stepwise: Optional[tuple] = None) -> dict[str, Any]:
     """Prove branch residual ``r`` (= A − B) ≡ 0; else diagnose a constant ratio.
@@ -144,14 +157,13 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
                 out.update(status=Status.PROVED, strategy=f"vacuous: condition false (interval arithmetic, {val} boxes)",
                            step={"kind": "vacuous_interval"})
                 return out
-    if branches.applies(r):
-        st, val = run.run(f"{tag}resolve |.|, sign, Max, Min (interval arithmetic)", 1.0, branches.resolved_job,
-                          r, cond, ctx)
-        if st == "ok" and val is not None:
-            run.note("zero after resolution")
-            out.update(status=Status.PROVED, strategy=_step_label(val), step=val,
-                       assumptions=ctx.variant_assumptions(val["variant"]) + _sign_assumptions(r))
-            return out
+    # |.|, Max, Min defeat the plan's strategies: resolve them first; sign(a) (whose even powers
+    # the plan reduces) only after the plan
+    early = r.has(sp.Abs, sp.Max, sp.Min)
+    if early:
+        done = _resolved(r, cond, ctx, run, tag, out)
+        if done is not None:
+            return done
     st, val = run.run(f"{tag}probe", 1.5, _probe_job, r, B, cond, ctx.probes)
     nonzero = False
     if st == "ok":
@@ -200,6 +212,10 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
                 best = val
             if val.is_number:
                 break
+    if not nonzero and not early and branches.applies(r):
+        done = _resolved(r, cond, ctx, run, tag, out)
+        if done is not None:
+            return done
     # diagnosis: is the (squared) ratio a constant?
     q = (r + B) / B
     candidates = [c for c in ratios if _free_of_inputs(c[2], ctx)]
