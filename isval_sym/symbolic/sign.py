@@ -149,7 +149,7 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
                     continue
             st, val = run.run(f"{tag}nonneg", 1.5, _nonneg_job, e, ctx.interval, ctx.inputs)
             if not (st == "ok" and val):
-                st, val = run.run(f"{tag}interval arithmetic", 2.0, interval_sign.nonneg_job, e, cond, ctx,
+                st, val = run.run(f"{tag}interval arithmetic", 0.6, interval_sign.nonneg_job, e, cond, ctx,
                                   _nonneg_job)
             if not (st == "ok" and val):
                 st, val = run.run(f"{tag}nonneg simplify", 2.0, _nonneg_simplify_job, e, ctx.interval, ctx.inputs,
