@@ -17,4 +17,4 @@ support:
   box: {x: [0, 1]}
 inverse:
   u1: x*(a*(2 - x) + b*x)/(a + b)
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

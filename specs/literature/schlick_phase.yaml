@@ -22,4 +22,4 @@ support:
 inverse:
   u1: (1 - k)*(1 + z)/(2*(1 - k*z))
   u2: where(atan2(y, x) < 0, atan2(y, x)/(2*pi) + 1, atan2(y, x)/(2*pi))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}
