@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: sample_linear.yaml
-# spec sha256: 0cd0b8a78f7d1e2222cdd7402439fc2bd673ed328bb69de174d9a577db6f38af
+# spec sha256: 5e86d934ee1fe7454fbcb0a849411436ac380f3aac1f418e9b5890f85c6e87fe
 # Linear ramp between values a at 0 and b at 1 (Pharr, Jakob and Humphreys 2023,
 # "Physically Based Rendering", 4th ed., sec. A.4.3, SampleLinear): x = u1 (a + b)/(a +
 # sqrt(lerp(u1, a^2, b^2))), the stable root of the quadratic cdf, with pdf 2 lerp(x, a,
@@ -38,7 +38,7 @@ N_OUT = 1
 N_PARAMS = 2
 PARAMS = [("a", 0.10000000000000001, 4.0), ("b", 0.10000000000000001, 4.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "0cd0b8a78f7d1e2222cdd7402439fc2bd673ed328bb69de174d9a577db6f38af"
+SPEC_SHA256 = "5e86d934ee1fe7454fbcb0a849411436ac380f3aac1f418e9b5890f85c6e87fe"
 HAS_INVERSE = True
 
 

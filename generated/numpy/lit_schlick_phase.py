@@ -10,7 +10,7 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: schlick_phase.yaml
-# spec sha256: 81ad1e9b4bec73a6d8ef855f95f97360ecd9738f8993d24a6b121a1146b67e09
+# spec sha256: d4a42568aaee24f5d061cfcddfe8f58b48b4af007fc53a200eb7060999a884b2
 # Schlick's phase function (Blasi, Le Saec and Schlick 1993, "A rendering algorithm for
 # discrete volume density objects", Eurographics), p = (1 - k^2)/(4 pi (1 - k z)^2),
 # sampled by inverting the cdf of z = cos(theta): z = (2 u1 + k - 1)/(2 k u1 - k + 1),
@@ -43,7 +43,7 @@ N_OUT = 3
 N_PARAMS = 1
 PARAMS = [("k", -0.90000000000000002, 0.90000000000000002)]
 MEASURE = "surface"
-SPEC_SHA256 = "81ad1e9b4bec73a6d8ef855f95f97360ecd9738f8993d24a6b121a1146b67e09"
+SPEC_SHA256 = "d4a42568aaee24f5d061cfcddfe8f58b48b4af007fc53a200eb7060999a884b2"
 HAS_INVERSE = True
 
 
