@@ -29,6 +29,7 @@ from ..budget import Budget
 from ..derive import Derivation, det_explicit, jacobian
 from ..localise import name_constant
 from .. import domains
+from . import branches, inverse_side
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from .core import (MIN_SLICE, REPLAY_METHOD, STRATEGIES, Context, Runner, apply_strategy, canon, common_factor,
@@ -121,6 +122,19 @@ def _stepwise_job(J: sp.Matrix, T: tuple, inputs: tuple, wp: sp.Expr, p_in: sp.E
     return ("nonzero", res, canon(g * f ** 2 / pin ** 2), how)
 
 
+def _resolved(r: sp.Expr, cond: sp.Basic, ctx: Context, run: Runner, tag: str,
+              out: dict[str, Any]) -> Optional[dict[str, Any]]:
+    """The branch record if :mod:`.branches` proves ``r ≡ 0`` on the cell, else None."""
+    st, val = run.run(f"{tag}resolve |.|, sign, Max, Min (interval arithmetic)", 1.0, branches.resolved_job,
+                      r, cond, ctx)
+    if st != "ok" or val is None:
+        return None
+    run.note("zero after resolution")
+    out.update(status=Status.PROVED, strategy=_step_label(val), step=val,
+               assumptions=ctx.variant_assumptions(val["variant"]) + _sign_assumptions(r))
+    return out
+
+
 def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Context,
                   run: Runner, plan: tuple, tag: str, stepwise: Optional[tuple] = None) -> dict[str, Any]:
     """Prove branch residual ``r`` (= A − B) ≡ 0; else diagnose a constant ratio.
@@ -137,6 +151,19 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
                        step={"kind": "vacuous"})
             return out
         reachable = True if (st == "ok" and val is True) else None
+        if reachable is None:
+            st, val = run.run(f"{tag}decide condition (interval arithmetic)", 1.0, branches.vacuous_job, cond, ctx)
+            if st == "ok" and val is not None:
+                out.update(status=Status.PROVED, strategy=f"vacuous: condition false (interval arithmetic, {val} boxes)",
+                           step={"kind": "vacuous_interval"})
+                return out
+    # |.|, Max, Min defeat the plan's strategies: resolve them first; sign(a) (whose even powers
+    # the plan reduces) only after the plan
+    early = r.has(sp.Abs, sp.Max, sp.Min)
+    if early:
+        done = _resolved(r, cond, ctx, run, tag, out)
+        if done is not None:
+            return done
     st, val = run.run(f"{tag}probe", 1.5, _probe_job, r, B, cond, ctx.probes)
     nonzero = False
     if st == "ok":
@@ -185,6 +212,10 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
                 best = val
             if val.is_number:
                 break
+    if not nonzero and not early and branches.applies(r):
+        done = _resolved(r, cond, ctx, run, tag, out)
+        if done is not None:
+            return done
     # diagnosis: is the (squared) ratio a constant?
     q = (r + B) / B
     candidates = [c for c in ratios if _free_of_inputs(c[2], ctx)]
@@ -262,6 +293,9 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
     """Prove det(JᵀJ)(w·pdf)² − p_in² ≡ 0 (and, for m == n, |det J|·w·pdf − p_in ≡ 0)."""
     t0 = time.monotonic()
     ctx = make_context(spec)
+    outer, side = budget, inverse_side.applies(spec)
+    if side:       # the forward search gets 60 %, the inverse side (:mod:`.inverse_side`) the rest
+        budget = Budget(budget.remaining() * inverse_side.FORWARD_SHARE, budget.scale)
     run = Runner(budget)
     forms = _forms(spec, deriv, ctx)
     A, B, power, plan, stepwise = forms["squared"]
@@ -271,12 +305,20 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
         direct = _prove_form(A, B, power, ctx, run, plan, stepwise)
         if direct["status"] == Status.PROVED or (direct["status"] == Status.FAILED and res["status"] == Status.UNKNOWN):
             res = direct
+    if side and res["status"] == Status.UNKNOWN:
+        run2 = Runner(outer)
+        run2.tried = run.tried
+        got = inverse_side.prove(spec, ctx, run2, outer)
+        if got is not None:
+            return got
     return _identity_result(spec, ctx, run, res, time.monotonic() - t0)
 
 
 def identity_steps(result: CheckResult) -> Optional[dict[str, Any]]:
     """The replayable record of a PROVED identity: its form and each branch's condition and step."""
     ev = result.evidence or {}
+    if ev.get("form") == inverse_side.FORM:
+        return inverse_side.steps(result)
     if result.status != Status.PROVED or any("step" not in br for br in ev.get("branches", [])):
         return None
     return {"form": ev["form"], "branches": [{"condition": br["condition"], "step": br["step"]}
@@ -287,6 +329,8 @@ def _replay_step(step: dict, rb: sp.Expr, B: sp.Expr, cond: sp.Basic, ctx: Conte
                  stepwise: Optional[tuple]) -> Optional[str]:
     """Re-execute one recorded step on branch residual ``rb``; None if it reproduces the proof, else why not."""
     kind, variant = step.get("kind"), step.get("variant")
+    if kind in ("resolved", "vacuous_interval"):
+        return branches.replay_step(step, rb, cond, ctx)
     if kind == "vacuous":
         return None if decide_rel(cond, ctx.interval) is False else "condition is not false on the box"
     if variant not in ("raw", "interval", "interval_all"):
@@ -336,7 +380,7 @@ def _replay_job(forms: dict[str, tuple], ctx: Context, record: dict[str, Any]) -
         if why is not None:
             return (f"branch {c}: {why}", [])
         step = br["step"]
-        extra = [] if step.get("kind") == "vacuous" else \
+        extra = [] if step.get("kind") in ("vacuous", "vacuous_interval") else \
             ctx.variant_assumptions(step["variant"]) + _sign_assumptions(rb)
         out.append({"condition": c, "status": Status.PROVED, "step": step, "assumptions": extra,
                     "strategy": _step_label(step)})
@@ -346,6 +390,12 @@ def _replay_job(forms: dict[str, tuple], ctx: Context, record: dict[str, Any]) -
 def _step_label(step: dict) -> str:
     if step.get("kind") == "vacuous":
         return "vacuous: condition false on the input box"
+    if step.get("kind") == "vacuous_interval":
+        return "vacuous: condition false (interval arithmetic)"
+    if step.get("kind") == "resolved" and step.get("strategy") == "split":
+        return "per sub-cell of |.|, sign, Max, Min (empty ones by interval arithmetic)"
+    if step.get("kind") == "resolved":
+        return f"{step['variant']}+{step['strategy']} after resolving |.|, sign, Max, Min (interval arithmetic)"
     what = {"stepwise": "stepwise", "stepwise_ratio": "stepwise ratio"}.get(step["kind"], step.get("strategy"))
     return f"{step['variant']}+{what}" + (" (ratio)" if step["kind"] == "ratio" else "")
 
@@ -358,6 +408,8 @@ def replay_identity(spec: Spec, deriv: Derivation, record: dict[str, Any], limit
     """
     t0 = time.monotonic()
     ctx = make_context(spec)
+    if record.get("form") == inverse_side.FORM:
+        return inverse_side.replay(spec, ctx, record, limit)
     run, why, branches = replay("certificate replay", limit, _replay_job, _forms(spec, deriv, ctx), ctx, record)
     if why is not None:
         return replay_failure(CheckName.IDENTITY, why, {"tried": run.tried}, t0)
