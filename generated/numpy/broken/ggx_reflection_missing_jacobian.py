@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: ggx_reflection_missing_jacobian.yaml
-# spec sha256: 9b7b7f261afde1acb256b25603cc40b25054b925e5893b9e859992fe6c60566c
+# spec sha256: bc9778e95db013d8849203d41aed1f69897f6b13f004af4b7d9a5b32b2f60626
 # Showcase bug: the GGX reflection-direction sampler of ggx_reflection with the pdf of
 # the half vector, D(h) cos(theta_h), used as the pdf of the reflected direction: the
 # reflection's Jacobian 1/(4 |wo.h|) is missing, so the identity fails with a ratio 4
@@ -53,7 +53,7 @@ N_OUT = 3
 N_PARAMS = 2
 PARAMS = [("alpha", 0.10000000000000001, 1.0), ("theta_o", 0.0, 1.3999999999999999)]
 MEASURE = "surface"
-SPEC_SHA256 = "9b7b7f261afde1acb256b25603cc40b25054b925e5893b9e859992fe6c60566c"
+SPEC_SHA256 = "bc9778e95db013d8849203d41aed1f69897f6b13f004af4b7d9a5b32b2f60626"
 HAS_INVERSE = True
 
 
