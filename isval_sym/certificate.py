@@ -5,7 +5,7 @@ A certificate ``<spec dir>/.proofs/<spec stem>.json`` holds, per PROVED symbolic
 form and, per branch, the condition and the one strategy/variant that reduced the
 residual to 0 (or the ratio to 1); per quantity and branch the sign method; the
 integration coordinates and the integral (srepr); per (cell, input) the step of each
-piece.  It is keyed by ``spec_hash`` (sha256 of the srepr of the parsed spec's
+piece.  It is keyed by ``spec_hash`` (sha256 of an argument-order-free srepr of the parsed spec's
 expressions and ranges, not of the file bytes), the isval version and sympy's version.
 
 Replay rule: a certificate is only ever a hint of *which* step to run.  Replay
@@ -47,9 +47,34 @@ REPLAYED, FAILED, MISSING, STALE = "replayed", "failed to replay", "missing", "s
 NOT_RECORDED = "not proved when the certificate was written"
 
 
+_UNORDERED = (sp.Add, sp.Mul, sp.And, sp.Or, sp.Max, sp.Min)
+
+
+def canonical(expr: Any) -> str:
+    """A text of ``expr`` that does not depend on the order of its commutative arguments.
+
+    ``srepr`` prints ``.args`` in the order the object was first built with: sympy's cache
+    returns an equal object built earlier in the process, so ``srepr`` of one spec differs
+    with what the process did before.  Sorting the argument texts of Add, Mul, And, Or,
+    Max and Min removes that (the other heads keep their order, which is meaningful)."""
+    if expr is None:
+        return "None"
+    if isinstance(expr, (tuple, list)):
+        return "(" + ",".join(canonical(e) for e in expr) + ")"
+    if not isinstance(expr, sp.Basic):
+        return repr(expr)
+    if not expr.args:
+        return sp.srepr(expr)
+    parts = [canonical(a) for a in expr.args]
+    if isinstance(expr, _UNORDERED):
+        parts.sort()
+    return f"{type(expr).__name__}({','.join(parts)})"
+
+
 def spec_hash(spec: Spec) -> str:
-    """sha256 of the normalised spec: the srepr of every expression and range the checks read."""
-    sr = sp.srepr
+    """sha256 of the normalised spec: the :func:`canonical` text of every expression and range
+    the checks read."""
+    sr = canonical
     doc = {
         "inputs": [sr(u) for u in spec.inputs], "input_pdf": sr(spec.input_pdf),
         "params": [[p.name, sr(p.symbol), sr(p.lo), sr(p.hi)] for p in spec.params],

@@ -43,17 +43,17 @@ def expected_probabilities(spec: Spec, pdf_fn: PdfFn, theta: np.ndarray, *, cell
     return mass / total if total > 0 else mass
 
 
-def draw_inputs(spec: Spec, n: int, rng: np.random.Generator) -> np.ndarray:
-    """n i.i.d. draws from the input density on [0,1)^n (rejection when p_in != 1)."""
+def draw_inputs(spec: Spec, n: int, rng: np.random.Generator, theta: np.ndarray) -> np.ndarray:
+    """n i.i.d. draws from the input density at params ``theta`` on [0,1)^n (rejection when p_in != 1)."""
     p_in = compiled(spec).input_pdf
     if p_in is None:
         return rng.random((n, spec.n))
-    bound = 1.25 * float(np.max(p_in(qmc.sobol(spec.n, 4096, 0))))
+    bound = 1.25 * float(np.max(p_in(qmc.sobol(spec.n, 4096, 0), theta)))
     out: list[np.ndarray] = []
     have = 0
     while have < n:
         u = rng.random((2 * (n - have) + 64, spec.n))
-        keep = u[rng.random(len(u)) * bound < p_in(u)]
+        keep = u[rng.random(len(u)) * bound < p_in(u, theta)]
         out.append(keep)
         have += len(keep)
     return np.vstack(out)[:n]
@@ -100,7 +100,7 @@ def chi2_test(spec: Spec, sample_fn: Optional[SampleFn] = None, pdf_fn: Optional
         spec, pdf_fn, theta, cells_per_axis=k, support_points=support_points, seed=seed)
     N = int(samples)
     rng = np.random.default_rng(seed)
-    u = draw_inputs(spec, N, rng)
+    u = draw_inputs(spec, N, rng, theta)
     P = np.broadcast_to(theta, (N, len(theta))).copy()
     x = np.asarray(sample_fn(u, P), dtype=float).reshape(N, spec.m)
     finite = np.all(np.isfinite(x), axis=1)

@@ -6,7 +6,7 @@ every numeric check reads a spec's functions from ``compiled(spec)``:
 
 - ``T(u (N, n), P) -> x (N, m)``: the transform, float64;
 - ``pdf(x (N, m), P) -> (N,)``: the claimed pdf (not masked by the support);
-- ``input_pdf(u (N, n)) -> (N,)`` or None when p_in = 1;
+- ``input_pdf(u (N, n), P) -> (N,)`` or None when p_in = 1 (it may depend on params);
 - ``density(x, P) -> (N,)`` the measure density w, or None (lebesgue, surface);
 - ``inverse(x, P) -> u (N, n)`` or None without a declared inverse;
 - ``where(x, P) -> (N,) bool``: finite and every ``where`` relation of the support holds.
@@ -32,8 +32,8 @@ _MODULES = {"numpy": ["scipy", "numpy"], "mpmath": "mpmath"}
 ArrayFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def lambdify_exprs(args: Sequence[sp.Symbol], exprs: Any, *, backend: Backend = "numpy"
-                   ) -> Callable[..., Any]:
+def lambdify_exprs(args: Sequence[sp.Symbol], exprs: Any, *, backend: Backend = "numpy",
+                   cse: Optional[bool] = None) -> Callable[..., Any]:
     """``f(*values)`` evaluating ``exprs`` (one expression or a sequence) at ``args``:
     numpy + scipy.special (vectorised) or mpmath (scalar).  The only call of
     ``sympy.lambdify`` in the package, through ``names.safe_lambdify``: the evaluator
@@ -42,10 +42,13 @@ def lambdify_exprs(args: Sequence[sp.Symbol], exprs: Any, *, backend: Backend = 
     For numpy, rationals whose numerator or denominator lies beyond int64 become
     30-digit Floats first (numpy ufuncs refuse Python ints that large, e.g.
     ``sqrt(12841030332937052279121932632245663770770)``); the float64 value is the same,
-    and mpmath keeps the exact rationals."""
+    and mpmath keeps the exact rationals.  ``cse``: share common subexpressions (None:
+    wherever that is safe, :func:`_cse_safe`)."""
     if backend == "numpy":
         exprs = _big_rationals_as_floats(exprs)
-    return safe_lambdify(tuple(args), exprs, modules=_MODULES[backend], cse=_cse_safe(exprs, backend))
+    if cse is None:
+        cse = _cse_safe(exprs, backend)
+    return safe_lambdify(tuple(args), exprs, modules=_MODULES[backend], cse=cse)
 
 
 def _cse_safe(exprs: Any, backend: Backend) -> bool:
@@ -102,10 +105,25 @@ def vectorise(expr: sp.Basic, symbols: Sequence[sp.Symbol],
 def lambdify_mp(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., Any]:
     """Scalar mpmath evaluator of ``expr``; sympy Floats are replaced by the exact
     decimal they print as (so ``0.1`` means 1/10 at any precision).  Common subexpressions
-    are evaluated once (5-9x faster on the GGX/Beckmann ratios), except under a Piecewise,
-    whose unselected branches must stay unevaluated (they may divide by zero there)."""
+    are evaluated once (5-9x faster on the GGX/Beckmann ratios).
+
+    Under a Piecewise, hoisting a subexpression out of an unselected branch may raise there
+    (a 1/0 the condition guards), though it cannot change the value: a hoisted value that is
+    not selected is not used.  So the shared form is tried first, and a point where it
+    raises is evaluated again by the lazy, unshared form, which raises only if the selected
+    branch does."""
     exact = expr.xreplace({f: sp.Rational(str(f)) for f in expr.atoms(sp.Float)})
-    return lambdify_exprs(symbols, exact, backend="mpmath")
+    if not exact.has(sp.Piecewise):
+        return lambdify_exprs(symbols, exact, backend="mpmath")
+    shared = lambdify_exprs(symbols, exact, backend="mpmath", cse=True)
+    lazy = lambdify_exprs(symbols, exact, backend="mpmath", cse=False)
+
+    def call(*values: Any) -> Any:
+        try:
+            return shared(*values)
+        except (ArithmeticError, ValueError, TypeError):
+            return lazy(*values)
+    return call
 
 
 def param_cols(spec: Spec, params: np.ndarray, N: int) -> np.ndarray:
@@ -124,7 +142,7 @@ class CompiledSpec:
     spec: Spec
     T: ArrayFn
     pdf: ArrayFn
-    input_pdf: Optional[Callable[[np.ndarray], np.ndarray]]
+    input_pdf: Optional[ArrayFn]
     density: Optional[ArrayFn]
     inverse: Optional[ArrayFn]
     where: ArrayFn
@@ -171,7 +189,8 @@ def compiled(spec: Spec) -> CompiledSpec:
 
     p_in = None
     if spec.input_pdf != 1:
-        p_in = vectorise(spec.input_pdf, tuple(spec.inputs))
+        p_in = _on(spec, tuple(spec.inputs), spec.n,
+                   vectorise(spec.input_pdf, tuple(spec.inputs) + spec.param_symbols))
     density = None
     if spec.measure.kind == "density" and spec.measure.density is not None:
         density = _on(spec, tuple(spec.outputs), spec.m, vectorise(spec.measure.density, xs))

@@ -264,12 +264,12 @@ def bernstein_log_p(shat: np.ndarray, lo: np.ndarray, hi: np.ndarray, var: np.nd
 
 # ----------------------------------------------------------------------------- the two sides
 
-def _input_weight_bound(spec: Spec, p_in, u: np.ndarray, w: np.ndarray) -> float:
+def _input_weight_bound(spec: Spec, p_in, theta: np.ndarray, w: np.ndarray) -> float:
     """B >= p_in: 1 for uniform inputs, else 1.25 × the largest p_in at 4096 Sobol points and
     at the sample points (an assumption the evidence states)."""
     if p_in is None:
         return 1.0
-    probe = np.asarray(p_in(qmc.sobol(spec.n, 4096, 0)), dtype=float)
+    probe = np.asarray(p_in(qmc.sobol(spec.n, 4096, 0), theta), dtype=float)
     big = max(float(np.nanmax(probe, initial=0.0)), float(np.nanmax(w, initial=0.0)))
     return 1.25 * big if big > 0 else 1.0
 
@@ -282,8 +282,8 @@ def _sample_side(spec: Spec, sample_fn: SampleFn, theta: np.ndarray, N: int, see
     u = qmc.stratified(spec.n, N, seed)
     raw = np.asarray(sample_fn(u, param_cols(spec, theta, N).copy()))
     x = raw.astype(float).reshape(N, spec.m)
-    w = np.ones(N) if p_in is None else np.asarray(p_in(u), dtype=float).reshape(N)
-    B = _input_weight_bound(spec, p_in, u, w)
+    w = np.ones(N) if p_in is None else np.asarray(p_in(u, theta), dtype=float).reshape(N)
+    B = _input_weight_bound(spec, p_in, theta, w)
     finite = np.all(np.isfinite(x), axis=1)
     xc = np.where(finite[:, None], x, np.nan)
     cell = domains.cell_of(spec, xc, theta, k)

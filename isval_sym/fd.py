@@ -486,14 +486,14 @@ def _level(sample_fn: SampleFn, pdf_fn: PdfFn, u: np.ndarray, P: np.ndarray, m: 
 
 
 def fd_identity(sample_fn: SampleFn, pdf_fn: PdfFn, u: np.ndarray, params: np.ndarray, *, m: int,
-                precision: str = "float64", p_in_fn: Optional[Callable[[np.ndarray], np.ndarray]] = None,
+                precision: str = "float64", p_in_fn: Optional[PdfFn] = None,
                 weight_fn: Optional[PdfFn] = None, measure: str = "lebesgue",
                 stage1: bool = True) -> FDResult:
     """Check sqrt(det JᵀJ)·w·pdf(T(u)) = p_in(u) at the points ``u`` (N, n) × ``params`` (N, p).
 
     ``sample_fn(u (K,n), params (K,p)) -> x (K,m)`` and ``pdf_fn(x, params) -> (K,)``
     are vectorised (they may compute in float32 internally: pass
-    ``precision="float32"``).  ``p_in_fn(u) -> (K,)`` is the input density (default 1);
+    ``precision="float32"``).  ``p_in_fn(u, params) -> (K,)`` is the input density (default 1);
     ``weight_fn(x, params) -> (K,)`` the measure density, required for
     ``measure="density"``.  ``measure`` is ``lebesgue`` (m == n), ``surface`` (m > n)
     or ``density`` (m == n).  Points are rounded to the 2^-24 grid (module doc).
@@ -516,7 +516,7 @@ def fd_identity(sample_fn: SampleFn, pdf_fn: PdfFn, u: np.ndarray, params: np.nd
     eps, h = EPS[precision], base_step(precision)
     with np.errstate(all="ignore"):
         p_in = np.ones(N) if p_in_fn is None else np.broadcast_to(
-            np.asarray(p_in_fn(u), dtype=float).reshape(-1), (N,)).copy()
+            np.asarray(p_in_fn(u, P), dtype=float).reshape(-1), (N,)).copy()
     chunk = max(1, _CHUNK_EVALS // (1 + 6 * n))
 
     def run(idx: np.ndarray, t: float, lazy: bool) -> dict[str, np.ndarray]:

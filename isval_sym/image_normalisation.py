@@ -48,7 +48,7 @@ def _lost(spec: Spec, pv: np.ndarray, points: int, seeds: list[int]) -> tuple[fl
         P = np.broadcast_to(np.asarray(pv, dtype=float), (N, len(spec.params)))
         with np.errstate(all="ignore"):
             x = np.asarray(c.T(u, P), dtype=float)
-            w = np.ones(N) if c.input_pdf is None else np.asarray(c.input_pdf(u), dtype=float).reshape(N)
+            w = np.ones(N) if c.input_pdf is None else np.asarray(c.input_pdf(u, P), dtype=float).reshape(N)
         off = domains.margin(spec, x, P, 64 * 2.0 ** -52) < -OFF_SUPPORT
         vals.append(float(np.mean(np.where(off, w, 0.0))))
     se = float(np.std(vals, ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else math.inf

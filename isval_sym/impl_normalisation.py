@@ -56,7 +56,7 @@ def _image_term(spec: Spec, pdf: PdfFn, pv: np.ndarray, points: int, seeds: list
             x = np.asarray(c.T(u, P), dtype=float)
             ref = np.asarray(c.pdf(x, P), dtype=float).reshape(N)
             f = np.asarray(pdf(x, P), dtype=float).reshape(N)
-            w = np.ones(N) if c.input_pdf is None else np.asarray(c.input_pdf(u), dtype=float).reshape(N)
+            w = np.ones(N) if c.input_pdf is None else np.asarray(c.input_pdf(u, P), dtype=float).reshape(N)
         inside = domains.margin(spec, x, P, band) > 0
         good = np.isfinite(ref) & (ref > 0) & np.isfinite(w)
         degenerate += int((~good).sum())

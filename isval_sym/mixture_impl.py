@@ -179,9 +179,6 @@ def check_mixture_impl(mix: Mixture, *, c: Optional[str] = None, py: Optional[st
 
     if inverse:
         return error("--inverse is not supported for a multi-lobe spec (the whole sampler is not injective)")
-    if any(b.weight.free_symbols & set(mix.param_symbols) for b in mix.branches):
-        return error("check-impl does not support branch weights that depend on params yet "
-                     "(the finite-difference engine takes an input density of the inputs only)")
     setup = _open(flat, c=c, py=py, sample=sample, pdf=pdf, use_float=use_float, precision=precision, cflags=cflags,
                   points=points, seed=seed, user_timeout=user_timeout,
                   memory_limit=MEMORY_LIMIT_MB if memory_limit is None else memory_limit, lib=lib)

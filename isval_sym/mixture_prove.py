@@ -264,15 +264,7 @@ def branch_checks(mix: Mixture, i: int, deriv: Derivation, opts: ProveOptions) -
     session = BranchSession(spec, opts.proofs, branch_certificate_path(mix, i))
     ctx = ProveContext(spec, deriv, opts, session)
     out = identity_and_sign(ctx)
-    inj_opts_ok = not (mix.branches[i].weight.free_symbols & set(mix.param_symbols))
-    if inj_opts_ok:
-        out += injectivity(ctx)
-    elif spec.inverse is not None:
-        out += [r for r in injectivity(ctx) if r.check == CheckName.INVERSE]
-    else:
-        out.append(CheckResult(CheckName.COVERAGE, Status.INFO, "not run",
-                               "the branch weight depends on params, which the per-branch coverage test does not "
-                               "take; the mixture coverage tests the whole sampler"))
+    out += injectivity(ctx)
     session.finish(SpecReport(path=spec.path, name=spec.name, verdict=Status.UNKNOWN, assumptions=[],
                               checks=out))
     return _name_branch(mix, i, out), session

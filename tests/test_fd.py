@@ -289,7 +289,7 @@ def test_density_measure_and_input_pdf():
         assert fd.summarise(res, u_names=["u1", "u2"]).status == want
     # p_in(u) = 2 u1 on the unit square with T = identity and pdf 2 x
     res = fd.fd_identity(lambda u, P: u, lambda x, P: 2 * x[:, 0], u, np.zeros((len(u), 0)), m=2,
-                         p_in_fn=lambda uu: 2 * uu[:, 0])
+                         p_in_fn=lambda uu, P: 2 * uu[:, 0])
     assert fd.summarise(res, u_names=["u1", "u2"]).status == "VERIFIED"
     with pytest.raises(ValueError):
         fd.fd_identity(sample, weight, u, np.zeros((len(u), 0)), m=2, measure="density")

@@ -305,14 +305,43 @@ PARAM_WEIGHT = (ONE_D.replace("inputs: [u]\n", "inputs: [u]\nparams:\n  k: [0.25
                 .replace("pdf: 1/2 + x", "pdf: k + 2*(1 - k)*x"))
 
 
-def test_param_dependent_weights_prove_and_are_refused_by_check_impl(tmp_path: Path) -> None:
+PARAM_WEIGHT_IMPL = """
+import numpy as np
+
+
+def sample(u, params):
+    s, k = u[:, 0], params[:, 0]
+    first = s < k
+    t = np.where(first, s / k, (s - k) / (1 - k))
+    x = np.where(first, t, np.sqrt(np.maximum(t, 0.0)){mutation})
+    return x[:, None], k + 2 * (1 - k) * x
+
+
+def pdf(x, params):
+    k = params[:, 0]
+    return k + 2 * (1 - k) * x[:, 0]
+"""
+
+
+def test_param_dependent_weights_prove_and_check_impl(tmp_path: Path) -> None:
+    """Weights w = k, 1 - k depending on a param: prove, and check-impl's per-branch FD with the
+    input density w(params) of the branch inputs; a remap not rescaled on branch 2 is FAILED there."""
     p = tmp_path / "k.yaml"
     p.write_text(PARAM_WEIGHT)
     rep = prove_path(str(p), FAST)
     assert rep.verdict == "VERIFIED", [(c.check, c.status, c.message) for c in rep.checks]
-    from isval_sym.impl import check_impl
-    rep = check_impl(str(p), py=str(IMPLS / "mis_cosine_uniform.py"))
-    assert rep.verdict == "ERROR" and "depend on params" in (rep.error or "")
+    assert not any(c.status == "INFO" and c.check == "coverage" for c in rep.checks)
+    good, bad = tmp_path / "good.py", tmp_path / "bad.py"
+    good.write_text(PARAM_WEIGHT_IMPL.format(mutation=""))
+    bad.write_text(PARAM_WEIGHT_IMPL.format(mutation="").replace(
+        "np.sqrt(np.maximum(t, 0.0))", "np.sqrt(np.maximum(s, 0.0))"))
+    rep = _check(str(p), py=str(good))
+    assert rep.verdict == "VERIFIED", [(c.check, c.status, c.message) for c in rep.checks]
+    rep = _check(str(p), py=str(bad))
+    assert rep.verdict == "FAILED"
+    failed = [c for c in rep.checks if c.check == "self-consistency" and c.status == "FAILED"]
+    assert failed and all(c.evidence.get("branch") == "branch 2 (sqrt)" for c in failed), \
+        [(c.check, c.status, c.message) for c in rep.checks]
 
 
 @pytest.mark.slow

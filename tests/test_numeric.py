@@ -302,3 +302,21 @@ def test_progress_callback_reaches_total():
     seen.clear()
     check_normalisation(cosine(), points=256, replicates=2, progress=lambda d, t: seen.append((d, t)))
     assert seen[-1] == (1, 1)
+
+
+def test_mpmath_evaluator_shares_subexpressions_but_keeps_guarded_branches_lazy():
+    """Under a Piecewise the shared (CSE) form may raise in an unselected branch; the point is
+    then evaluated by the lazy form, so a guarded 1/0 is never an error and values agree."""
+    import mpmath
+    import sympy as sp
+    from isval_sym.compiled import lambdify_mp
+    x = sp.Symbol("x", real=True)
+    expr = sp.Piecewise((1 / x + sp.sqrt(1 + 1 / x), x > 0), (sp.Integer(3), True))
+    f = lambdify_mp(expr, [x])
+    with mpmath.workdps(50):
+        assert f(mpmath.mpf(0)) == 3
+        want = 1 / mpmath.mpf(2) + mpmath.sqrt(1 + 1 / mpmath.mpf(2))
+        assert f(mpmath.mpf(2)) == want
+        g = sp.Piecewise((1 / x, x > 0), (1 / x, True))   # the selected branch itself divides by 0
+        with pytest.raises(ZeroDivisionError):
+            lambdify_mp(g, [x])(mpmath.mpf(0))
