@@ -11,7 +11,6 @@ Runs are reproducible: ``derandomize=True`` fixes the examples, bounded in numbe
 from __future__ import annotations
 
 import os
-import sys
 import textwrap
 
 import pytest
