@@ -56,13 +56,19 @@ def canonical(expr: Any) -> str:
     ``srepr`` prints ``.args`` in the order the object was first built with: sympy's cache
     returns an equal object built earlier in the process, so ``srepr`` of one spec differs
     with what the process did before.  Sorting the argument texts of Add, Mul, And, Or,
-    Max and Min removes that (the other heads keep their order, which is meaningful)."""
+    Max and Min removes that (the other heads keep their order, which is meaningful).  A
+    symbol prints its name and its full set of deduced assumptions: ``Symbol('g',
+    positive=True)`` and ``Symbol('g', real=True, positive=True)`` are one symbol, and the
+    cache returns whichever was built first."""
     if expr is None:
         return "None"
     if isinstance(expr, (tuple, list)):
         return "(" + ",".join(canonical(e) for e in expr) + ")"
     if not isinstance(expr, sp.Basic):
         return repr(expr)
+    if isinstance(expr, sp.Symbol):   # equal symbols may print their assumptions differently
+        facts = ",".join(f"{k}={v}" for k, v in sorted(expr.assumptions0.items()))
+        return f"{type(expr).__name__}({expr.name!r},{facts})"
     if not expr.args:
         return sp.srepr(expr)
     parts = [canonical(a) for a in expr.args]

@@ -601,6 +601,45 @@ def impl_checks(*, compare_samples: bool, inverse: bool, chi2: bool, fd_points: 
 
 
 
+def resolve_precision(*, c: Optional[str], py: Optional[str], use_float: bool,
+                      precision: Optional[str]) -> tuple[bool, Optional[str]]:
+    """(float ABI?, precision) from the options: C's ABI decides its precision (``--float`` is
+    float32); Python keeps None/auto (read from the returned dtype later).  ValueError: the
+    one-line error of contradicting or unknown options."""
+    if bool(c) == bool(py):
+        raise ValueError("give exactly one of c= (C file) or py= (Python file or module)")
+    if precision not in (None, "auto", *PRECISIONS):
+        raise ValueError(f"precision must be float32, float64 or auto, not {precision!r}")
+    if c:
+        if use_float and precision == "float64":
+            raise ValueError("--float is the float32 ABI; it contradicts precision float64")
+        use_float = use_float or precision == "float32"
+        return use_float, ("float32" if use_float else "float64")
+    if use_float and precision in (None, "auto"):
+        return use_float, "float32"
+    return use_float, precision
+
+
+def symbol_names(spec: Spec, *, c: Optional[str], sample: Optional[str], pdf: Optional[str],
+                 inverse: Optional[str]) -> dict[str, Optional[str]]:
+    """The implementation's symbols: C defaults ``<name>_sample`` / ``<name>_pdf``, Python
+    ``sample`` / ``pdf``."""
+    if c:
+        return {"sample": sample or f"{spec.name}_sample", "pdf": pdf or f"{spec.name}_pdf", "inverse": inverse}
+    return {"sample": sample or "sample", "pdf": pdf or "pdf", "inverse": inverse}
+
+
+def open_implementation(spec: Spec, *, c: Optional[str], py: Optional[str], symbols: dict[str, Optional[str]],
+                        use_float: bool, cflags: Sequence[str], user_timeout: float, memory_limit: float,
+                        lib: Optional[str]) -> Isolated:
+    """The isolated implementation (C file or Python module), started without waiting."""
+    if c:
+        return open_c(c, symbols=symbols, m=spec.m, n=spec.n, use_float=use_float, cflags=cflags,
+                      timeout=user_timeout, wait=False, memory_limit=memory_limit, lib=lib)
+    return open_py(py, symbols=symbols, m=spec.m, n=spec.n, timeout=user_timeout, wait=False,
+                   memory_limit=memory_limit)
+
+
 def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] = None,
                sample: Optional[str] = None, pdf: Optional[str] = None,
                inverse: Optional[str] = None, use_float: bool = False,
@@ -658,29 +697,16 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
                           assumptions=spec.assumptions(), checks=[],
                           seconds=time.perf_counter() - t0, error=msg)
 
-    if bool(c) == bool(py):
-        return error("give exactly one of c= (C file) or py= (Python file or module)")
-    if precision not in (None, "auto", *PRECISIONS):
-        return error(f"precision must be float32, float64 or auto, not {precision!r}")
-    if c:
-        if use_float and precision == "float64":
-            return error("--float is the float32 ABI; it contradicts precision float64")
-        use_float = use_float or precision == "float32"
-        precision = "float32" if use_float else "float64"
-    elif use_float and precision in (None, "auto"):
-        precision = "float32"
+    try:
+        use_float, precision = resolve_precision(c=c, py=py, use_float=use_float, precision=precision)
+    except ValueError as err:
+        return error(str(err))
     precision_source = ("C float ABI" if use_float else "C double ABI") if c else \
         ("given" if precision in PRECISIONS else "auto: dtype of the arrays the implementation returns")
-    if c:
-        symbols = {"sample": sample or f"{spec.name}_sample", "pdf": pdf or f"{spec.name}_pdf",
-                   "inverse": inverse}
-    else:
-        symbols = {"sample": sample or "sample", "pdf": pdf or "pdf", "inverse": inverse}
+    symbols = symbol_names(spec, c=c, sample=sample, pdf=pdf, inverse=inverse)
     try:
-        iso = (open_c(c, symbols=symbols, m=spec.m, n=spec.n, use_float=use_float, cflags=cflags,
-                      timeout=user_timeout, wait=False, memory_limit=memory_limit, lib=lib) if c else
-               open_py(py, symbols=symbols, m=spec.m, n=spec.n, timeout=user_timeout, wait=False,
-                       memory_limit=memory_limit))
+        iso = open_implementation(spec, c=c, py=py, symbols=symbols, use_float=use_float, cflags=cflags,
+                                  user_timeout=user_timeout, memory_limit=memory_limit, lib=lib)
     except ImplLoadError as err:
         return error(str(err))
     try:

@@ -24,10 +24,11 @@ import numpy as np
 
 from . import fd as fd_mod
 from .compiled import vectorise
-from .impl import Context, guarded, impl_checks, probe_precision
-from .isolate import MEMORY_LIMIT_MB, ImplLoadError, open_c, open_py
+from .impl import (Context, guarded, impl_checks, open_implementation, probe_precision, resolve_precision,
+                   symbol_names)
+from .isolate import MEMORY_LIMIT_MB, ImplLoadError
 from .model import Spec
-from .precision import PRECISIONS, Tolerance
+from .precision import Tolerance
 from .mixture import Mixture, branch_label, branch_spec, cumulative, flat_spec
 from .mixture_prove import worst
 from .pipeline import Role, combine, roles_of, run_checks
@@ -130,23 +131,14 @@ def _open(flat: Spec, *, c: Optional[str], py: Optional[str], sample: Optional[s
           ) -> "tuple[Context, Any] | str":
     """The isolated implementation and the check context on the whole sampler (as ``impl.check_impl``),
     or the one-line error."""
-    if bool(c) == bool(py):
-        return "give exactly one of c= (C file) or py= (Python file or module)"
-    if precision not in (None, "auto", *PRECISIONS):
-        return f"precision must be float32, float64 or auto, not {precision!r}"
-    if c:
-        if use_float and precision == "float64":
-            return "--float is the float32 ABI; it contradicts precision float64"
-        precision = "float32" if (use_float or precision == "float32") else "float64"
-    elif use_float and precision in (None, "auto"):
-        precision = "float32"
-    symbols = ({"sample": sample or f"{flat.name}_sample", "pdf": pdf or f"{flat.name}_pdf", "inverse": None}
-               if c else {"sample": sample or "sample", "pdf": pdf or "pdf", "inverse": None})
     try:
-        iso = (open_c(c, symbols=symbols, m=flat.m, n=flat.n, use_float=use_float, cflags=cflags,
-                      timeout=user_timeout, wait=False, memory_limit=memory_limit, lib=lib) if c else
-               open_py(py, symbols=symbols, m=flat.m, n=flat.n, timeout=user_timeout, wait=False,
-                       memory_limit=memory_limit))
+        use_float, precision = resolve_precision(c=c, py=py, use_float=use_float, precision=precision)
+    except ValueError as err:
+        return str(err)
+    symbols = symbol_names(flat, c=c, sample=sample, pdf=pdf, inverse=None)
+    try:
+        iso = open_implementation(flat, c=c, py=py, symbols=symbols, use_float=use_float, cflags=cflags,
+                                  user_timeout=user_timeout, memory_limit=memory_limit, lib=lib)
     except ImplLoadError as err:
         return str(err)
     try:

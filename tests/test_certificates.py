@@ -8,6 +8,8 @@ from __future__ import annotations
 import copy
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -247,3 +249,20 @@ def test_every_bundled_certificate_replays(cert: Path) -> None:
     for name in doc["checks"]:
         assert res[name] is not None and res[name].status == "PROVED", (name, res[name] and res[name].message)
         assert res[name].evidence["certificate"] == certificate.REPLAYED
+
+
+def test_spec_hash_does_not_depend_on_what_the_process_built_before(tmp_path: Path) -> None:
+    """Equal symbols built earlier with other stated assumptions (``positive`` alone vs
+    ``real, positive``), and sums built earlier in another order, come back from sympy's
+    cache: the key must not see them (a certificate went stale in the full suite)."""
+    spec = tmp_path / "hashme.yaml"
+    spec.write_text("name: hashme\ndescription: x = u^(1/(1+qq7))\ninputs: [u]\nparams:\n  qq7: [1/10, 2]\n"
+                    "output:\n  - x: u**(1/(1 + qq7))\nmeasure: lebesgue\npdf: (1 + qq7)*x**qq7\n"
+                    "support:\n  domain: box\n  box: {x: [0, 1]}\n")
+    code = ("import sys, sympy as sp\n{pre}\nfrom isval_sym.spec import load_spec\n"
+            "from isval_sym.certificate import spec_hash\nprint(spec_hash(load_spec(sys.argv[1])))\n")
+    pre = ("q = sp.Symbol('qq7', positive=True); u = sp.Symbol('u', positive=True)\n"
+           "e = [1 + q, (1 + q) * u ** q, u ** (1 / (1 + q)), sp.Add(q, 1, evaluate=False) * u ** q]")
+    hashes = [subprocess.run([sys.executable, "-c", code.format(pre=p), str(spec)], capture_output=True,
+                             text=True, check=True).stdout for p in ("", pre)]
+    assert hashes[0] == hashes[1] and len(hashes[0].strip()) == 64
