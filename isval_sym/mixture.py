@@ -25,7 +25,7 @@ from typing import Literal, Optional
 
 import sympy as sp
 
-from .model import Expect, Measure, Param, Spec, Support
+from .model import Dimensions, Expect, Measure, Param, Spec, Support
 
 Kind = Literal["select", "preimages"]
 
@@ -45,7 +45,7 @@ class Branch:
 
 
 @dataclass(frozen=True)
-class Mixture:
+class Mixture(Dimensions):
     """A multi-lobe sampler (module doc).  ``inputs`` are all inputs, the selecting one included;
     ``remap`` is the symbol of the rescaled selecting input inside the branches."""
 
@@ -64,18 +64,6 @@ class Mixture:
     support: Support
     branches: tuple[Branch, ...]
     expect: Optional[Expect] = None
-
-    @property
-    def n(self) -> int:
-        return len(self.inputs)
-
-    @property
-    def m(self) -> int:
-        return len(self.outputs)
-
-    @property
-    def param_symbols(self) -> tuple[sp.Symbol, ...]:
-        return tuple(p.symbol for p in self.params)
 
     @property
     def rest(self) -> tuple[sp.Symbol, ...]:

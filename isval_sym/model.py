@@ -87,8 +87,31 @@ class Expect:
     ratio: Optional[float] = None      # expected constant ratio |det J| pdf / p_in, if any
 
 
+class Dimensions:
+    """n, m and the param symbols of anything with ``inputs``, ``outputs`` and ``params``
+    (a single-map Spec, a multi-lobe Mixture)."""
+
+    inputs: tuple[sp.Symbol, ...]
+    outputs: tuple[sp.Symbol, ...]
+    params: tuple[Param, ...]
+
+    @property
+    def n(self) -> int:
+        """Input dimension."""
+        return len(self.inputs)
+
+    @property
+    def m(self) -> int:
+        """Output dimension."""
+        return len(self.outputs)
+
+    @property
+    def param_symbols(self) -> tuple[sp.Symbol, ...]:
+        return tuple(p.symbol for p in self.params)
+
+
 @dataclass(frozen=True)
-class Spec:
+class Spec(Dimensions):
     """A sampler spec, parsed and validated.  All expressions are sympy objects.
 
     ``transform`` has every ``let`` substituted, so it depends on inputs and
@@ -113,20 +136,6 @@ class Spec:
     support: Support
     inverse: Optional[tuple[sp.Expr, ...]] = None
     expect: Optional[Expect] = None
-
-    @property
-    def n(self) -> int:
-        """Input dimension."""
-        return len(self.inputs)
-
-    @property
-    def m(self) -> int:
-        """Output dimension."""
-        return len(self.outputs)
-
-    @property
-    def param_symbols(self) -> tuple[sp.Symbol, ...]:
-        return tuple(p.symbol for p in self.params)
 
     def assumptions(self) -> list[str]:
         """Human-readable assumptions every verdict on this spec rests on."""
