@@ -34,7 +34,7 @@ from .errors import SpecError
 from .mixture import Mixture, branch_label, branch_spec, flat_spec
 from .model import Spec
 from .pipeline import Role, combine
-from .prove import ProveContext, ProveOptions, identity_and_sign, injectivity, normalisation
+from .prove import ProveContext, ProveOptions, identity_and_sign, injectivity, normalisation, report_errors
 from .results import CheckName, CheckResult, Localisation, SpecReport, Status
 
 _RANK = {Status.INFO: -1, Status.SKIPPED: -1, Status.PROVED: 0, Status.VERIFIED: 1, Status.UNKNOWN: 2, Status.ERROR: 3, Status.FAILED: 4}
@@ -311,14 +311,7 @@ def prove_mixture(mix: Mixture, opts: ProveOptions, derivs: list[Derivation]) ->
 
 def prove_mixture_path(path: str, opts: ProveOptions) -> SpecReport:
     """Load and prove one multi-lobe spec file; bad input is an ERROR report."""
-    t0 = time.perf_counter()
-    try:
+    def run() -> SpecReport:
         mix, derivs = load_and_derive_mixture(path, opts.timeout)
         return prove_mixture(mix, opts, derivs)
-    except SpecError as err:
-        return SpecReport(path=path, name="", verdict=Status.ERROR, assumptions=[], checks=[],
-                          seconds=time.perf_counter() - t0, error=str(err))
-    except Exception as err:  # noqa: BLE001 - an internal fault still yields a one-line verdict
-        return SpecReport(path=path, name="", verdict=Status.ERROR, assumptions=[], checks=[],
-                          seconds=time.perf_counter() - t0,
-                          error=f"{path}: internal error: {type(err).__name__}: {err}")
+    return report_errors(path, run)

@@ -392,10 +392,19 @@ def prove_path(path: str, opts: ProveOptions = ProveOptions()) -> SpecReport:
     from . import mixture_prove
     if mixture_prove.is_mixture_path(path):   # select: / preimages: (a multi-lobe sampler)
         return mixture_prove.prove_mixture_path(path, opts)
-    t0 = time.perf_counter()
-    try:
+
+    def run() -> SpecReport:
         spec, deriv = load_and_derive(path, opts.timeout)
         return prove_spec(spec, opts, deriv)
+    return report_errors(path, run)
+
+
+def report_errors(path: str, run: Callable[[], SpecReport]) -> SpecReport:
+    """``run()``, with bad input (``SpecError``) and an internal fault each turned into a
+    one-line ERROR report of ``path``."""
+    t0 = time.perf_counter()
+    try:
+        return run()
     except SpecError as err:
         return SpecReport(path=path, name="", verdict=Status.ERROR, assumptions=[], checks=[],
                           seconds=time.perf_counter() - t0, error=str(err))
