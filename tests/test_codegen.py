@@ -332,10 +332,27 @@ def test_numpy_matches_sympy_hand(spec, tmp_path):
     _check_numpy_vs_sympy(spec, tmp_path)
 
 
-def test_numpy_matches_sympy_bundled(tmp_path):
-    specs = bundled_specs()
-    assert len(specs) >= 10, "bundled specs missing"
-    for spec in specs:
+BUNDLED_PATHS = [p for p, _ in codegen.spec_files([SPEC_DIR])]
+
+
+def _specs_of(path: str) -> list[Spec]:
+    """The generated units of one bundled spec file: the spec, or a mixture's whole sampler
+    and its branches (as ``bundled``)."""
+    from isval_sym.mixture import Mixture, branch_spec, flat_spec
+    from isval_sym.spec import load_spec
+    spec = load_spec(path)
+    if isinstance(spec, Mixture):
+        return [flat_spec(spec)] + [branch_spec(spec, i) for i in range(len(spec.branches))]
+    return [spec]
+
+
+def test_bundled_specs_found():
+    assert len(BUNDLED_PATHS) >= 10, "bundled specs missing"
+
+
+@pytest.mark.parametrize("path", BUNDLED_PATHS, ids=[os.path.relpath(p, SPEC_DIR) for p in BUNDLED_PATHS])
+def test_numpy_matches_sympy_bundled(path, tmp_path):
+    for spec in _specs_of(path):
         _check_numpy_vs_sympy(spec, tmp_path)
 
 

@@ -104,16 +104,16 @@ def test_float32_corpus_every_spec_verified(libs) -> None:
 
 
 @pytest.mark.slow
-def test_float32_corpus_no_false_alarm_at_8_seeds(libs) -> None:
-    """0 false alarms over 8 seeds (cheap point counts; the bounds are per run)."""
+@pytest.mark.parametrize("seed", SEEDS[1:])
+def test_float32_corpus_no_false_alarm_at_8_seeds(libs, seed: int) -> None:
+    """0 false alarms at each of the other 7 seeds (cheap point counts; the bounds are per
+    run).  One item per seed, so xdist spreads them."""
     items = corpus.correct()
-    alarms = {}
-    for seed in SEEDS[1:]:
-        # normalisation keeps the corpus' 2^13 points: at 2^11 the float32 rejudging of the
-        # RQMC estimate (numeric.check_normalisation) leaves the spherical cap UNKNOWN at seed 7
-        reps = corpus.run(items, seed=seed, libs=libs, points=2 ** 11, fd_points=2 ** 11,
-                          coverage_points=2 ** 12)
-        alarms.update({(it.name, seed): corpus.false_alarms(it, r) for it, r in zip(items, reps)})
+    # normalisation keeps the corpus' 2^13 points: at 2^11 the float32 rejudging of the
+    # RQMC estimate (numeric.check_normalisation) leaves the spherical cap UNKNOWN at seed 7
+    reps = corpus.run(items, seed=seed, libs=libs, points=2 ** 11, fd_points=2 ** 11,
+                      coverage_points=2 ** 12)
+    alarms = {it.name: corpus.false_alarms(it, r) for it, r in zip(items, reps)}
     assert {k: v for k, v in alarms.items() if v} == {}
 
 

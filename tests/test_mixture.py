@@ -1,6 +1,7 @@
 """Multi-lobe samplers: spec syntax and validation, the reduction to branch specs, prove and check-impl."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -9,6 +10,7 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
+import loadscale
 from isval_sym.errors import SpecError
 from isval_sym.mixture import Mixture, branch_spec, cumulative, flat_spec
 from isval_sym.prove import ProveOptions, prove_path
@@ -155,7 +157,8 @@ def _failing(report, check: str):
 def test_correct_one_sample_mixture_holds(tmp_path: Path) -> None:
     p = tmp_path / "one_d.yaml"
     p.write_text(ONE_D)
-    rep = prove_path(str(p), FAST)
+    # asserts a fresh search succeeds: its budget follows the machine's load (loadscale)
+    rep = prove_path(str(p), dataclasses.replace(FAST, timeout=loadscale.timeout(FAST.timeout)))
     assert rep.verdict == "VERIFIED", [(c.check, c.status, c.message) for c in rep.checks]
     ident = [c for c in rep.checks if c.check == "identity"]
     assert len(ident) == 2 and all(c.status == "PROVED" for c in ident)

@@ -142,14 +142,25 @@ def _face(spec, u, P):
     return x, pdf, float(v)
 
 
-def test_numeric_face_ignores_every_python_name(tmp_path):
-    """Each accepted evaluator name, as input, output or param, evaluates exactly as a
-    neutral name does (numpy T and pdf, mpmath pdf)."""
+FACE_SHARDS = 4
+
+
+def test_accepted_names_include_the_evaluators_own():
     acc = _accepted(namesets.python_names())
     assert {"e", "mpf", "select", "minimum", "greater", "arctan2", "amin", "where"} & set(acc) \
         >= {"e", "mpf", "select", "minimum", "greater", "arctan2", "amin"}
+
+
+@pytest.mark.parametrize("shard", range(FACE_SHARDS))
+def test_numeric_face_ignores_every_python_name(tmp_path, shard):
+    """Each accepted evaluator name, as input, output or param, evaluates exactly as a
+    neutral name does (numpy T and pdf, mpmath pdf).  The groups of 10 names are dealt
+    into FACE_SHARDS items (every group in exactly one), so xdist spreads them."""
+    acc = _accepted(namesets.python_names())
     u = np.linspace(0.05, 0.95, 7).reshape(-1, 1)
     for k, group in enumerate(namesets.chunks(acc, 10)):
+        if k % FACE_SHARDS != shard:
+            continue
         group = group + [f"pad{i}" for i in range(10 - len(group))]
         inp, out, params = group[0], group[1], group[2:]
         spec = load_spec(_write(tmp_path, f"n{k}", inp, params, out, []))

@@ -263,36 +263,40 @@ def _numeric_identity(check: dict) -> tuple[str, dict]:
     return num["status"], {}
 
 
+def _bundled_paths() -> list[str]:
+    from isval_sym.spec import find_specs
+    return find_specs(str(SPECS))
+
+
 @pytest.mark.slow
-def test_all_bundled_specs_match_expectations(library_reports):
+@pytest.mark.parametrize("path", _bundled_paths(), ids=lambda p: str(Path(p).relative_to(SPECS)))
+def test_all_bundled_specs_match_expectations(library_reports, path):
     """Numerics alone give every bundled spec its expected identity and normalisation verdict.
     The identity's QMC run is the one the shared ``library`` run recorded (the same
     ``check_identity`` defaults); the RQMC normalisation runs here (``prove`` skips it when the
     integral is proved)."""
-    from isval_sym.spec import find_specs
     from isval_sym.mixture import Mixture
-    for path in find_specs(str(SPECS)):
-        s = load_spec(path)
-        if isinstance(s, Mixture):
-            continue   # multi-lobe specs: per-branch checks in test_mixture
-        rel = str(Path(path).relative_to(SPECS.parent))
-        check = {c["check"]: c for c in library_reports[rel]["checks"]}["identity"]
-        ri_status, ri_where = _numeric_identity(check)
-        rn = check_normalisation(s)
-        if rn.status == "UNKNOWN" and s.inverse is not None:
-            # peaky or singular pdfs (ggx_reflection, spherical_triangle): prove's change of variables
-            from isval_sym import image_normalisation
-            rn = image_normalisation.check(s)
-        e = s.expect
-        if e is None or e.verdict in ("PROVED", "VERIFIED"):
-            assert (ri_status, rn.status) == ("VERIFIED", "VERIFIED"), path
-        elif e.check == "identity":
-            assert ri_status == "FAILED", path
-            if e.ratio is not None and e.diagnosis != "region":
-                assert ri_where["constant_ratio"]["ratio"] == pytest.approx(e.ratio, rel=1e-9), path
-        elif e.check == "normalisation":
-            assert ri_status == "VERIFIED" and rn.status == "FAILED", path
-        # coverage / sign / inverse failures are other checks' business: nothing asserted here
+    s = load_spec(path)
+    if isinstance(s, Mixture):
+        pytest.skip("multi-lobe spec: its per-branch numerics are test_mixture's")
+    rel = str(Path(path).relative_to(SPECS.parent))
+    check = {c["check"]: c for c in library_reports[rel]["checks"]}["identity"]
+    ri_status, ri_where = _numeric_identity(check)
+    rn = check_normalisation(s)
+    if rn.status == "UNKNOWN" and s.inverse is not None:
+        # peaky or singular pdfs (ggx_reflection, spherical_triangle): prove's change of variables
+        from isval_sym import image_normalisation
+        rn = image_normalisation.check(s)
+    e = s.expect
+    if e is None or e.verdict in ("PROVED", "VERIFIED"):
+        assert (ri_status, rn.status) == ("VERIFIED", "VERIFIED"), path
+    elif e.check == "identity":
+        assert ri_status == "FAILED", path
+        if e.ratio is not None and e.diagnosis != "region":
+            assert ri_where["constant_ratio"]["ratio"] == pytest.approx(e.ratio, rel=1e-9), path
+    elif e.check == "normalisation":
+        assert ri_status == "VERIFIED" and rn.status == "FAILED", path
+    # coverage / sign / inverse failures are other checks' business: nothing asserted here
 
 
 def test_progress_callback_reaches_total():
