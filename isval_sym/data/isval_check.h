@@ -118,8 +118,40 @@
  *    and the full stencil (no stage 1); the refined class replaces the first one when
  *    it is PASS, FAIL, NONFINITE or PDF_ZERO (isval_result.refined counts them).
  *    DISCONTINUITY and UNRESOLVED points are never counted as passes or failures.
- *  - Verdict: FAIL if any FAIL, PDF_ZERO or NONFINITE point; else PASS if PASS
- *    points >= 90% of all points; else INCONCLUSIVE.  ERROR for a bad config.
+ *  - Edge probes (c.edges, default ISVAL_EDGES_ALL; the same classes as check-impl's
+ *    sanity check, isval_sym/impl.py): the QMC points above never reach the faces of
+ *    the cube, but u = 0 does occur with float RNGs and a NaN poisons a whole image.
+ *    So x = sample(u) and pdf(x) are also evaluated at u_k in {0, 1/2, U_HI} with at
+ *    least one u_k in {0, U_HI} (the 2^n corners and the edge midpoints, 3^n - 1
+ *    probes, for n <= 4; the 2^n corners for n > 4), U_HI the largest value below 1
+ *    in the precision (1 - 2^-53 double, 1 - 2^-24 float), at the params' grid
+ *    {lo, centre, hi}^n_params (n_params <= 2; else the lo corner, the hi corner and
+ *    the centre), and with ISVAL_EDGES_ALL also at the 2^n corners (n <= 3) of every
+ *    QMC point's params.  At a probe:
+ *      nonfinite_sample  some x_j NaN/Inf: FAILED, unless c.reference (the spec's T in
+ *                        double, e.g. the generated <name>_sample) is non-finite there
+ *                        too (the spec itself is singular there: Box-Muller's log(0));
+ *                        those probes are counted as skipped;
+ *      nonfinite_pdf / negative_pdf   pdf(x) NaN/Inf or < 0: FAILED (pdf = 0 is not:
+ *                        an edge sample may lie on the support's boundary);
+ *      with c.support (the relative signed margin g(x, params) of x to the support,
+ *      >= 0 inside, -distance outside; isval_margin_unit_sphere for S^2):
+ *      bound = support_band + 8*cond, support_band = 64*eps, cond = max over 2 random
+ *      sign vectors s, r of |g(T_ref(u*(1 + eps*s)), params*(1 + eps*r)) -
+ *      g(T_ref(u), params)| (0 without c.reference; u clamped to [0, U_HI]);
+ *        g >= -bound: inside; -max(edge_bound, bound) <= g < -bound: a WARNING with its
+ *        distance -g (two nearly equal vectors cancel at an exact corner), not a
+ *        failure; g < -max(edge_bound, bound): outside_support, FAILED;
+ *        edge_bound = 8*sqrt(eps) (1.2e-7 double, 2.8e-4 float).
+ *    These are precision.Tolerance's band, edge_bound and U_HI (the same formulas).
+ *  - Precision model: isval_print_report() prints it on one line and isval_print_json()
+ *    as "precision_model" with check-impl's field names (precision, eps, rtol,
+ *    underflow_floor, conditioning, support_band, edge_bound, edge_probe_high,
+ *    fd_step; rtol = 8*sqrt(eps) and underflow_floor = 64*tiny/eps are listed for
+ *    parity: the harness compares no two computations of one value).
+ *  - Verdict: FAIL if any FAIL, PDF_ZERO or NONFINITE point or any failing edge probe;
+ *    else PASS if PASS points >= 90% of all points; else INCONCLUSIVE.  ERROR for a
+ *    bad config.  Edge warnings never change the verdict (they are in the message).
  *  - Localisation: failing (FAIL+PDF_ZERO+NONFINITE) counts per coarse cell of u
  *    (joint cells, bins^n, for n <= 3; per-axis marginal bins for n > 3) and per
  *    marginal bin of each param range, the bounding box of the failing set, and the
@@ -189,12 +221,34 @@
 #define ISVAL_DISC_ONESIDED 2
 #define ISVAL_DISC_DIAG 3
 
+/* Edge probes (isval_config.edges). */
+#define ISVAL_EDGES_OFF 0
+#define ISVAL_EDGES_GRID 1  /* corners and edge midpoints at the params' {lo, centre, hi} grid */
+#define ISVAL_EDGES_ALL 2   /* and the corners at every QMC point's params (default) */
+
+/* Edge findings (isval_edge_point.kind), named as check-impl's sanity problems. */
+#define ISVAL_EDGE_WARNING 0          /* off the support within the edge bound: not a failure */
+#define ISVAL_EDGE_NONFINITE_SAMPLE 1
+#define ISVAL_EDGE_OUTSIDE_SUPPORT 2
+#define ISVAL_EDGE_NONFINITE_PDF 3
+#define ISVAL_EDGE_NEGATIVE_PDF 4
+#define ISVAL_NUM_EDGE_KINDS 5
+
+/* The precision model (precision.py): largest value below 1, smallest normals. */
+#define ISVAL_U_HI_DOUBLE (1.0 - 1.0 / 9007199254740992.0) /* 1 - 2^-53 */
+#define ISVAL_U_HI_FLOAT (1.0 - 1.0 / 16777216.0)         /* 1 - 2^-24 */
+#define ISVAL_TINY_DOUBLE 2.2250738585072014e-308
+#define ISVAL_TINY_FLOAT 1.1754943508222875e-38
+#define ISVAL_COND_C 8.0
+
 typedef void (*isval_sample_fn)(const double *u, const double *params, double *x);
 typedef double (*isval_pdf_fn)(const double *x, const double *params);
 typedef void (*isval_sample_f_fn)(const float *u, const float *params, float *x);
 typedef float (*isval_pdf_f_fn)(const float *x, const float *params);
 typedef double (*isval_weight_fn)(const double *x, const double *params);
 typedef double (*isval_pin_fn)(const double *u, const double *params);
+/* relative signed margin of x to the support: >= 0 inside, minus the relative distance outside */
+typedef double (*isval_margin_fn)(const double *x, const double *params);
 
 /* What to check and how.  Fill with isval_config_init(), then set the functions. */
 typedef struct isval_config {
@@ -218,7 +272,23 @@ typedef struct isval_config {
     isval_pdf_f_fn pdf_f;
     const char *const *u_names; /* optional n names for the report (default u1..un) */
     const char *const *p_names; /* optional n_params names (default p1..) */
+    int edges;                 /* ISVAL_EDGES_ALL (default) | ISVAL_EDGES_GRID | ISVAL_EDGES_OFF */
+    isval_margin_fn support;   /* optional support margin, tested at the edge probes */
+    isval_sample_fn reference; /* optional spec T in double (e.g. the generated <name>_sample):
+                                  where it is non-finite at an edge the sampler may be too; it
+                                  gives the conditioning of the support margin */
 } isval_config;
+
+/* One edge probe with a finding (failure or warning). */
+typedef struct isval_edge_point {
+    int kind;                  /* ISVAL_EDGE_* */
+    double u[ISVAL_MAX_DIM];
+    double params[ISVAL_MAX_DIM];
+    double x[ISVAL_MAX_DIM];
+    double pdf;
+    double distance;           /* -margin (0 unless off the support) */
+    double bound;              /* support_band + 8*cond at this probe */
+} isval_edge_point;
 
 /* One evaluated point (the worst ones are kept). */
 typedef struct isval_point {
@@ -245,7 +315,7 @@ typedef struct isval_cell {
 
 typedef struct isval_result {
     int verdict;               /* ISVAL_VERDICT_* */
-    char message[256];         /* one line: why */
+    char message[384];         /* one line: why */
     char name[64];
     /* evidence: what was run */
     int n, m, n_params, measure, precision, bins;
@@ -277,6 +347,18 @@ typedef struct isval_result {
     double bbox_p_lo[ISVAL_MAX_DIM], bbox_p_hi[ISVAL_MAX_DIM];
     char u_names[ISVAL_MAX_DIM][16];
     char p_names[ISVAL_MAX_DIM][16];
+    /* the precision model (precision.Tolerance.model(): the same fields) */
+    double rtol, underflow_floor, support_band, edge_bound, edge_probe_high;
+    /* edge probes */
+    int edges, has_support, has_reference;
+    long edge_probes;                        /* probes evaluated */
+    long edge_failing;                       /* probes with a failure */
+    long edge_counts[ISVAL_NUM_EDGE_KINDS];  /* per kind (ISVAL_EDGE_WARNING: warnings) */
+    long edge_skipped;                       /* non-finite where the reference is too */
+    double edge_max_distance;                /* largest distance of a warning */
+    int n_edge_fail, n_edge_warn;
+    isval_edge_point edge_fail[ISVAL_MAX_WORST];  /* the first failures */
+    isval_edge_point edge_warn[ISVAL_MAX_WORST];  /* the largest warnings, largest first */
 } isval_result;
 
 static inline const char *isval_status_name(int s)
@@ -284,6 +366,20 @@ static inline const char *isval_status_name(int s)
     static const char *const names[ISVAL_NUM_STATUS] = {
         "PASS", "FAIL", "DISCONTINUITY", "NONFINITE", "PDF_ZERO", "UNRESOLVED"};
     return (s >= 0 && s < ISVAL_NUM_STATUS) ? names[s] : "?";
+}
+
+static inline const char *isval_edge_kind_name(int s)
+{
+    static const char *const names[ISVAL_NUM_EDGE_KINDS] = {
+        "warning", "nonfinite_sample", "outside_support", "nonfinite_pdf", "negative_pdf"};
+    return (s >= 0 && s < ISVAL_NUM_EDGE_KINDS) ? names[s] : "?";
+}
+
+/* Support margin of the unit sphere S^2 (m = 3): -| |x| - 1 |. */
+static inline double isval_margin_unit_sphere(const double *x, const double *params)
+{
+    (void)params;
+    return -fabs(sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]) - 1.0);
 }
 
 static inline const char *isval_verdict_name(int v)
@@ -304,6 +400,7 @@ static inline void isval_config_init(isval_config *c, int n, int m)
     c->precision = ISVAL_DOUBLE;
     c->bins = 4;
     c->worst = 5;
+    c->edges = ISVAL_EDGES_ALL;
 }
 
 /* ---------------------------------------------------------------- internals */
@@ -1014,6 +1111,8 @@ static inline const char *isval_i_validate(const isval_config *c)
     if (c->bins < 1 || c->bins > ISVAL_MAX_BINS) return "bins must be in 1..8";
     if (c->worst < 0 || c->worst > ISVAL_MAX_WORST)
         return "worst must be in 0..16";
+    if (c->edges < ISVAL_EDGES_OFF || c->edges > ISVAL_EDGES_ALL)
+        return "edges must be ISVAL_EDGES_OFF, _GRID or _ALL";
     return NULL;
 }
 
@@ -1113,6 +1212,256 @@ static inline int isval_check_point(const isval_config *c, const double *u,
     return status;
 }
 
+/* ---------------------------------------------------------------- edge probes */
+
+/* The precision model of res->precision (precision.Tolerance, the same formulas). */
+static inline void isval_i_model(const isval_i_ctx *k, isval_result *res)
+{
+    const int fl = k->c->precision == ISVAL_FLOAT;
+    res->rtol = 8.0 * sqrt(k->eps);
+    res->underflow_floor = 64.0 * (fl ? ISVAL_TINY_FLOAT : ISVAL_TINY_DOUBLE) / k->eps;
+    res->support_band = 64.0 * k->eps;
+    res->edge_bound = 8.0 * sqrt(k->eps);
+    res->edge_probe_high = fl ? ISVAL_U_HI_FLOAT : ISVAL_U_HI_DOUBLE;
+}
+
+/* The support margin at x; NaN counts as -inf (outside). */
+static inline double isval_i_margin(const isval_config *c, const double *x, const double *p)
+{
+    const double g = c->support(x, p);
+    return (g == g) ? g : -HUGE_VAL;
+}
+
+/* cond = max over 2 sign vectors (splitmix from the seed) of |g(T_ref(u(1+eps s)), p(1+eps r))
+ * - g(T_ref(u), p)|, u clamped to [0, U_HI]; 0 where non-finite or without a reference. */
+static inline double isval_i_margin_cond(const isval_i_ctx *k, const isval_result *res,
+                                         const double *u)
+{
+    const isval_config *c = k->c;
+    double xr[ISVAL_MAX_DIM], ur[ISVAL_MAX_DIM], pr[ISVAL_MAX_DIM], g0, out = 0.0;
+    uint64_t state = (uint64_t)c->seed + 11u;
+    int r, d;
+    if (!c->reference || !c->support) return 0.0;
+    for (d = 0; d < ISVAL_MAX_DIM; ++d) xr[d] = NAN;
+    c->reference(u, k->p, xr);
+    g0 = c->support(xr, k->p);
+    if (!isval_i_finite(g0)) return 0.0;
+    for (r = 0; r < 2; ++r) {
+        double g;
+        for (d = 0; d < ISVAL_MAX_DIM; ++d) {
+            const uint64_t w = isval_i_splitmix(&state);
+            const double su = (w & 1u) ? 1.0 : -1.0, sp = (w & 2u) ? 1.0 : -1.0;
+            double v = (d < k->n) ? u[d] * (1.0 + k->eps * su) : 0.0;
+            if (v < 0.0) v = 0.0;
+            if (v > res->edge_probe_high) v = res->edge_probe_high;
+            ur[d] = v;
+            pr[d] = (d < k->np) ? k->p[d] * (1.0 + k->eps * sp) : 0.0;
+            xr[d] = NAN;
+        }
+        c->reference(ur, pr, xr);
+        g = c->support(xr, pr);
+        if (isval_i_finite(g) && fabs(g - g0) > out) out = fabs(g - g0);
+    }
+    return out;
+}
+
+/* Record an edge finding (the first failures; the largest warnings, largest first). */
+static inline void isval_i_edge_note(const isval_i_ctx *k, isval_result *res, int cap, int kind,
+                                     const double *u, const double *x, double f, double dist,
+                                     double bound)
+{
+    isval_edge_point e;
+    int d, j;
+    memset(&e, 0, sizeof e);
+    e.kind = kind;
+    for (d = 0; d < ISVAL_MAX_DIM; ++d) {
+        e.u[d] = (d < k->n) ? u[d] : 0.0;
+        e.params[d] = (d < k->np) ? k->p[d] : 0.0;
+        e.x[d] = (d < k->m) ? x[d] : 0.0;
+    }
+    e.pdf = f;
+    e.distance = dist;
+    e.bound = bound;
+    res->edge_counts[kind]++;
+    if (kind != ISVAL_EDGE_WARNING) {
+        if (res->n_edge_fail < cap) res->edge_fail[res->n_edge_fail++] = e;
+        return;
+    }
+    if (dist > res->edge_max_distance) res->edge_max_distance = dist;
+    if (cap <= 0) return;
+    if (res->n_edge_warn < cap) {
+        j = res->n_edge_warn++;
+    } else if (dist > res->edge_warn[cap - 1].distance) {
+        j = cap - 1;
+    } else {
+        return;
+    }
+    while (j > 0 && dist > res->edge_warn[j - 1].distance) {
+        res->edge_warn[j] = res->edge_warn[j - 1];
+        --j;
+    }
+    res->edge_warn[j] = e;
+}
+
+/* One probe at u (params in k): the classes of the method comment. */
+static inline void isval_i_edge_probe(const isval_i_ctx *k, isval_result *res, const double *u)
+{
+    const isval_config *c = k->c;
+    const int cap = c->worst > 0 ? c->worst : 1;
+    double x[ISVAL_MAX_DIM], f;
+    int j, fin = 1;
+    res->edge_probes++;
+    isval_i_eval(k, u, x);
+    for (j = 0; j < k->m; ++j) fin &= isval_i_finite(x[j]);
+    if (!fin) {
+        if (c->reference) {
+            double xr[ISVAL_MAX_DIM];
+            int rfin = 1;
+            for (j = 0; j < ISVAL_MAX_DIM; ++j) xr[j] = NAN;
+            c->reference(u, k->p, xr);
+            for (j = 0; j < k->m; ++j) rfin &= isval_i_finite(xr[j]);
+            if (!rfin) {
+                res->edge_skipped++;
+                return;
+            }
+        }
+        res->edge_failing++;
+        isval_i_edge_note(k, res, cap, ISVAL_EDGE_NONFINITE_SAMPLE, u, x, NAN, 0.0, 0.0);
+        return;
+    }
+    f = isval_i_pdf(k, x);
+    if (!isval_i_finite(f) || f < 0.0) {
+        res->edge_failing++;
+        isval_i_edge_note(k, res, cap, isval_i_finite(f) ? ISVAL_EDGE_NEGATIVE_PDF : ISVAL_EDGE_NONFINITE_PDF,
+                          u, x, f, 0.0, 0.0);
+        return;
+    }
+    if (c->support) {
+        const double g = isval_i_margin(c, x, k->p);
+        if (g < -res->support_band) {
+            const double bound = res->support_band + ISVAL_COND_C * isval_i_margin_cond(k, res, u);
+            if (g < -bound) {
+                if (g >= -isval_i_max(res->edge_bound, bound)) {
+                    isval_i_edge_note(k, res, cap, ISVAL_EDGE_WARNING, u, x, f, -g, bound);
+                } else {
+                    res->edge_failing++;
+                    isval_i_edge_note(k, res, cap, ISVAL_EDGE_OUTSIDE_SUPPORT, u, x, f, -g, bound);
+                }
+            }
+        }
+    }
+}
+
+/* Probes u_k in {0, 1/2, U_HI} (levels 3) or {0, U_HI} (levels 2) with at least one u_k
+ * in {0, U_HI}, at the params in k. */
+static inline void isval_i_edge_cube(const isval_i_ctx *k, isval_result *res, int levels)
+{
+    const double lv[3] = {0.0, res->edge_probe_high, 0.5};
+    double u[ISVAL_MAX_DIM];
+    long idx, total = 1;
+    int d;
+    for (d = 0; d < k->n; ++d) total *= levels;
+    for (idx = 0; idx < total; ++idx) {
+        long r = idx;
+        int at_edge = 0;
+        for (d = 0; d < ISVAL_MAX_DIM; ++d) u[d] = 0.0;
+        for (d = 0; d < k->n; ++d) {
+            const int l = (int)(r % levels);
+            r /= levels;
+            u[d] = lv[l];
+            at_edge |= l < 2;
+        }
+        if (at_edge) isval_i_edge_probe(k, res, u);
+    }
+}
+
+/* Set the params in k (rounded to float in float mode). */
+static inline void isval_i_set_params(isval_i_ctx *k, const double *p)
+{
+    int d;
+    for (d = 0; d < k->np; ++d) {
+        k->pf[d] = (float)p[d];
+        k->p[d] = (k->c->precision == ISVAL_FLOAT) ? (double)k->pf[d] : p[d];
+    }
+}
+
+/* The grid probes: the cube's corners and edge midpoints (n <= 4; corners for n > 4) at
+ * the params' {lo, centre, hi}^n_params grid (n_params <= 2; else lo, hi corners and centre). */
+static inline void isval_i_edges_grid(isval_i_ctx *k, isval_result *res)
+{
+    const isval_config *c = k->c;
+    const int levels = k->n <= 4 ? 3 : 2;
+    double p[ISVAL_MAX_DIM];
+    int d, g, total = 1;
+    if (k->np <= 2) {
+        for (d = 0; d < k->np; ++d) total *= 3;
+        for (g = 0; g < total; ++g) {
+            int r = g;
+            for (d = 0; d < k->np; ++d) {
+                const int l = r % 3;
+                r /= 3;
+                p[d] = l == 0 ? c->param_lo[d] : l == 2 ? c->param_hi[d]
+                                                        : 0.5 * (c->param_lo[d] + c->param_hi[d]);
+            }
+            isval_i_set_params(k, p);
+            isval_i_edge_cube(k, res, levels);
+        }
+        return;
+    }
+    for (g = 0; g < 3; ++g) {
+        for (d = 0; d < k->np; ++d)
+            p[d] = g == 0 ? c->param_lo[d] : g == 1 ? c->param_hi[d]
+                                                    : 0.5 * (c->param_lo[d] + c->param_hi[d]);
+        isval_i_set_params(k, p);
+        isval_i_edge_cube(k, res, levels);
+    }
+}
+
+/* The verdict's edge part of the message: "" when nothing to say. */
+static inline void isval_i_edge_message(const isval_result *res, char *buf, size_t size)
+{
+    buf[0] = '\0';
+    if (res->edge_failing > 0) {
+        const isval_edge_point *e = &res->edge_fail[0];
+        size_t used;
+        int d, w;
+        w = snprintf(buf, size, "%ld of %ld edge probes fail (first: %s at u=(", res->edge_failing,
+                     res->edge_probes, isval_edge_kind_name(e->kind));
+        used = w > 0 ? (size_t)w : 0;
+        for (d = 0; d < res->n && used < size; ++d) {
+            w = snprintf(buf + used, size - used, "%s%.17g", d ? ", " : "", e->u[d]);
+            if (w < 0) return;
+            used += (size_t)w;
+        }
+        if (used < size) {
+            w = snprintf(buf + used, size - used, ")");
+            used += w > 0 ? (size_t)w : 0;
+        }
+        if (res->n_params > 0 && used < size) {
+            w = snprintf(buf + used, size - used, " params=(");
+            used += w > 0 ? (size_t)w : 0;
+            for (d = 0; d < res->n_params && used < size; ++d) {
+                w = snprintf(buf + used, size - used, "%s%.9g", d ? ", " : "", e->params[d]);
+                if (w < 0) return;
+                used += (size_t)w;
+            }
+            if (used < size) {
+                w = snprintf(buf + used, size - used, ")");
+                used += w > 0 ? (size_t)w : 0;
+            }
+        }
+        if (e->kind == ISVAL_EDGE_OUTSIDE_SUPPORT && used < size)
+            snprintf(buf + used, size - used, ", distance %.3g > edge bound %.3g)", e->distance,
+                     isval_i_max(res->edge_bound, e->bound));
+        else if (used < size)
+            snprintf(buf + used, size - used, ")");
+    } else if (res->edge_counts[ISVAL_EDGE_WARNING] > 0) {
+        snprintf(buf, size, "warning: %ld edge sample(s) just off the support (max distance %.3g <= "
+                            "edge bound %.3g)",
+                 res->edge_counts[ISVAL_EDGE_WARNING], res->edge_max_distance, res->edge_bound);
+    }
+}
+
 /* Run the check; fills *res and returns res->verdict. */
 static inline int isval_check(const isval_config *c, isval_result *res)
 {
@@ -1124,7 +1473,7 @@ static inline int isval_check(const isval_config *c, isval_result *res)
     int n_pass_list = 0, d, j, n_worst = 0;
     const int bins = c->bins;
     long i;
-
+    char edge_msg[200];
     const char *bad;
 
     memset(res, 0, sizeof *res);
@@ -1146,6 +1495,10 @@ static inline int isval_check(const isval_config *c, isval_result *res)
     res->seed = c->seed;
     res->eps = k.eps;
     res->h = k.h;
+    isval_i_model(&k, res);
+    res->edges = c->edges;
+    res->has_support = c->support != NULL;
+    res->has_reference = c->reference != NULL;
     res->u_cells_joint = c->n <= 3;
     res->n_u_cells = 1;
     if (res->u_cells_joint)
@@ -1194,6 +1547,8 @@ static inline int isval_check(const isval_config *c, isval_result *res)
         for (d = 0; d < c->n + c->n_params; ++d) x[d] ^= isval_i_sobol_v(d, bit);
 
         status = isval_i_classify(&k, u, &pt, &disc_test, &refined, &cheap);
+        if (c->edges == ISVAL_EDGES_ALL && c->n_params > 0 && c->n <= 3)
+            isval_i_edge_cube(&k, res, 2);   /* the corners at this point's params */
         res->refined += refined;
         res->cheap_pass += cheap;
         pt.index = i;
@@ -1257,23 +1612,28 @@ static inline int isval_check(const isval_config *c, isval_result *res)
         n_worst = n_pass_list;
     }
     res->n_worst = n_worst;
+    if (c->edges != ISVAL_EDGES_OFF) isval_i_edges_grid(&k, res);
+    isval_i_edge_message(res, edge_msg, sizeof edge_msg);
     if (res->failing > 0) {
         res->verdict = ISVAL_VERDICT_FAIL;
         snprintf(res->message, sizeof res->message,
-                 "%ld of %ld points fail the identity (FAIL %ld, PDF_ZERO %ld, NONFINITE %ld)",
+                 "%ld of %ld points fail the identity (FAIL %ld, PDF_ZERO %ld, NONFINITE %ld)%s%s",
                  res->failing, c->points, res->counts[ISVAL_FAIL], res->counts[ISVAL_PDF_ZERO],
-                 res->counts[ISVAL_NONFINITE]);
+                 res->counts[ISVAL_NONFINITE], edge_msg[0] ? "; " : "", edge_msg);
+    } else if (res->edge_failing > 0) {
+        res->verdict = ISVAL_VERDICT_FAIL;
+        snprintf(res->message, sizeof res->message, "%s", edge_msg);
     } else if ((double)res->counts[ISVAL_PASS] >= 0.9 * (double)c->points) {
         res->verdict = ISVAL_VERDICT_PASS;
         snprintf(res->message, sizeof res->message,
                  "identity holds at %ld of %ld points (>= 90%%; the rest straddle a "
-                 "discontinuity or are unresolved)",
-                 res->counts[ISVAL_PASS], c->points);
+                 "discontinuity or are unresolved)%s%s",
+                 res->counts[ISVAL_PASS], c->points, edge_msg[0] ? "; " : "", edge_msg);
     } else {
         res->verdict = ISVAL_VERDICT_INCONCLUSIVE;
         snprintf(res->message, sizeof res->message,
-                 "no failures, but only %ld of %ld points resolved (< 90%%)",
-                 res->counts[ISVAL_PASS], c->points);
+                 "no failures, but only %ld of %ld points resolved (< 90%%)%s%s",
+                 res->counts[ISVAL_PASS], c->points, edge_msg[0] ? "; " : "", edge_msg);
     }
     return res->verdict;
 }
@@ -1356,6 +1716,38 @@ static inline void isval_i_print_vec(FILE *out, const char *label, const double 
     fprintf(out, ")");
 }
 
+/* The precision model on one line (precision.Tolerance.summary(), the same text). */
+static inline void isval_i_print_model(const isval_result *res, FILE *out)
+{
+    const int fl = res->precision == ISVAL_FLOAT;
+    fprintf(out, "%s: eps %.3g, rtol %.3g, underflow floor %.3g, support band %.3g, edge bound %.3g, "
+                 "edge probe 1-2^-%d, FD step %g",
+            fl ? "float32" : "float64", res->eps, res->rtol, res->underflow_floor, res->support_band,
+            res->edge_bound, fl ? 24 : 53, res->h);
+}
+
+static inline const char *isval_i_edges_mode(int e)
+{
+    return e == ISVAL_EDGES_ALL ? "all" : e == ISVAL_EDGES_GRID ? "grid" : "off";
+}
+
+/* One edge finding on one line. */
+static inline void isval_i_print_edge(const isval_result *res, const isval_edge_point *e, FILE *out)
+{
+    fprintf(out, "    %s ", isval_edge_kind_name(e->kind));
+    isval_i_print_vec(out, "u", e->u, res->n);
+    if (res->n_params > 0) {
+        fprintf(out, " ");
+        isval_i_print_vec(out, "params", e->params, res->n_params);
+    }
+    fprintf(out, " ");
+    isval_i_print_vec(out, "x", e->x, res->m);
+    fprintf(out, " pdf=%.9g", e->pdf);
+    if (e->kind == ISVAL_EDGE_WARNING || e->kind == ISVAL_EDGE_OUTSIDE_SUPPORT)
+        fprintf(out, " distance=%.3g bound=%.3g", e->distance, isval_i_max(res->edge_bound, e->bound));
+    fprintf(out, "\n");
+}
+
 /* A short human-readable report: verdict, evidence, class counts, failing
  * regions, bounding box and worst points. */
 static inline void isval_print_report(const isval_result *res, FILE *out)
@@ -1373,6 +1765,30 @@ static inline void isval_print_report(const isval_result *res, FILE *out)
             "  method: FD + Richardson (h=%.6g: levels h/2,h,2h; one-sided near edges; %ld points "
             "refined at h/4; %ld passed by stage 1); tol = 8*est + noise + 64*eps*max(1,|p_in|)*n\n",
             res->h, res->refined, res->cheap_pass);
+    fprintf(out, "  precision model: ");
+    isval_i_print_model(res, out);
+    fprintf(out, "\n");
+    if (res->edges != ISVAL_EDGES_OFF) {
+        int kd;
+        fprintf(out, "  edge probes (%s): %ld at u_k in {0, 1/2, 1-2^-%d}, one or more at an edge; "
+                     "params at lo, centre, hi%s; failing %ld (",
+                isval_i_edges_mode(res->edges), res->edge_probes, res->precision == ISVAL_FLOAT ? 24 : 53,
+                res->edges == ISVAL_EDGES_ALL && res->n_params > 0 && res->n <= 3
+                    ? " and the corners at every point's params" : "",
+                res->edge_failing);
+        for (kd = 1; kd < ISVAL_NUM_EDGE_KINDS; ++kd)
+            fprintf(out, "%s%s %ld", kd > 1 ? ", " : "", isval_edge_kind_name(kd), res->edge_counts[kd]);
+        fprintf(out, "); warnings %ld (max distance %.3g, edge bound %.3g = 8*sqrt(eps)); "
+                     "skipped %ld (reference non-finite)\n",
+                res->edge_counts[ISVAL_EDGE_WARNING], res->edge_max_distance, res->edge_bound,
+                res->edge_skipped);
+        fprintf(out, "  support: %s\n", !res->has_support ? "not tested (no c.support)"
+                     : res->has_reference ? "outside when margin < -(support band + 8*cond), "
+                                            "cond from the reference"
+                                          : "outside when margin < -support band (cond 0: no c.reference)");
+        for (j = 0; j < res->n_edge_fail; ++j) isval_i_print_edge(res, &res->edge_fail[j], out);
+        for (j = 0; j < res->n_edge_warn; ++j) isval_i_print_edge(res, &res->edge_warn[j], out);
+    }
     fprintf(out, "  counts:");
     for (s = 0; s < ISVAL_NUM_STATUS; ++s)
         fprintf(out, " %s %ld", isval_status_name(s), res->counts[s]);
@@ -1454,6 +1870,68 @@ static inline void isval_i_json_cells(FILE *out, const isval_cell *cells, int to
     fprintf(out, "]");
 }
 
+static inline void isval_i_json_edge(FILE *out, const isval_result *res, const isval_edge_point *e)
+{
+    fprintf(out, "{\"kind\": \"%s\", \"u\": ", isval_edge_kind_name(e->kind));
+    isval_i_json_vec(out, e->u, res->n);
+    fprintf(out, ", \"params\": ");
+    isval_i_json_vec(out, e->params, res->n_params);
+    fprintf(out, ", \"x\": ");
+    isval_i_json_vec(out, e->x, res->m);
+    fprintf(out, ", \"pdf\": ");
+    isval_i_json_num(out, e->pdf);
+    fprintf(out, ", \"distance\": ");
+    isval_i_json_num(out, e->distance);
+    fprintf(out, ", \"bound\": ");
+    isval_i_json_num(out, isval_i_max(res->edge_bound, e->bound));
+    fprintf(out, "}");
+}
+
+/* "precision_model" and "edges" of the JSON object. */
+static inline void isval_i_json_edges(FILE *out, const isval_result *res)
+{
+    int j;
+    fprintf(out, ", \"precision_model\": {\"precision\": \"%s\", \"eps\": ",
+            res->precision == ISVAL_FLOAT ? "float32" : "float64");
+    isval_i_json_num(out, res->eps);
+    fprintf(out, ", \"rtol\": ");
+    isval_i_json_num(out, res->rtol);
+    fprintf(out, ", \"underflow_floor\": ");
+    isval_i_json_num(out, res->underflow_floor);
+    fprintf(out, ", \"conditioning\": \"8 * max over 2 input perturbations by eps of |change of the "
+                 "spec formula|\", \"support_band\": ");
+    isval_i_json_num(out, res->support_band);
+    fprintf(out, ", \"edge_bound\": ");
+    isval_i_json_num(out, res->edge_bound);
+    fprintf(out, ", \"edge_probe_high\": ");
+    isval_i_json_num(out, res->edge_probe_high);
+    fprintf(out, ", \"fd_step\": ");
+    isval_i_json_num(out, res->h);
+    fprintf(out, "}, \"precision_model_summary\": \"");
+    isval_i_print_model(res, out);
+    fprintf(out, "\", \"edges\": {\"mode\": \"%s\", \"probes\": %ld, \"support\": %s, "
+                 "\"reference\": %s, \"failing\": %ld, \"counts\": {",
+            isval_i_edges_mode(res->edges), res->edge_probes, res->has_support ? "true" : "false",
+            res->has_reference ? "true" : "false", res->edge_failing);
+    for (j = 1; j < ISVAL_NUM_EDGE_KINDS; ++j)
+        fprintf(out, "%s\"%s\": %ld", j > 1 ? ", " : "", isval_edge_kind_name(j), res->edge_counts[j]);
+    fprintf(out, "}, \"skipped_reference_nonfinite\": %ld, \"failures\": [", res->edge_skipped);
+    for (j = 0; j < res->n_edge_fail; ++j) {
+        if (j) fprintf(out, ", ");
+        isval_i_json_edge(out, res, &res->edge_fail[j]);
+    }
+    fprintf(out, "], \"warnings\": {\"count\": %ld, \"bound\": ", res->edge_counts[ISVAL_EDGE_WARNING]);
+    isval_i_json_num(out, res->edge_bound);
+    fprintf(out, ", \"max_distance\": ");
+    isval_i_json_num(out, res->edge_max_distance);
+    fprintf(out, ", \"worst\": [");
+    for (j = 0; j < res->n_edge_warn; ++j) {
+        if (j) fprintf(out, ", ");
+        isval_i_json_edge(out, res, &res->edge_warn[j]);
+    }
+    fprintf(out, "]}}");
+}
+
 /* The whole result as one JSON object (machine-readable twin of the report).
  * Cells are listed only if they hold failing, discontinuous or unresolved points. */
 static inline void isval_print_json(const isval_result *res, FILE *out)
@@ -1470,6 +1948,7 @@ static inline void isval_print_json(const isval_result *res, FILE *out)
     isval_i_json_num(out, res->eps);
     fprintf(out, ", \"h\": ");
     isval_i_json_num(out, res->h);
+    isval_i_json_edges(out, res);
     fprintf(out, ", \"bins\": %d, \"counts\": {", res->bins);
     for (s = 0; s < ISVAL_NUM_STATUS; ++s)
         fprintf(out, "%s\"%s\": %ld", s ? ", " : "", isval_status_name(s), res->counts[s]);
