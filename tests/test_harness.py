@@ -12,6 +12,7 @@ import glob
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 
@@ -90,12 +91,12 @@ def test_sanitizers_run_clean(tmp_path):
                           env=dict(os.environ, ASAN_OPTIONS="detect_leaks=1"))
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "runtime error" not in proc.stderr and "Sanitizer" not in proc.stderr
-    assert len(_results(proc.stdout)) == 22
+    assert len(_results(proc.stdout)) == 32
 
 
 # --------------------------------------------------------------------------- verdicts
 CORRECT = ["cos_hemi", "cos_hemi_f", "concentric", "concentric_f", "sphere_f", "angles", "angles_f",
-           "linear_input", "cone", "cone_f", "box_muller"]
+           "linear_input", "cone", "cone_f", "box_muller", "box_muller_f", "box_muller_log_u_ref", "sphere"]
 
 
 @pytest.mark.parametrize("name", CORRECT)
@@ -105,6 +106,7 @@ def test_correct_samplers_pass_with_zero_failures(samplers, name):
     assert r["failing"] == 0 and r["counts"]["FAIL"] == 0
     assert r["points"] == 16384 and r["max_pass_score"] < 1.0
     assert r["counts"]["PASS"] >= 0.9 * r["points"]
+    assert r["edges"]["failing"] == 0 and r["edges"]["warnings"]["count"] == 0, r["edges"]
 
 
 def test_stage1_shortcut_counts(samplers):
@@ -124,6 +126,133 @@ def test_precision_and_evidence_recorded(samplers):
     assert samplers["cos_hemi"]["h"] == H_DOUBLE
     assert samplers["cos_hemi"]["generator"] == "sobol-joe-kuo+digital-shift"
     assert samplers["cos_hemi"]["seed"] == 1
+
+
+# --------------------------------------------------------------------------- edge probes
+U_HI = {"float64": 1.0 - 2.0 ** -53, "float32": 1.0 - 2.0 ** -24}
+
+
+def test_edge_probes_cover_corners_and_midpoints_at_every_param_point(samplers):
+    """n = 2: 3^2 - 1 = 8 probes (u_k in {0, 1/2, U_HI}, one at an edge); with a param also
+    the 4 corners at each of the 16384 QMC points' params (ISVAL_EDGES_ALL)."""
+    assert samplers["cos_hemi"]["edges"]["probes"] == 8 and samplers["cos_hemi"]["edges"]["mode"] == "all"
+    assert samplers["linear_input"]["edges"]["probes"] == 2
+    assert samplers["cone"]["edges"]["probes"] == 4 * 16384 + 3 * 8
+    assert samplers["err_dims"]["edges"]["probes"] == 0
+
+
+@pytest.mark.parametrize("name,prec,u1", [("bug_box_muller_log_u", "float64", 0.0),
+                                          ("bug_nan_hi_f", "float32", 1.0 - 2.0 ** -24),
+                                          ("bug_nan", "float64", 1.0 - 2.0 ** -53)])
+def test_nan_at_an_edge_fails_naming_the_point(samplers, name, prec, u1):
+    """log(u1) at u1 = 0; a float sampler NaN at the float edge 1 - 2^-24 only (its identity
+    holds at every QMC point); NaN for u1 > 0.9: FAIL, the probe's u in the message."""
+    r = samplers[name]
+    e = r["edges"]
+    assert r["verdict"] == "FAIL" and r["precision"] == prec
+    assert e["failing"] == 3 and e["counts"]["nonfinite_sample"] == 3      # u1 = u1*, u2 in {0, 1/2, U_HI}
+    first = e["failures"][0]
+    assert first["kind"] == "nonfinite_sample" and first["u"] == [u1, 0.0]
+    named = re.search(r"first: nonfinite_sample at u=\(([^)]*)\)", r["message"])
+    assert named and [float(v) for v in named.group(1).split(",")] == [u1, 0.0], r["message"]
+    if name == "bug_nan_hi_f":
+        assert r["failing"] == 0 and r["counts"]["PASS"] >= 0.9 * r["points"]
+
+
+def test_reference_singular_at_the_edge_skips_those_probes(samplers):
+    """log(u1) with c.reference = the spec's T (itself Inf/NaN at u1 = 0, as the generated
+    Box-Muller reference): those 3 probes are skipped, not failed (as check-impl does)."""
+    e = samplers["box_muller_log_u_ref"]["edges"]
+    assert e["reference"] and e["skipped_reference_nonfinite"] == 3 and e["failing"] == 0
+    assert samplers["bug_box_muller_log_u"]["edges"]["skipped_reference_nonfinite"] == 0
+
+
+def test_negative_pdf_at_an_edge_fails(samplers):
+    r = samplers["bug_pdf_negative_edge"]
+    assert r["verdict"] == "FAIL" and r["failing"] == 0
+    assert r["edges"]["counts"]["negative_pdf"] == 3 and r["edges"]["failures"][0]["u"][0] == 0.0
+    assert "negative_pdf at u=(0, 0)" in r["message"]
+
+
+@pytest.mark.parametrize("name,prec,dist", [("sphere_edge_roundoff", "float64", 1e-10),
+                                            ("sphere_edge_roundoff_f", "float32", 2e-5)])
+def test_rounding_off_the_support_at_a_corner_warns_but_passes(samplers, name, prec, dist):
+    """Off S^2 by 1e-10 (double) / 2e-5 (float) at u1 = 0: above the support band (64 eps),
+    below the edge bound 8 sqrt(eps): a warning with its distance, verdict PASS."""
+    r = samplers[name]
+    e, model = r["edges"], r["precision_model"]
+    assert r["verdict"] == "PASS" and e["failing"] == 0 and e["support"]
+    assert e["warnings"]["count"] == 3 and e["warnings"]["bound"] == model["edge_bound"]
+    assert model["support_band"] < e["warnings"]["max_distance"] <= model["edge_bound"]
+    assert e["warnings"]["max_distance"] == pytest.approx(dist, rel=0.01)
+    w = e["warnings"]["worst"][0]
+    assert w["kind"] == "warning" and w["u"][0] == 0.0 and w["distance"] == e["warnings"]["max_distance"]
+    assert "warning: 3 edge sample(s) just off the support" in r["message"]
+
+
+@pytest.mark.parametrize("name,dist", [("bug_sphere_edge_off", 1e-3), ("bug_sphere_edge_off_f", 1e-2)])
+def test_far_off_the_support_at_a_corner_fails(samplers, name, dist):
+    r = samplers[name]
+    e = r["edges"]
+    assert r["verdict"] == "FAIL" and r["failing"] == 0
+    assert e["counts"]["outside_support"] == 3 and e["warnings"]["count"] == 0
+    f = e["failures"][0]
+    assert f["kind"] == "outside_support" and f["distance"] == pytest.approx(dist, rel=0.01)
+    assert f["distance"] > r["precision_model"]["edge_bound"]
+    assert "outside_support at u=(0, 0), distance" in r["message"]
+
+
+@pytest.mark.parametrize("name,prec", [("cos_hemi", "float64"), ("cos_hemi_f", "float32"),
+                                       ("cone", "float64"), ("cone_f", "float32")])
+def test_precision_model_is_check_impls_field_by_field(samplers, name, prec):
+    """The harness prints precision.Tolerance's model: same fields, names and values."""
+    from isval_sym.precision import Tolerance
+    r = samplers[name]
+    tol = Tolerance(prec)
+    want = tol.model()
+    assert set(r["precision_model"]) == set(want)
+    for key, value in want.items():
+        assert r["precision_model"][key] == value, key
+    assert r["precision_model"]["fd_step"] == r["h"] and r["precision_model"]["eps"] == r["eps"]
+    assert r["precision_model_summary"] == tol.summary()
+
+
+def test_report_prints_the_precision_model_and_edge_findings(tmp_path):
+    from isval_sym.precision import Tolerance
+    exe = _build(str(tmp_path / "rep"), [os.path.join(HERE, "samplers.c")], STRICT_C)
+    out = subprocess.run([exe, "1024", "report"], capture_output=True, text=True).stdout
+    hemi = out[out.index("isval check cos_hemi:"):out.index("isval check cos_hemi_f:")]
+    assert "  precision model: " + Tolerance("float64").summary() + "\n" in hemi
+    assert "edge probes (all): 8 at u_k in {0, 1/2, 1-2^-53}" in hemi
+    assert "support: not tested (no c.support)" in hemi
+    hemi_f = out[out.index("isval check cos_hemi_f:"):out.index("isval check concentric:")]
+    assert "  precision model: " + Tolerance("float32").summary() + "\n" in hemi_f
+    warn = out[out.index("isval check sphere_edge_roundoff:"):out.index("isval check sphere_edge_roundoff_f:")]
+    assert "warnings 3 (max distance 1e-10" in warn and "    warning u=(0, " in warn
+    assert "cond from the reference" in warn
+    bad = out[out.index("isval check bug_sphere_edge_off:"):out.index("isval check bug_sphere_edge_off_f:")]
+    assert "FAIL --" in bad and "    outside_support u=(0, " in bad and "distance=0.001" in bad
+
+
+def test_edges_option_off_and_bad_value(tmp_path):
+    """c.edges = ISVAL_EDGES_OFF runs no probe (the log(u1) Box-Muller then passes: its
+    identity holds inside); an unknown value is a config error."""
+    src = tmp_path / "e.c"
+    src.write_text(
+        '#include <math.h>\n#include <stdio.h>\n#include "isval_check.h"\n#include "test_samplers.h"\n'
+        "static void bm(const double *u, const double *p, double *x) { const double r = sqrt(-2.0 * log(u[0]));\n"
+        "  (void)p; x[0] = r * cos(2.0 * PI * u[1]); x[1] = r * sin(2.0 * PI * u[1]); }\n"
+        "static double g(const double *x, const double *p) { (void)p;\n"
+        "  return exp(-(x[0] * x[0] + x[1] * x[1]) / 2.0) / (2.0 * PI); }\n"
+        "int main(void) { isval_config c; isval_result r; int v[3];\n"
+        "  isval_config_init(&c, 2, 2); c.sample = bm; c.pdf = g; c.points = 256;\n"
+        "  v[0] = isval_check(&c, &r); c.edges = ISVAL_EDGES_OFF; v[1] = isval_check(&c, &r);\n"
+        "  printf(\"%d %d %ld\\n\", v[0], v[1], r.edge_probes); c.edges = 7; v[2] = isval_check(&c, &r);\n"
+        "  printf(\"%d %s\\n\", v[2], r.message); return 0; }\n")
+    exe = _build(str(tmp_path / "e"), [str(src)], STRICT_C, includes=[HERE])
+    out = subprocess.run([exe], capture_output=True, text=True).stdout.splitlines()
+    assert out[0] == "1 0 0"
+    assert out[1].startswith("3 config error: edges must be")
 
 
 def test_concentric_kinks_are_discontinuities_not_failures(samplers):
@@ -309,7 +438,34 @@ def _spec_entry(spec) -> dict:
                                   {"x": spec.outputs, "params": spec.param_symbols})
     if sp.sympify(spec.input_pdf) != 1:
         entry["p_in"] = _c_expr(spec.input_pdf, spec, {"u": spec.inputs, "params": spec.param_symbols})
+    entry["margin"] = _margin_terms(spec)
     return entry
+
+
+def _margin_terms(spec) -> "list[str] | None":
+    """C terms whose minimum is ``domains.margin`` (the relative signed margin, >= 0 inside,
+    as check-impl computes it; the sphere's "inside within the band" is the harness's band):
+    box bounds ±(x_k - b)/(1 + |x_k| + |b|), where-relations g/(1 + |a| + |b|) (±1 for an
+    (in)equation), the unit sphere -| |x| - 1 |.  None for the triangle domain (not tested)."""
+    arrays = {"x": spec.outputs, "params": spec.param_symbols}
+    terms = []
+    if spec.support.domain == "triangle":
+        return None
+    if spec.support.domain == "sphere":
+        terms.append("isval_margin_unit_sphere(x, params)")
+    for sym, lo, hi in spec.support.box:
+        for bound, sign in ((lo, 1), (hi, -1)):
+            if bound in (sp.oo, -sp.oo):
+                continue
+            terms.append(_c_expr(sign * (sym - bound) / (1 + sp.Abs(sym) + sp.Abs(bound)), spec, arrays))
+    for rel in spec.support.where:
+        if not isinstance(rel, sp.core.relational.Relational) or isinstance(rel, (sp.Eq, sp.Ne)):
+            terms.append(f"(({_c_expr(rel, spec, arrays)}) ? 1.0 : -1.0)")
+            continue
+        a, b = rel.lhs, rel.rhs
+        g = a - b if isinstance(rel, (sp.StrictGreaterThan, sp.GreaterThan)) else b - a
+        terms.append(f"({_c_expr(g, spec, arrays)}) / ({_c_expr(1 + sp.Abs(a) + sp.Abs(b), spec, arrays)})")
+    return terms
 
 
 @pytest.fixture(scope="module")
@@ -338,6 +494,11 @@ def test_every_correct_reference_passes(spec_results):
         for prec in ("double", "float"):
             r = results[f"{s.name}/{prec}"]
             assert r["verdict"] == "PASS" and r["failing"] == 0, (s.name, prec, r["message"], r["worst"][:1])
+            e = r["edges"]    # edge probes: no failure, no warning (support tested except triangles)
+            assert e["probes"] > 0 and e["failing"] == 0 and e["warnings"]["count"] == 0, (s.name, prec, e)
+            assert e["reference"] and e["support"] == (s.support.domain != "triangle"), s.name
+    # the Box-Muller reference is itself Inf/NaN at u1 = 0: those probes are skipped
+    assert results["box_muller/float"]["edges"]["skipped_reference_nonfinite"] == 3
 
 
 def test_every_broken_identity_reference_fails(spec_results):

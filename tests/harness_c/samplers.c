@@ -66,14 +66,63 @@ static void cone_f(const float *u, const float *p, float *x)
 }
 static float cone_pdf_f(const float *x, const float *p) { (void)x; return 1.0f / (2.0f * PI_F * (1.0f - p[0])); }
 
+/* Box-Muller with log(1 - u1): finite at u1 = 0, which float RNGs do return */
 static void box_muller(const double *u, const double *p, double *x)
+{
+    const double r = sqrt(-2.0 * log(1.0 - u[0])), phi = 2.0 * PI * u[1];
+    (void)p;
+    x[0] = r * cos(phi);
+    x[1] = r * sin(phi);
+}
+static double gauss_pdf(const double *x, const double *p) { (void)p; return exp(-(x[0] * x[0] + x[1] * x[1]) / 2.0) / (2.0 * PI); }
+static void box_muller_f(const float *u, const float *p, float *x)
+{
+    /* finite at the float edge 1 - 2^-24 (1 - u = 2^-24); it would not be at 1.0 */
+    const float r = sqrtf(-2.0f * logf(1.0f - u[0])), phi = 2.0f * PI_F * u[1];
+    (void)p;
+    x[0] = r * cosf(phi);
+    x[1] = r * sinf(phi);
+}
+static float gauss_pdf_f(const float *x, const float *p) { (void)p; return expf(-(x[0] * x[0] + x[1] * x[1]) / 2.0f) / (2.0f * PI_F); }
+/* the textbook log(u1): Inf/NaN at u1 = 0 (a bug in a renderer; the generated reference of
+ * the Box-Muller spec is singular there too, so with c.reference = it those probes are skipped) */
+static void box_muller_log_u(const double *u, const double *p, double *x)
 {
     const double r = sqrt(-2.0 * log(u[0])), phi = 2.0 * PI * u[1];
     (void)p;
     x[0] = r * cos(phi);
     x[1] = r * sin(phi);
 }
-static double gauss_pdf(const double *x, const double *p) { (void)p; return exp(-(x[0] * x[0] + x[1] * x[1]) / 2.0) / (2.0 * PI); }
+
+/* uniform sphere in double; the edge variants move the sample off S^2 at the corner u1 = 0
+ * only, by a rounding amount (a warning) or by a lot (a failure) */
+static void sphere(const double *u, const double *p, double *x)
+{
+    const double z = 1.0 - 2.0 * u[0], r = sqrt(fmax(0.0, 1.0 - z * z)), phi = 2.0 * PI * u[1];
+    (void)p;
+    x[0] = r * cos(phi);
+    x[1] = r * sin(phi);
+    x[2] = z;
+}
+static double sphere_pdf(const double *x, const double *p) { (void)x; (void)p; return 1.0 / (4.0 * PI); }
+static void sphere_scaled_at_edge(const double *u, double *x, double scale)
+{
+    int j;
+    sphere(u, NULL, x);
+    if (u[0] == 0.0)
+        for (j = 0; j < 3; ++j) x[j] *= scale;
+}
+static void sphere_edge_roundoff(const double *u, const double *p, double *x) { (void)p; sphere_scaled_at_edge(u, x, 1.0 + 1e-10); }
+static void sphere_edge_off(const double *u, const double *p, double *x) { (void)p; sphere_scaled_at_edge(u, x, 1.0 + 1e-3); }
+static void sphere_f_scaled_at_edge(const float *u, float *x, float scale)
+{
+    int j;
+    sphere_f(u, NULL, x);
+    if (u[0] == 0.0f)
+        for (j = 0; j < 3; ++j) x[j] *= scale;
+}
+static void sphere_edge_roundoff_f(const float *u, const float *p, float *x) { (void)p; sphere_f_scaled_at_edge(u, x, 1.00002f); }
+static void sphere_edge_off_f(const float *u, const float *p, float *x) { (void)p; sphere_f_scaled_at_edge(u, x, 1.01f); }
 
 /* ---- broken samplers ---- */
 static double cos_hemi_pdf_no_pi(const double *x, const double *p) { (void)p; return x[2]; }
@@ -89,6 +138,14 @@ static void cos_hemi_nan(const double *u, const double *p, double *x)
     if (u[0] > 0.9) x[2] = sqrt(0.9 - u[0]); /* NaN */
 }
 static double cos_hemi_pdf_zero(const double *x, const double *p) { (void)p; return x[0] < -0.5 ? 0.0 : x[2] / PI; }
+/* float cosine hemisphere assuming u < 1 - 2^-23: NaN at the float edge u1 = 1 - 2^-24 */
+static void cos_hemi_nan_hi_f(const float *u, const float *p, float *x)
+{
+    cos_hemi_f(u, p, x);
+    x[2] = sqrtf(1.0f - u[0] - 1.1920929e-07f);
+}
+/* a pdf negative at the edge u1 = 0 only (x = (0, 0, 1)) */
+static double cos_hemi_pdf_neg_pole(const double *x, const double *p) { (void)p; return x[2] == 1.0 ? -1.0 : x[2] / PI; }
 
 static long g_points = 16384;
 static int g_report = 0;
@@ -143,8 +200,19 @@ int main(int argc, char **argv)
     c.name = "cone_f"; c.precision = ISVAL_FLOAT; run(&c);
 
     isval_config_init(&c, 2, 2);
-    c.name = "box_muller"; c.sample = box_muller; c.pdf = gauss_pdf;
+    c.name = "box_muller"; c.sample = box_muller; c.pdf = gauss_pdf; c.sample_f = box_muller_f; c.pdf_f = gauss_pdf_f;
     run(&c);
+    c.name = "box_muller_f"; c.precision = ISVAL_FLOAT; run(&c);
+    isval_config_init(&c, 2, 2);
+    c.name = "box_muller_log_u_ref"; c.sample = box_muller_log_u; c.pdf = gauss_pdf; c.reference = box_muller_log_u;
+    run(&c);
+
+    isval_config_init(&c, 2, 3);
+    c.support = isval_margin_unit_sphere;
+    c.name = "sphere"; c.sample = sphere; c.pdf = sphere_pdf; c.reference = sphere; run(&c);
+    c.name = "sphere_edge_roundoff"; c.sample = sphere_edge_roundoff; run(&c);
+    c.precision = ISVAL_FLOAT; c.pdf_f = sphere_pdf_f;
+    c.name = "sphere_edge_roundoff_f"; c.sample_f = sphere_edge_roundoff_f; run(&c);
 
     isval_config_init(&c, 2, 3);
     c.name = "conc_hemi_f"; c.precision = ISVAL_FLOAT; c.sample_f = conc_hemi_f; c.pdf_f = cos_hemi_pdf_f;
@@ -171,6 +239,17 @@ int main(int argc, char **argv)
     run(&c);
     c.name = "bug_pdf_zero"; c.sample = cos_hemi; c.pdf = cos_hemi_pdf_zero;
     run(&c);
+    c.name = "bug_pdf_negative_edge"; c.pdf = cos_hemi_pdf_neg_pole; run(&c);
+    c.name = "bug_nan_hi_f"; c.precision = ISVAL_FLOAT; c.sample_f = cos_hemi_nan_hi_f; c.pdf_f = cos_hemi_pdf_f;
+    run(&c);
+
+    isval_config_init(&c, 2, 2);
+    c.name = "bug_box_muller_log_u"; c.sample = box_muller_log_u; c.pdf = gauss_pdf; run(&c);
+
+    isval_config_init(&c, 2, 3);
+    c.support = isval_margin_unit_sphere; c.pdf = sphere_pdf; c.pdf_f = sphere_pdf_f;
+    c.name = "bug_sphere_edge_off"; c.sample = sphere_edge_off; run(&c);
+    c.name = "bug_sphere_edge_off_f"; c.precision = ISVAL_FLOAT; c.sample_f = sphere_edge_off_f; run(&c);
 
     /* config errors */
     isval_config_init(&c, 9, 9);
