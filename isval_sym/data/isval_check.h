@@ -1462,50 +1462,41 @@ static inline void isval_i_edge_message(const isval_result *res, char *buf, size
     }
 }
 
-/* Run the check; fills *res and returns res->verdict. */
-static inline int isval_check(const isval_config *c, isval_result *res)
+/* Validate c and fill the evidence part of *res (0), or an ERROR result (1). */
+static inline int isval_i_begin(const isval_config *c, isval_i_ctx *k, isval_result *res)
 {
-    isval_i_ctx k;
-    isval_point pt, passes[ISVAL_MAX_WORST];
-    uint32_t x[ISVAL_MAX_QMC_DIM], shift[ISVAL_MAX_QMC_DIM];
-    uint64_t state;
-    double u[ISVAL_MAX_DIM], sum_abs = 0.0;
-    int n_pass_list = 0, d, j, n_worst = 0;
-    const int bins = c->bins;
-    long i;
-    char edge_msg[200];
     const char *bad;
-
+    int d;
     memset(res, 0, sizeof *res);
     isval_i_name(res->name, sizeof res->name, c->name ? c->name : "sampler");
     bad = isval_i_validate(c);
     if (bad) {
         res->verdict = ISVAL_VERDICT_ERROR;
         snprintf(res->message, sizeof res->message, "config error: %s", bad);
-        return res->verdict;
+        return 1;
     }
-    isval_i_setup(c, &k);
+    isval_i_setup(c, k);
     res->n = c->n;
     res->m = c->m;
     res->n_params = c->n_params;
     res->measure = c->measure;
     res->precision = c->precision;
-    res->bins = bins;
+    res->bins = c->bins;
     res->points = c->points;
     res->seed = c->seed;
-    res->eps = k.eps;
-    res->h = k.h;
-    isval_i_model(&k, res);
+    res->eps = k->eps;
+    res->h = k->h;
+    isval_i_model(k, res);
     res->edges = c->edges;
     res->has_support = c->support != NULL;
     res->has_reference = c->reference != NULL;
     res->u_cells_joint = c->n <= 3;
     res->n_u_cells = 1;
     if (res->u_cells_joint)
-        for (d = 0; d < c->n; ++d) res->n_u_cells *= bins;
+        for (d = 0; d < c->n; ++d) res->n_u_cells *= c->bins;
     else
-        res->n_u_cells = c->n * bins;
-    res->n_p_cells = c->n_params * bins;
+        res->n_u_cells = c->n * c->bins;
+    res->n_p_cells = c->n_params * c->bins;
     for (d = 0; d < c->n; ++d) {
         char def[16];
         snprintf(def, sizeof def, "u%d", d + 1);
@@ -1520,6 +1511,23 @@ static inline int isval_check(const isval_config *c, isval_result *res)
         isval_i_name(res->p_names[d], sizeof res->p_names[d],
                      (c->p_names && c->p_names[d]) ? c->p_names[d] : def);
     }
+    return 0;
+}
+
+/* Run the check; fills *res and returns res->verdict. */
+static inline int isval_check(const isval_config *c, isval_result *res)
+{
+    isval_i_ctx k;
+    isval_point pt, passes[ISVAL_MAX_WORST];
+    uint32_t x[ISVAL_MAX_QMC_DIM], shift[ISVAL_MAX_QMC_DIM];
+    uint64_t state;
+    double u[ISVAL_MAX_DIM], sum_abs = 0.0;
+    int n_pass_list = 0, d, j, n_worst = 0;
+    const int bins = c->bins;
+    long i;
+    char edge_msg[200];
+
+    if (isval_i_begin(c, &k, res)) return res->verdict;
     state = (uint64_t)c->seed;
     for (d = 0; d < ISVAL_MAX_QMC_DIM; ++d) {
         x[d] = 0u;
@@ -1635,6 +1643,27 @@ static inline int isval_check(const isval_config *c, isval_result *res)
                  "no failures, but only %ld of %ld points resolved (< 90%%)%s%s",
                  res->counts[ISVAL_PASS], c->points, edge_msg[0] ? "; " : "", edge_msg);
     }
+    return res->verdict;
+}
+
+/* The edge probes alone (the grid probes of the method comment, whatever c->edges says; no
+ * QMC points): FAIL if a probe fails, else PASS (warnings in the message).  For a sampler
+ * whose other checks run elsewhere, e.g. the whole sampler of a mixture with its own pdf. */
+static inline int isval_check_edges(const isval_config *c, isval_result *res)
+{
+    isval_i_ctx k;
+    char edge_msg[200];
+    if (isval_i_begin(c, &k, res)) return res->verdict;
+    res->points = 0;
+    res->edges = ISVAL_EDGES_GRID;
+    isval_i_edges_grid(&k, res);
+    isval_i_edge_message(res, edge_msg, sizeof edge_msg);
+    res->verdict = res->edge_failing > 0 ? ISVAL_VERDICT_FAIL : ISVAL_VERDICT_PASS;
+    if (res->edge_failing > 0)
+        snprintf(res->message, sizeof res->message, "%s", edge_msg);
+    else
+        snprintf(res->message, sizeof res->message, "%ld edge probes pass%s%s", res->edge_probes,
+                 edge_msg[0] ? "; " : "", edge_msg);
     return res->verdict;
 }
 

@@ -25,6 +25,14 @@
  *     isval_config_init(&c, 2, 3); c.sample = my_sample; c.pdf = my_pdf;
  *     isval_check_mixture(&c, &mx, results);      returns the worst verdict
  *
+ * Edge probes and the precision model: each branch check is an isval_check() (see
+ * isval_check.h), so its result carries the precision model and the edge probes in branch
+ * inputs: t in {0, 1/2, U_HI} is the start, middle and end of branch i's selector interval
+ * (the mapped selector is kept in [0, U_HI] of the precision: c + w*U_HI can round to 1),
+ * the other inputs at the cube's edges; the pdf there is q_i.  c.support is used as is;
+ * c.reference (the whole spec's T, double) is called at the mapped u.  The whole sampler
+ * with its own pdf at the full cube's edges: isval_check_edges(&c, &r) (isval_check.h).
+ *
  * Not reentrant: the branch being checked is held in one static slot per translation unit.
  */
 #ifndef ISVAL_CHECK_MIXTURE_H
@@ -86,6 +94,10 @@ static inline void isval_i_mx_full(const isval_i_mx_state *st, const double *ub,
     for (j = 0; j < st->b; ++j) lo += st->mx->branches[j].weight(v, p);
     for (i = 0; i < st->c->n; ++i)
         u[i] = (i == st->mx->selector) ? lo + st->mx->branches[st->b].weight(v, p) * t : v[k++];
+    /* c + w*t rounds to 1 for t near 1: keep the selector in [0, U_HI] of the precision */
+    i = st->mx->selector;
+    if (st->c->precision == ISVAL_FLOAT ? (float)u[i] >= 1.0f : u[i] >= 1.0)
+        u[i] = st->c->precision == ISVAL_FLOAT ? ISVAL_U_HI_FLOAT : ISVAL_U_HI_DOUBLE;
 }
 
 static inline void isval_i_mx_sample(const double *ub, const double *p, double *x)
@@ -94,6 +106,15 @@ static inline void isval_i_mx_sample(const double *ub, const double *p, double *
     double u[ISVAL_MAX_DIM] = {0.0};
     isval_i_mx_full(st, ub, p, u);
     st->c->sample(u, p, x);
+}
+
+/* The whole spec's T (c->reference) at the u branch b maps ub to. */
+static inline void isval_i_mx_reference(const double *ub, const double *p, double *x)
+{
+    const isval_i_mx_state *st = isval_i_mx();
+    double u[ISVAL_MAX_DIM] = {0.0};
+    isval_i_mx_full(st, ub, p, u);
+    st->c->reference(u, p, x);
 }
 
 static inline void isval_i_mx_sample_f(const float *ub, const float *p, float *x)
@@ -155,6 +176,7 @@ static inline int isval_check_branch(const isval_config *c, const isval_mixture 
     cb.pdf = isval_i_mx_q;
     cb.pdf_f = isval_i_mx_q_f;
     cb.p_in = isval_i_mx_pin;
+    cb.reference = c->reference ? isval_i_mx_reference : NULL;
     cb.u_names = NULL;
     snprintf(name, sizeof name, "%s [branch %d (%s)]", c->name ? c->name : "sampler", b + 1,
              mx->branches[b].label ? mx->branches[b].label : "?");

@@ -1,4 +1,5 @@
 /* Mixture mode of the C harness on the generated one-sample MIS sampler and two mutants. */
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 #include "isval_check_mixture.h"
@@ -19,6 +20,30 @@ static void raw_sample(const double *u, const double *p, double *x)
         mis_cosine_uniform__cosine_sample(v, p, x);
     else
         mis_cosine_uniform_sample(u, p, x);
+}
+
+/* support of the spec: S^2 where z > 0 (domains.margin: min(-| |x| - 1 |, z/(1 + |z|))) */
+static double upper_hemisphere(const double *x, const double *p)
+{
+    return fmin(isval_margin_unit_sphere(x, p), x[2] / (1.0 + fabs(x[2])));
+}
+
+/* MUTANT: NaN at the cube's edge u1 = 0 (the cosine branch's t = 0) */
+static void nan_at_zero_sample(const double *u, const double *p, double *x)
+{
+    mis_cosine_uniform_sample(u, p, x);
+    if (u[0] == 0.0) x[2] = NAN;
+}
+
+/* edges of every branch result: "probes failing warnings skipped" */
+static void report_edges(const char *what, const isval_result *r, int nb)
+{
+    int b;
+    printf("%s", what);
+    for (b = 0; b < nb; ++b)
+        printf(" | %ld %ld %ld %ld", r[b].edge_probes, r[b].edge_failing, r[b].edge_counts[ISVAL_EDGE_WARNING],
+               r[b].edge_skipped);
+    printf("\n");
 }
 
 /* MUTANT: the cosine lobe's pdf alone */
@@ -56,16 +81,33 @@ int main(void)
     c.pdf = mis_cosine_uniform_pdf;
     c.sample_f = mis_cosine_uniform_sample_f;
     c.pdf_f = mis_cosine_uniform_pdf_f;
+    c.reference = mis_cosine_uniform_sample;
+    c.support = upper_hemisphere;
     v = isval_check_mixture(&c, &mx, r);
     report("correct", v, r, 2);
+    report_edges("correct-edges", r, 2);
+    printf("correct-model %s\n", r[0].precision == ISVAL_DOUBLE && r[0].edge_probe_high == 1.0 - 0x1p-53 ? "ok" : "bad");
+    v = isval_check_edges(&c, &r[0]);
+    printf("correct-whole-edges %s %ld %ld\n", isval_verdict_name(v), r[0].edge_probes, r[0].edge_failing);
     bad = isval_check_mixture_pdf(&c, &mx, 4096, 1e-9, &lone);
     printf("correct-pdf %ld %d\n", bad, lone);
     c.precision = ISVAL_FLOAT;
     v = isval_check_mixture(&c, &mx, r);
     report("correct-float", v, r, 2);
+    report_edges("correct-float-edges", r, 2);
+    printf("correct-float-model %s\n", r[0].edge_probe_high == 1.0 - 0x1p-24 && r[0].h == 0x1p-6 ? "ok" : "bad");
+    v = isval_check_edges(&c, &r[0]);
+    printf("correct-float-whole-edges %s %ld %ld\n", isval_verdict_name(v), r[0].edge_probes, r[0].edge_failing);
     bad = isval_check_mixture_pdf(&c, &mx, 4096, 1e-4, &lone);
     printf("correct-float-pdf %ld %d\n", bad, lone);
     c.precision = ISVAL_DOUBLE;
+
+    c.sample = nan_at_zero_sample;
+    v = isval_check_mixture(&c, &mx, r);
+    report("nan-at-zero", v, r, 2);
+    printf("nan-at-zero-message %s\n", r[0].message);
+    v = isval_check_edges(&c, &r[0]);
+    printf("nan-at-zero-whole %s\n", r[0].message);
 
     c.sample = raw_sample;
     v = isval_check_mixture(&c, &mx, r);
