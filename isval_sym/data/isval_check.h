@@ -33,7 +33,10 @@
  *     isval_print_report(&r, stdout);
  *     assert(r.verdict == ISVAL_VERDICT_PASS);
  * isval_print_json() prints the same result as one JSON object; isval_check_point()
- * classifies a single (u, params) point exactly as isval_check() would.
+ * classifies a single (u, params) point exactly as isval_check() would;
+ * isval_check_edges() runs the edge probes alone.  Optional: c.support (the support's
+ * margin, tested at the edge probes), c.reference (the spec's T in double), c.edges.
+ * Overview: docs/harness.md.
  *
  * Method: the same as the Python engine isval_sym/fd.py (the shared finite-
  * difference brief with fd.py's documented changes), except the point generator:
@@ -142,7 +145,7 @@
  *        g >= -bound: inside; -max(edge_bound, bound) <= g < -bound: a WARNING with its
  *        distance -g (two nearly equal vectors cancel at an exact corner), not a
  *        failure; g < -max(edge_bound, bound): outside_support, FAILED;
- *        edge_bound = 8*sqrt(eps) (1.2e-7 double, 2.8e-4 float).
+ *        edge_bound = 8*sqrt(eps) (1.2e-7 double, 2.8e-3 float).
  *    These are precision.Tolerance's band, edge_bound and U_HI (the same formulas).
  *  - Precision model: isval_print_report() prints it on one line and isval_print_json()
  *    as "precision_model" with check-impl's field names (precision, eps, rtol,
@@ -161,7 +164,9 @@
  * n = 2, the common case for a smooth sampler; 3 instead of 4 per edge axis), else
  * 1 + 6n (+2 diagonal probes if n >= 2),
  * plus as many again for a refined point; 1 pdf call; small n x n linear algebra
- * (closed forms for n = 2).
+ * (closed forms for n = 2).  Edge probes: 1 sample + 1 pdf call each (3^n - 1 per grid
+ * param point; with params and ISVAL_EDGES_ALL 2^n more per point: GGX with its alpha
+ * goes from ~10.5x to ~13.7x plain calls in double; ISVAL_EDGES_GRID avoids that).
  *
  * Limits (checked: a config beyond them gives ISVAL_VERDICT_ERROR, never a silent
  * truncation): n, m, n_params <= ISVAL_MAX_DIM (8), n + n_params <= 16 (Sobol table),
@@ -182,7 +187,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#define ISVAL_CHECK_VERSION 2
+#define ISVAL_CHECK_VERSION 3 /* 3: edge probes, precision model */
 #define ISVAL_MAX_DIM 8
 #define ISVAL_MAX_QMC_DIM 16
 #define ISVAL_MAX_BINS 8
