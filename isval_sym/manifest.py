@@ -30,6 +30,7 @@ import os
 from dataclasses import dataclass
 from typing import Any, Optional
 
+from . import strict_yaml
 from .errors import SpecError
 from .model import Expect, SpecReport
 
@@ -135,14 +136,15 @@ def is_manifest(doc: Any) -> bool:
 
 def load_manifest(path: str) -> list[Entry]:
     """Parse and validate a manifest; bad input raises SpecError naming file and field."""
-    import yaml
     try:
         with open(path, encoding="utf-8") as fh:
-            doc = yaml.safe_load(fh)
+            text = fh.read()
     except OSError as err:
         raise SpecError(path, "path", err.strerror or str(err)) from None
-    except yaml.YAMLError as err:
-        raise SpecError(path, "yaml", str(err).splitlines()[0]) from None
+    except UnicodeDecodeError as err:
+        raise SpecError(path, "yaml", f"not UTF-8 text ({err.reason} at byte {err.start})") from None
+    # repeated keys (which safe_load lets the last one win), merge keys, anchors: refused
+    doc = strict_yaml.load(text, path)
     if not is_manifest(doc):
         raise SpecError(path, "implementations", "missing: a manifest is a map with an implementations: list")
     extra = [k for k in doc if k != "implementations"]

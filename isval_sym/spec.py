@@ -17,8 +17,8 @@ import stat
 from typing import TYPE_CHECKING, Any, Mapping, Optional
 
 import sympy as sp
-import yaml
 
+from . import strict_yaml
 from .errors import SpecError
 from .exprparse import check_name, parse_expression
 from . import domains
@@ -97,48 +97,11 @@ def load_spec(path: str) -> "Spec | Mixture":
         raise SpecError(path, "spec", f"could not be loaded ({type(err).__name__}: {err})") from None
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that refuses repeated keys and merge keys, and keeps numbers as their text."""
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
-        seen: set[Any] = set()
-        for key_node, _ in node.value:
-            if key_node.tag == "tag:yaml.org,2002:merge":
-                raise yaml.constructor.ConstructorError(None, None, "merge keys (<<) are not allowed",
-                                                        key_node.start_mark)
-            key = self.construct_object(key_node, deep=deep)
-            try:
-                duplicate = key in seen
-                seen.add(key)
-            except TypeError:
-                continue   # unhashable: the base constructor reports it
-            if duplicate:
-                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}",
-                                                        key_node.start_mark)
-        return super().construct_mapping(node, deep=deep)
-
-    def construct_number_text(self, node: yaml.ScalarNode) -> str:
-        return str(self.construct_scalar(node))
-
-
-_StrictLoader.add_constructor("tag:yaml.org,2002:int", _StrictLoader.construct_number_text)
-_StrictLoader.add_constructor("tag:yaml.org,2002:float", _StrictLoader.construct_number_text)
+_StrictLoader = strict_yaml.NumberTextLoader   # repeated and merge keys refused, numbers kept as text
 
 
 def _read_yaml(text: str, path: str) -> Any:
-    try:
-        for token in yaml.scan(text, Loader=yaml.SafeLoader):
-            if isinstance(token, (yaml.AliasToken, yaml.AnchorToken)):
-                mark = token.start_mark
-                raise SpecError(path, "yaml", f"line {mark.line + 1}: anchors and aliases are not allowed")
-        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        problem = getattr(err, "problem", None) or str(err)
-        raise SpecError(path, "yaml", f"{where}{problem}") from None
-    except RecursionError:
-        raise SpecError(path, "yaml", "nested too deeply") from None
+    return strict_yaml.load(text, path, _StrictLoader)
 
 
 def _range_hint(value: Any) -> str:
