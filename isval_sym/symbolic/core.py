@@ -85,10 +85,37 @@ def _halton(i: int, base: int) -> float:
 _PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29)
 
 
+def _spec_names(spec: Spec) -> set[str]:
+    """Every symbol name a spec declares or uses (inputs, outputs, params, lets)."""
+    names = {s.name for s in spec.inputs} | {s.name for s in spec.outputs}
+    names |= {p.name for p in spec.params} | {s.name for s, _ in spec.lets}
+    for e in (*spec.transform, spec.pdf, spec.input_pdf, *(spec.inverse or ())):
+        if isinstance(e, sp.Basic):
+            names |= {s.name for s in e.free_symbols}
+    return names
+
+
+def _fresh_namer(spec: Spec) -> Callable[[str], str]:
+    """``stem`` made distinct from every spec name and every name given before: the stem
+    itself (``t_u1``) unless a user symbol is called so, else ``t_u1_``, ``t_u1__``, ...
+    (a user symbol named like an internal one would otherwise be the same sympy Symbol:
+    ``u1 = t_u1/(1 + t_u1)`` would tie u1 to a param ``t_u1``)."""
+    taken = _spec_names(spec)
+
+    def fresh(stem: str) -> str:
+        name = stem
+        while name in taken:
+            name += "_"
+        taken.add(name)
+        return name
+    return fresh
+
+
 def make_context(spec: Spec, n_probes: int = 8) -> Context:
     """The :class:`Context` of ``spec``: interior symbols, interval substitutions and
     ``n_probes`` exact rational probe points (shifted Halton) inside the open box."""
     inputs = tuple(spec.inputs)
+    fresh_name = _fresh_namer(spec)
     base: dict[sp.Symbol, sp.Symbol] = {}
     params, ranges = [], {}
     interval: dict[sp.Symbol, sp.Expr] = {}
@@ -96,7 +123,7 @@ def make_context(spec: Spec, n_probes: int = 8) -> Context:
     assumptions = spec.assumptions()
     iv_assume: list[str] = []
     for u in inputs:
-        t = sp.Symbol(f"t_{u.name}", positive=True)
+        t = sp.Symbol(fresh_name(f"t_{u.name}"), positive=True)
         fresh[u] = t
         interval[u] = t / (1 + t)
         iv_assume.append(f"{u} = {t}/(1 + {t}), {t} > 0")
@@ -109,7 +136,7 @@ def make_context(spec: Spec, n_probes: int = 8) -> Context:
             assumptions.append(f"0 < {p.name} (interior of [{p.lo}, {p.hi}])")
         params.append(sym)
         ranges[sym] = (lo, hi)
-        s = sp.Symbol(f"s_{p.name}", positive=True)
+        s = sp.Symbol(fresh_name(f"s_{p.name}"), positive=True)
         if lo.is_finite and hi.is_finite:
             fresh[sym] = s
             interval[sym] = lo + (hi - lo) * s / (1 + s)
