@@ -255,6 +255,29 @@ def test_edges_option_off_and_bad_value(tmp_path):
     assert out[1].startswith("3 config error: edges must be")
 
 
+def test_edge_probe_counts_in_higher_dimensions(tmp_path):
+    """n = 3: 3^3 - 1 = 26 probes; n = 5: the 2^5 corners only, at the 3 param points of
+    3 params (lo corner, hi corner, centre) and, ISVAL_EDGES_ALL, no per-point corners
+    (n > 3); the identity map x = u passes with all of them."""
+    src = tmp_path / "d.c"
+    src.write_text(
+        '#include <stdio.h>\n#include "isval_check.h"\n'
+        "static void id(const double *u, const double *p, double *x) { int j; (void)p;\n"
+        "  for (j = 0; j < 5; ++j) x[j] = u[j]; }\n"
+        "static double one(const double *x, const double *p) { (void)x; (void)p; return 1.0; }\n"
+        "int main(void) { static const double lo[3] = {0, 0, 0}, hi[3] = {1, 2, 3};\n"
+        "  isval_config c; isval_result r; int v;\n"
+        "  isval_config_init(&c, 3, 3); c.sample = id; c.pdf = one; c.points = 128;\n"
+        "  v = isval_check(&c, &r); printf(\"%d %ld\\n\", v, r.edge_probes);\n"
+        "  isval_config_init(&c, 5, 5); c.sample = id; c.pdf = one; c.points = 128;\n"
+        "  c.n_params = 3; c.param_lo = lo; c.param_hi = hi;\n"
+        "  v = isval_check(&c, &r); printf(\"%d %ld\\n\", v, r.edge_probes);\n"
+        "  v = isval_check_edges(&c, &r); printf(\"%d %ld %s\\n\", v, r.edge_probes, r.message); return 0; }\n")
+    exe = _build(str(tmp_path / "d"), [str(src)], STRICT_C)
+    out = subprocess.run([exe], capture_output=True, text=True).stdout.splitlines()
+    assert out == ["0 26", "0 96", "0 96 96 edge probes pass"]
+
+
 def test_concentric_kinks_are_discontinuities_not_failures(samplers):
     for name in ("concentric", "concentric_f"):
         r = samplers[name]
