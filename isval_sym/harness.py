@@ -3,7 +3,8 @@
 The header (package data ``isval_sym/data/isval_check.h``) checks, inside the
 user's own C/C++ tests, the identity sqrt(det JᵀJ)·w(T(u))·pdf(T(u)) = p_in(u) with
 the same finite-difference method as :mod:`isval_sym.fd`, probes the input cube's
-edges (u_k in {0, 1/2, U_HI}, U_HI the largest value below 1 in the precision) with
+edges where check-impl does (u_k in {0, 1/8, ..., 7/8, U_HI}, one or more at an edge;
+U_HI the largest value below 1 in the precision) with
 check-impl's classes and bounds (:mod:`isval_sym.precision`: NaN/Inf or a NaN/negative
 pdf FAILED, a sample off the support by at most 8·sqrt(eps) a warning), and prints the
 precision model with check-impl's field names; ``isval gen --harness DIR`` copies it out

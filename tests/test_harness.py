@@ -133,11 +133,12 @@ U_HI = {"float64": 1.0 - 2.0 ** -53, "float32": 1.0 - 2.0 ** -24}
 
 
 def test_edge_probes_cover_corners_and_midpoints_at_every_param_point(samplers):
-    """n = 2: 3^2 - 1 = 8 probes (u_k in {0, 1/2, U_HI}, one at an edge); with a param also
-    the 4 corners at each of the 16384 QMC points' params (ISVAL_EDGES_ALL)."""
-    assert samplers["cos_hemi"]["edges"]["probes"] == 8 and samplers["cos_hemi"]["edges"]["mode"] == "all"
+    """check-impl's probe set: n = 2: 9^2 - 7^2 = 32 probes (u_k in {0, 1/8, ..., 7/8, U_HI},
+    one at an edge) per param grid point (lo, centre, hi); with a param also the 4 corners at
+    each of the 16384 QMC points' params (ISVAL_EDGES_ALL)."""
+    assert samplers["cos_hemi"]["edges"]["probes"] == 32 and samplers["cos_hemi"]["edges"]["mode"] == "all"
     assert samplers["linear_input"]["edges"]["probes"] == 2
-    assert samplers["cone"]["edges"]["probes"] == 4 * 16384 + 3 * 8
+    assert samplers["cone"]["edges"]["probes"] == 4 * 16384 + 3 * 32
     assert samplers["err_dims"]["edges"]["probes"] == 0
 
 
@@ -150,7 +151,7 @@ def test_nan_at_an_edge_fails_naming_the_point(samplers, name, prec, u1):
     r = samplers[name]
     e = r["edges"]
     assert r["verdict"] == "FAIL" and r["precision"] == prec
-    assert e["failing"] == 3 and e["counts"]["nonfinite_sample"] == 3      # u1 = u1*, u2 in {0, 1/2, U_HI}
+    assert e["failing"] == 9 and e["counts"]["nonfinite_sample"] == 9      # u1 = u1*, u2 at its 9 levels
     first = e["failures"][0]
     assert first["kind"] == "nonfinite_sample" and first["u"] == [u1, 0.0]
     named = re.search(r"first: nonfinite_sample at u=\(([^)]*)\)", r["message"])
@@ -161,16 +162,16 @@ def test_nan_at_an_edge_fails_naming_the_point(samplers, name, prec, u1):
 
 def test_reference_singular_at_the_edge_skips_those_probes(samplers):
     """log(u1) with c.reference = the spec's T (itself Inf/NaN at u1 = 0, as the generated
-    Box-Muller reference): those 3 probes are skipped, not failed (as check-impl does)."""
+    Box-Muller reference): those 9 probes are skipped, not failed (as check-impl does)."""
     e = samplers["box_muller_log_u_ref"]["edges"]
-    assert e["reference"] and e["skipped_reference_nonfinite"] == 3 and e["failing"] == 0
+    assert e["reference"] and e["skipped_reference_nonfinite"] == 9 and e["failing"] == 0
     assert samplers["bug_box_muller_log_u"]["edges"]["skipped_reference_nonfinite"] == 0
 
 
 def test_negative_pdf_at_an_edge_fails(samplers):
     r = samplers["bug_pdf_negative_edge"]
     assert r["verdict"] == "FAIL" and r["failing"] == 0
-    assert r["edges"]["counts"]["negative_pdf"] == 3 and r["edges"]["failures"][0]["u"][0] == 0.0
+    assert r["edges"]["counts"]["negative_pdf"] == 9 and r["edges"]["failures"][0]["u"][0] == 0.0
     assert "negative_pdf at u=(0, 0)" in r["message"]
 
 
@@ -182,12 +183,12 @@ def test_rounding_off_the_support_at_a_corner_warns_but_passes(samplers, name, p
     r = samplers[name]
     e, model = r["edges"], r["precision_model"]
     assert r["verdict"] == "PASS" and e["failing"] == 0 and e["support"]
-    assert e["warnings"]["count"] == 3 and e["warnings"]["bound"] == model["edge_bound"]
+    assert e["warnings"]["count"] == 9 and e["warnings"]["bound"] == model["edge_bound"]
     assert model["support_band"] < e["warnings"]["max_distance"] <= model["edge_bound"]
     assert e["warnings"]["max_distance"] == pytest.approx(dist, rel=0.01)
     w = e["warnings"]["worst"][0]
     assert w["kind"] == "warning" and w["u"][0] == 0.0 and w["distance"] == e["warnings"]["max_distance"]
-    assert "warning: 3 edge sample(s) just off the support" in r["message"]
+    assert "warning: 9 edge sample(s) just off the support" in r["message"]
 
 
 @pytest.mark.parametrize("name,dist", [("bug_sphere_edge_off", 1e-3), ("bug_sphere_edge_off_f", 1e-2)])
@@ -195,7 +196,7 @@ def test_far_off_the_support_at_a_corner_fails(samplers, name, dist):
     r = samplers[name]
     e = r["edges"]
     assert r["verdict"] == "FAIL" and r["failing"] == 0
-    assert e["counts"]["outside_support"] == 3 and e["warnings"]["count"] == 0
+    assert e["counts"]["outside_support"] == 9 and e["warnings"]["count"] == 0
     f = e["failures"][0]
     assert f["kind"] == "outside_support" and f["distance"] == pytest.approx(dist, rel=0.01)
     assert f["distance"] > r["precision_model"]["edge_bound"]
@@ -223,12 +224,12 @@ def test_report_prints_the_precision_model_and_edge_findings(tmp_path):
     out = subprocess.run([exe, "1024", "report"], capture_output=True, text=True).stdout
     hemi = out[out.index("isval check cos_hemi:"):out.index("isval check cos_hemi_f:")]
     assert "  precision model: " + Tolerance("float64").summary() + "\n" in hemi
-    assert "edge probes (all): 8 at u_k in {0, 1/2, 1-2^-53}" in hemi
+    assert "edge probes (all): 32 at u_k in {0, 1/8, ..., 7/8, 1-2^-53}" in hemi
     assert "support: not tested (no c.support)" in hemi
     hemi_f = out[out.index("isval check cos_hemi_f:"):out.index("isval check concentric:")]
     assert "  precision model: " + Tolerance("float32").summary() + "\n" in hemi_f
     warn = out[out.index("isval check sphere_edge_roundoff:"):out.index("isval check sphere_edge_roundoff_f:")]
-    assert "warnings 3 (max distance 1e-10" in warn and "    warning u=(0, " in warn
+    assert "warnings 9 (max distance 1e-10" in warn and "    warning u=(0, " in warn
     assert "cond from the reference" in warn
     bad = out[out.index("isval check bug_sphere_edge_off:"):out.index("isval check bug_sphere_edge_off_f:")]
     assert "FAIL --" in bad and "    outside_support u=(0, " in bad and "distance=0.001" in bad
@@ -256,9 +257,9 @@ def test_edges_option_off_and_bad_value(tmp_path):
 
 
 def test_edge_probe_counts_in_higher_dimensions(tmp_path):
-    """n = 3: 3^3 - 1 = 26 probes; n = 5: the 2^5 corners only, at the 3 param points of
-    3 params (lo corner, hi corner, centre) and, ISVAL_EDGES_ALL, no per-point corners
-    (n > 3); the identity map x = u passes with all of them."""
+    """n = 3: 9^3 - 7^3 = 386 probes; n = 5: u_k in {0, 1/2, U_HI}, 3^5 - 1 = 242 at each
+    of the 3 param points of 3 params (lo corner, hi corner, centre) and, ISVAL_EDGES_ALL,
+    no per-point corners (n > 3); the identity map x = u passes with all of them."""
     src = tmp_path / "d.c"
     src.write_text(
         '#include <stdio.h>\n#include "isval_check.h"\n'
@@ -275,7 +276,7 @@ def test_edge_probe_counts_in_higher_dimensions(tmp_path):
         "  v = isval_check_edges(&c, &r); printf(\"%d %ld %s\\n\", v, r.edge_probes, r.message); return 0; }\n")
     exe = _build(str(tmp_path / "d"), [str(src)], STRICT_C)
     out = subprocess.run([exe], capture_output=True, text=True).stdout.splitlines()
-    assert out == ["0 26", "0 96", "0 96 96 edge probes pass"]
+    assert out == ["0 386", "0 726", "0 726 726 edge probes pass"]
 
 
 def test_concentric_kinks_are_discontinuities_not_failures(samplers):
@@ -521,7 +522,7 @@ def test_every_correct_reference_passes(spec_results):
             assert e["probes"] > 0 and e["failing"] == 0 and e["warnings"]["count"] == 0, (s.name, prec, e)
             assert e["reference"] and e["support"] == (s.support.domain != "triangle"), s.name
     # the Box-Muller reference is itself Inf/NaN at u1 = 0: those probes are skipped
-    assert results["box_muller/float"]["edges"]["skipped_reference_nonfinite"] == 3
+    assert results["box_muller/float"]["edges"]["skipped_reference_nonfinite"] == 9
 
 
 def test_every_broken_identity_reference_fails(spec_results):

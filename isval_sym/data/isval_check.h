@@ -124,10 +124,11 @@
  *  - Edge probes (c.edges, default ISVAL_EDGES_ALL; the same classes as check-impl's
  *    sanity check, isval_sym/impl.py): the QMC points above never reach the faces of
  *    the cube, but u = 0 does occur with float RNGs and a NaN poisons a whole image.
- *    So x = sample(u) and pdf(x) are also evaluated at u_k in {0, 1/2, U_HI} with at
- *    least one u_k in {0, U_HI} (the 2^n corners and the edge midpoints, 3^n - 1
- *    probes, for n <= 4; the 2^n corners for n > 4), U_HI the largest value below 1
- *    in the precision (1 - 2^-53 double, 1 - 2^-24 float), at the params' grid
+ *    So x = sample(u) and pdf(x) are also evaluated, as check-impl probes them, at
+ *    u_k in {0, 1/8, ..., 7/8, U_HI} with at least one u_k in {0, U_HI} (9^n - 7^n
+ *    probes: 32 for n = 2) for n <= 3, u_k in {0, 1/2, U_HI} (3^n - 1) for n > 3,
+ *    U_HI the largest value below 1 in the precision (1 - 2^-53 double, 1 - 2^-24
+ *    float), at the params' grid
  *    {lo, centre, hi}^n_params (n_params <= 2; else the lo corner, the hi corner and
  *    the centre), and with ISVAL_EDGES_ALL also at the 2^n corners (n <= 3) of every
  *    QMC point's params.  At a probe:
@@ -164,8 +165,8 @@
  * n = 2, the common case for a smooth sampler; 3 instead of 4 per edge axis), else
  * 1 + 6n (+2 diagonal probes if n >= 2),
  * plus as many again for a refined point; 1 pdf call; small n x n linear algebra
- * (closed forms for n = 2).  Edge probes: 1 sample + 1 pdf call each (3^n - 1 per grid
- * param point; with params and ISVAL_EDGES_ALL 2^n more per point: GGX with its alpha
+ * (closed forms for n = 2).  Edge probes: 1 sample + 1 pdf call each (9^n - 7^n or
+ * 3^n - 1 per grid param point; with params and ISVAL_EDGES_ALL 2^n more per point: GGX with its alpha
  * goes from ~10.5x to ~13.7x plain calls in double; ISVAL_EDGES_GRID avoids that).
  *
  * Limits (checked: a config beyond them gives ISVAL_VERDICT_ERROR, never a silent
@@ -1357,14 +1358,16 @@ static inline void isval_i_edge_probe(const isval_i_ctx *k, isval_result *res, c
     }
 }
 
-/* Probes u_k in {0, 1/2, U_HI} (levels 3) or {0, U_HI} (levels 2) with at least one u_k
- * in {0, U_HI}, at the params in k. */
+/* Probes u_k in {0, 1/8, ..., 7/8, U_HI} (levels 9), {0, 1/2, U_HI} (levels 3) or {0, U_HI}
+ * (levels 2) with at least one u_k in {0, U_HI}, at the params in k. */
 static inline void isval_i_edge_cube(const isval_i_ctx *k, isval_result *res, int levels)
 {
-    const double lv[3] = {0.0, res->edge_probe_high, 0.5};
-    double u[ISVAL_MAX_DIM];
+    double lv[9], u[ISVAL_MAX_DIM];
     long idx, total = 1;
     int d;
+    lv[0] = 0.0;
+    lv[1] = res->edge_probe_high;
+    for (d = 2; d < 9; ++d) lv[d] = levels == 3 ? 0.5 : 0.125 * (double)(d - 1);
     for (d = 0; d < k->n; ++d) total *= levels;
     for (idx = 0; idx < total; ++idx) {
         long r = idx;
@@ -1390,12 +1393,13 @@ static inline void isval_i_set_params(isval_i_ctx *k, const double *p)
     }
 }
 
-/* The grid probes: the cube's corners and edge midpoints (n <= 4; corners for n > 4) at
- * the params' {lo, centre, hi}^n_params grid (n_params <= 2; else lo, hi corners and centre). */
+/* The grid probes of check-impl (impl._edge_points): u_k in {0, 1/8, ..., 7/8, U_HI} (n <= 3;
+ * {0, 1/2, U_HI} for n > 3), one or more at an edge, at the params' {lo, centre, hi}^n_params
+ * grid (n_params <= 2; else the lo corner, the hi corner and the centre). */
 static inline void isval_i_edges_grid(isval_i_ctx *k, isval_result *res)
 {
     const isval_config *c = k->c;
-    const int levels = k->n <= 4 ? 3 : 2;
+    const int levels = k->n <= 3 ? 9 : 3;
     double p[ISVAL_MAX_DIM];
     int d, g, total = 1;
     if (k->np <= 2) {
@@ -1804,9 +1808,10 @@ static inline void isval_print_report(const isval_result *res, FILE *out)
     fprintf(out, "\n");
     if (res->edges != ISVAL_EDGES_OFF) {
         int kd;
-        fprintf(out, "  edge probes (%s): %ld at u_k in {0, 1/2, 1-2^-%d}, one or more at an edge; "
+        fprintf(out, "  edge probes (%s): %ld at u_k in {0, %s, 1-2^-%d}, one or more at an edge; "
                      "params at lo, centre, hi%s; failing %ld (",
-                isval_i_edges_mode(res->edges), res->edge_probes, res->precision == ISVAL_FLOAT ? 24 : 53,
+                isval_i_edges_mode(res->edges), res->edge_probes, res->n <= 3 ? "1/8, ..., 7/8" : "1/2",
+                res->precision == ISVAL_FLOAT ? 24 : 53,
                 res->edges == ISVAL_EDGES_ALL && res->n_params > 0 && res->n <= 3
                     ? " and the corners at every point's params" : "",
                 res->edge_failing);

@@ -27,7 +27,7 @@
  *
  * Edge probes and the precision model: each branch check is an isval_check() (see
  * isval_check.h), so its result carries the precision model and the edge probes in branch
- * inputs: t in {0, 1/2, U_HI} is the start, middle and end of branch i's selector interval
+ * inputs: t = 0 and t = U_HI are the start and the end of branch i's selector interval
  * (the mapped selector is kept in [0, U_HI] of the precision: c + w*U_HI can round to 1),
  * the other inputs at the cube's edges; the pdf there is q_i.  c.support is used as is;
  * c.reference (the whole spec's T, double) is called at the mapped u.  The whole sampler
