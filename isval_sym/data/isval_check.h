@@ -167,7 +167,7 @@
  * plus as many again for a refined point; 1 pdf call; small n x n linear algebra
  * (closed forms for n = 2).  Edge probes: 1 sample + 1 pdf call each (9^n - 7^n or
  * 3^n - 1 per grid param point; with params and ISVAL_EDGES_ALL 2^n more per point: GGX with its alpha
- * goes from ~10.5x to ~13.7x plain calls in double; ISVAL_EDGES_GRID avoids that).
+ * goes from ~10.5x to ~14x plain calls in double; ISVAL_EDGES_GRID avoids that).
  *
  * Limits (checked: a config beyond them gives ISVAL_VERDICT_ERROR, never a silent
  * truncation): n, m, n_params <= ISVAL_MAX_DIM (8), n + n_params <= 16 (Sobol table),
