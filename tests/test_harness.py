@@ -91,7 +91,7 @@ def test_sanitizers_run_clean(tmp_path):
                           env=dict(os.environ, ASAN_OPTIONS="detect_leaks=1"))
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "runtime error" not in proc.stderr and "Sanitizer" not in proc.stderr
-    assert len(_results(proc.stdout)) == 32
+    assert len(_results(proc.stdout)) == 33
 
 
 # --------------------------------------------------------------------------- verdicts
@@ -158,6 +158,20 @@ def test_nan_at_an_edge_fails_naming_the_point(samplers, name, prec, u1):
     assert named and [float(v) for v in named.group(1).split(",")] == [u1, 0.0], r["message"]
     if name == "bug_nan_hi_f":
         assert r["failing"] == 0 and r["counts"]["PASS"] >= 0.9 * r["points"]
+
+
+def test_nan_at_an_edge_for_some_params_names_u_and_params(samplers):
+    """NaN at u1 = 0 for cos_max > 0.8 only: found at the per-point corners (the QMC params
+    above 0.8) and at the grid's hi = 0.9; the message names u and params."""
+    r = samplers["bug_cone_nan_edge"]
+    e = r["edges"]
+    assert r["verdict"] == "FAIL" and r["failing"] == 0
+    assert e["failing"] > 0 and all(f["params"][0] > 0.8 and f["u"][0] == 0.0 for f in e["failures"])
+    named = re.search(r"first: nonfinite_sample at u=\(([^)]*)\) params=\(([^)]*)\)", r["message"])
+    assert named, r["message"]
+    assert float(named.group(1).split(",")[0]) == 0.0 and float(named.group(2)) > 0.8
+    # 4 corners per point, 2 of them at u1 = 0: about 2 x (1/8 of 16384) failing + 9 x 3 on the grid
+    assert 0.8 * 2 * 16384 / 8 < e["failing"] < 1.2 * 2 * 16384 / 8 + 27
 
 
 def test_reference_singular_at_the_edge_skips_those_probes(samplers):

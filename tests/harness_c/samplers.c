@@ -144,6 +144,12 @@ static void cos_hemi_nan_hi_f(const float *u, const float *p, float *x)
     cos_hemi_f(u, p, x);
     x[2] = sqrtf(1.0f - u[0] - 1.1920929e-07f);
 }
+/* a cone NaN at u1 = 0 for narrow cones only (cos_max > 0.8) */
+static void cone_nan_edge(const double *u, const double *p, double *x)
+{
+    cone(u, p, x);
+    if (u[0] == 0.0 && p[0] > 0.8) x[0] = NAN;
+}
 /* a pdf negative at the edge u1 = 0 only (x = (0, 0, 1)) */
 static double cos_hemi_pdf_neg_pole(const double *x, const double *p) { (void)p; return x[2] == 1.0 ? -1.0 : x[2] / PI; }
 
@@ -232,6 +238,8 @@ int main(int argc, char **argv)
     isval_config_init(&c, 2, 3);
     c.n_params = 1; c.param_lo = cone_lo; c.param_hi = cone_hi; c.p_names = cone_names;
     c.name = "bug_cone_param"; c.sample = cone; c.pdf = cone_pdf_bug;
+    run(&c);
+    c.name = "bug_cone_nan_edge"; c.sample = cone_nan_edge; c.pdf = cone_pdf;
     run(&c);
 
     isval_config_init(&c, 2, 3);
