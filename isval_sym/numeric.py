@@ -344,15 +344,47 @@ def check_sign(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: int =
                        evidence=evidence, seconds=time.perf_counter() - t0)
 
 
+RESCUE_DIGITS = 20
+RESCUE_POINTS = 2 ** 16
+"""A spec pdf that is not finite in float64 at a support point (``exp(-x)/(1+exp(-x))**2`` far
+in a tail is inf/inf) is re-evaluated there with mpmath, whose exponent range is unbounded, at
+RESCUE_DIGITS digits, at most RESCUE_POINTS points per check; only a value that is not finite
+there either (or beyond the cap) is a defect of the pdf."""
+
+
+class _Rescue:
+    """The mpmath re-evaluation of a spec pdf at points where float64 is not finite."""
+
+    def __init__(self, spec: Spec) -> None:
+        self.spec = spec
+        self.fn: Optional[Callable[..., Any]] = None   # compiled at the first non-finite value
+        self.tried = self.finite = 0
+
+    def __call__(self, f: np.ndarray, x: np.ndarray, pv: np.ndarray, idx: np.ndarray) -> None:
+        """Replace ``f[i]`` by the high-precision value for i in ``idx`` (up to the cap)."""
+        for i in idx[: max(0, RESCUE_POINTS - self.tried)]:
+            if self.fn is None:
+                self.fn = lambdify_mp(self.spec.pdf, tuple(self.spec.outputs) + self.spec.param_symbols)
+            self.tried += 1
+            v = _mp_value(self.fn, list(x[i]) + list(pv), RESCUE_DIGITS)
+            if v is not None and math.isfinite(float(v)):
+                f[i] = float(v)
+                self.finite += 1
+
+
 def _rqmc(spec: Spec, pdf: Callable[[np.ndarray, np.ndarray], np.ndarray], pv: np.ndarray,
-          points: int, seeds: Sequence[int], warp: bool, bad_points: list) -> dict[str, Any]:
-    """Replicate estimates of ∫ pdf dμ at params ``pv``: mean, se and pdf defects."""
+          points: int, seeds: Sequence[int], warp: bool, bad_points: list,
+          rescue: Optional[_Rescue] = None) -> dict[str, Any]:
+    """Replicate estimates of ∫ pdf dμ at params ``pv``: mean, se and pdf defects (non-finite
+    float values re-evaluated by ``rescue`` first, when given)."""
     vals, nonfinite, negative, N = [], 0, 0, 0
     for s in seeds:
         S = sample_support(spec, pv, points, s, warp=warp, cells=False)   # the integral needs no cell ids
         N = len(S.x)
         with np.errstate(all="ignore"):
-            f = np.asarray(pdf(S.x, np.broadcast_to(pv, (N, len(pv)))), dtype=float).reshape(N)
+            f = np.array(pdf(S.x, np.broadcast_to(pv, (N, len(pv)))), dtype=float).reshape(N)
+        if rescue is not None:
+            rescue(f, S.x, pv, np.flatnonzero(S.inside & ~np.isfinite(f)))
         nf = S.inside & ~np.isfinite(f)
         nonfinite += int(nf.sum())
         negative += int((S.inside & (f < 0)).sum())
@@ -392,9 +424,11 @@ def check_normalisation(spec: Spec, *, pdf_fn: Optional[Callable[[np.ndarray, np
     k = float(stats.t.ppf(stats.norm.cdf(z), len(seeds) - 1)) if len(seeds) > 1 else math.inf
     rows, failing, noisy, bad_points = [], [], [], []
     N = 0
+    rescue = _Rescue(spec) if pdf_fn is None else None   # the spec's own pdf has an exact form
     for j, pv in enumerate(grid):
-        est = {name: _rqmc(spec, pdf, pv, points, seeds, warp, bad_points)
-               for name, warp in (("plain", False), ("warped", True))}
+        est = {}
+        for name, warp in (("plain", False), ("warped", True)):
+            est[name] = _rqmc(spec, pdf, pv, points, seeds, warp, bad_points, rescue)
         N = est["plain"]["N"]
         excl = {nm: abs(e["I"] - 1.0) > k * e["se"] + 1e-9 for nm, e in est.items()}
         ok = [nm for nm, e in est.items() if not excl[nm] and k * e["se"] <= resolution]
@@ -420,9 +454,14 @@ def check_normalisation(spec: Spec, *, pdf_fn: Optional[Callable[[np.ndarray, np
                 "tolerance": (f"|I-1| <= {k:.4g}*se + 1e-9 (Student-t, {len(seeds) - 1} dof, "
                               f"tail of normal z={z})"),
                 "resolution": resolution, "quadrature": domains.of(spec).quadrature,
-                "precision": "float64", "domain": spec.support.domain,
+                "precision": ("float64" if pdf_fn is not None else
+                              f"float64; a pdf value not finite in float64 re-evaluated with mpmath at "
+                              f"{RESCUE_DIGITS} digits (at most {RESCUE_POINTS} points)"),
+                "domain": spec.support.domain,
                 "param_sets": rows, "max_se": max(r["se"] for r in rows)}
     evidence["bound"] = float(f"{k * evidence['max_se']:.3g}")
+    if rescue is not None and rescue.tried:
+        evidence["reevaluated"] = {"points": rescue.tried, "finite": rescue.finite}
     if failing:
         worst = max(failing, key=lambda r: abs(r["excess"]))
         msg = (f"∫ pdf dμ = {worst['integral']} ± {worst['se']} (not 1)"

@@ -324,3 +324,38 @@ def test_mpmath_evaluator_shares_subexpressions_but_keeps_guarded_branches_lazy(
         g = sp.Piecewise((1 / x, x > 0), (1 / x, True))   # the selected branch itself divides by 0
         with pytest.raises(ZeroDivisionError):
             lambdify_mp(g, [x])(mpmath.mpf(0))
+
+
+LOGISTIC = """name: logistic_overflowing
+description: logistic by inversion, pdf in its form that overflows to inf/inf in float64 far in the tails
+inputs: [u1]
+output:
+  - x: log(u1/(1 - u1))
+measure: lebesgue
+pdf: {pdf}
+support:
+  domain: box
+  box: {{x: [-oo, oo]}}
+"""
+
+
+def test_pdf_overflowing_in_float64_is_reevaluated_not_failed():
+    """exp(-x)/(1+exp(-x))^2 is inf/inf for x < -709: the tails are re-evaluated with mpmath
+    (unbounded exponent), so a correct pdf is VERIFIED and the evidence says how many points."""
+    from isval_sym.spec import load_spec_text
+    s = load_spec_text(LOGISTIC.format(pdf="exp(-x)/(1 + exp(-x))**2"), "logistic.yaml")
+    r = check_normalisation(s)
+    assert r.status == "VERIFIED", r.message
+    assert r.evidence["reevaluated"]["points"] > 0
+    assert r.evidence["reevaluated"]["finite"] == r.evidence["reevaluated"]["points"]
+    assert "mpmath" in r.evidence["precision"]
+
+
+def test_pdf_not_finite_at_high_precision_still_fails():
+    """A pdf that is not a finite real on part of the support (sqrt of a negative number) stays
+    a defect after re-evaluation: FAILED, with the points named."""
+    from isval_sym.spec import load_spec_text
+    s = load_spec_text(LOGISTIC.format(pdf="exp(-x)/(1 + exp(-x))**2 + sqrt(x - 30)"), "bad.yaml")
+    r = check_normalisation(s)
+    assert r.status == "FAILED" and "not finite" in r.message
+    assert r.where["nonfinite_examples"]
