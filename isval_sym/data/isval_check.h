@@ -1909,16 +1909,24 @@ static inline void isval_i_json_cells(FILE *out, const isval_cell *cells, int to
     fprintf(out, "]");
 }
 
+/* "u": [...], "params": [...], "x": [...], "pdf": v -- the fields every reported point has. */
+static inline void isval_i_json_where(FILE *out, const isval_result *res, const double *u,
+                                      const double *params, const double *x, double pdf)
+{
+    fprintf(out, "\"u\": ");
+    isval_i_json_vec(out, u, res->n);
+    fprintf(out, ", \"params\": ");
+    isval_i_json_vec(out, params, res->n_params);
+    fprintf(out, ", \"x\": ");
+    isval_i_json_vec(out, x, res->m);
+    fprintf(out, ", \"pdf\": ");
+    isval_i_json_num(out, pdf);
+}
+
 static inline void isval_i_json_edge(FILE *out, const isval_result *res, const isval_edge_point *e)
 {
-    fprintf(out, "{\"kind\": \"%s\", \"u\": ", isval_edge_kind_name(e->kind));
-    isval_i_json_vec(out, e->u, res->n);
-    fprintf(out, ", \"params\": ");
-    isval_i_json_vec(out, e->params, res->n_params);
-    fprintf(out, ", \"x\": ");
-    isval_i_json_vec(out, e->x, res->m);
-    fprintf(out, ", \"pdf\": ");
-    isval_i_json_num(out, e->pdf);
+    fprintf(out, "{\"kind\": \"%s\", ", isval_edge_kind_name(e->kind));
+    isval_i_json_where(out, res, e->u, e->params, e->x, e->pdf);
     fprintf(out, ", \"distance\": ");
     isval_i_json_num(out, e->distance);
     fprintf(out, ", \"bound\": ");
@@ -2029,15 +2037,9 @@ static inline void isval_print_json(const isval_result *res, FILE *out)
     fprintf(out, ", \"worst\": [");
     for (j = 0; j < res->n_worst; ++j) {
         const isval_point *p = &res->worst[j];
-        fprintf(out, "%s{\"index\": %ld, \"status\": \"%s\", \"u\": ", j ? ", " : "", p->index,
+        fprintf(out, "%s{\"index\": %ld, \"status\": \"%s\", ", j ? ", " : "", p->index,
                 isval_status_name(p->status));
-        isval_i_json_vec(out, p->u, res->n);
-        fprintf(out, ", \"params\": ");
-        isval_i_json_vec(out, p->params, res->n_params);
-        fprintf(out, ", \"x\": ");
-        isval_i_json_vec(out, p->x, res->m);
-        fprintf(out, ", \"pdf\": ");
-        isval_i_json_num(out, p->pdf);
+        isval_i_json_where(out, res, p->u, p->params, p->x, p->pdf);
         fprintf(out, ", \"jac\": ");
         isval_i_json_num(out, p->jac);
         fprintf(out, ", \"ratio\": ");
