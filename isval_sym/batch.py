@@ -4,9 +4,10 @@ What one-at-a-time ``check-impl`` runs repeat is done once here:
 
 - each spec file is loaded once (``loading.load_limited``, under its budget) and compiled
   once (``compiled.compiled``, cached per spec object);
-- the reference side (``impl.Reference``: Sobol points, edge probes, T at both) is computed
-  once per (spec, points, seed, precision) and, with a ``cache.ReferenceCache``, read from
-  disk on the next run;
+- the reference side (``impl.Reference``: Sobol points, edge probes, T at both, and
+  ``impl_normalisation.Prepared``: the normalisation check's reference samples, p_in/pdf_ref
+  there and the support points outside the image) is computed once per (spec, points,
+  seed, precision) and, with a ``cache.ReferenceCache``, read from disk on the next run;
 - C files are compiled once per (file, symbols, ABI, flags), in parallel (a thread pool
   over the compiler);
 - entries are then checked ``jobs`` at a time (threads in this process; each entry's user
@@ -30,7 +31,8 @@ from typing import Callable, Optional, Sequence
 from .cache import ReferenceCache
 from .compiled import compiled
 from .errors import SpecError
-from .impl import Reference, check_impl, reference
+from .impl import Reference, check_impl, normalisation_reference, reference
+from .impl_normalisation import Prepared
 from .isolate import ImplLoadError, compile_c, make_workdir
 from .loading import load_limited
 from .manifest import Entry
@@ -55,7 +57,7 @@ class Batch:
         self.cache = cache
         self.jobs = max(1, jobs or os.cpu_count() or 1)
         self._specs: dict[str, Spec | SpecError] = {}
-        self._refs: dict[tuple, Reference] = {}
+        self._refs: dict[tuple, Reference | Prepared] = {}
         self._lock = threading.Lock()
         self._key_locks: dict[object, threading.Lock] = {}
         self.timings: dict[str, float] = {}   # wall seconds of run()'s phases: load, compile, check
@@ -87,7 +89,21 @@ class Batch:
             if key not in self._refs:
                 self._refs[key] = (self.cache.get_or_compute(spec, points, seed, precision)
                                    if self.cache is not None else reference(spec, points, seed, precision))
-        return self._refs[key]
+        got = self._refs[key]
+        assert isinstance(got, Reference)
+        return got
+
+    def normalisation_reference(self, spec: Spec, points: int, seed: int, precision: str) -> Prepared:
+        """The shared spec side of the normalisation check, from the cache when it has it."""
+        key = ("normalisation", spec.path, points, seed, precision)
+        with self._once(("ref", key)):
+            if key not in self._refs:
+                self._refs[key] = (self.cache.get_or_compute_normalisation(spec, points, seed, precision)
+                                   if self.cache is not None else
+                                   normalisation_reference(spec, points, seed, precision))
+        got = self._refs[key]
+        assert isinstance(got, Prepared)
+        return got
 
     def check(self, entry: Entry, lib: Optional[str] = None) -> SpecReport:
         """Check one entry (``lib``: its C file compiled by :meth:`run`); carries the entry's expect."""
@@ -101,11 +117,15 @@ class Batch:
         def ref(precision: str) -> Reference:
             return self.reference(spec, entry.points, entry.seed, precision)
 
+        def norm_ref(precision: str, points: int) -> Prepared:
+            return self.normalisation_reference(spec, points, entry.seed, precision)
+
         report = check_impl(spec, c=entry.c, py=entry.py, sample=entry.sample, pdf=entry.pdf,
                             inverse=entry.inverse, precision=entry.precision,
                             compare_samples=entry.compare_samples, cflags=list(entry.cflags),
                             points=entry.points, seed=entry.seed, user_timeout=entry.timeout,
-                            lib=lib, ref=ref if isinstance(spec, Spec) else None)
+                            lib=lib, ref=ref if isinstance(spec, Spec) else None,
+                            norm_ref=norm_ref if isinstance(spec, Spec) else None)
         return dataclasses.replace(report, name=entry.name, expect=entry.expect,
                                    seconds=time.perf_counter() - t0)
 

@@ -1,9 +1,11 @@
 """On-disk cache of the reference side of ``check-impl`` (numpy arrays only, never pickles).
 
-An entry is one ``impl.Reference`` (Sobol points, edge probes and the spec's T at both)
-stored as an ``.npz`` file named by the SHA-256 of its key: the spec's hash
-(``certificate.spec_hash``), the point count, seed and precision, and the isval,
-sympy, numpy and Python versions.  Arrays are read with ``allow_pickle=False``, so a
+An entry is one ``impl.Reference`` (Sobol points, edge probes and the spec's T at both) or
+one ``impl_normalisation.Prepared`` (the normalisation check's reference samples, their
+p_in/pdf_ref and the support points outside the image), stored as an ``.npz`` file named
+by the SHA-256 of its key: the kind and its version, the spec's hash
+(``certificate.spec_hash``), the point count, seed and precision (and the normalisation
+check's fixed options), and the isval, sympy, numpy and Python versions.  Arrays are read with ``allow_pickle=False``, so a
 cache file can hold data but never code.  A file that is missing, unreadable, truncated
 or of the wrong shape is a miss (the reference is recomputed and the entry rewritten);
 writes go to a temporary file in the same directory and are renamed into place
@@ -25,7 +27,9 @@ import sympy as sp
 
 from . import __version__
 from .certificate import spec_hash
-from .impl import Reference, reference
+from . import impl_normalisation
+from .impl import Reference, normalisation_reference, reference
+from .impl_normalisation import Prepared
 from .model import Spec
 
 FORMAT = 1
@@ -36,11 +40,15 @@ def default_dir() -> str:
     return os.environ.get("ISVAL_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "isval_sym")
 
 
-def key(spec: Spec, points: int, seed: int, precision: str) -> str:
-    """The hex digest naming the cache entry of this reference."""
+def key(spec: Spec, points: int, seed: int, precision: str, kind: str = "reference") -> str:
+    """The hex digest naming the cache entry of this reference (``kind``: ``reference`` for an
+    ``impl.Reference``, ``normalisation`` for an ``impl_normalisation.Prepared``)."""
     doc = {"format": FORMAT, "spec_hash": spec_hash(spec), "points": points, "seed": seed,
            "precision": precision, "reference": Reference.VERSION, "isval": __version__, "sympy": sp.__version__,
            "numpy": np.__version__, "python": platform.python_version()}
+    if kind != "reference":
+        doc.update(kind=kind, normalisation=Prepared.VERSION, image_points=impl_normalisation.IMAGE_POINTS,
+                   stray_points=impl_normalisation.STRAY_POINTS)
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
@@ -56,22 +64,46 @@ class ReferenceCache:
 
     def load(self, digest: str) -> Optional[Reference]:
         """The stored reference, or None (absent or unusable: counted in ``corrupt``)."""
+        def make(z) -> Reference:
+            ref = Reference(**{f: np.array(z[f], dtype=float) for f in Reference.FIELDS})
+            if not (ref.u.ndim == ref.P.ndim == ref.x_ref.ndim == 2 and len(ref.u) == len(ref.P) == len(ref.x_ref)
+                    and len(ref.eu) == len(ref.eP) == len(ref.ex_ref)):
+                raise ValueError("inconsistent shapes")
+            return ref
+        return self._load(digest, make)
+
+    def load_normalisation(self, digest: str) -> Optional[Prepared]:
+        """The stored normalisation reference, or None (absent or unusable: ``corrupt``)."""
+        def make(z) -> Prepared:
+            a = {f: np.array(z[f]) for f in Prepared.FIELDS}
+            kinds = {"img_use": "b", "img_counts": "i", "stray_at": "i", "sizes": "i"}
+            for f in Prepared.FIELDS:
+                if a[f].dtype.kind != kinds.get(f, "f"):
+                    raise ValueError(f"{f}: wrong dtype")
+            p = Prepared(**a)
+            R, N, _ = (int(v) for v in p.sizes)
+            S = len(p.params)
+            if not (p.params.ndim == p.img_x.ndim == p.stray_x.ndim == 2 and len(p.img_x) == S * R * N
+                    and p.img_coef.shape == p.img_use.shape == (S * R * N,) and p.img_counts.shape == (S, 2)
+                    and p.stray_w.shape == (len(p.stray_x),) and p.stray_at.shape == (len(p.stray_x), 2)
+                    and (len(p.stray_at) == 0 or (p.stray_at.min() >= 0 and p.stray_at[:, 0].max() < S
+                                                  and p.stray_at[:, 1].max() < R))):
+                raise ValueError("inconsistent shapes")
+            return p
+        return self._load(digest, make)
+
+    def _load(self, digest: str, make):
         path = self.path(digest)
         if not os.path.exists(path):
             return None
         try:
             with np.load(path, allow_pickle=False) as z:
-                arrays = {f: np.array(z[f], dtype=float) for f in Reference.FIELDS}
-            ref = Reference(**arrays)
-            if not (ref.u.ndim == ref.P.ndim == ref.x_ref.ndim == 2 and len(ref.u) == len(ref.P) == len(ref.x_ref)
-                    and len(ref.eu) == len(ref.eP) == len(ref.ex_ref)):
-                raise ValueError("inconsistent shapes")
-            return ref
+                return make(z)
         except Exception:   # any unreadable entry is a miss, never an error
             self.corrupt += 1
             return None
 
-    def store(self, digest: str, ref: Reference) -> None:
+    def store(self, digest: str, ref: Reference | Prepared) -> None:
         """Write atomically (temporary file + rename); a failed write leaves no entry."""
         path = self.path(digest)
         try:
@@ -79,7 +111,7 @@ class ReferenceCache:
             fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=os.path.dirname(path))
             try:
                 with os.fdopen(fd, "wb") as fh:
-                    np.savez(fh, **{f: getattr(ref, f) for f in Reference.FIELDS})
+                    np.savez(fh, **{f: getattr(ref, f) for f in type(ref).FIELDS})
                 os.replace(tmp, path)
             except BaseException:
                 os.unlink(tmp)
@@ -97,3 +129,15 @@ class ReferenceCache:
         ref = reference(spec, points, seed, precision)
         self.store(digest, ref)
         return ref
+
+    def get_or_compute_normalisation(self, spec: Spec, points: int, seed: int, precision: str) -> Prepared:
+        """``impl.normalisation_reference(spec, points, seed, precision)``, from disk when stored."""
+        digest = key(spec, points, seed, precision, kind="normalisation")
+        got = self.load_normalisation(digest)
+        if got is not None:
+            self.hits += 1
+            return got
+        self.misses += 1
+        got = normalisation_reference(spec, points, seed, precision)
+        self.store(digest, got)
+        return got

@@ -132,8 +132,10 @@ class _Context:
     """Shared evaluations (one round-trip each) reused by several checks."""
 
     def __init__(self, spec: Spec, iso: Isolated, tol: Tolerance, points: int, seed: int,
-                 ref: Optional[Reference] = None) -> None:
+                 ref: Optional[Reference] = None,
+                 norm_ref: Optional[Callable[[int], impl_normalisation.Prepared]] = None) -> None:
         self.spec, self.iso, self.tol, self.seed = spec, iso, tol, seed
+        self.norm_ref = norm_ref    # normalisation points -> the spec side of that check (shared)
         self.u_names = [s.name for s in spec.inputs]
         self.x_names = [s.name for s in spec.outputs]
         self.p_names = [p.name for p in spec.params]
@@ -478,12 +480,20 @@ def _edge_warnings(ctx: _Context, u: np.ndarray, P: np.ndarray, X: np.ndarray, m
     return out
 
 
+def normalisation_reference(spec: Spec, points: int, seed: int, precision: str) -> impl_normalisation.Prepared:
+    """The spec side of check-impl's normalisation check (``impl_normalisation.prepare`` with
+    the check's options at ``precision``'s support band); deterministic in its arguments."""
+    return impl_normalisation.prepare(spec, points=points, seed=seed, band=Tolerance(precision).band)
+
+
 def check_normalisation_impl(ctx: _Context, points: int, seed: int) -> CheckResult:
     """∫_support pdf dμ = 1 for the implementation's pdf: importance-sampled with the spec's
     sampler plus the stray mass (``impl_normalisation``); plain RQMC for a broken spec."""
     if impl_normalisation.is_reference(ctx.spec):
+        prep = ctx.norm_ref(points) if ctx.norm_ref is not None else \
+            normalisation_reference(ctx.spec, points, seed, ctx.tol.precision)
         return impl_normalisation.check(ctx.spec, ctx.iso.pdf, points=points, seed=seed, eps=ctx.tol.eps,
-                                        band=ctx.tol.band, precision=ctx.tol.precision)
+                                        band=ctx.tol.band, precision=ctx.tol.precision, prepared=prep)
     res = check_normalisation(ctx.spec, pdf_fn=ctx.iso.pdf, points=points, seed=seed)
     res.evidence = dict(res.evidence, precision=ctx.tol.precision, pdf="implementation (isolated)")
     if ctx.tol.precision != "float64" and res.status == Status.FAILED:
@@ -651,6 +661,7 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
                progress: Optional[Callable[[str], None]] = None,
                timeout: Optional[float] = None, lib: Optional[str] = None,
                ref: Optional[Reference | Callable[[str], Reference]] = None,
+               norm_ref: Optional[Callable[[str, int], impl_normalisation.Prepared]] = None,
                precision: Optional[str] = None) -> SpecReport:
     """Check the implementation in ``c`` (C file) or ``py`` (Python file/module) against ``spec``.
 
@@ -669,6 +680,8 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
     C: float32 is the float ABI (``use_float`` is a synonym); auto follows the ABI.
     Python: auto reads it from the dtype of the arrays the implementation returns
     (float32/float16 -> float32).  ``ref`` may be a function of the precision.
+    ``norm_ref(precision, normalisation_points)``: the shared :func:`normalisation_reference`
+    (batch mode); it never changes a verdict.
     """
     t0 = time.perf_counter()
     if timeout is not None:
@@ -717,7 +730,9 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
                 return error(str(err))
             precision = probe_precision(spec, iso, seed)
         the_ref = ref(precision) if callable(ref) else ref
-        ctx = _Context(spec, iso, Tolerance(precision), points, seed, the_ref)   # overlaps the worker start
+        prec = precision
+        ctx = _Context(spec, iso, Tolerance(precision), points, seed, the_ref,   # overlaps the worker start
+                       None if norm_ref is None else (lambda n: norm_ref(prec, n)))
         try:
             iso.require(symbols)
         except ImplLoadError as err:

@@ -14,14 +14,21 @@ cannot resolve.  Each term is the mean of ``replicates`` independent Sobol scram
 band is ``|I - 1| <= k·se + floor`` with k the Student-t quantile of a normal z-tail and
 ``floor = max(1e-9, 64·eps)`` of the implementation's precision (rounded constants).
 
+Everything but the implementation's pdf values (reference samples, p_in/pdf_ref there, the
+support points outside the image) is the spec side, ``prepare``d once per spec and options
+(shared by a batch run, cached on disk by ``cache``); ``check`` then sends the pdf one call
+with the usable reference samples and the stray candidates only (the other rows contribute
+0 by construction, so the estimate is unchanged).
+
 A spec that is expected to fail (``expect: FAILED``) is no reference: the plain RQMC check
 (``numeric.check_normalisation``) is used for it instead.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
-from typing import Any, Callable
+from typing import Any, Callable, Optional
 
 import numpy as np
 from scipy import stats
@@ -42,60 +49,159 @@ def is_reference(spec: Spec) -> bool:
     return spec.expect is None or str(spec.expect.verdict) != "FAILED"
 
 
-def _image_term(spec: Spec, pdf: PdfFn, pv: np.ndarray, points: int, seeds: list[int],
-                band: float) -> dict[str, Any]:
-    """Replicates of E_u[p_in · pdf_impl(T(u)) / pdf_ref(T(u))] at ``pv``."""
+IMAGE_POINTS = 2 ** 12
+"""Sobol points per replicate of the image term (16 replicates: 2^16 pdf rows per param vector).
+For a correct pdf every term is 1 up to round-off, so the estimate has (near) zero variance
+at any point count; a pdf off by a constant factor c gives c at every point.  A pdf wrong
+only in a small part of the image is the pointwise ``pdf-vs-reference`` check's finding
+(65536 reference samples, each compared), not an integral's."""
+
+STRAY_POINTS = 2 ** 12
+"""Support points per replicate of the stray mass (16 replicates: 2^16 per param vector, 8x
+denser than pdf-vs-reference's own points over the support, which compares the pdf with the
+masked reference pointwise).  Only the points outside the image reach the pdf."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Prepared:
+    """The spec side of ``check`` (independent of the implementation's pdf), for S param
+    vectors, R replicates, N image points per replicate: the reference samples x = T(u)
+    (S·R·N rows, param vector-major, then replicate), their coefficient p_in/pdf_ref (0 where
+    unusable: ``use`` False) and the stray-mass candidates of every param vector.
+    Deterministic in (spec, points, image points, seed, replicates, param sets, band), so a
+    batch run shares it and ``cache`` stores it (numpy arrays only: ``FIELDS``)."""
+
+    params: np.ndarray         # (S, p)
+    img_x: np.ndarray          # (S·R·N, m)
+    img_coef: np.ndarray       # (S·R·N,)
+    img_use: np.ndarray        # (S·R·N,) bool: pdf_ref finite > 0, p_in finite, x inside the support
+    img_counts: np.ndarray     # (S, 2) int: reference degenerate, reference outside the support
+    stray_x: np.ndarray        # (K, m) candidates of all param vectors
+    stray_w: np.ndarray        # (K,)
+    stray_at: np.ndarray       # (K, 2) int: param vector, replicate
+    sizes: np.ndarray          # [R, N, stray points per replicate]
+
+    FIELDS = ("params", "img_x", "img_coef", "img_use", "img_counts", "stray_x", "stray_w", "stray_at", "sizes")
+    VERSION = 1
+
+    def rows(self) -> int:
+        """pdf rows one ``check`` sends to the implementation (one call)."""
+        return int(self.img_use.sum()) + len(self.stray_x)
+
+
+def prepare(spec: Spec, *, points: int = 2 ** 14, image_points: int = IMAGE_POINTS,
+            stray_points: int = STRAY_POINTS, seed: int = 0, replicates: int = 16, param_sets: int = 4,
+            band: float = 64 * 2.0 ** -52) -> Prepared:
+    """The :class:`Prepared` spec side of ``check`` with these options: ``min(image_points,
+    points)`` Sobol points per replicate for the image term, ``min(stray_points, points)``
+    support points per replicate for the stray mass (the same point sets at every param
+    vector)."""
     c = compiled(spec)
-    vals, degenerate, outside, nonfinite, N = [], 0, 0, 0, 0
-    worst = 0.0
-    for s in seeds:
-        u = sobol(spec.n, points, s)
-        N = len(u)
-        P = np.broadcast_to(np.asarray(pv, dtype=float), (N, len(spec.params)))
+    seeds = replicate_seeds(seed, replicates)
+    stray_seeds = replicate_seeds(seed + 1, replicates)
+    ref_masked = _masked_reference(spec, band)
+    grid = param_grid(spec, param_sets, seed)
+    R = len(seeds)
+    U = np.vstack([sobol(spec.n, min(image_points, points), s) for s in seeds])   # replicate-major
+    N = len(U) // R
+    xs, coefs, uses, counts, sx, sw, sat = [], [], [], [], [], [], []
+    stray_n = 0
+    for j, pv in enumerate(grid):
+        P = np.broadcast_to(np.asarray(pv, dtype=float), (len(U), len(spec.params)))
         with np.errstate(all="ignore"):
-            x = np.asarray(c.T(u, P), dtype=float)
-            ref = np.asarray(c.pdf(x, P), dtype=float).reshape(N)
-            f = np.asarray(pdf(x, P), dtype=float).reshape(N)
-            w = np.ones(N) if c.input_pdf is None else np.asarray(c.input_pdf(u, P), dtype=float).reshape(N)
-        inside = domains.margin(spec, x, P, band) > 0
-        good = np.isfinite(ref) & (ref > 0) & np.isfinite(w)
-        degenerate += int((~good).sum())
-        outside += int((good & ~inside).sum())
-        nonfinite += int((good & inside & ~np.isfinite(f)).sum())
-        with np.errstate(all="ignore"):
-            r = np.where(good & inside & np.isfinite(f), w * f / np.where(good, ref, 1.0), 0.0)
-        dev = np.abs(r[good & inside] - 1.0)
-        if dev.size:
-            worst = max(worst, float(dev.max()))
-        vals.append(float(np.mean(r)))
+            x = np.asarray(c.T(U, P), dtype=float).reshape(len(U), spec.m)
+            ref = np.asarray(c.pdf(x, P), dtype=float).reshape(len(U))
+            w = np.ones(len(U)) if c.input_pdf is None else \
+                np.asarray(c.input_pdf(U, P), dtype=float).reshape(len(U))
+            inside = domains.margin(spec, x, P, band) > 0
+            good = np.isfinite(ref) & (ref > 0) & np.isfinite(w)
+            use = good & inside
+            coef = np.where(use, w / np.where(good, ref, 1.0), 0.0)
+        counts.append([int((~good).sum()), int((good & ~inside).sum())])
+        xs.append(np.where(np.isfinite(x), x, 0.0))
+        coefs.append(coef)
+        uses.append(use)
+        cand = stray_mass.candidates(spec, pv, min(stray_points, points), stray_seeds, ref_masked)
+        sx.append(cand.x)
+        sw.append(cand.weight)
+        sat.append(np.column_stack([np.full(len(cand.x), j, dtype=np.int64), cand.replicate]))
+        stray_n = cand.points
+    return Prepared(params=np.asarray(grid, dtype=float).reshape(len(grid), len(spec.params)),
+                    img_x=np.vstack(xs), img_coef=np.concatenate(coefs), img_use=np.concatenate(uses),
+                    img_counts=np.asarray(counts, dtype=np.int64).reshape(len(grid), 2),
+                    stray_x=np.vstack(sx).reshape(-1, spec.m), stray_w=np.concatenate(sw),
+                    stray_at=np.vstack(sat).reshape(-1, 2).astype(np.int64),
+                    sizes=np.array([R, N, stray_n], dtype=np.int64))
+
+
+def _image_term(prep: Prepared, j: int, f: np.ndarray) -> dict[str, Any]:
+    """Replicates of E_u[p_in · pdf_impl(T(u)) / pdf_ref(T(u))] at param vector ``j`` from
+    the pdf's values ``f`` at its reference samples (R·N,)."""
+    R, N = int(prep.sizes[0]), int(prep.sizes[1])
+    sl = slice(j * R * N, (j + 1) * R * N)
+    coef, use = prep.img_coef[sl], prep.img_use[sl]
+    fin = np.isfinite(f)
+    with np.errstate(all="ignore"):
+        r = np.where(use & fin, coef * np.where(fin, f, 0.0), 0.0)
+    dev = np.abs(r[use] - 1.0)
+    worst = float(dev.max()) if dev.size else 0.0
+    vals = r.reshape(R, N).mean(axis=1)
     I = float(np.mean(vals))
-    se = float(np.std(vals, ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else math.inf
-    return {"I": I, "se": se, "N": N, "reference_degenerate": degenerate,
-            "reference_outside_support": outside, "nonfinite_pdf": nonfinite,
+    se = float(np.std(vals, ddof=1) / math.sqrt(R)) if R > 1 else math.inf
+    return {"I": I, "se": se, "N": N, "reference_degenerate": int(prep.img_counts[j, 0]),
+            "reference_outside_support": int(prep.img_counts[j, 1]), "nonfinite_pdf": int((use & ~fin).sum()),
             "max_ratio_deviation": float(f"{worst:.3g}")}
 
 
-def check(spec: Spec, pdf: PdfFn, *, points: int = 2 ** 14, seed: int = 0, replicates: int = 16,
-          param_sets: int = 4, z: float = 5.0, resolution: float = 2e-2, eps: float = 2.0 ** -52,
-          band: float = 64 * 2.0 ** -52, precision: str = "float64") -> CheckResult:
+def _evaluate(prep: Prepared, pdf: PdfFn) -> tuple[np.ndarray, np.ndarray]:
+    """The pdf at every usable reference sample and every stray candidate: one call (its rows
+    carry their own param vectors); the other rows contribute 0 to either term."""
+    R, N = int(prep.sizes[0]), int(prep.sizes[1])
+    S, p = prep.params.shape
+    P_img = np.repeat(prep.params, R * N, axis=0)
+    P_st = prep.params[prep.stray_at[:, 0]] if len(prep.stray_x) else np.zeros((0, p))
+    use = prep.img_use
+    x = np.vstack([prep.img_x[use], prep.stray_x])
+    f = np.zeros(0)
+    if len(x):
+        with np.errstate(all="ignore"):
+            f = np.asarray(pdf(x, np.vstack([P_img[use], P_st])), dtype=float).reshape(len(x))
+    n_use = int(use.sum())
+    f_img = np.zeros(len(prep.img_x))      # unused rows (the reference is degenerate there) count 0
+    f_img[use] = f[:n_use]
+    return f_img, f[n_use:]
+
+
+def check(spec: Spec, pdf: PdfFn, *, points: int = 2 ** 14, image_points: int = IMAGE_POINTS,
+          stray_points: int = STRAY_POINTS, seed: int = 0, replicates: int = 16, param_sets: int = 4,
+          z: float = 5.0, resolution: float = 2e-2,
+          eps: float = 2.0 ** -52, band: float = 64 * 2.0 ** -52, precision: str = "float64",
+          prepared: Optional[Prepared] = None) -> CheckResult:
     """∫_support pdf dμ = 1 for ``pdf`` (the implementation's), by importance sampling with
-    the spec's T plus the stray mass (module doc), at ``param_grid(spec, param_sets, seed)``.
+    the spec's T (``min(image_points, points)`` Sobol points per replicate) plus the stray
+    mass (``min(stray_points, points)`` support points per replicate), at
+    ``param_grid(spec, param_sets, seed)``.
+    ``prepared``: the spec side, ``prepare`` with the same options (computed when None).
 
     FAILED if the band excludes 1 at some param vector or the pdf is not finite at a
     reference sample; VERIFIED if it includes 1 with k·se <= ``resolution`` everywhere;
     else UNKNOWN.
     """
     t0 = time.perf_counter()
-    seeds = replicate_seeds(seed, replicates)
-    k = float(stats.t.ppf(stats.norm.cdf(z), len(seeds) - 1)) if len(seeds) > 1 else math.inf
+    prep = prepared if prepared is not None else prepare(
+        spec, points=points, image_points=image_points, stray_points=stray_points, seed=seed,
+        replicates=replicates, param_sets=param_sets, band=band)
+    R, N, M = (int(v) for v in prep.sizes)
+    k = float(stats.t.ppf(stats.norm.cdf(z), R - 1)) if R > 1 else math.inf
     floor = max(1e-9, 64.0 * eps)
-    ref_masked = _masked_reference(spec, band)
+    f_img, f_st = _evaluate(prep, pdf)
     rows, failing, noisy = [], [], []
-    N = M = 0
-    for pv in param_grid(spec, param_sets, seed):
-        img = _image_term(spec, pdf, pv, points, seeds, band)
-        st = stray_mass.estimate(spec, pdf, pv, points, replicate_seeds(seed + 1, replicates), ref_masked)
-        N, M = img["N"], st.points
+    for j, pv in enumerate(prep.params):
+        img = _image_term(prep, j, f_img[j * R * N:(j + 1) * R * N])
+        sel = prep.stray_at[:, 0] == j
+        st = stray_mass.mass(stray_mass.Candidates(x=prep.stray_x[sel], weight=prep.stray_w[sel],
+                                                   replicate=prep.stray_at[sel, 1], points=M, replicates=R),
+                             f_st[sel])
         I, se = img["I"] + st.mass, math.hypot(img["se"], st.se)
         row = {"params": {p.name: float(f"{v:.8g}") for p, v in zip(spec.params, pv)},
                "integral": float(f"{I:.12g}"), "se": float(f"{se:.3g}"),
@@ -115,9 +221,10 @@ def check(spec: Spec, pdf: PdfFn, *, points: int = 2 ** 14, seed: int = 0, repli
             noisy.append(row)
     max_se = max(r["se"] for r in rows)
     evidence: dict[str, Any] = {
-        "points": N, "stray_points": M, "replicates": len(seeds), "generator": GENERATOR, "seed": seed,
+        "points": N, "stray_points": M, "replicates": R, "pdf_rows": prep.rows(), "generator": GENERATOR,
+        "seed": seed,
         "z": z, "t_quantile": float(f"{k:.4g}"), "floor": floor,
-        "tolerance": (f"|I-1| <= {k:.4g}*se + {floor:.3g} (Student-t, {len(seeds) - 1} dof, tail of "
+        "tolerance": (f"|I-1| <= {k:.4g}*se + {floor:.3g} (Student-t, {R - 1} dof, tail of "
                       f"normal z={z}; floor max(1e-9, 64 eps))"),
         "resolution": resolution, "precision": precision, "pdf": "implementation (isolated)",
         "estimator": ("importance sampling with the spec's sampler: E[p_in·pdf_impl(T(u))/pdf_ref(T(u))] "

@@ -17,6 +17,9 @@ points x of the support, whether x lies outside T(U):
 ``estimate`` integrates ``pdf·1[outside]`` by randomised QMC over the support
 (``domains.sample_support``, independent scrambles): mean and standard error of the
 replicates.  For a correct pdf every term is 0, so the estimate is exactly 0 with se 0.
+The points outside the image (``candidates``) do not depend on the pdf, so they are found
+once per spec and param vector and the pdf is evaluated at those only (``mass``): the
+estimate is the same sum, without the terms that are 0 by construction.
 """
 from __future__ import annotations
 
@@ -72,27 +75,68 @@ def outside_image(spec: Spec, x: np.ndarray, pv: np.ndarray,
     return out
 
 
+@dataclass(frozen=True)
+class Candidates:
+    """The spec side of a stray-mass estimate at one param vector: the support quadrature
+    points (all replicates) that lie outside T's image, with their weights.  Only these can
+    carry stray mass, so a pdf need be evaluated nowhere else; they do not depend on the pdf."""
+
+    x: np.ndarray          # (K, m) support points inside the support and outside T(U)
+    weight: np.ndarray     # (K,) their quadrature weights (each replicate's weights sum to the support's measure)
+    replicate: np.ndarray  # (K,) int: the replicate each point belongs to (non-decreasing)
+    points: int            # support points per replicate
+    replicates: int
+
+
+def candidates(spec: Spec, pv: np.ndarray, points: int, seeds: Sequence[int],
+               pdf_ref: Optional[PdfFn] = None) -> Candidates:
+    """The :class:`Candidates` of ``spec`` at ``pv``: ``domains.sample_support`` per seed,
+    kept where inside the support and ``outside_image``."""
+    xs, ws, rs, N = [], [], [], 0
+    for r, s in enumerate(seeds):
+        S = domains.sample_support(spec, pv, points, s, cells=False)
+        N = len(S.x)
+        idx = np.flatnonzero(S.inside)
+        if len(idx):
+            idx = idx[outside_image(spec, S.x[idx], pv, pdf_ref)]
+        xs.append(S.x[idx])
+        ws.append(np.asarray(S.weight, dtype=float).reshape(N)[idx])
+        rs.append(np.full(len(idx), r, dtype=np.int64))
+    m = spec.m
+    return Candidates(x=np.vstack(xs) if xs else np.zeros((0, m)),
+                      weight=np.concatenate(ws) if ws else np.zeros(0),
+                      replicate=np.concatenate(rs) if rs else np.zeros(0, dtype=np.int64),
+                      points=N, replicates=len(seeds))
+
+
+def mass(c: Candidates, f: np.ndarray) -> Stray:
+    """The stray-mass estimate from a pdf's values ``f`` (K,) at the candidates ``c``; ``f``
+    counts only where finite and positive (a negative or non-finite pdf is another check's
+    finding).  Replicate r's term is the weighted sum over its candidates."""
+    f = np.asarray(f, dtype=float).reshape(len(c.x))
+    with np.errstate(all="ignore"):
+        f = np.where(np.isfinite(f) & (f > 0), f, 0.0)
+    hit = f > 0
+    vals = np.zeros(c.replicates)
+    for r in range(c.replicates):
+        sel = c.replicate == r
+        vals[r] = float(np.sum(f[sel] * c.weight[sel]))
+    example = None
+    if hit.any():
+        example = [float(f"{v:.8g}") for v in c.x[np.flatnonzero(hit)[0]]]
+    m = float(np.mean(vals)) if c.replicates else 0.0
+    se = float(np.std(vals, ddof=1) / math.sqrt(c.replicates)) if c.replicates > 1 else math.inf
+    return Stray(mass=m, se=se, points=c.points, outside_points=int(hit.sum()), example=example)
+
+
 def estimate(spec: Spec, pdf: PdfFn, pv: np.ndarray, points: int, seeds: Sequence[int],
              pdf_ref: Optional[PdfFn] = None) -> Stray:
-    """RQMC estimate of ``∫_support pdf·1[x ∉ T(U)] dμ`` at ``pv`` (module doc).  ``pdf`` is
-    counted only inside the support and where finite and positive (a negative or non-finite
-    pdf is another check's finding)."""
-    vals, count, N, example = [], 0, 0, None
-    for s in seeds:
-        S = domains.sample_support(spec, pv, points, s)
-        N = len(S.x)
-        P = np.broadcast_to(np.asarray(pv, dtype=float), (N, len(spec.params)))
+    """RQMC estimate of ``∫_support pdf·1[x ∉ T(U)] dμ`` at ``pv`` (module doc): ``pdf`` at
+    the :func:`candidates` only, then :func:`mass`."""
+    c = candidates(spec, pv, points, seeds, pdf_ref)
+    f = np.zeros(0)
+    if len(c.x):
+        P = np.broadcast_to(np.asarray(pv, dtype=float), (len(c.x), len(spec.params)))
         with np.errstate(all="ignore"):
-            f = np.asarray(pdf(S.x, P), dtype=float).reshape(N)
-        f = np.where(S.inside & np.isfinite(f) & (f > 0), f, 0.0)
-        idx = np.flatnonzero(f > 0)
-        hit = np.zeros(N, dtype=bool)
-        if len(idx):
-            hit[idx] = outside_image(spec, S.x[idx], pv, pdf_ref)
-        count += int(hit.sum())
-        if example is None and hit.any():
-            example = [float(f"{v:.8g}") for v in S.x[np.flatnonzero(hit)[0]]]
-        vals.append(float(np.sum(np.where(hit, f, 0.0) * S.weight)))
-    mass = float(np.mean(vals))
-    se = float(np.std(vals, ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else math.inf
-    return Stray(mass=mass, se=se, points=N, outside_points=count, example=example)
+            f = np.asarray(pdf(c.x, P), dtype=float).reshape(len(c.x))
+    return mass(c, f)
