@@ -15,7 +15,7 @@ import pytest
 from isval_sym.batch import Batch, check_manifest
 from isval_sym.cache import ReferenceCache
 from isval_sym.cli import main
-from isval_sym.impl import reference
+from isval_sym.impl import normalisation_reference, reference
 from isval_sym.manifest import check_entry, load_manifest
 from isval_sym.spec import load_spec
 
@@ -67,16 +67,17 @@ def test_warm_and_corrupt_cache_give_the_same_verdicts(manifest, individual, tmp
     entries = load_manifest(manifest)
     cold = ReferenceCache(str(tmp_path))
     check_manifest(entries, cache=cold, jobs=2)
-    # one reference per (spec, points, seed, precision): cosine f64 (C and Python share it), f32, sphere
-    assert (cold.hits, cold.misses) == (0, 3)
+    # one reference and one normalisation reference per (spec, points, seed, precision):
+    # cosine f64 (C and Python share them), f32, sphere
+    assert (cold.hits, cold.misses) == (0, 6)
     warm = ReferenceCache(str(tmp_path))
     assert [outcome(r) for r in check_manifest(entries, cache=warm, jobs=2)] == individual
-    assert (warm.hits, warm.misses, warm.corrupt) == (3, 0, 0)
+    assert (warm.hits, warm.misses, warm.corrupt) == (6, 0, 0)
     for f in (tmp_path / "reference").rglob("*.npz"):
         f.write_bytes(b"not an npz file")
     broken = ReferenceCache(str(tmp_path))
     assert [outcome(r) for r in check_manifest(entries, cache=broken, jobs=1)] == individual
-    assert (broken.hits, broken.misses, broken.corrupt) == (0, 3, 3)
+    assert (broken.hits, broken.misses, broken.corrupt) == (0, 6, 6)
 
 
 def test_cached_reference_is_exactly_the_computed_one(tmp_path):
@@ -94,6 +95,47 @@ def test_cached_reference_is_exactly_the_computed_one(tmp_path):
     files = list((tmp_path / "reference").rglob("*"))
     assert len([f for f in files if f.suffix == ".npz"]) == 3
     assert not [f for f in files if f.name.startswith(".tmp-")]   # atomic writes leave nothing behind
+
+
+def test_cached_normalisation_reference_is_exactly_the_computed_one(tmp_path):
+    spec = load_spec(str(SPECS / "ggx_isotropic.yaml"))
+    fresh = normalisation_reference(spec, PTS, 3, "float32")
+    first = ReferenceCache(str(tmp_path)).get_or_compute_normalisation(spec, PTS, 3, "float32")
+    again = ReferenceCache(str(tmp_path))
+    got = again.get_or_compute_normalisation(spec, PTS, 3, "float32")
+    assert (again.hits, again.misses) == (1, 0)
+    for field in fresh.FIELDS:
+        a, b, c = getattr(fresh, field), getattr(first, field), getattr(got, field)
+        assert a.dtype == c.dtype and np.array_equal(a, b) and np.array_equal(a, c), field
+    assert len(fresh.params) == 4 and fresh.rows() > 0
+    # a float64 entry is its own (the support band differs)
+    ReferenceCache(str(tmp_path)).get_or_compute_normalisation(spec, PTS, 3, "float64")
+    assert len(list((tmp_path / "reference").rglob("*.npz"))) == 2
+
+
+def test_misshapen_normalisation_entry_is_a_miss(tmp_path):
+    spec = load_spec(str(SPECS / "uniform_cone.yaml"))
+    ReferenceCache(str(tmp_path)).get_or_compute_normalisation(spec, PTS, 0, "float64")
+    (path,) = (tmp_path / "reference").rglob("*.npz")
+    with np.load(path) as z:
+        arrays = {f: z[f] for f in z.files}
+    arrays["stray_at"] = arrays["stray_at"] + 99          # points at a param vector that is not there
+    arrays["stray_at"] = np.vstack([arrays["stray_at"], [[99, 0]]])
+    arrays["stray_x"] = np.vstack([arrays["stray_x"], np.zeros((1, 3))])
+    arrays["stray_w"] = np.append(arrays["stray_w"], 1.0)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    c2 = ReferenceCache(str(tmp_path))
+    got = c2.get_or_compute_normalisation(spec, PTS, 0, "float64")
+    assert (c2.hits, c2.misses, c2.corrupt) == (0, 1, 1)
+    assert got.stray_at.shape[0] == 0 or got.stray_at[:, 0].max() < len(got.params)
+    arrays = {f: getattr(got, f) for f in got.FIELDS}
+    arrays["img_use"] = arrays["img_use"].astype(float)     # a bool array stored as float: wrong dtype
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    c3 = ReferenceCache(str(tmp_path))
+    c3.get_or_compute_normalisation(spec, PTS, 0, "float64")
+    assert (c3.hits, c3.corrupt) == (0, 1)
 
 
 def test_truncated_or_misshapen_entry_is_a_miss(tmp_path):
@@ -134,7 +176,7 @@ def test_cli_manifest_uses_the_cache_unless_no_cache(tmp_path, capsys, monkeypat
     assert doc["results"][1]["expectation_met"] is True
     assert not cache_dir.exists()
     code, out2, _ = _cli(capsys, "--manifest", m, "--json", "-q")
-    assert code == 0 and len(list(cache_dir.rglob("*.npz"))) == 2
+    assert code == 0 and len(list(cache_dir.rglob("*.npz"))) == 4      # reference + normalisation, 2 specs
     assert [r["verdict"] for r in json.loads(out2)["results"]] == ["VERIFIED", "FAILED"]
 
 
