@@ -10,8 +10,11 @@ What one-at-a-time ``check-impl`` runs repeat is done once here:
   seed, precision) and, with a ``cache.ReferenceCache``, read from disk on the next run;
 - C files are compiled once per (file, symbols, ABI, flags), in parallel (a thread pool
   over the compiler);
-- entries are then checked ``jobs`` at a time (threads in this process; each entry's user
-  code still runs in its own isolated worker, as in ``check-impl``).
+- entries are then checked ``jobs`` at a time: in ``jobs`` processes forked after the specs
+  are loaded and the C files compiled (the entries of one spec go to one process, so its
+  references are computed once; the checks' Python work is not serialised by one
+  interpreter lock), or in threads where fork is not available or ``jobs`` is 1; each
+  entry's user code still runs in its own isolated worker, as in ``check-impl``.
 
 Every entry goes through ``impl.check_impl`` with the same options as alone, so its
 verdict is the one-at-a-time verdict; the shared pieces are deterministic functions of
@@ -21,11 +24,12 @@ report for that entry only (its message names the file); the other entries still
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 import os
 import shutil
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from typing import Callable, Optional, Sequence
 
 from .cache import ReferenceCache
@@ -129,6 +133,36 @@ class Batch:
         return dataclasses.replace(report, name=entry.name, expect=entry.expect,
                                    seconds=time.perf_counter() - t0)
 
+    def _entry(self, e: Entry, lib: "str | ImplLoadError | None") -> SpecReport:
+        """``check`` of one entry, or its ERROR report when its C file did not compile."""
+        if isinstance(lib, ImplLoadError):
+            return SpecReport(path=e.spec, name=e.name, verdict=Status.ERROR, assumptions=[],
+                              checks=[], seconds=0.0, error=str(lib), expect=e.expect)
+        return self.check(e, lib)
+
+    def _run_forked(self, entries: Sequence[Entry], libs: dict[int, "str | ImplLoadError"],
+                    groups: list[list[int]], finished: Callable[[int, SpecReport], None]) -> None:
+        """Check ``groups`` (entry indices sharing a spec) in ``jobs`` forked processes, each
+        inheriting the loaded specs and compiled libraries; the groups' references are computed
+        (or read from the cache) in the process that checks them, once.  Cache counts are
+        added to ``self.cache``'s."""
+        global _FORKED
+        _FORKED = (self, list(entries), dict(libs))
+        try:
+            ctx = multiprocessing.get_context("fork")
+            with ProcessPoolExecutor(max_workers=min(self.jobs, len(groups)), mp_context=ctx) as pool:
+                futures = [pool.submit(_check_group, g) for g in groups]
+                for fut in as_completed(futures):
+                    out, counts = fut.result()
+                    if self.cache is not None:
+                        self.cache.hits += counts[0]
+                        self.cache.misses += counts[1]
+                        self.cache.corrupt += counts[2]
+                    for k, rep in out:
+                        finished(k, rep)
+        finally:
+            _FORKED = None
+
     def _compile_all(self, entries: Sequence[Entry], work: list[str]
                      ) -> dict[int, str | ImplLoadError]:
         """Compile every distinct C build of ``entries`` in a thread pool; entry index -> lib or error."""
@@ -176,29 +210,58 @@ class Batch:
             t2 = time.perf_counter()
             reports: list[Optional[SpecReport]] = [None] * len(entries)
             done = [0]
-            lock = threading.Lock()
 
-            def one(k: int) -> None:
-                lib = libs.get(k)
-                e = entries[k]
-                if isinstance(lib, ImplLoadError):
-                    rep = SpecReport(path=e.spec, name=e.name, verdict=Status.ERROR, assumptions=[],
-                                     checks=[], seconds=0.0, error=str(lib), expect=e.expect)
-                else:
-                    rep = self.check(e, lib)
+            def finished(k: int, rep: SpecReport) -> None:
                 reports[k] = rep
-                with lock:
-                    done[0] += 1
-                    if progress:
-                        progress(done[0], len(entries), rep)
+                done[0] += 1
+                if progress:
+                    progress(done[0], len(entries), rep)
 
-            with ThreadPoolExecutor(max_workers=self.jobs) as pool:
-                list(pool.map(one, range(len(entries))))
+            groups = _groups(entries)
+            if self.jobs > 1 and len(groups) > 1 and _can_fork():
+                self._run_forked(entries, libs, groups, finished)
+            else:
+                lock = threading.Lock()
+
+                def one(k: int) -> None:
+                    rep = self._entry(entries[k], libs.get(k))
+                    with lock:
+                        finished(k, rep)
+
+                with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+                    list(pool.map(one, range(len(entries))))
             self.timings = {"load": t1 - t0, "compile": t2 - t1, "check": time.perf_counter() - t2}
             return [r for r in reports if r is not None]
         finally:
             for wd in work:
                 shutil.rmtree(wd, ignore_errors=True)
+
+
+_FORKED: Optional[tuple[Batch, list[Entry], dict]] = None
+"""What a forked checking process inherits (set by ``Batch._run_forked`` before the fork)."""
+
+
+def _check_group(group: list[int]) -> tuple[list[tuple[int, SpecReport]], tuple[int, int, int]]:
+    """In a forked process: the reports of one group of entries and the cache counts it added."""
+    assert _FORKED is not None
+    batch, entries, libs = _FORKED
+    c = batch.cache
+    before = (c.hits, c.misses, c.corrupt) if c is not None else (0, 0, 0)
+    out = [(k, batch._entry(entries[k], libs.get(k))) for k in group]
+    after = (c.hits, c.misses, c.corrupt) if c is not None else (0, 0, 0)
+    return out, (after[0] - before[0], after[1] - before[1], after[2] - before[2])
+
+
+def _groups(entries: Sequence[Entry]) -> list[list[int]]:
+    """Entry indices grouped by spec file (they share the spec's references), largest first."""
+    by: dict[str, list[int]] = {}
+    for k, e in enumerate(entries):
+        by.setdefault(e.spec, []).append(k)
+    return sorted(by.values(), key=lambda g: (-len(g), g[0]))
+
+
+def _can_fork() -> bool:
+    return "fork" in multiprocessing.get_all_start_methods()
 
 
 def check_manifest(entries: Sequence[Entry], *, cache: Optional[ReferenceCache] = None, jobs: int = 0,

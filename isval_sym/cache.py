@@ -43,13 +43,27 @@ def default_dir() -> str:
 def key(spec: Spec, points: int, seed: int, precision: str, kind: str = "reference") -> str:
     """The hex digest naming the cache entry of this reference (``kind``: ``reference`` for an
     ``impl.Reference``, ``normalisation`` for an ``impl_normalisation.Prepared``)."""
-    doc = {"format": FORMAT, "spec_hash": spec_hash(spec), "points": points, "seed": seed,
+    doc = {"format": FORMAT, "spec_hash": _spec_hash(spec), "points": points, "seed": seed,
            "precision": precision, "reference": Reference.VERSION, "isval": __version__, "sympy": sp.__version__,
            "numpy": np.__version__, "python": platform.python_version()}
     if kind != "reference":
         doc.update(kind=kind, normalisation=Prepared.VERSION, image_points=impl_normalisation.IMAGE_POINTS,
                    stray_points=impl_normalisation.STRAY_POINTS)
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+_HASHES: dict[int, tuple[Spec, str]] = {}
+
+
+def _spec_hash(spec: Spec) -> str:
+    """``certificate.spec_hash(spec)``, once per spec object (it canonicalises every
+    expression: ~10 ms; a batch asks twice per entry).  The memo holds the spec, so its id
+    is not reused."""
+    got = _HASHES.get(id(spec))
+    if got is None or got[0] is not spec:
+        got = (spec, spec_hash(spec))
+        _HASHES[id(spec)] = got
+    return got[1]
 
 
 class ReferenceCache:
