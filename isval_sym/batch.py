@@ -9,7 +9,8 @@ What one-at-a-time ``check-impl`` runs repeat is done once here:
   there and the support points outside the image) is computed once per (spec, points,
   seed, precision) and, with a ``cache.ReferenceCache``, read from disk on the next run;
 - C files are compiled once per (file, symbols, ABI, flags), in parallel (a thread pool
-  over the compiler);
+  over the compiler), and with a cache the built library is reused while nothing the
+  compilation read has changed (``ReferenceCache.compile``);
 - entries are then checked ``jobs`` at a time: in ``jobs`` processes forked after the specs
   are loaded and the C files compiled (the entries of one spec go to one process, so its
   references are computed once; the checks' Python work is not serialised by one
@@ -183,6 +184,8 @@ class Batch:
             wd = make_workdir()
             work.append(wd)
             try:
+                if self.cache is not None:
+                    return self.cache.compile(source, dict(sym), precision == "float32", wd, cflags)
                 return compile_c(source, dict(sym), precision == "float32", wd, cflags)[0]
             except ImplLoadError as err:
                 return err

@@ -11,6 +11,14 @@ or of the wrong shape is a miss (the reference is recomputed and the entry rewri
 writes go to a temporary file in the same directory and are renamed into place
 (atomic on POSIX), so a concurrent reader sees either the old entry or the new one.
 
+Compiled C libraries (``compile``) are kept too, under ``lib/``, as ccache's direct mode
+does: the entry is named by the compiler's identity (resolved path, size, mtime,
+``--version``), its command line, the include-path environment, the driver's source and the
+user's file's path; it is used only when every file the compilation read (the user's
+file and each header, listed by ``cc -M`` when it was built) still has the SHA-256 it had
+then.  A library is code: it is only ever loaded by the isolated worker, exactly as a
+freshly compiled one; a compile error is never cached (it is compiled, and reported, again).
+
 Directory: ``$ISVAL_CACHE_DIR``, else ``~/.cache/isval_sym``.
 """
 from __future__ import annotations
@@ -19,8 +27,11 @@ import hashlib
 import json
 import os
 import platform
+import shutil
+import subprocess
 import tempfile
-from typing import Optional
+from pathlib import Path
+from typing import Optional, Sequence
 
 import numpy as np
 import sympy as sp
@@ -30,6 +41,7 @@ from .certificate import spec_hash
 from . import impl_normalisation
 from .impl import Reference, normalisation_reference, reference
 from .impl_normalisation import Prepared
+from .isolate import compile_c, render_driver
 from .model import Spec
 
 FORMAT = 1
@@ -72,6 +84,7 @@ class ReferenceCache:
     def __init__(self, directory: Optional[str] = None) -> None:
         self.directory = directory or default_dir()
         self.hits = self.misses = self.corrupt = 0
+        self.lib_hits = self.lib_misses = 0
 
     def path(self, digest: str) -> str:
         return os.path.join(self.directory, "reference", digest[:2], digest + ".npz")
@@ -155,3 +168,109 @@ class ReferenceCache:
         got = normalisation_reference(spec, points, seed, precision)
         self.store(digest, got)
         return got
+
+    # -- compiled C libraries
+    def compile(self, source: str, symbols: dict[str, str], use_float: bool, workdir: str,
+                cflags: Sequence[str] = ()) -> str:
+        """``isolate.compile_c(source, symbols, use_float, workdir, cflags)[0]``, from the cache
+        when nothing it read has changed (module doc); ImplLoadError as ``compile_c``."""
+        compiler = (os.environ.get("CC") or "cc").split()
+        lib = str(Path(workdir) / "libimpl.so")
+        entry = None
+        try:
+            src = str(Path(source).resolve())
+            doc = {"format": FORMAT, "isval": __version__, "compiler": compiler, "identity": _compiler_identity(compiler[0]),
+                   "cflags": list(cflags), "source": src, "driver": render_driver(symbols, use_float),
+                   "env": {v: os.environ.get(v) for v in _COMPILER_ENV}}
+            digest = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+            entry = os.path.join(self.directory, "lib", digest[:2], digest)
+            if _still_valid(entry):
+                shutil.copyfile(os.path.join(entry, "libimpl.so"), lib)
+                self.lib_hits += 1
+                return lib
+        except (OSError, ValueError, KeyError, TypeError):
+            entry = None
+        self.lib_misses += 1
+        lib = compile_c(source, symbols, use_float, workdir, cflags)[0]
+        if entry is not None:
+            try:
+                deps = _dependencies(compiler, source, Path(workdir) / "isval_driver.c", cflags, workdir)
+                if deps is not None:
+                    _store_lib(entry, lib, deps)
+            except (OSError, ValueError, subprocess.SubprocessError):
+                pass   # not cached: only costs time
+        return lib
+
+
+_COMPILER_ENV = ("CPATH", "C_INCLUDE_PATH", "GCC_EXEC_PREFIX", "COMPILER_PATH", "LIBRARY_PATH", "LD_LIBRARY_PATH")
+_IDENTITIES: dict[str, list] = {}
+
+
+def _compiler_identity(cc: str) -> list:
+    """Resolved path, size, mtime and ``--version`` of the compiler (once per process)."""
+    if cc not in _IDENTITIES:
+        path = shutil.which(cc)
+        if path is None:
+            raise ValueError(cc)
+        real = os.path.realpath(path)
+        st = os.stat(real)
+        ver = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30).stdout
+        _IDENTITIES[cc] = [real, st.st_size, st.st_mtime_ns, ver]
+    return _IDENTITIES[cc]
+
+
+def _sha(path: str) -> str:
+    with open(path, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+def _dependencies(compiler: list[str], source: str, driver: Path, cflags: Sequence[str],
+                  workdir: str) -> Optional[dict[str, str]]:
+    """path -> SHA-256 of every file the compilation reads but the generated driver (``cc -M``,
+    as ``isolate.compile_c`` includes); None if a listed name is not a readable file."""
+    src = Path(source).resolve()
+    res = subprocess.run([*compiler, "-M", "-I", str(src.parent), *cflags, str(src), str(driver)],
+                         capture_output=True, text=True, timeout=60, cwd=workdir)
+    if res.returncode != 0:
+        return None
+    names = res.stdout.replace("\\\n", " ").split()
+    deps: dict[str, str] = {}
+    for name in names:
+        if name.endswith(":"):
+            continue
+        path = os.path.realpath(os.path.join(workdir, name))
+        if path == os.path.realpath(str(driver)):
+            continue                      # its text is in the key
+        if not os.path.isfile(path):
+            return None                   # e.g. a name with a space: do not guess
+        deps[path] = _sha(path)
+    return deps if str(src) in deps else None
+
+
+def _still_valid(entry: str) -> bool:
+    """The entry exists and every file it was built from has its recorded SHA-256."""
+    try:
+        with open(os.path.join(entry, "deps.json")) as fh:
+            deps = json.load(fh)
+        if not isinstance(deps, dict) or not deps or not os.path.isfile(os.path.join(entry, "libimpl.so")):
+            return False
+        return all(os.path.isfile(p) and _sha(p) == h for p, h in deps.items())
+    except (OSError, ValueError):
+        return False
+
+
+def _store_lib(entry: str, lib: str, deps: dict[str, str]) -> None:
+    """Write the entry into a temporary directory and rename it into place (atomic)."""
+    parent = os.path.dirname(entry)
+    os.makedirs(parent, exist_ok=True)
+    tmp = tempfile.mkdtemp(prefix=".tmp-", dir=parent)
+    try:
+        shutil.copyfile(lib, os.path.join(tmp, "libimpl.so"))
+        with open(os.path.join(tmp, "deps.json"), "w") as fh:
+            json.dump(deps, fh, sort_keys=True)
+        if os.path.isdir(entry):
+            shutil.rmtree(entry, ignore_errors=True)   # stale: its sources changed
+        os.replace(tmp, entry)
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

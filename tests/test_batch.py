@@ -223,3 +223,43 @@ def test_spec_that_does_not_load_is_that_entry_error(tmp_path):
     assert [r.verdict for r in reports] == ["VERIFIED", "ERROR"]
     assert str(bad_spec) in reports[1].error
     assert set(batch.timings) == {"load", "compile", "check"}
+
+
+def test_compiled_library_is_reused_until_a_file_it_read_changes(tmp_path):
+    from isval_sym.isolate import ImplLoadError, make_workdir, open_c
+    import shutil
+    src_dir = tmp_path / "src"
+    src_dir.mkdir()
+    (src_dir / "k.h").write_text("#define K 1.0\n")
+    src = src_dir / "impl.c"
+    body = (IMPLS / "cosine_hemisphere.c").read_text()
+    src.write_text('#include "k.h"\n' + body.replace("w[2] * INV_PI", "w[2] * K * INV_PI", 1))
+    sym = {"sample": "cosine_hemisphere_sample", "pdf": "cosine_hemisphere_pdf"}
+    cache = ReferenceCache(str(tmp_path / "cache"))
+    work = []
+
+    def build():
+        wd = make_workdir()
+        work.append(wd)
+        return cache.compile(str(src), sym, False, wd)
+
+    def pdf(lib):
+        with open_c(str(src), symbols=sym, m=3, n=2, lib=lib) as iso:
+            return float(iso.pdf(np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 0)))[0])
+    try:
+        assert "K * INV_PI" in src.read_text() and pdf(build()) == pytest.approx(1 / np.pi)
+        assert (cache.lib_hits, cache.lib_misses) == (0, 1)
+        assert pdf(build()) == pytest.approx(1 / np.pi)
+        assert (cache.lib_hits, cache.lib_misses) == (1, 1)
+        (src_dir / "k.h").write_text("#define K 2.0\n")          # a header changes: rebuilt
+        assert pdf(build()) == pytest.approx(2 / np.pi)
+        assert (cache.lib_hits, cache.lib_misses) == (1, 2)
+        src.write_text(src.read_text() + "\nint broken(void) { return }\n")   # errors are never cached
+        for _ in range(2):
+            with pytest.raises(ImplLoadError):
+                build()
+        assert cache.lib_misses == 4
+        assert not [p for p in (tmp_path / "cache").rglob(".tmp-*")]
+    finally:
+        for wd in work:
+            shutil.rmtree(wd, ignore_errors=True)
