@@ -11,11 +11,12 @@ What one-at-a-time ``check-impl`` runs repeat is done once here:
 - C files are compiled once per (file, symbols, ABI, flags), in parallel (a thread pool
   over the compiler), and with a cache the built library is reused while nothing the
   compilation read has changed (``ReferenceCache.compile``);
-- entries are then checked ``jobs`` at a time: in ``jobs`` processes forked after the specs
-  are loaded and the C files compiled (the entries of one spec go to one process, so its
-  references are computed once; the checks' Python work is not serialised by one
-  interpreter lock), or in threads where fork is not available or ``jobs`` is 1; each
-  entry's user code still runs in its own isolated worker, as in ``check-impl``.
+- entries are checked ``jobs`` at a time: in ``jobs`` forked processes, the entries of one
+  spec file in one process, which loads the spec, compiles their C files and checks them
+  (so the spec and its references are made once, and no interpreter lock serialises the
+  two cores' Python work); or, where fork is not available or ``jobs`` is 1, in threads
+  after every spec is loaded and every C file compiled.  Each entry's user code still runs
+  in its own isolated worker, as in ``check-impl``.
 
 Every entry goes through ``impl.check_impl`` with the same options as alone, so its
 verdict is the one-at-a-time verdict; the shared pieces are deterministic functions of
@@ -141,14 +142,14 @@ class Batch:
                               checks=[], seconds=0.0, error=str(lib), expect=e.expect)
         return self.check(e, lib)
 
-    def _run_forked(self, entries: Sequence[Entry], libs: dict[int, "str | ImplLoadError"],
-                    groups: list[list[int]], finished: Callable[[int, SpecReport], None]) -> None:
-        """Check ``groups`` (entry indices sharing a spec) in ``jobs`` forked processes, each
-        inheriting the loaded specs and compiled libraries; the groups' references are computed
-        (or read from the cache) in the process that checks them, once.  Cache counts are
-        added to ``self.cache``'s."""
+    def _run_forked(self, entries: Sequence[Entry], groups: list[list[int]],
+                    finished: Callable[[int, SpecReport], None]) -> None:
+        """Check ``groups`` (entry indices sharing a spec file) in ``jobs`` forked processes:
+        each loads its group's spec, compiles its C files and checks its entries, so the
+        spec, its references (computed or read from the cache) and its libraries are made
+        once, in one process.  Cache counts are added to ``self.cache``'s."""
         global _FORKED
-        _FORKED = (self, list(entries), dict(libs))
+        _FORKED = (self, list(entries))
         try:
             ctx = multiprocessing.get_context("fork")
             with ProcessPoolExecutor(max_workers=min(self.jobs, len(groups)), mp_context=ctx) as pool:
@@ -200,9 +201,23 @@ class Batch:
     def run(self, entries: Sequence[Entry],
             progress: Optional[Callable[[int, int, SpecReport], None]] = None) -> list[SpecReport]:
         """Check every entry; reports in manifest order.  ``progress(done, total, report)`` after each."""
+        reports: list[Optional[SpecReport]] = [None] * len(entries)
+        done = [0]
+
+        def finished(k: int, rep: SpecReport) -> None:
+            reports[k] = rep
+            done[0] += 1
+            if progress:
+                progress(done[0], len(entries), rep)
+
+        t0 = time.perf_counter()
+        groups = _groups(entries)
+        if self.jobs > 1 and len(groups) > 1 and _can_fork():
+            self._run_forked(entries, groups, finished)
+            self.timings = {"load": 0.0, "compile": 0.0, "check": time.perf_counter() - t0}
+            return [r for r in reports if r is not None]
         work: list[str] = []
         try:
-            t0 = time.perf_counter()
             for path in dict.fromkeys(e.spec for e in entries):   # load each spec once, in order
                 try:
                     self.spec(path)
@@ -211,28 +226,15 @@ class Batch:
             t1 = time.perf_counter()
             libs = self._compile_all(entries, work)
             t2 = time.perf_counter()
-            reports: list[Optional[SpecReport]] = [None] * len(entries)
-            done = [0]
+            lock = threading.Lock()
 
-            def finished(k: int, rep: SpecReport) -> None:
-                reports[k] = rep
-                done[0] += 1
-                if progress:
-                    progress(done[0], len(entries), rep)
+            def one(k: int) -> None:
+                rep = self._entry(entries[k], libs.get(k))
+                with lock:
+                    finished(k, rep)
 
-            groups = _groups(entries)
-            if self.jobs > 1 and len(groups) > 1 and _can_fork():
-                self._run_forked(entries, libs, groups, finished)
-            else:
-                lock = threading.Lock()
-
-                def one(k: int) -> None:
-                    rep = self._entry(entries[k], libs.get(k))
-                    with lock:
-                        finished(k, rep)
-
-                with ThreadPoolExecutor(max_workers=self.jobs) as pool:
-                    list(pool.map(one, range(len(entries))))
+            with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+                list(pool.map(one, range(len(entries))))
             self.timings = {"load": t1 - t0, "compile": t2 - t1, "check": time.perf_counter() - t2}
             return [r for r in reports if r is not None]
         finally:
@@ -240,17 +242,30 @@ class Batch:
                 shutil.rmtree(wd, ignore_errors=True)
 
 
-_FORKED: Optional[tuple[Batch, list[Entry], dict]] = None
+_FORKED: Optional[tuple[Batch, list[Entry]]] = None
 """What a forked checking process inherits (set by ``Batch._run_forked`` before the fork)."""
 
 
 def _check_group(group: list[int]) -> tuple[list[tuple[int, SpecReport]], tuple[int, int, int]]:
-    """In a forked process: the reports of one group of entries and the cache counts it added."""
+    """In a forked process: load the group's spec, compile its C files, check its entries;
+    the reports and the cache counts this added."""
     assert _FORKED is not None
-    batch, entries, libs = _FORKED
+    batch, entries = _FORKED
     c = batch.cache
     before = (c.hits, c.misses, c.corrupt) if c is not None else (0, 0, 0)
-    out = [(k, batch._entry(entries[k], libs.get(k))) for k in group]
+    mine = [entries[k] for k in group]
+    work: list[str] = []
+    try:
+        for path in dict.fromkeys(e.spec for e in mine):
+            try:
+                batch.spec(path)
+            except SpecError:
+                pass
+        libs = batch._compile_all(mine, work)
+        out = [(k, batch._entry(e, libs.get(j))) for j, (k, e) in enumerate(zip(group, mine))]
+    finally:
+        for wd in work:
+            shutil.rmtree(wd, ignore_errors=True)
     after = (c.hits, c.misses, c.corrupt) if c is not None else (0, 0, 0)
     return out, (after[0] - before[0], after[1] - before[1], after[2] - before[2])
 
