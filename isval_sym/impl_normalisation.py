@@ -41,6 +41,7 @@ from .qmc import param_grid, replicate_seeds, sobol
 from .results import CheckName, Status
 
 GENERATOR = "scrambled Sobol (scipy.stats.qmc), independent scrambles"
+STRAY_GENERATOR = "scrambled Sobol over the support (qmc.lms_replicates: independent LMS + digital shift)"
 PdfFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -98,7 +99,6 @@ def prepare(spec: Spec, *, points: int = 2 ** 14, image_points: int = IMAGE_POIN
     vector)."""
     c = compiled(spec)
     seeds = replicate_seeds(seed, replicates)
-    stray_seeds = replicate_seeds(seed + 1, replicates)
     ref_masked = _masked_reference(spec, band)
     grid = param_grid(spec, param_sets, seed)
     R = len(seeds)
@@ -121,7 +121,8 @@ def prepare(spec: Spec, *, points: int = 2 ** 14, image_points: int = IMAGE_POIN
         xs.append(np.where(np.isfinite(x), x, 0.0))
         coefs.append(coef)
         uses.append(use)
-        cand = stray_mass.candidates(spec, pv, min(stray_points, points), stray_seeds, ref_masked)
+        cand = stray_mass.candidates_replicates(spec, pv, min(stray_points, points), seed + 1, replicates,
+                                                ref_masked)
         sx.append(cand.x)
         sw.append(cand.weight)
         sat.append(np.column_stack([np.full(len(cand.x), j, dtype=np.int64), cand.replicate]))
@@ -222,6 +223,7 @@ def check(spec: Spec, pdf: PdfFn, *, points: int = 2 ** 14, image_points: int = 
     max_se = max(r["se"] for r in rows)
     evidence: dict[str, Any] = {
         "points": N, "stray_points": M, "replicates": R, "pdf_rows": prep.rows(), "generator": GENERATOR,
+        "stray_generator": STRAY_GENERATOR,
         "seed": seed,
         "z": z, "t_quantile": float(f"{k:.4g}"), "floor": floor,
         "tolerance": (f"|I-1| <= {k:.4g}*se + {floor:.3g} (Student-t, {R - 1} dof, tail of "

@@ -18,8 +18,9 @@ points x of the support, whether x lies outside T(U):
 (``domains.sample_support``, independent scrambles): mean and standard error of the
 replicates.  For a correct pdf every term is 0, so the estimate is exactly 0 with se 0.
 The points outside the image (``candidates``) do not depend on the pdf, so they are found
-once per spec and param vector and the pdf is evaluated at those only (``mass``): the
-estimate is the same sum, without the terms that are 0 by construction.
+once per spec and param vector (``candidates``, or ``candidates_replicates`` with the
+replicates built at once) and the pdf is evaluated at those only (``mass``): the estimate
+is the same sum, without the terms that are 0 by construction.
 """
 from __future__ import annotations
 
@@ -92,21 +93,36 @@ def candidates(spec: Spec, pv: np.ndarray, points: int, seeds: Sequence[int],
                pdf_ref: Optional[PdfFn] = None) -> Candidates:
     """The :class:`Candidates` of ``spec`` at ``pv``: ``domains.sample_support`` per seed,
     kept where inside the support and ``outside_image``."""
-    xs, ws, rs, N = [], [], [], 0
-    for r, s in enumerate(seeds):
+    xs, ws, ins, N = [], [], [], 0
+    for s in seeds:
         S = domains.sample_support(spec, pv, points, s, cells=False)
         N = len(S.x)
-        idx = np.flatnonzero(S.inside)
-        if len(idx):
-            idx = idx[outside_image(spec, S.x[idx], pv, pdf_ref)]
-        xs.append(S.x[idx])
-        ws.append(np.asarray(S.weight, dtype=float).reshape(N)[idx])
-        rs.append(np.full(len(idx), r, dtype=np.int64))
-    m = spec.m
-    return Candidates(x=np.vstack(xs) if xs else np.zeros((0, m)),
-                      weight=np.concatenate(ws) if ws else np.zeros(0),
-                      replicate=np.concatenate(rs) if rs else np.zeros(0, dtype=np.int64),
-                      points=N, replicates=len(seeds))
+        xs.append(S.x)
+        ws.append(np.asarray(S.weight, dtype=float).reshape(N))
+        ins.append(S.inside)
+    if not xs:
+        return _keep(spec, pv, np.zeros((0, spec.m)), np.zeros(0), np.zeros(0, dtype=bool), 0, 0, pdf_ref)
+    return _keep(spec, pv, np.vstack(xs), np.concatenate(ws), np.concatenate(ins), N, len(seeds), pdf_ref)
+
+
+def candidates_replicates(spec: Spec, pv: np.ndarray, points: int, seed: int, replicates: int,
+                          pdf_ref: Optional[PdfFn] = None) -> Candidates:
+    """As :func:`candidates`, with the ``replicates`` support quadratures of
+    ``domains.support_replicates`` (independent LMS scrambles from ``seed``, built at once)."""
+    S = domains.support_replicates(spec, pv, points, seed, replicates, cells=False)
+    R = max(1, int(replicates))
+    N = len(S.x) // R
+    return _keep(spec, pv, S.x, np.asarray(S.weight, dtype=float).reshape(len(S.x)), S.inside, N, R, pdf_ref)
+
+
+def _keep(spec: Spec, pv: np.ndarray, x: np.ndarray, weight: np.ndarray, inside: np.ndarray,
+          N: int, R: int, pdf_ref: Optional[PdfFn]) -> Candidates:
+    """The rows (replicate-major, N per replicate) inside the support and outside the image."""
+    idx = np.flatnonzero(inside)
+    if len(idx):
+        idx = idx[outside_image(spec, x[idx], pv, pdf_ref)]
+    return Candidates(x=x[idx].reshape(len(idx), spec.m), weight=weight[idx],
+                      replicate=(idx // max(N, 1)).astype(np.int64), points=N, replicates=R)
 
 
 def mass(c: Candidates, f: np.ndarray) -> Stray:

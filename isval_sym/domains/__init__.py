@@ -109,15 +109,15 @@ def sample_support(spec: Spec, params: np.ndarray, n: int, seed: int,
 
 
 def support_replicates(spec: Spec, params: np.ndarray, n: int, seed: int, replicates: int,
-                       cells_per_axis: int = 4) -> SupportSample:
+                       cells_per_axis: int = 4, *, cells: bool = True) -> SupportSample:
     """``replicates`` independent randomised-QMC quadratures of the support at once: the
     ``qmc.lms_replicates`` sets (each ``pow2_at_least(n)`` points) through the domain map,
     stacked replicate after replicate; each replicate's weights sum as in ``sample_support``
-    (so replicate r is rows ``r·N .. (r+1)·N - 1``)."""
+    (so replicate r is rows ``r·N .. (r+1)·N - 1``); ``cells=False`` as in ``sample_support``."""
     params = np.asarray(params, dtype=float).reshape(len(spec.params))
     V = lms_replicates(of(spec).dim(spec), n, seed, replicates)
     R, N = V.shape[0], V.shape[1]
-    out = _from_unit(spec, params, V.reshape(R * N, -1), int(cells_per_axis), False)
+    out = _from_unit(spec, params, V.reshape(R * N, -1), int(cells_per_axis), False, cells)
     out.weight = out.weight * R              # _from_unit normalised by all R·N points
     return out
 
