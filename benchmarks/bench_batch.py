@@ -15,7 +15,8 @@ Measured:
 - the same verdicts and per-check statuses as one-at-a-time ``check_impl`` runs
   (``manifest.check_entry``, one call per entry, no sharing) on a subset, and the wall
   time of a few separate ``isval check-impl`` processes for comparison;
-- sample/pdf evaluations (rows passed to the user's code) per check, on that subset;
+- sample/pdf evaluations (rows passed to the user's code) per check, on that subset and
+  (``cpu_split``) on every entry, with the CPU seconds by part of a warm run in one process;
 - detection power: every mutant fails every check ``tests/test_impl.py`` requires.
 
 Goals (issue 15): cold <= 25 s, warm <= 15 s wall on this 2-core machine.
@@ -98,7 +99,8 @@ def child(manifest: str, cache_dir: str, out: str) -> None:
     batch = Batch(cache=cache)
     reports = batch.run(entries)
     doc = {"import_s": t_import, "phases": batch.timings, "in_process_s": time.perf_counter() - t0,
-           "cache": {"hits": cache.hits, "misses": cache.misses, "corrupt": cache.corrupt},
+           "cache": {"hits": cache.hits, "misses": cache.misses, "corrupt": cache.corrupt,
+                     "lib_hits": cache.lib_hits, "lib_misses": cache.lib_misses},
            "exit_code": exit_code(reports), "report": json.loads(to_json(reports, __version__))}
     Path(out).write_text(json.dumps(doc))
 
@@ -195,6 +197,89 @@ def one_at_a_time(manifest: Path, names: list[str]) -> dict:
     return out
 
 
+def cpu_split(manifest: Path, cache_dir: str) -> dict:
+    """CPU seconds by part of a warm batch run, in this process, one entry at a time (``jobs=1``):
+    per check (this process's CPU between the checks' starts), the per-entry rest (worker
+    start-up on our side, reference look-up, report), and the isolated workers' CPU (user code
+    evaluations and worker start-up: a child's CPU is counted when it is reaped, at the
+    entry's end); plus the rows sent to sample/pdf/inverse per check, for every entry."""
+    sys.path.insert(0, str(ROOT))
+    from isval_sym import impl, isolate
+    from isval_sym.batch import Batch
+    from isval_sym.cache import ReferenceCache
+    from isval_sym.manifest import load_manifest
+
+    def cpu() -> tuple[float, float]:
+        a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+        return a.ru_utime + a.ru_stime, b.ru_utime + b.ru_stime
+
+    entries = load_manifest(str(manifest))
+    by_check: dict[str, float] = {}
+    rows: dict[str, dict[str, list[int]]] = {}
+    current, counts = ["setup"], {}
+    orig_run = impl.run_checks
+
+    def run_checks(checks, ctx, progress=None):
+        mark = [time.process_time(), "setup"]
+
+        def step(name: str) -> None:
+            now = time.process_time()
+            if mark[1] != "setup":
+                by_check[mark[1]] = by_check.get(mark[1], 0.0) + now - mark[0]
+            mark[0], mark[1] = now, str(name)
+            current[0] = str(name)
+            if progress:
+                progress(name)
+        out = orig_run(checks, ctx, step)
+        by_check[mark[1]] = by_check.get(mark[1], 0.0) + time.process_time() - mark[0]
+        return out
+
+    saved = {role: getattr(isolate.Isolated, role) for role in ("sample", "pdf", "inverse")}
+
+    def counting(role: str):
+        orig = saved[role]
+
+        def call(self, a, params):
+            counts[current[0]] = counts.get(current[0], 0) + len(a)
+            return orig(self, a, params)
+        return call
+
+    impl.run_checks = run_checks
+    for role in saved:
+        setattr(isolate.Isolated, role, counting(role))
+    batch = Batch(cache=ReferenceCache(cache_dir), jobs=1)
+    c0 = cpu()
+    try:
+        for path in dict.fromkeys(e.spec for e in entries):
+            batch.spec(path)
+        c1 = cpu()
+        libs = batch._compile_all(entries, [])
+        c2 = cpu()
+        entry_self = entry_children = 0.0
+        for k, e in enumerate(entries):
+            counts.clear()
+            current[0] = "setup"
+            a = cpu()
+            batch.check(e, libs.get(k))
+            b = cpu()
+            entry_self += b[0] - a[0]
+            entry_children += b[1] - a[1]
+            for check, n in counts.items():
+                rows.setdefault(check, {}).setdefault("rows", []).append(n)
+    finally:
+        impl.run_checks = orig_run
+        for role, orig in saved.items():
+            setattr(isolate.Isolated, role, orig)
+    checks_total = sum(by_check.values())
+    return {"load_s": {"self": round(c1[0] - c0[0], 2), "children": round(c1[1] - c0[1], 2)},
+            "compile_s": {"self": round(c2[0] - c1[0], 2), "children": round(c2[1] - c1[1], 2)},
+            "checks_self_s": {k: round(v, 2) for k, v in sorted(by_check.items(), key=lambda kv: -kv[1])},
+            "per_entry_rest_self_s": round(entry_self - checks_total, 2),
+            "workers_s": round(entry_children, 2), "entries": len(entries),
+            "rows_per_check": {k: {"min": min(v["rows"]), "median": statistics.median(v["rows"]),
+                                   "max": max(v["rows"]), "total": sum(v["rows"])} for k, v in rows.items()}}
+
+
 def cli_one(manifest: Path, name: str, work: Path) -> float:
     """Wall time of a separate ``isval check-impl SPEC --c FILE`` process for one entry."""
     sys.path.insert(0, str(ROOT))
@@ -217,9 +302,11 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="isval_bench_batch_"))
     manifest = build_manifest(work)
     cache_dir = str(work / "cache")
+    load_start = os.getloadavg()
     cold = timed_run(manifest, cache_dir, work, "cold")
     warm = timed_run(manifest, cache_dir, work, "warm")
     rows_cold, rows_warm = per_entry(cold), per_entry(warm)
+    split = cpu_split(manifest, cache_dir)
     singles = one_at_a_time(manifest, SUBSET)
     cli_walls = {n: cli_one(manifest, n, work) for n in CLI_SUBSET}
 
@@ -253,7 +340,9 @@ def main() -> None:
 
     doc = {
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                    "load_avg_at_end": os.getloadavg()},
+                    "load_avg_at_start": load_start, "load_avg_at_end": os.getloadavg()},
+        "kinds": {"gen": sum(r["name"].startswith("gen:") for r in rows_cold),
+                  "mut": sum(r["name"].startswith("mut:") for r in rows_cold)},
         "implementations": len(rows_cold),
         "goals_s": {"cold": GOAL_COLD_S, "warm": GOAL_WARM_S},
         "cold": summary(cold, rows_cold), "warm": summary(warm, rows_warm),
@@ -266,6 +355,8 @@ def main() -> None:
                                   for k, v in evals.items()},
         "detection": detection,
         "time_breakdown_cold": breakdown(cold),
+        "time_breakdown_warm": breakdown(warm),
+        "cpu_split_warm": split,
         "entries": [dict(r, warm_seconds=rw["seconds"]) for r, rw in zip(rows_cold, rows_warm)],
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
@@ -276,20 +367,30 @@ def main() -> None:
 
 def markdown(doc: dict) -> str:
     c, w = doc["cold"], doc["warm"]
+    kinds = doc.get("kinds", {})
     lines = ["# Batch mode: `isval check-impl --manifest`, 50 implementations", "",
-             f"{doc['implementations']} implementations (38 generated references double+float, 8 C mutants, 4 C folds); "
-             f"{doc['machine']['cpus']} cores, shared; load average at the end {doc['machine']['load_avg_at_end'][0]:.1f}.", "",
-             "| run | wall (s) | CPU (s) | goal | import | spec load | compile (parallel) | checks phase | median per impl | median fixed / checks per impl | cache hits/misses |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             f"{doc['implementations']} implementations ({kinds.get('gen', '?')} generated references double+float, "
+             f"{kinds.get('mut', '?')} C mutants and folds); {doc['machine']['cpus']} cores, shared: load average "
+             f"{doc['machine'].get('load_avg_at_start', [0])[0]:.1f} at the start, "
+             f"{doc['machine']['load_avg_at_end'][0]:.1f} at the end (other jobs run beside it: the wall times are "
+             "upper bounds, the CPU seconds are what the run costs).", "",
+             "| run | wall (s) | CPU (s) | goal (wall) | import | checks phase (load, compile, check) | median per impl | "
+             "median fixed / checks per impl | reference cache hits/misses | library cache hits/misses |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for label, s, goal in (("cold", c, doc["goals_s"]["cold"]), ("warm", w, doc["goals_s"]["warm"])):
         p = s["phases_s"]
-        lines.append(f"| {label} | **{s['wall_s']}** | {s.get('cpu_s', '-')} | ≤ {goal} | {s['import_s']} | {p['load']} | {p['compile']} | {p['check']} | "
+        lines.append(f"| {label} | **{s['wall_s']}** | {s.get('cpu_s', '-')} | ≤ {goal} | {s['import_s']} | "
+                     f"{round(p['load'] + p['compile'] + p['check'], 2)} | "
                      f"{s['median_per_impl_s']} | {s['median_fixed_per_impl_s']} / {s['median_checks_per_impl_s']} | "
-                     f"{s['cache']['hits']}/{s['cache']['misses']} |")
+                     f"{s['cache']['hits']}/{s['cache']['misses']} | "
+                     f"{s['cache'].get('lib_hits', '-')}/{s['cache'].get('lib_misses', '-')} |")
     o = doc["one_at_a_time"]
-    lines += ["", "CPU = user + system seconds of the batch process, its compilers and its isolated workers "
-              "(on an idle 2-core machine the wall time is at least CPU / 2).", "",
-              f"Sum over entries (2 run at a time): fixed {c['sum_fixed_per_impl_s']} s, checks {c['sum_checks_s']} s (cold).",
+    lines += ["", "CPU = user + system seconds of the batch process, its forked checking processes, compilers and "
+              "isolated workers (on an idle 2-core machine the wall time is at least CPU / 2). Entries are checked in "
+              "2 forked processes, one spec file's entries in one process (which loads the spec and compiles its C "
+              "files), so the load and compile phases are inside the checks phase.", "",
+              f"Sum over entries (2 at a time, wall): fixed {c['sum_fixed_per_impl_s']} s, checks {c['sum_checks_s']} s "
+              f"(cold); fixed {w['sum_fixed_per_impl_s']} s, checks {w['sum_checks_s']} s (warm).",
               f"Verdicts cold = warm: {doc['same_verdicts_cold_warm']}; one-at-a-time `check_impl` on {len(o['entries'])} "
               f"entries: {'same verdicts and per-check statuses' if not o['mismatches'] else 'MISMATCH ' + ', '.join(o['mismatches'])}; "
               f"median {o['median_in_process_s']} s each in process; separate `isval check-impl` processes: "
@@ -297,13 +398,34 @@ def markdown(doc: dict) -> str:
               "Detection power (every check tests/test_impl.py requires to fail, fails):", ""]
     for d in doc["detection"]:
         lines.append(f"- {d['name']}: {'yes' if d['all_required_failed'] else 'NO'} (failed: {', '.join(d['failed'])})")
-    b = doc["time_breakdown_cold"]
-    lines += ["", f"Where the time goes (cold; entry seconds summed, {b['entry_seconds_total']} s over 2 threads):", "",
-              "| part | seconds |", "|---|---|"]
-    lines += [f"| {k} | {v} |" for k, v in b["by_check_s"].items()]
-    lines += ["", "Most expensive specs (both precisions and mutants): "
-              + ", ".join(f"{k} {v} s" for k, v in b["by_spec_s"].items()) + ".",
-              "Slowest entries: " + "; ".join(f"{e['name']} {e['seconds']} s {e['checks_s']}" for e in b["slowest"]) + "."]
+    sp = doc.get("cpu_split_warm")
+    if sp:
+        total = (sum(sp["load_s"].values()) + sum(sp["compile_s"].values()) + sum(sp["checks_self_s"].values())
+                 + sp["per_entry_rest_self_s"] + sp["workers_s"])
+        lines += ["", f"Where the CPU goes (warm cache, {sp['entries']} entries one at a time in one process, "
+                  f"{total:.1f} CPU s besides the ~1 s import):", "", "| part | CPU s |", "|---|---|",
+                  f"| spec loading (parse in a budgeted child + lambdify) | {sp['load_s']['self']} + "
+                  f"{sp['load_s']['children']} (child) |",
+                  f"| C compilation (library cache) | {sp['compile_s']['self']} + {sp['compile_s']['children']} (cc) |"]
+        lines += [f"| check {k} (our side) | {v} |" for k, v in sp["checks_self_s"].items()]
+        lines += [f"| per entry, not in a check (worker launch, references from the cache, report) | "
+                  f"{sp['per_entry_rest_self_s']} |",
+                  f"| isolated workers (start-up: supervisor + Python + numpy import, about 0.16 s each; then the "
+                  f"user code's evaluations) | {sp['workers_s']} |"]
+        lines += ["", "Rows sent to the user's sample/pdf/inverse per check (every entry, warm):", "",
+                  "| check | min | median | max | total |", "|---|---|---|---|---|"]
+        for k, v in sp["rows_per_check"].items():
+            lines.append(f"| {k} | {v['min']} | {v['median']} | {v['max']} | {v['total']} |")
+    for label in ("cold", "warm"):
+        b = doc.get(f"time_breakdown_{label}")
+        if not b:
+            continue
+        lines += ["", f"Entry wall seconds by part ({label}; summed over entries, {b['entry_seconds_total']} s, "
+                  "2 at a time; under load these include waiting):", "", "| part | seconds |", "|---|---|"]
+        lines += [f"| {k} | {v} |" for k, v in b["by_check_s"].items()]
+        lines += ["", "Most expensive specs (both precisions and mutants): "
+                  + ", ".join(f"{k} {v} s" for k, v in b["by_spec_s"].items()) + ".",
+                  "Slowest entries: " + "; ".join(f"{e['name']} {e['seconds']} s {e['checks_s']}" for e in b["slowest"]) + "."]
     lines += ["", "Rows sent to the user's sample/pdf/inverse per check (one-at-a-time subset):", "",
               "| check | min | median | max |", "|---|---|---|---|"]
     for k, v in doc["evaluations_per_check"].items():

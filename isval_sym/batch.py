@@ -157,9 +157,8 @@ class Batch:
                 for fut in as_completed(futures):
                     out, counts = fut.result()
                     if self.cache is not None:
-                        self.cache.hits += counts[0]
-                        self.cache.misses += counts[1]
-                        self.cache.corrupt += counts[2]
+                        for name, n in zip(_COUNTERS, counts):
+                            setattr(self.cache, name, getattr(self.cache, name) + n)
                     for k, rep in out:
                         finished(k, rep)
         finally:
@@ -246,13 +245,16 @@ _FORKED: Optional[tuple[Batch, list[Entry]]] = None
 """What a forked checking process inherits (set by ``Batch._run_forked`` before the fork)."""
 
 
-def _check_group(group: list[int]) -> tuple[list[tuple[int, SpecReport]], tuple[int, int, int]]:
+_COUNTERS = ("hits", "misses", "corrupt", "lib_hits", "lib_misses")   # of a ReferenceCache
+
+
+def _check_group(group: list[int]) -> tuple[list[tuple[int, SpecReport]], tuple[int, ...]]:
     """In a forked process: load the group's spec, compile its C files, check its entries;
     the reports and the cache counts this added."""
     assert _FORKED is not None
     batch, entries = _FORKED
     c = batch.cache
-    before = (c.hits, c.misses, c.corrupt) if c is not None else (0, 0, 0)
+    before = tuple(getattr(c, n) for n in _COUNTERS) if c is not None else (0,) * len(_COUNTERS)
     mine = [entries[k] for k in group]
     work: list[str] = []
     try:
@@ -266,8 +268,8 @@ def _check_group(group: list[int]) -> tuple[list[tuple[int, SpecReport]], tuple[
     finally:
         for wd in work:
             shutil.rmtree(wd, ignore_errors=True)
-    after = (c.hits, c.misses, c.corrupt) if c is not None else (0, 0, 0)
-    return out, (after[0] - before[0], after[1] - before[1], after[2] - before[2])
+    after = tuple(getattr(c, n) for n in _COUNTERS) if c is not None else (0,) * len(_COUNTERS)
+    return out, tuple(a - b for a, b in zip(after, before))
 
 
 def _groups(entries: Sequence[Entry]) -> list[list[int]]:
