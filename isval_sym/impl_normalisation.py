@@ -17,7 +17,7 @@ band is ``|I - 1| <= k·se + floor`` with k the Student-t quantile of a normal z
 Everything but the implementation's pdf values (reference samples, p_in/pdf_ref there, the
 support points outside the image) is the spec side, ``prepare``d once per spec and options
 (shared by a batch run, cached on disk by ``cache``); ``check`` then sends the pdf one call
-with the usable reference samples and the stray candidates only (the other rows contribute
+per param vector with the usable reference samples and the stray candidates only (the other rows contribute
 0 by construction, so the estimate is unchanged).
 
 A spec that is expected to fail (``expect: FAILED``) is no reference: the plain RQMC check
@@ -86,7 +86,7 @@ class Prepared:
     VERSION = 1
 
     def rows(self) -> int:
-        """pdf rows one ``check`` sends to the implementation (one call)."""
+        """pdf rows one ``check`` sends to the implementation (one call per param vector)."""
         return int(self.img_use.sum()) + len(self.stray_x)
 
 
@@ -155,22 +155,24 @@ def _image_term(prep: Prepared, j: int, f: np.ndarray) -> dict[str, Any]:
 
 
 def _evaluate(prep: Prepared, pdf: PdfFn) -> tuple[np.ndarray, np.ndarray]:
-    """The pdf at every usable reference sample and every stray candidate: one call (its rows
-    carry their own param vectors); the other rows contribute 0 to either term."""
+    """The pdf at every usable reference sample and every stray candidate: one call per param
+    vector (as large as the other checks' calls, within the user time limit per call); the
+    other rows contribute 0 to either term."""
     R, N = int(prep.sizes[0]), int(prep.sizes[1])
-    S, p = prep.params.shape
-    P_img = np.repeat(prep.params, R * N, axis=0)
-    P_st = prep.params[prep.stray_at[:, 0]] if len(prep.stray_x) else np.zeros((0, p))
-    use = prep.img_use
-    x = np.vstack([prep.img_x[use], prep.stray_x])
-    f = np.zeros(0)
-    if len(x):
-        with np.errstate(all="ignore"):
-            f = np.asarray(pdf(x, np.vstack([P_img[use], P_st])), dtype=float).reshape(len(x))
-    n_use = int(use.sum())
     f_img = np.zeros(len(prep.img_x))      # unused rows (the reference is degenerate there) count 0
-    f_img[use] = f[:n_use]
-    return f_img, f[n_use:]
+    f_st = np.zeros(len(prep.stray_x))
+    for j, pv in enumerate(prep.params):
+        sl = slice(j * R * N, (j + 1) * R * N)
+        use = np.flatnonzero(prep.img_use[sl]) + j * R * N
+        st = np.flatnonzero(prep.stray_at[:, 0] == j)
+        x = np.vstack([prep.img_x[use], prep.stray_x[st]])
+        if not len(x):
+            continue
+        with np.errstate(all="ignore"):
+            f = np.asarray(pdf(x, np.broadcast_to(pv, (len(x), len(pv)))), dtype=float).reshape(len(x))
+        f_img[use] = f[:len(use)]
+        f_st[st] = f[len(use):]
+    return f_img, f_st
 
 
 def check(spec: Spec, pdf: PdfFn, *, points: int = 2 ** 14, image_points: int = IMAGE_POINTS,
