@@ -13,10 +13,10 @@ writes go to a temporary file in the same directory and are renamed into place
 
 Compiled C libraries (``compile``) are kept too, under ``lib/``, as ccache's direct mode
 does: the entry is named by the compiler's identity (resolved path, size, mtime,
-``--version``), its command line, the include-path environment, the driver's source and the
-user's file's path; it is used only when every file the compilation read (the user's
-file and each header, listed by ``cc -M`` when it was built) still has the SHA-256 it had
-then.  A library is code: it is only ever loaded by the isolated worker, exactly as a
+``--version``), its flags, the include-path environment, the driver's source, the user's
+file's path and ``isolate``'s source (which builds the command line); it is used only when
+every file the compilation read (the user's file and each header, listed by ``cc -M`` when
+it was built) still has the SHA-256 it had then.  A library is code: it is only ever loaded by the isolated worker, exactly as a
 freshly compiled one; a compile error is never cached (it is compiled, and reported, again).
 
 Directory: ``$ISVAL_CACHE_DIR``, else ``~/.cache/isval_sym``.
@@ -41,6 +41,7 @@ from .certificate import spec_hash
 from . import impl_normalisation
 from .impl import Reference, normalisation_reference, reference
 from .impl_normalisation import Prepared
+from . import isolate
 from .isolate import compile_c, render_driver
 from .model import Spec
 
@@ -179,16 +180,17 @@ class ReferenceCache:
         entry = None
         try:
             src = str(Path(source).resolve())
-            doc = {"format": FORMAT, "isval": __version__, "compiler": compiler, "identity": _compiler_identity(compiler[0]),
-                   "cflags": list(cflags), "source": src, "driver": render_driver(symbols, use_float),
-                   "env": {v: os.environ.get(v) for v in _COMPILER_ENV}}
+            doc = {"format": FORMAT, "isval": __version__, "compiler": compiler,
+                   "identity": _compiler_identity(compiler[0]), "cflags": list(cflags), "source": src,
+                   "driver": render_driver(symbols, use_float), "env": {v: os.environ.get(v) for v in _COMPILER_ENV},
+                   "build": _sha(isolate.__file__)}      # compile_c's own command line lives there
             digest = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
             entry = os.path.join(self.directory, "lib", digest[:2], digest)
             if _still_valid(entry):
                 shutil.copyfile(os.path.join(entry, "libimpl.so"), lib)
                 self.lib_hits += 1
                 return lib
-        except (OSError, ValueError, KeyError, TypeError):
+        except (OSError, ValueError, KeyError, TypeError, subprocess.SubprocessError):
             entry = None
         self.lib_misses += 1
         lib = compile_c(source, symbols, use_float, workdir, cflags)[0]
