@@ -40,6 +40,10 @@ ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
 TEMPLATE = ROOT / "benchmarks" / "templates" / "ref_wrapper.c.in"
 GOAL_COLD_S, GOAL_WARM_S = 25.0, 15.0
+BEFORE = ("Before the issue-15 speed-ups (commit 4fcd04a: normalisation at 2^14 points x 16 replicates per "
+          "param vector with one pdf call per replicate, spec side recomputed per entry, threads, no library cache): "
+          "idle machine 34.9 s cold / 38.2 s warm wall, 56.6 / 62.1 s CPU; the same code at load 8-10 beside this "
+          "run's: 58.8 / 57.7 s CPU (141 / 148 s wall).")
 
 # (spec, file, checks that must fail): as tests/test_impl.py MUTANTS (C only); folds fail coverage
 MUTANTS = [
@@ -385,6 +389,7 @@ def markdown(doc: dict) -> str:
                      f"{s['cache']['hits']}/{s['cache']['misses']} | "
                      f"{s['cache'].get('lib_hits', '-')}/{s['cache'].get('lib_misses', '-')} |")
     o = doc["one_at_a_time"]
+    lines += ["", BEFORE]
     lines += ["", "CPU = user + system seconds of the batch process, its forked checking processes, compilers and "
               "isolated workers (on an idle 2-core machine the wall time is at least CPU / 2). Entries are checked in "
               "2 forked processes, one spec file's entries in one process (which loads the spec and compiles its C "
