@@ -14,9 +14,9 @@ What one-at-a-time ``check-impl`` runs repeat is done once here:
 - entries are checked ``jobs`` at a time: in ``jobs`` forked processes, the entries of one
   spec file in one process, which loads the spec, compiles their C files and checks them
   (so the spec and its references are made once, and no interpreter lock serialises the
-  two cores' Python work); or, where fork is not available or ``jobs`` is 1, in threads
-  after every spec is loaded and every C file compiled.  Each entry's user code still runs
-  in its own isolated worker, as in ``check-impl``.
+  two cores' Python work); or, where fork is not available (or other threads run) or
+  ``jobs`` is 1, in threads after every spec is loaded and every C file compiled.  Each
+  entry's user code still runs in its own isolated worker, as in ``check-impl``.
 
 Every entry goes through ``impl.check_impl`` with the same options as alone, so its
 verdict is the one-at-a-time verdict; the shared pieces are deterministic functions of
@@ -281,7 +281,9 @@ def _groups(entries: Sequence[Entry]) -> list[list[int]]:
 
 
 def _can_fork() -> bool:
-    return "fork" in multiprocessing.get_all_start_methods()
+    """Fork is available and safe: no other thread runs here (one could hold a lock the
+    child would inherit held; e.g. a caller's own threads)."""
+    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
 
 
 def check_manifest(entries: Sequence[Entry], *, cache: Optional[ReferenceCache] = None, jobs: int = 0,

@@ -263,3 +263,21 @@ def test_compiled_library_is_reused_until_a_file_it_read_changes(tmp_path):
     finally:
         for wd in work:
             shutil.rmtree(wd, ignore_errors=True)
+
+
+def test_batch_uses_threads_when_another_thread_runs(manifest, individual, tmp_path):
+    """Forking beside a running thread could inherit a held lock: the batch falls back to
+    threads and gives the same outcomes."""
+    import threading
+    from isval_sym import batch as batch_mod
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert not batch_mod._can_fork()
+        b = Batch(cache=ReferenceCache(str(tmp_path)), jobs=2)
+        assert [outcome(r) for r in b.run(load_manifest(manifest))] == individual
+        assert b.timings["load"] > 0 and b.timings["compile"] > 0      # the threaded path's phases
+    finally:
+        stop.set()
+        t.join()
