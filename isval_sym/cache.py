@@ -24,6 +24,7 @@ Directory: ``$ISVAL_CACHE_DIR``, else ``~/.cache/isval_sym``.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 import os
 import platform
@@ -60,8 +61,9 @@ def key(spec: Spec, points: int, seed: int, precision: str, kind: str = "referen
            "precision": precision, "reference": Reference.VERSION, "isval": __version__, "sympy": sp.__version__,
            "numpy": np.__version__, "python": platform.python_version()}
     if kind != "reference":
-        doc.update(kind=kind, normalisation=Prepared.VERSION, image_points=impl_normalisation.IMAGE_POINTS,
-                   stray_points=impl_normalisation.STRAY_POINTS)
+        defaults = {k: v.default for k, v in inspect.signature(impl_normalisation.prepare).parameters.items()
+                    if k in ("image_points", "stray_points", "replicates", "param_sets")}
+        doc.update(kind=kind, normalisation=Prepared.VERSION, **defaults)   # the options it is prepared with
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
