@@ -4,13 +4,19 @@ What one-at-a-time ``check-impl`` runs repeat is done once here:
 
 - each spec file is loaded once (``loading.load_limited``, under its budget) and compiled
   once (``compiled.compiled``, cached per spec object);
-- the reference side (``impl.Reference``: Sobol points, edge probes, T at both) is computed
-  once per (spec, points, seed, precision) and, with a ``cache.ReferenceCache``, read from
-  disk on the next run;
+- the reference side (``impl.Reference``: Sobol points, edge probes, T at both, and
+  ``impl_normalisation.Prepared``: the normalisation check's reference samples, p_in/pdf_ref
+  there and the support points outside the image) is computed once per (spec, points,
+  seed, precision) and, with a ``cache.ReferenceCache``, read from disk on the next run;
 - C files are compiled once per (file, symbols, ABI, flags), in parallel (a thread pool
-  over the compiler);
-- entries are then checked ``jobs`` at a time (threads in this process; each entry's user
-  code still runs in its own isolated worker, as in ``check-impl``).
+  over the compiler), and with a cache the built library is reused while nothing the
+  compilation read has changed (``ReferenceCache.compile``);
+- entries are checked ``jobs`` at a time: in ``jobs`` forked processes, the entries of one
+  spec file in one process, which loads the spec, compiles their C files and checks them
+  (so the spec and its references are made once, and no interpreter lock serialises the
+  two cores' Python work); or, where fork is not available (or other threads run) or
+  ``jobs`` is 1, in threads after every spec is loaded and every C file compiled.  Each
+  entry's user code still runs in its own isolated worker, as in ``check-impl``.
 
 Every entry goes through ``impl.check_impl`` with the same options as alone, so its
 verdict is the one-at-a-time verdict; the shared pieces are deterministic functions of
@@ -20,17 +26,19 @@ report for that entry only (its message names the file); the other entries still
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 import os
 import shutil
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from typing import Callable, Optional, Sequence
 
 from .cache import ReferenceCache
 from .compiled import compiled
 from .errors import SpecError
-from .impl import Reference, check_impl, reference
+from .impl import Reference, check_impl, normalisation_reference, reference
+from .impl_normalisation import Prepared
 from .isolate import ImplLoadError, compile_c, make_workdir
 from .loading import load_limited
 from .manifest import Entry
@@ -55,7 +63,7 @@ class Batch:
         self.cache = cache
         self.jobs = max(1, jobs or os.cpu_count() or 1)
         self._specs: dict[str, Spec | SpecError] = {}
-        self._refs: dict[tuple, Reference] = {}
+        self._refs: dict[tuple, Reference | Prepared] = {}
         self._lock = threading.Lock()
         self._key_locks: dict[object, threading.Lock] = {}
         self.timings: dict[str, float] = {}   # wall seconds of run()'s phases: load, compile, check
@@ -87,7 +95,21 @@ class Batch:
             if key not in self._refs:
                 self._refs[key] = (self.cache.get_or_compute(spec, points, seed, precision)
                                    if self.cache is not None else reference(spec, points, seed, precision))
-        return self._refs[key]
+        got = self._refs[key]
+        assert isinstance(got, Reference)
+        return got
+
+    def normalisation_reference(self, spec: Spec, points: int, seed: int, precision: str) -> Prepared:
+        """The shared spec side of the normalisation check, from the cache when it has it."""
+        key = ("normalisation", spec.path, points, seed, precision)
+        with self._once(("ref", key)):
+            if key not in self._refs:
+                self._refs[key] = (self.cache.get_or_compute_normalisation(spec, points, seed, precision)
+                                   if self.cache is not None else
+                                   normalisation_reference(spec, points, seed, precision))
+        got = self._refs[key]
+        assert isinstance(got, Prepared)
+        return got
 
     def check(self, entry: Entry, lib: Optional[str] = None) -> SpecReport:
         """Check one entry (``lib``: its C file compiled by :meth:`run`); carries the entry's expect."""
@@ -101,13 +123,46 @@ class Batch:
         def ref(precision: str) -> Reference:
             return self.reference(spec, entry.points, entry.seed, precision)
 
+        def norm_ref(precision: str, points: int) -> Prepared:
+            return self.normalisation_reference(spec, points, entry.seed, precision)
+
         report = check_impl(spec, c=entry.c, py=entry.py, sample=entry.sample, pdf=entry.pdf,
                             inverse=entry.inverse, precision=entry.precision,
                             compare_samples=entry.compare_samples, cflags=list(entry.cflags),
                             points=entry.points, seed=entry.seed, user_timeout=entry.timeout,
-                            lib=lib, ref=ref if isinstance(spec, Spec) else None)
+                            lib=lib, ref=ref if isinstance(spec, Spec) else None,
+                            norm_ref=norm_ref if isinstance(spec, Spec) else None)
         return dataclasses.replace(report, name=entry.name, expect=entry.expect,
                                    seconds=time.perf_counter() - t0)
+
+    def _entry(self, e: Entry, lib: "str | ImplLoadError | None") -> SpecReport:
+        """``check`` of one entry, or its ERROR report when its C file did not compile."""
+        if isinstance(lib, ImplLoadError):
+            return SpecReport(path=e.spec, name=e.name, verdict=Status.ERROR, assumptions=[],
+                              checks=[], seconds=0.0, error=str(lib), expect=e.expect)
+        return self.check(e, lib)
+
+    def _run_forked(self, entries: Sequence[Entry], groups: list[list[int]],
+                    finished: Callable[[int, SpecReport], None]) -> None:
+        """Check ``groups`` (entry indices sharing a spec file) in ``jobs`` forked processes:
+        each loads its group's spec, compiles its C files and checks its entries, so the
+        spec, its references (computed or read from the cache) and its libraries are made
+        once, in one process.  Cache counts are added to ``self.cache``'s."""
+        global _FORKED
+        _FORKED = (self, list(entries))
+        try:
+            ctx = multiprocessing.get_context("fork")
+            with ProcessPoolExecutor(max_workers=min(self.jobs, len(groups)), mp_context=ctx) as pool:
+                futures = [pool.submit(_check_group, g) for g in groups]
+                for fut in as_completed(futures):
+                    out, counts = fut.result()
+                    if self.cache is not None:
+                        for name, n in zip(_COUNTERS, counts):
+                            setattr(self.cache, name, getattr(self.cache, name) + n)
+                    for k, rep in out:
+                        finished(k, rep)
+        finally:
+            _FORKED = None
 
     def _compile_all(self, entries: Sequence[Entry], work: list[str]
                      ) -> dict[int, str | ImplLoadError]:
@@ -129,6 +184,8 @@ class Batch:
             wd = make_workdir()
             work.append(wd)
             try:
+                if self.cache is not None:
+                    return self.cache.compile(source, dict(sym), precision == "float32", wd, cflags)
                 return compile_c(source, dict(sym), precision == "float32", wd, cflags)[0]
             except ImplLoadError as err:
                 return err
@@ -143,9 +200,23 @@ class Batch:
     def run(self, entries: Sequence[Entry],
             progress: Optional[Callable[[int, int, SpecReport], None]] = None) -> list[SpecReport]:
         """Check every entry; reports in manifest order.  ``progress(done, total, report)`` after each."""
+        reports: list[Optional[SpecReport]] = [None] * len(entries)
+        done = [0]
+
+        def finished(k: int, rep: SpecReport) -> None:
+            reports[k] = rep
+            done[0] += 1
+            if progress:
+                progress(done[0], len(entries), rep)
+
+        t0 = time.perf_counter()
+        groups = _groups(entries)
+        if self.jobs > 1 and len(groups) > 1 and _can_fork():
+            self._run_forked(entries, groups, finished)
+            self.timings = {"load": 0.0, "compile": 0.0, "check": time.perf_counter() - t0}
+            return [r for r in reports if r is not None]
         work: list[str] = []
         try:
-            t0 = time.perf_counter()
             for path in dict.fromkeys(e.spec for e in entries):   # load each spec once, in order
                 try:
                     self.spec(path)
@@ -154,23 +225,12 @@ class Batch:
             t1 = time.perf_counter()
             libs = self._compile_all(entries, work)
             t2 = time.perf_counter()
-            reports: list[Optional[SpecReport]] = [None] * len(entries)
-            done = [0]
             lock = threading.Lock()
 
             def one(k: int) -> None:
-                lib = libs.get(k)
-                e = entries[k]
-                if isinstance(lib, ImplLoadError):
-                    rep = SpecReport(path=e.spec, name=e.name, verdict=Status.ERROR, assumptions=[],
-                                     checks=[], seconds=0.0, error=str(lib), expect=e.expect)
-                else:
-                    rep = self.check(e, lib)
-                reports[k] = rep
+                rep = self._entry(entries[k], libs.get(k))
                 with lock:
-                    done[0] += 1
-                    if progress:
-                        progress(done[0], len(entries), rep)
+                    finished(k, rep)
 
             with ThreadPoolExecutor(max_workers=self.jobs) as pool:
                 list(pool.map(one, range(len(entries))))
@@ -179,6 +239,51 @@ class Batch:
         finally:
             for wd in work:
                 shutil.rmtree(wd, ignore_errors=True)
+
+
+_FORKED: Optional[tuple[Batch, list[Entry]]] = None
+"""What a forked checking process inherits (set by ``Batch._run_forked`` before the fork)."""
+
+
+_COUNTERS = ("hits", "misses", "corrupt", "lib_hits", "lib_misses")   # of a ReferenceCache
+
+
+def _check_group(group: list[int]) -> tuple[list[tuple[int, SpecReport]], tuple[int, ...]]:
+    """In a forked process: load the group's spec, compile its C files, check its entries;
+    the reports and the cache counts this added."""
+    assert _FORKED is not None
+    batch, entries = _FORKED
+    c = batch.cache
+    before = tuple(getattr(c, n) for n in _COUNTERS) if c is not None else (0,) * len(_COUNTERS)
+    mine = [entries[k] for k in group]
+    work: list[str] = []
+    try:
+        for path in dict.fromkeys(e.spec for e in mine):
+            try:
+                batch.spec(path)
+            except SpecError:
+                pass
+        libs = batch._compile_all(mine, work)
+        out = [(k, batch._entry(e, libs.get(j))) for j, (k, e) in enumerate(zip(group, mine))]
+    finally:
+        for wd in work:
+            shutil.rmtree(wd, ignore_errors=True)
+    after = tuple(getattr(c, n) for n in _COUNTERS) if c is not None else (0,) * len(_COUNTERS)
+    return out, tuple(a - b for a, b in zip(after, before))
+
+
+def _groups(entries: Sequence[Entry]) -> list[list[int]]:
+    """Entry indices grouped by spec file (they share the spec's references), largest first."""
+    by: dict[str, list[int]] = {}
+    for k, e in enumerate(entries):
+        by.setdefault(e.spec, []).append(k)
+    return sorted(by.values(), key=lambda g: (-len(g), g[0]))
+
+
+def _can_fork() -> bool:
+    """Fork is available and safe: no other thread runs here (one could hold a lock the
+    child would inherit held; e.g. a caller's own threads)."""
+    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
 
 
 def check_manifest(entries: Sequence[Entry], *, cache: Optional[ReferenceCache] = None, jobs: int = 0,
