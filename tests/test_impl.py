@@ -218,15 +218,18 @@ def test_segfault_is_a_failed_check_with_the_point(private_tmp):
 
 
 def test_infinite_loop_hits_the_time_limit():
-    t0 = time.perf_counter()
     rep = run("uniform_disk_polar", MUT / "uniform_disk_loop.c", user_timeout=1.0)
-    took = time.perf_counter() - t0
     sc = next(c for c in rep.checks if c.check == "self-consistency")
     assert rep.verdict == "FAILED" and sc.status == "FAILED"
     assert "did not return within 1 s" in sc.message and "uniform_disk_polar_sample" in sc.message
     u = sc.where["crash_point"]["u"]
     assert (2 * u[0] - 1) ** 2 + (2 * u[1] - 1) ** 2 >= 1.0   # a rejected candidate
-    assert took < 8.0        # later checks fail at once (poisoned), not after another time-out each
+    # later checks that call the sampler fail at once with the same finding (the code is
+    # poisoned), not after another time-out each: a time-out takes >= 1 s however idle the
+    # machine, a poisoned call a few microseconds
+    later = [c for c in rep.checks if c.check in ("pdf-vs-reference", "sanity", "coverage")]
+    assert later and all(c.status == "FAILED" and c.message == sc.message for c in later)
+    assert all(c.seconds < 1.0 for c in later), [(c.check, c.seconds) for c in later]
 
 
 def test_python_exception_is_a_failed_check():
