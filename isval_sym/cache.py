@@ -19,7 +19,9 @@ every file the compilation read (the user's file and each header, listed by ``cc
 it was built) still has the SHA-256 it had then.  A library is code: it is only ever loaded by the isolated worker, exactly as a
 freshly compiled one; a compile error is never cached (it is compiled, and reported, again).
 
-Directory: ``$ISVAL_CACHE_DIR``, else ``~/.cache/isval_sym``.
+Directory: ``$ISVAL_CACHE_DIR``, else ``~/.cache/isval_sym``.  Size: at most
+``$ISVAL_CACHE_MAX_MB`` MiB (default :data:`MAX_MB`); after each write the least recently
+used entries (a hit refreshes an entry's mtime) are removed until the cache is at 90 % of it.
 """
 from __future__ import annotations
 
@@ -47,6 +49,66 @@ from .isolate import compile_c, render_driver
 from .model import Spec
 
 FORMAT = 1
+MAX_MB = 1024
+"""Default bound of the cache's size (``$ISVAL_CACHE_MAX_MB`` overrides): a reference entry
+is 1–10 MB per spec and precision, so a library of about a hundred specs fits."""
+
+
+def max_bytes() -> int:
+    """The cache's size bound in bytes (``$ISVAL_CACHE_MAX_MB``, else :data:`MAX_MB`)."""
+    try:
+        mb = float(os.environ.get("ISVAL_CACHE_MAX_MB", MAX_MB))
+    except ValueError:
+        mb = MAX_MB
+    return int(max(mb, 0.0) * 2 ** 20)
+
+
+def _entries(directory: str) -> list[tuple[float, int, str]]:
+    """(mtime, bytes, path) of every entry: a reference .npz file or a library directory."""
+    out = []
+    for sub in ("reference", "lib"):
+        root = os.path.join(directory, sub)
+        for d, dirs, files in os.walk(root):
+            if sub == "lib" and os.path.isfile(os.path.join(d, "deps.json")):
+                dirs[:] = []
+                try:
+                    size = sum(os.path.getsize(os.path.join(d, f)) for f in os.listdir(d))
+                    out.append((os.path.getmtime(d), size, d))
+                except OSError:
+                    pass
+                continue
+            for f in files:
+                if f.endswith(".npz") and not f.startswith(".tmp-"):
+                    p = os.path.join(d, f)
+                    try:
+                        st = os.stat(p)
+                        out.append((st.st_mtime, st.st_size, p))
+                    except OSError:
+                        pass
+    return out
+
+
+def trim(directory: str, limit: int) -> int:
+    """Remove the least recently used entries until the cache holds at most 90 % of
+    ``limit`` bytes (nothing when it is within ``limit``); the number removed."""
+    entries = _entries(directory)
+    total = sum(b for _, b, _ in entries)
+    if total <= limit:
+        return 0
+    removed = 0
+    for _, size, path in sorted(entries):
+        if total <= 0.9 * limit:
+            break
+        if os.path.isdir(path):
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            try:
+                os.unlink(path)
+            except OSError:
+                continue
+        total -= size
+        removed += 1
+    return removed
 
 
 def default_dir() -> str:
@@ -128,10 +190,12 @@ class ReferenceCache:
             return None
         try:
             with np.load(path, allow_pickle=False) as z:
-                return make(z)
+                got = make(z)
         except Exception:   # any unreadable entry is a miss, never an error
             self.corrupt += 1
             return None
+        _touch(path)   # recently used: the last to be trimmed
+        return got
 
     def store(self, digest: str, ref: Reference | Prepared) -> None:
         """Write atomically (temporary file + rename); a failed write leaves no entry."""
@@ -146,6 +210,7 @@ class ReferenceCache:
             except BaseException:
                 os.unlink(tmp)
                 raise
+            trim(self.directory, max_bytes())
         except OSError:
             pass   # an unwritable cache only costs time
 
@@ -190,6 +255,7 @@ class ReferenceCache:
             entry = os.path.join(self.directory, "lib", digest[:2], digest)
             if _still_valid(entry):
                 shutil.copyfile(os.path.join(entry, "libimpl.so"), lib)
+                _touch(entry)
                 self.lib_hits += 1
                 return lib
         except (OSError, ValueError, KeyError, TypeError, subprocess.SubprocessError):
@@ -201,6 +267,7 @@ class ReferenceCache:
                 deps = _dependencies(compiler, source, Path(workdir) / "isval_driver.c", cflags, workdir)
                 if deps is not None:
                     _store_lib(entry, lib, deps)
+                    trim(self.directory, max_bytes())
             except (OSError, ValueError, subprocess.SubprocessError):
                 pass   # not cached: only costs time
         return lib
@@ -249,6 +316,13 @@ def _dependencies(compiler: list[str], source: str, driver: Path, cflags: Sequen
             return None                   # e.g. a name with a space: do not guess
         deps[path] = _sha(path)
     return deps if str(src) in deps else None
+
+
+def _touch(path: str) -> None:
+    try:
+        os.utime(path)
+    except OSError:
+        pass
 
 
 def _still_valid(entry: str) -> bool:

@@ -281,3 +281,27 @@ def test_batch_uses_threads_when_another_thread_runs(manifest, individual, tmp_p
     finally:
         stop.set()
         t.join()
+
+
+def test_cache_is_trimmed_to_its_bound_least_recently_used_first(tmp_path, monkeypatch):
+    """Past $ISVAL_CACHE_MAX_MB the oldest entries go (to 90 % of the bound); an entry just
+    read is the most recent, so it stays; within the bound nothing is removed."""
+    import os
+    import time
+    from isval_sym import cache as cache_mod
+    d = tmp_path / "c"
+    for i in range(5):   # five 1 MiB entries, oldest first
+        p = d / "reference" / "ab" / f"e{i}.npz"
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(b"\0" * 2 ** 20)
+        os.utime(p, (time.time() - 100 + i, time.time() - 100 + i))
+    assert cache_mod.trim(str(d), 5 * 2 ** 20) == 0                       # within the bound
+    os.utime(d / "reference" / "ab" / "e0.npz")                             # e0 used just now
+    assert cache_mod.trim(str(d), int(3.5 * 2 ** 20)) == 2                  # 5 MiB -> 3 MiB <= 3.15
+    left = sorted(p.name for p in (d / "reference" / "ab").iterdir())
+    assert left == ["e0.npz", "e3.npz", "e4.npz"]
+    monkeypatch.setenv("ISVAL_CACHE_MAX_MB", "0.5")
+    assert cache_mod.max_bytes() == 2 ** 19
+    spec = load_spec("specs/uniform_disk_polar.yaml")
+    ReferenceCache(str(d)).get_or_compute(spec, 1024, 0, "float64")        # a write trims
+    assert sum(f.stat().st_size for f in d.rglob("*") if f.is_file()) <= 2 ** 19
