@@ -413,12 +413,36 @@ def compile_cond(c: sp.Basic) -> Tri:
         op = c.rel_op
         analytic = bool(dexpr.free_symbols) and not dexpr.has(*_NONANALYTIC)
 
+        mono: dict[int, Any] = {}
+
+        def touching(box: dict) -> Optional[bool]:
+            """An enclosure that straddles 0 only by round-off at an exact zero on the box's
+            boundary (``sqrt(2)*sqrt(u) - 1`` at ``u = 1/2``): the monotone reduction of
+            :class:`_Monotone` proves ``d >= 0`` (or ``<= 0``) on the box, and the centre's sign
+            makes ``d`` not identically 0 (so the strict relation holds almost everywhere)."""
+            mid = _centre_sign(d, box)
+            if mid == 0:
+                return None
+            if mid not in mono:
+                try:
+                    mono[mid] = _Monotone(dexpr if mid > 0 else -dexpr, sorted(dexpr.free_symbols, key=str))
+                except Undefined:
+                    mono[mid] = None
+            m = mono[mid]
+            if m is None or not m.min_nonneg(box):
+                return None
+            return op in (">", ">=") if mid > 0 else op in ("<", "<=")
+
         def rel(box: dict) -> Optional[bool]:
             try:
                 lo, hi = d(box)
             except Undefined:
                 return None
             slo, shi = _sign(lo), _sign(hi)
+            if analytic and op in ("<", "<=", ">", ">=") and slo < 0 < shi:
+                got = touching(box)
+                if got is not None:
+                    return got
             if analytic and op in ("<", "<=", ">", ">=") and ((shi == 0 and slo < 0) or (slo == 0 and shi > 0)):
                 # d <= 0 (or >= 0) on the box and d != 0 at its centre: d is analytic and not
                 # identically 0, so {d = 0} is a null set and the condition is decided almost everywhere
@@ -608,7 +632,33 @@ class _Monotone:
             face = dict(box)
             face[s] = (end, end)
             return self.min_nonneg(face)
-        return False
+        return self._zero_on_face(box)
+
+    def _zero_on_face(self, box: Box) -> bool:
+        """On a face where some coordinates are fixed at exact points: ``e`` with them
+        substituted is identically 0 by sympy (``r*(sqrt(2)*sqrt(1/2) - 1)``), so its minimum is 0."""
+        fixed = {s: _to_rational(v[0]) for s, v in box.items()
+                 if self.e.has(s) and not _isinf(v[0]) and v[0] == v[1]}
+        if not fixed:
+            return False
+        # the other coordinates on the open face: s = lo + (hi - lo)·w/(1 + w), w > 0 (exact, so
+        # sympy sees lo < s < hi: sqrt((1 - c)**2) = 1 - c where c < 1)
+        free = {}
+        for s, (lo, hi) in sorted(box.items(), key=lambda kv: str(kv[0])):
+            if s in fixed or not self.e.has(s) or _isinf(lo) or _isinf(hi):
+                continue
+            w = sp.Symbol(f"w_{s}", positive=True)
+            a, b = _to_rational(lo), _to_rational(hi)
+            free[s] = a + (b - a) * w / (1 + w)
+        key = ("face",) + tuple(sorted((str(k), str(v)) for k, v in list(fixed.items()) + list(free.items())))
+        if key not in self.exact:
+            if len(self.exact) >= _MAX_EXACT:
+                return False
+            try:
+                self.exact[key] = sp.cancel(self.e.xreplace(fixed).xreplace(free)) == 0
+            except Exception:
+                self.exact[key] = False
+        return self.exact[key]
 
 
 def _exact_nonneg(e: sp.Expr, box: Box) -> bool:

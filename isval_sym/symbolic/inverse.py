@@ -23,9 +23,16 @@ from ..derive import output_substitution
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from . import branches as inverse_trig
+from flint import arb
+
+from .interval import Box, compile_expr, decide_boxes, initial_box, nonneg_boxes
 from .core import (OPS_LIMITS, REPLAY_METHOD, STRATEGIES, Context, Runner, Undecided, apply_strategy, common_factor,
                    decide_rel, factor_sums, is_zero, make_context, num_at, ops, piecewise_branches,
                    proved_positive, replay, replay_failure, resolve_piecewise, sstr)
+
+
+VACUOUS = "vacuous_interval"
+VACUOUS_BOXES = 2000
 
 
 def _linear_angle(phi: sp.Expr, inputs: tuple[sp.Symbol, ...]) -> Optional[tuple[sp.Symbol, sp.Expr, sp.Expr]]:
@@ -70,13 +77,71 @@ def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict) -> Optio
 def _inverse_setup(spec_inverse: tuple, out_sub: dict, base: dict, inputs: tuple,
                    sub: dict) -> tuple[list[sp.Expr], list[tuple[sp.Expr, Optional[tuple]]]]:
     """Composed residuals T⁻¹(T(u))_k − u_k and the analysis of each atan2 in them."""
-    res = [(e.xreplace(base).xreplace(out_sub) - u) for e, u in zip(spec_inverse, inputs)]
+    # T's own params are renamed by ``base`` too (T(u) is written in the spec's symbols)
+    res = [(e.xreplace(out_sub).xreplace(base) - u) for e, u in zip(spec_inverse, inputs)]
     atans = sorted(set().union(*[r.atoms(sp.atan2) for r in res]), key=sstr)
     return res, [(a, _atan2_angle(a, inputs, sub)) for a in atans]
 
 
-def _cells(angles: list[tuple], inputs: tuple) -> list[dict[sp.Symbol, tuple[sp.Expr, sp.Expr]]]:
-    """Split (0,1) for each angle input where alpha + beta*u crosses an odd multiple of pi."""
+def _linear_cuts(res: list[sp.Expr], ctx: Context) -> dict[sp.Symbol, list[sp.Expr]]:
+    """Per input u, the points of (0, 1) where a branch condition of the residuals that is
+    linear in u alone (``u < 5/6``, ``u < c``) changes: rational numbers, or expressions in
+    the params proved strictly inside (0, 1) over the whole param box by interval arithmetic.
+    Param-dependent points are kept only when their order with every other point of the same
+    input is proved likewise; the points come back sorted."""
+    atoms: set = set()
+    for r in res:
+        for _, c in piecewise_branches(r) if r.has(sp.Piecewise) else []:
+            atoms |= {a for a in c.atoms(sp.core.relational.Relational)}
+    pbox = {p: v for p, v in initial_box((), ctx.ranges).items()}
+    found: dict[sp.Symbol, set] = {}
+    for a in sorted(atoms, key=sstr):
+        d = sp.expand(a.lhs - a.rhs)
+        us = d.free_symbols & set(ctx.inputs)
+        if len(us) != 1:
+            continue
+        u = next(iter(us))
+        try:
+            poly = sp.Poly(d, u)
+        except sp.PolynomialError:
+            continue
+        if poly.degree() != 1 or poly.all_coeffs()[0].free_symbols & set(ctx.inputs):
+            continue
+        c1, c0 = poly.all_coeffs()
+        root = sp.cancel(-c0 / c1)
+        if root.free_symbols - set(ctx.params):
+            continue
+        if root.is_number:
+            if root.is_rational and 0 < root < 1:
+                found.setdefault(u, set()).add(root)
+            continue
+        if (nonneg_boxes(root, sp.true, pbox, strict=True) is not None
+                and nonneg_boxes(1 - root, sp.true, pbox, strict=True) is not None
+                and (c1.is_number or nonneg_boxes(c1, sp.true, pbox, strict=True) is not None
+                     or nonneg_boxes(-c1, sp.true, pbox, strict=True) is not None)):
+            found.setdefault(u, set()).add(root)
+    out: dict[sp.Symbol, list[sp.Expr]] = {}
+    for u, pts in found.items():
+        nums = sorted((p for p in pts if p.is_number), key=float)
+        syms = sorted((p for p in pts if not p.is_number), key=sstr)
+        kept = list(nums)
+        for p in syms:
+            if all(nonneg_boxes(p - q, sp.true, pbox, strict=True) is not None
+                   or nonneg_boxes(q - p, sp.true, pbox, strict=True) is not None for q in kept):
+                kept.append(p)
+        mids = {}
+        for p in kept:
+            lo, hi = compile_expr(p)(pbox)
+            mids[p] = float((arb(lo) + arb(hi)) / 2)
+        out[u] = sorted(kept, key=lambda p: mids[p])
+    return out
+
+
+def _cells(angles: list[tuple], inputs: tuple,
+           linear: Optional[dict[sp.Symbol, list[sp.Expr]]] = None) -> list[dict[sp.Symbol, tuple[sp.Expr, sp.Expr]]]:
+    """Split (0,1) for each angle input where alpha + beta*u crosses an odd multiple of pi,
+    and at the ``linear`` branch points (:func:`_linear_cuts`, only with numeric angle cuts absent
+    on that input)."""
     cuts: dict[sp.Symbol, set] = {}
     for _, (phi, u, alpha, beta) in angles:
         lo, hi = sorted([float(alpha), float(alpha + beta)])
@@ -86,6 +151,10 @@ def _cells(angles: list[tuple], inputs: tuple) -> list[dict[sp.Symbol, tuple[sp.
                 cuts.setdefault(u, set()).add(c)
     axes = []
     for u in inputs:
+        if linear and u in linear and u not in cuts:
+            pts = [sp.Integer(0)] + list(linear[u]) + [sp.Integer(1)]
+            axes.append([(u, (a, b)) for a, b in zip(pts, pts[1:])])
+            continue
         pts = [sp.Integer(0)] + sorted(cuts.get(u, set()), key=float) + [sp.Integer(1)]
         axes.append([(u, (a, b)) for a, b in zip(pts, pts[1:])])
     return [dict(c) for c in itertools.product(*axes)]
@@ -93,27 +162,112 @@ def _cells(angles: list[tuple], inputs: tuple) -> list[dict[sp.Symbol, tuple[sp.
 
 def _cell_sub(cell: dict, ctx: Context) -> dict[sp.Symbol, sp.Expr]:
     sub = dict(ctx.interval)
+    psub = {p: ctx.interval[p] for p in ctx.params if p in ctx.interval}
     for u, (a, b) in cell.items():
         t = ctx.fresh[u]
+        a, b = sp.sympify(a).xreplace(psub), sp.sympify(b).xreplace(psub)   # param-dependent ends
         sub[u] = a + (b - a) * t / (1 + t)
     return sub
 
 
-def _cell_pieces(r: sp.Expr, repl: dict, csub: dict) -> list[tuple[sp.Expr, sp.Basic]]:
-    """The residual on one cell: its Piecewise resolved where decided, else its reachable branches."""
+def _cell_box(cell: dict, ctx: Context) -> tuple[dict, Box]:
+    """The cell as an affine chart and a box: ``u = a + (b - a)·τ_u`` with τ_u ∈ [0, 1] (exact in
+    sympy, so non-dyadic or param-dependent ends such as 5/6 or c lose nothing) and the params on
+    their ranges.  Interval decisions on the cell are made on ``cond(chart)`` over the box."""
+    box = initial_box(ctx.inputs, ctx.ranges)
+    aff: dict = {}
+    for u, (a, b) in cell.items():
+        if (a, b) == (0, 1):
+            continue
+        tau = sp.Symbol(f"tau_{u.name}", positive=True)
+        aff[u] = sp.sympify(a) + (sp.sympify(b) - sp.sympify(a)) * tau
+        del box[u]
+        box[tau] = initial_box((tau,), {})[tau]
+    return aff, box
+
+
+def _factor_radicands(c: sp.Basic) -> sp.Basic:
+    """Each power of a sum with a non-integer exponent gets its base factored (an identity), so
+    interval arithmetic sees ``sqrt((c - 1)**2*(1 - τ))`` instead of a product whose enclosure
+    dips below 0."""
+    return c.replace(lambda x: isinstance(x, sp.Pow) and not x.exp.is_integer and isinstance(x.base, (sp.Add, sp.Mul)),
+                     lambda x: sp.Pow(sp.factor(x.base), x.exp))
+
+
+def _on_box(c: sp.Basic, cbox: tuple[dict, Box]) -> Optional[bool]:
+    """Truth value of ``c`` on the whole cell by interval arithmetic (almost everywhere: see
+    :mod:`.interval`), or None."""
+    aff, box = cbox
+    c = _factor_radicands(c.xreplace(aff))
+    if not c.free_symbols <= set(box):
+        return None
+    got = decide_boxes(c, box, VACUOUS_BOXES)
+    return None if got is None else got[0]
+
+
+def _vacuous(c: sp.Basic, cbox: tuple[dict, Box]) -> bool:
+    """The piece condition ``c`` is false on the whole cell, by interval arithmetic."""
+    return c is not sp.true and _on_box(c, cbox) is False
+
+
+def _no_ite(e: sp.Basic) -> sp.Basic:
+    """ITE(a, b, c) written as (a & b) | (~a & c), which the decisions below understand."""
+    return e.replace(lambda x: isinstance(x, sp.ITE),
+                     lambda x: sp.Or(sp.And(x.args[0], x.args[1]), sp.And(sp.Not(x.args[0]), x.args[2])))
+
+
+def _decide_on_cell(c: sp.Basic, csub: dict, box: Optional[tuple[dict, Box]]) -> Optional[bool]:
+    """With a cell ``box``, interval arithmetic on the cell's chart; else (or if undecided)
+    ``decide_rel`` on the cell substitution."""
+    if box is not None:
+        d = _on_box(c, box)
+        if d is not None:
+            return d
+    return decide_rel(c, csub)
+
+
+def _resolve_on_cell(e: sp.Expr, csub: dict, box: tuple[dict, Box]) -> sp.Expr:
+    """Each Piecewise (innermost first) replaced by the branch that provably applies on the cell."""
+    def pick(pw: sp.Piecewise) -> sp.Expr:
+        for expr, cond in pw.args:
+            d = _decide_on_cell(cond, csub, box)
+            if d is True:
+                return expr
+            if d is None:
+                raise Undecided(sstr(cond))
+        raise Undecided("no branch applies")
+    return e.replace(lambda x: isinstance(x, sp.Piecewise), pick)
+
+
+def _cell_pieces(r: sp.Expr, repl: dict, csub: dict, box: Optional[tuple[dict, Box]] = None) -> list[tuple[sp.Expr, sp.Basic]]:
+    """The residual on one cell: its Piecewise resolved where decided, else its reachable branches.
+    With the cell ``box`` (certificates with ``linear_cuts``), ITE conditions are expanded and
+    conditions sympy leaves undecided are decided by interval arithmetic on the box."""
     e = r.xreplace(repl)
+    if box is not None:
+        e = _no_ite(e)
+        try:
+            return [(_resolve_on_cell(e, csub, box), sp.true)]
+        except Undecided:
+            return [(b, c) for b, c in piecewise_branches(e) if _decide_on_cell(c, csub, box) is not False]
     try:
         return [(resolve_piecewise(e, csub), sp.true)]
     except Undecided:
         return [(b, c) for b, c in piecewise_branches(e) if decide_rel(c, csub) is not False]
 
 
-def _inverse_cell_job(r: sp.Expr, repl: dict, csub: dict, strategies: tuple[str, ...]) -> tuple[str, Any]:
-    """('zero', [[strategy, variant] per piece]) | ('nonzero', residual) for one residual on one cell."""
-    pieces = _cell_pieces(r, repl, csub)
+def _inverse_cell_job(r: sp.Expr, repl: dict, csub: dict, strategies: tuple[str, ...],
+                      box: Optional[tuple[dict, Box]] = None, v2: bool = False) -> tuple[str, Any]:
+    """('zero', [[strategy, variant] per piece]) | ('nonzero', residual) for one residual on one cell.
+    A piece whose condition interval arithmetic shows false on the cell's box is ``["vacuous_interval"]``;
+    ``v2``: the pieces of :func:`_cell_pieces` with the box."""
+    pieces = _cell_pieces(r, repl, csub, box if v2 else None)
     last = ""
     steps = []
     for b, c in pieces:
+        if box is not None and _vacuous(c, box):
+            steps.append([VACUOUS])
+            continue
         ok = False
         for strat in strategies:
             if ops(b) > OPS_LIMITS.get(strat, ops(b)):
@@ -133,12 +287,18 @@ def _inverse_cell_job(r: sp.Expr, repl: dict, csub: dict, strategies: tuple[str,
     return ("zero", steps)
 
 
-def _replay_cell_job(r: sp.Expr, repl: dict, csub: dict, steps: list) -> Optional[str]:
-    """None if each piece of the residual on the cell is 0 by its recorded [strategy, variant], else why not."""
-    pieces = _cell_pieces(r, repl, csub)
+def _replay_cell_job(r: sp.Expr, repl: dict, csub: dict, steps: list, box: Optional[tuple[dict, Box]] = None,
+                     v2: bool = False) -> Optional[str]:
+    """None if each piece of the residual on the cell is 0 by its recorded [strategy, variant]
+    (or shown empty by interval arithmetic, ``["vacuous_interval"]``), else why not."""
+    pieces = _cell_pieces(r, repl, csub, box if v2 else None)
     if len(pieces) != len(steps):
         return f"{len(pieces)} pieces, the certificate records {len(steps)}"
-    for (b, _), step in zip(pieces, steps):
+    for (b, c), step in zip(pieces, steps):
+        if list(step) == [VACUOUS]:
+            if box is None or not _vacuous(c, box):
+                return f"piece on {sstr(c)[:120]} is not shown empty by interval arithmetic"
+            continue
         strat, variant = (list(step) + [None, None])[:2]
         if strat not in STRATEGIES or variant not in ("raw", "interval"):
             return f"unknown step {step!r}"
@@ -188,11 +348,12 @@ def prove_inverse(spec: Spec, budget: Budget) -> Optional[CheckResult]:
         return result(Status.FAILED, f"T⁻¹(T(u)) != u for {bad['input']} at {bad['point']} "
                       f"(|residual| {bad['residual']}, 50-digit evaluation)", where=bad,
                       strategy="exact-point evaluation")
-    units, unhandled, n_cells = _units(res, atans, names, ctx)
+    units, unhandled, n_cells = _units(res, atans, names, ctx, linear=True)
     branches = []
     status = Status.PROVED
-    for label, bcond, name, r, repl, bsub in units:
-        st, val = run.run(label, 3.0, _inverse_cell_job, r, repl, bsub, ("cancel", "canon", "trigsimp", "simplify"))
+    for label, bcond, name, r, repl, bsub, box in units:
+        st, val = run.run(label, 3.0, _inverse_cell_job, r, repl, bsub, ("cancel", "canon", "trigsimp", "simplify"),
+                          box, True)
         if st == "ok" and val[0] == "zero":
             run.note("zero")
             branches.append({"condition": bcond, "input": name, "status": Status.PROVED,
@@ -201,7 +362,7 @@ def prove_inverse(spec: Spec, budget: Budget) -> Optional[CheckResult]:
             status = Status.UNKNOWN
             branches.append({"condition": bcond, "input": name, "status": Status.UNKNOWN,
                              "strategy": None, "residual": val[1] if st == "ok" else st})
-    extra = {"branches": branches, "strategy": _STRATEGY, "unhandled_atan2": unhandled}
+    extra = {"branches": branches, "strategy": _STRATEGY, "unhandled_atan2": unhandled, "linear_cuts": True}
     if status == Status.PROVED:
         return result(Status.PROVED, f"T⁻¹(T(u)) = u proved on {n_cells} cell(s)", **extra)
     return result(Status.UNKNOWN, "T⁻¹(T(u)) = u not proved symbolically within budget", **extra)
@@ -211,15 +372,19 @@ _STRATEGY = ("per-cell resolution of branches; atan2(c sin phi, c cos phi) "
              "= phi - 2 pi k with c > 0 proved and phi in (-pi, pi) + 2 pi k on the cell")
 
 
-def _units(res: list[sp.Expr], atans: list, names: list[str], ctx: Context) -> tuple[list[tuple], list[str], int]:
-    """The (label, condition, input, residual, atan2 replacement, cell substitution) proof units,
-    the unhandled atan2 terms and the number of cells."""
+def _units(res: list[sp.Expr], atans: list, names: list[str], ctx: Context,
+           linear: bool = False) -> tuple[list[tuple], list[str], int]:
+    """The (label, condition, input, residual, atan2 replacement, cell substitution, cell box)
+    proof units, the unhandled atan2 terms and the number of cells.  ``linear``: cells are also
+    cut at the branch points of conditions linear in one input (:func:`_linear_cuts`; recorded
+    as ``linear_cuts`` in the certificate)."""
     angles = [(a, info) for a, info in atans if info is not None]
     unhandled = [sstr(a) for a, info in atans if info is None]
-    cells = _cells(angles, ctx.inputs)
+    cells = _cells(angles, ctx.inputs, _linear_cuts(res, ctx) if linear else None)
     units = []
     for cell in cells:
         csub = _cell_sub(cell, ctx)
+        cbox = _cell_box(cell, ctx)
         repl = {}
         for a, (phi, u, alpha, beta) in angles:
             lo, hi = cell[u]
@@ -231,9 +396,10 @@ def _units(res: list[sp.Expr], atans: list, names: list[str], ctx: Context) -> t
             if cell is not cells[0] and not r.has(sp.Piecewise) and not (r.atoms(sp.atan2) & set(repl)):
                 continue  # cell-independent: proved (or not) once, on the first cell, for the whole box
             if cell is cells[0] and not r.has(sp.Piecewise) and not (r.atoms(sp.atan2) & set(repl)):
-                units.append((f"{name} on the whole box", "True", name, r, repl, dict(ctx.interval)))
+                units.append((f"{name} on the whole box", "True", name, r, repl, dict(ctx.interval),
+                              ({}, initial_box(ctx.inputs, ctx.ranges))))
             else:
-                units.append((f"{name} on {cond}", cond, name, r, repl, csub))
+                units.append((f"{name} on {cond}", cond, name, r, repl, csub, cbox))
     return units, unhandled, len(cells)
 
 
@@ -241,22 +407,26 @@ def inverse_steps(result: Optional[CheckResult]) -> Optional[dict[str, Any]]:
     """The replayable record of a PROVED inverse: per proof unit (cell, input), the step of each piece."""
     if result is None or result.status != Status.PROVED:
         return None
-    return {"units": [{"condition": b["condition"], "input": b["input"], "steps": b["steps"]}
-                      for b in result.evidence["branches"]]}
+    out: dict[str, Any] = {"units": [{"condition": b["condition"], "input": b["input"], "steps": b["steps"]}
+                                     for b in result.evidence["branches"]]}
+    if result.evidence.get("linear_cuts"):
+        out["linear_cuts"] = True
+    return out
 
 
 def _replay_job(spec_inverse: tuple, out_sub: dict, ctx: Context, record: dict[str, Any]) -> tuple[Optional[str], None]:
     """None if every recomputed proof unit is proved by its recorded steps, else why not."""
     res, atans = _inverse_setup(spec_inverse, out_sub, ctx.base, ctx.inputs, ctx.interval)
     res = inverse_trig.reduce_inverse_trig(res, ctx)
-    units, _, _ = _units(res, atans, [str(u) for u in ctx.inputs], ctx)
+    v2 = bool(record.get("linear_cuts"))
+    units, _, _ = _units(res, atans, [str(u) for u in ctx.inputs], ctx, linear=v2)
     rec = record.get("units") or []
     if len(units) != len(rec):
         return (f"{len(units)} proof units (cell, input), the certificate records {len(rec)}", None)
-    for (label, bcond, name, r, repl, bsub), ru in zip(units, rec):
+    for (label, bcond, name, r, repl, bsub, box), ru in zip(units, rec):
         if (bcond, name) != (ru.get("condition"), ru.get("input")):
             return (f"unit {label} differs from the recorded {ru.get('input')} on {ru.get('condition')}", None)
-        why = _replay_cell_job(r, repl, bsub, list(ru.get("steps") or []))
+        why = _replay_cell_job(r, repl, bsub, list(ru.get("steps") or []), box, v2)
         if why is not None:
             return (f"{label}: {why}", None)
     return (None, None)
