@@ -218,6 +218,11 @@ def normalisation(ctx: ProveContext) -> CheckResult:
     spec, opts = ctx.spec, ctx.opts
     sym = _timed(lambda: ctx.prover.prove_normalisation(spec, ctx.budget(CheckName.NORMALISATION)))
     assert sym is not None
+    if sym.status == Status.PROVED and not _premises_proved(ctx, sym):
+        sym.status = Status.UNKNOWN   # a conditional proof whose premises do not all hold symbolically
+        sym.message = ("not counted: " + sym.message + "; premises not all PROVED: "
+                       + ", ".join(f"{n} {ctx.seen[CheckName(n)].status if CheckName(n) in ctx.seen else 'missing'}"
+                                   for n in sym.evidence.get("requires", [])))
     if sym.status == Status.PROVED:
         return sym
     premises = _image_premises(ctx)
@@ -242,6 +247,14 @@ def normalisation(ctx: ProveContext) -> CheckResult:
     if res.status == Status.FAILED:
         _localise_mass(ctx, res)
     return res
+
+
+def _premises_proved(ctx: ProveContext, res: CheckResult) -> bool:
+    """Whether every check a conditional symbolic result ``requires`` (the normalisation by the
+    image needs the identity, the sign and the inverse) is PROVED for this spec."""
+    need = res.evidence.get("requires") or []
+    return all(ctx.seen.get(CheckName(n)) is not None and ctx.seen[CheckName(n)].status == Status.PROVED
+               for n in need)
 
 
 def _localise_mass(ctx: ProveContext, res: CheckResult) -> None:

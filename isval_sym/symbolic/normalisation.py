@@ -26,6 +26,7 @@ from ..localise import name_constant
 from .. import domains
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
+from . import image_norm
 from .core import (REPLAY_METHOD, Context, Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params,
                    num_at, replay, replay_failure, resolve_piecewise, sstr)
 
@@ -228,12 +229,15 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
     ctx = make_context(spec)
     run = Runner(budget)
     plan = _integration(spec, ctx)
+    by_image = image_norm.applies(spec)
     if plan is None:
         st, val, psub = (f"no symbolic integration in {domains.of(spec).integration(spec).kind!r} "
                          "coordinates"), None, {}
     else:
         label, job, args, psub = plan
-        st, val = run.run(label, 5.0, job, *args)
+        # with the image route behind it, the integral gets IMAGE_SHARE of the slice
+        st, val = run.run(label, min(5.0, IMAGE_SHARE * budget.total / budget.scale) if by_image else 5.0,
+                          job, *args)
     ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
 
     def result(status: str, msg: str, **extra: Any) -> CheckResult:
@@ -241,11 +245,31 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
         return CheckResult(check=CheckName.NORMALISATION, status=status, method="symbolic (sympy integrate)",
                            message=msg, evidence=ev, seconds=time.monotonic() - t0)
 
+    tried_image: list[bool] = []
+
+    def image(why: str) -> CheckResult:
+        """The image route (:mod:`.image_norm`) after the integral did not give 1."""
+        if not by_image or tried_image:
+            return result(Status.UNKNOWN, why)
+        tried_image.append(True)
+        st2, got = run.run("normalisation by the image (interval arithmetic, T(T⁻¹(x)) = x)", 4.0,
+                           image_norm.search_job, spec, ctx)
+        if st2 != "ok" or got[0] is not None:
+            if st2 == "ok":
+                run.note(f"not proved: {got[0]}")
+            return result(Status.UNKNOWN, why)
+        run.note("proved (premises: identity, sign, inverse)")
+        return _image_result(ctx, run, t0, "symbolic (sympy)", got[1])
+
     if st != "ok":
-        return result(Status.UNKNOWN, f"integral not evaluated within budget ({st})")
+        return image(f"integral not evaluated within budget ({st})")
     value, coords = val
     run.note("evaluated")
     ev["steps"] = {"coordinates": coords, "integral": sp.srepr(value), "simplified": value != 1}
+    if value != 1 and by_image and not value.is_number:
+        first = image("")     # cheaper than simplifying the integral's value
+        if first.status == Status.PROVED:
+            return first
     if value != 1:
         st, v2 = run.run("simplify integral", 3.0, _norm_value_job, value, psub)
         if st == "ok":
@@ -266,11 +290,26 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
             return result(Status.FAILED, f"∫ pdf dμ = {sstr(value)}, which is {v.real:.12g} at "
                           + ", ".join(f"{k}={x}" for k, x in mid.items()),
                           strategy="sympy integrate", value=v.real, at={str(k): sstr(x) for k, x in mid.items()})
-    return result(Status.UNKNOWN, f"integral {sstr(value)[:200]} not simplified to 1")
+    return image(f"integral {sstr(value)[:200]} not simplified to 1")
+
+
+IMAGE_SHARE = 0.6
+
+
+def _image_result(ctx: Context, run: Runner, t0: float, method: str, record: dict[str, Any]) -> CheckResult:
+    """PROVED by the image, conditional on the identity, sign and inverse (``requires``)."""
+    ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried, "strategy": image_norm.describe(),
+                          "requires": list(image_norm.REQUIRES), "steps": dict(record),
+                          "integral": "1 (change of variables over T's image)"}
+    return CheckResult(check=CheckName.NORMALISATION, status=Status.PROVED, method=method,
+                       message=("∫ pdf dμ = 1 by the change of variables: the support is T's image up to a "
+                                "null set (requires the identity, sign and inverse PROVED)"),
+                       evidence=ev, seconds=time.monotonic() - t0)
 
 
 def normalisation_steps(result: CheckResult) -> Optional[dict[str, Any]]:
-    """The replayable record of a PROVED normalisation: coordinates, the integral (srepr), whether simplified."""
+    """The replayable record of a PROVED normalisation: coordinates, the integral (srepr), whether
+    simplified; or the image route's record (``kind: image``)."""
     return dict(result.evidence["steps"]) if result.status == Status.PROVED and "steps" in result.evidence else None
 
 
@@ -290,6 +329,16 @@ def replay_normalisation(spec: Spec, record: dict[str, Any], limit: float) -> Ch
     """Re-execute a certificate's integration and simplification (no search) under ``limit`` seconds."""
     t0 = time.monotonic()
     ctx = make_context(spec)
+    if record.get("kind") == image_norm.KIND:
+        if not image_norm.applies(spec):
+            return replay_failure(CheckName.NORMALISATION, "the image route does not apply to this spec",
+                                  {"assumptions": ctx.assumptions}, t0)
+        run, why, _ = replay("certificate replay: normalisation by the image", limit, image_norm.replay_job,
+                             spec, ctx, record)
+        if why is not None:
+            return replay_failure(CheckName.NORMALISATION, why, {"assumptions": ctx.assumptions, "tried": run.tried},
+                                  t0)
+        return _image_result(ctx, run, t0, REPLAY_METHOD, record)
     plan = _integration(spec, ctx)
     if plan is None:
         return replay_failure(CheckName.NORMALISATION, "no symbolic integration in this domain's coordinates",
