@@ -31,7 +31,7 @@ from typing import Any, Optional
 import sympy as sp
 
 from ..model import Spec
-from . import inverse_side
+from . import ae_rewrite, inverse_side
 from .core import Context, apply_strategy, is_zero, piecewise_branches, sstr
 from .interval import INF, compile_expr, decide_boxes, initial_box, nonneg_boxes
 
@@ -175,13 +175,26 @@ def _branch_step(r: sp.Expr, cond: sp.Basic, supp: sp.Basic, box: dict) -> Optio
                 return strat
         except Exception:
             continue
+    rw = ae_rewrite.rewrite(r, box)
+    if rw != r:
+        for strat in _PLAN:
+            try:
+                if is_zero(apply_strategy(rw, "raw", strat, {}, ())):
+                    return _RW + strat
+            except Exception:
+                continue
     return None
+
+
+_RW = "interval_rewrite+"
 
 
 def _check_branch(r: sp.Expr, cond: sp.Basic, supp: sp.Basic, box: dict, step: str) -> bool:
     if step == "vacuous":
         got = decide_boxes(sp.And(cond, supp), box, BOXES)
         return got is not None and got[0] is False
+    if step.startswith(_RW):
+        step, r = step[len(_RW):], ae_rewrite.rewrite(r, box)
     return step in _PLAN and is_zero(apply_strategy(r, "raw", step, {}, ()))
 
 

@@ -22,7 +22,7 @@ from ..budget import Budget
 from ..derive import output_substitution
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
-from . import branches as inverse_trig
+from . import ae_rewrite, branches as inverse_trig
 from flint import arb
 
 from .interval import Box, compile_expr, decide_boxes, initial_box, nonneg_boxes
@@ -53,7 +53,8 @@ def _linear_angle(phi: sp.Expr, inputs: tuple[sp.Symbol, ...]) -> Optional[tuple
     return u, alpha, beta
 
 
-def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict) -> Optional[tuple]:
+def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict,
+                 box: Optional[Box] = None) -> Optional[tuple]:
     """If atan2(Y, X) = atan2(c sin phi, c cos phi) with c > 0 proved and phi linear in one input."""
     Y, X = at.args
     cands = {c.args[0] for c in X.atoms(sp.cos)} | {s.args[0] for s in Y.atoms(sp.sin)}
@@ -69,18 +70,38 @@ def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict) -> Optio
         sub_in = {k: v for k, v in sub.items() if k in inputs}
         if all(proved_positive(f, sub) or proved_positive(factor_sums(f.xreplace(sub_in)))
                or proved_positive(factor_sums(f.xreplace(sub)))
+               or (box is not None and _positive_ae(f, box))
                for f in (h, rest)):
             return (phi,) + lin
     return None
 
 
+def _positive_ae(f: sp.Expr, box: Box) -> bool:
+    """f > 0 almost everywhere on the box: f >= 0 by interval arithmetic, f analytic (no |.|,
+    sign, Min, Max, Piecewise, ...) and > 0 at the box's centre, so not identically 0 and its
+    zero set is null (``sqrt(1 - c2)`` vanishes only at u1 = 0)."""
+    from .interval import _NONANALYTIC, _centre_sign
+    if isinstance(f, sp.Pow) and f.exp.is_Rational and f.exp > 0:
+        return _positive_ae(f.base, box)          # w**p > 0 where w > 0
+    if f.has(*_NONANALYTIC) or not f.free_symbols <= set(box):
+        return False
+    used = {k: v for k, v in box.items() if k in f.free_symbols}
+    try:
+        if _centre_sign(compile_expr(f), used) <= 0:
+            return False
+    except Exception:
+        return False
+    return nonneg_boxes(f, sp.true, box, VACUOUS_BOXES) is not None
+
+
 def _inverse_setup(spec_inverse: tuple, out_sub: dict, base: dict, inputs: tuple,
-                   sub: dict) -> tuple[list[sp.Expr], list[tuple[sp.Expr, Optional[tuple]]]]:
-    """Composed residuals T⁻¹(T(u))_k − u_k and the analysis of each atan2 in them."""
+                   sub: dict, box: Optional[Box] = None) -> tuple[list[sp.Expr], list[tuple[sp.Expr, Optional[tuple]]]]:
+    """Composed residuals T⁻¹(T(u))_k − u_k and the analysis of each atan2 in them (with ``box``,
+    the radius may be shown > 0 almost everywhere by interval arithmetic)."""
     # T's own params are renamed by ``base`` too (T(u) is written in the spec's symbols)
     res = [(e.xreplace(out_sub).xreplace(base) - u) for e, u in zip(spec_inverse, inputs)]
     atans = sorted(set().union(*[r.atoms(sp.atan2) for r in res]), key=sstr)
-    return res, [(a, _atan2_angle(a, inputs, sub)) for a in atans]
+    return res, [(a, _atan2_angle(a, inputs, sub, box)) for a in atans]
 
 
 def _linear_cuts(res: list[sp.Expr], ctx: Context) -> dict[sp.Symbol, list[sp.Expr]]:
@@ -273,8 +294,8 @@ def _inverse_cell_job(r: sp.Expr, repl: dict, csub: dict, strategies: tuple[str,
             if ops(b) > OPS_LIMITS.get(strat, ops(b)):
                 last = f"(not tried: count_ops > {OPS_LIMITS[strat]} for {strat})"
                 continue   # deterministic size limit
-            for variant in ("raw", "interval"):
-                v = apply_strategy(b, variant, strat, csub)
+            for variant in ("raw", "interval") + ((AE,) if v2 and box is not None else ()):
+                v = _apply(b, variant, strat, csub, box)
                 if is_zero(v):
                     ok = True
                     steps.append([strat, variant])
@@ -300,11 +321,25 @@ def _replay_cell_job(r: sp.Expr, repl: dict, csub: dict, steps: list, box: Optio
                 return f"piece on {sstr(c)[:120]} is not shown empty by interval arithmetic"
             continue
         strat, variant = (list(step) + [None, None])[:2]
-        if strat not in STRATEGIES or variant not in ("raw", "interval"):
+        if strat not in STRATEGIES or variant not in ("raw", "interval", AE) or \
+                (variant == AE and (box is None or not v2)):
             return f"unknown step {step!r}"
-        if not is_zero(apply_strategy(b, variant, strat, csub)):
+        if not is_zero(_apply(b, variant, strat, csub, box)):
             return f"{variant}+{strat} does not give 0"
     return None
+
+
+AE = "interval_rewrite"
+
+
+def _apply(b: sp.Expr, variant: str, strat: str, csub: dict, box: Optional[tuple[dict, Box]]) -> sp.Expr:
+    """A strategy on one piece; the variant ``interval_rewrite`` first moves the piece to the
+    cell's chart and applies the rewrites of :mod:`.ae_rewrite` proved there."""
+    if variant != AE:
+        return apply_strategy(b, variant, strat, csub)
+    assert box is not None
+    aff, cb = box
+    return apply_strategy(ae_rewrite.rewrite(b.xreplace(aff), cb), "raw", strat, {})
 
 
 def _inverse_probe_job(res: list[sp.Expr], probes: list[dict], names: list[str]) -> Optional[dict]:
@@ -335,7 +370,7 @@ def prove_inverse(spec: Spec, budget: Budget) -> Optional[CheckResult]:
                            evidence=ev, where=where, seconds=time.monotonic() - t0)
 
     st, val = run.run("compose", 3.0, _inverse_setup, spec.inverse, output_substitution(spec),
-                      ctx.base, ctx.inputs, ctx.interval)
+                      ctx.base, ctx.inputs, ctx.interval, initial_box(ctx.inputs, ctx.ranges))
     if st != "ok":
         return result(Status.UNKNOWN, f"could not compose T⁻¹∘T ({st})")
     res, atans = val
@@ -416,9 +451,10 @@ def inverse_steps(result: Optional[CheckResult]) -> Optional[dict[str, Any]]:
 
 def _replay_job(spec_inverse: tuple, out_sub: dict, ctx: Context, record: dict[str, Any]) -> tuple[Optional[str], None]:
     """None if every recomputed proof unit is proved by its recorded steps, else why not."""
-    res, atans = _inverse_setup(spec_inverse, out_sub, ctx.base, ctx.inputs, ctx.interval)
-    res = inverse_trig.reduce_inverse_trig(res, ctx)
     v2 = bool(record.get("linear_cuts"))
+    res, atans = _inverse_setup(spec_inverse, out_sub, ctx.base, ctx.inputs, ctx.interval,
+                                initial_box(ctx.inputs, ctx.ranges) if v2 else None)
+    res = inverse_trig.reduce_inverse_trig(res, ctx)
     units, _, _ = _units(res, atans, [str(u) for u in ctx.inputs], ctx, linear=v2)
     rec = record.get("units") or []
     if len(units) != len(rec):
