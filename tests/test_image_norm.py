@@ -102,3 +102,16 @@ def test_condition_touching_zero_at_a_boundary_is_decided_and_a_near_miss_is_not
     # u - 1/2 + 1e-20 < 0 fails on (1/2 - 1e-20, 1/2]: never decided True
     got = interval.decide_boxes(u - HALF + sp.Rational(1, 10 ** 20) < 0, box, 4000)
     assert got is None or got[0] is False
+
+
+def test_interval_rewrites_apply_only_where_proved() -> None:
+    from isval_sym.symbolic import ae_rewrite
+    box = interval.initial_box((u,), {})
+    w = 1 - u ** 2
+    assert ae_rewrite.rewrite((w ** 3) ** sp.Rational(1, 3), box) == w        # w > 0 a.e. on [0, 1]
+    assert ae_rewrite.rewrite(sp.log(sp.exp(sp.erfinv(2 * u - 1))), box) == sp.erfinv(2 * u - 1)
+    # refusals: (u - 1/2)**2 under a square root is |u - 1/2|, not u - 1/2; sqrt(u - 2) is not real
+    e = sp.sqrt((u - HALF) ** 2)
+    assert ae_rewrite.rewrite(e, box) == e
+    f = sp.log(sp.exp(sp.sqrt(u - 2)))
+    assert ae_rewrite.rewrite(f, box) == f

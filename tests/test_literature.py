@@ -44,6 +44,10 @@ def _record(stem: str) -> tuple:
     ("tent", "identity", "resolved"),                       # |x| resolved per branch cell
     ("weibull", "identity", "inverse_side"),                # identity in x-coordinates
     ("cauchy", "inverse", None),                            # atan(tan t) = t on the box
+    ("gumbel", "normalisation", '"kind": "image"'),         # normalisation by the image
+    ("tent", "inverse", "linear_cuts"),                     # cells cut at u1 = 1/2
+    ("laplace", "inverse", "linear_cuts"),
+    ("lognormal", "inverse", "interval_rewrite"),           # log(exp(a)) = a, a real by interval arithmetic
 ])
 def test_new_strategy_certificates_replay(stem: str, check: str, marker) -> None:
     spec, checks = _record(stem)
@@ -54,6 +58,8 @@ def test_new_strategy_certificates_replay(stem: str, check: str, marker) -> None
         res = symbolic.replay_identity(spec, derive(spec), rec, 120)
     elif check == "sign":
         res = symbolic.replay_sign(spec, derive(spec), rec, 120)
+    elif check == "normalisation":
+        res = symbolic.replay_normalisation(spec, rec, 120)
     else:
         res = symbolic.replay_inverse(spec, rec, 120)
     assert res.status == "PROVED", res.message
@@ -65,3 +71,10 @@ def test_tampered_inverse_side_certificate_does_not_replay() -> None:
     rec["inverse_side"]["steps"] = [["vacuous"]]          # claim the only branch is empty
     res = symbolic.replay_identity(spec, derive(spec), rec, 120)
     assert res.status != "PROVED"
+
+
+def test_tampered_image_normalisation_certificate_does_not_replay() -> None:
+    spec, checks = _record("gumbel")
+    rec = json.loads(json.dumps(checks["normalisation"]))
+    rec["cube"] = ["atan2 generalised"]                  # a step that was not taken (no atan2 to generalise)
+    assert symbolic.replay_normalisation(spec, rec, 120).status != "PROVED"

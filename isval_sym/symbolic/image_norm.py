@@ -169,18 +169,14 @@ def _branch_step(r: sp.Expr, cond: sp.Basic, supp: sp.Basic, box: dict) -> Optio
         got = decide_boxes(sp.And(cond, supp), box, BOXES)
         if got is not None and got[0] is False:
             return "vacuous"
-    for strat in _PLAN:
-        try:
-            if is_zero(apply_strategy(r, "raw", strat, {}, ())):
-                return strat
-        except Exception:
-            continue
     rw = ae_rewrite.rewrite(r, box)
-    if rw != r:
-        for strat in _PLAN:
+    for strat in _PLAN:      # each strategy on the residual, then on its interval rewrite
+        for name, e in ((strat, r), (_RW + strat, rw)):
+            if e is rw and rw == r:
+                continue
             try:
-                if is_zero(apply_strategy(rw, "raw", strat, {}, ())):
-                    return _RW + strat
+                if is_zero(apply_strategy(e, "raw", strat, {}, ())):
+                    return name
             except Exception:
                 continue
     return None

@@ -91,7 +91,7 @@ def _positive_ae(f: sp.Expr, box: Box) -> bool:
             return False
     except Exception:
         return False
-    return nonneg_boxes(f, sp.true, box, VACUOUS_BOXES) is not None
+    return nonneg_boxes(f, sp.true, box, 500) is not None
 
 
 def _inverse_setup(spec_inverse: tuple, out_sub: dict, base: dict, inputs: tuple,

@@ -224,20 +224,13 @@ def _integration(spec: Spec, ctx: Context) -> Optional[tuple[str, Any, tuple, di
 
 
 def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
-    """Prove ∫_support pdf dμ = 1 for all params in range (dμ includes a measure density)."""
+    """Prove ∫_support pdf dμ = 1 for all params in range (dμ includes a measure density):
+    by the image (:mod:`.image_norm`, conditional on the identity, sign and inverse; tried first,
+    within IMAGE_SHARE of the budget), else by sympy ``integrate``."""
     t0 = time.monotonic()
     ctx = make_context(spec)
     run = Runner(budget)
     plan = _integration(spec, ctx)
-    by_image = image_norm.applies(spec)
-    if plan is None:
-        st, val, psub = (f"no symbolic integration in {domains.of(spec).integration(spec).kind!r} "
-                         "coordinates"), None, {}
-    else:
-        label, job, args, psub = plan
-        # with the image route behind it, the integral gets IMAGE_SHARE of the slice
-        st, val = run.run(label, min(5.0, IMAGE_SHARE * budget.total / budget.scale) if by_image else 5.0,
-                          job, *args)
     ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
 
     def result(status: str, msg: str, **extra: Any) -> CheckResult:
@@ -245,31 +238,26 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
         return CheckResult(check=CheckName.NORMALISATION, status=status, method="symbolic (sympy integrate)",
                            message=msg, evidence=ev, seconds=time.monotonic() - t0)
 
-    tried_image: list[bool] = []
-
-    def image(why: str) -> CheckResult:
-        """The image route (:mod:`.image_norm`) after the integral did not give 1."""
-        if not by_image or tried_image:
-            return result(Status.UNKNOWN, why)
-        tried_image.append(True)
-        st2, got = run.run("normalisation by the image (interval arithmetic, T(T⁻¹(x)) = x)", 4.0,
-                           image_norm.search_job, spec, ctx)
-        if st2 != "ok" or got[0] is not None:
-            if st2 == "ok":
-                run.note(f"not proved: {got[0]}")
-            return result(Status.UNKNOWN, why)
-        run.note("proved (premises: identity, sign, inverse)")
-        return _image_result(ctx, run, t0, "symbolic (sympy)", got[1])
+    if image_norm.applies(spec):
+        st2, got = run.run("normalisation by the image (interval arithmetic, T(T⁻¹(x)) = x)",
+                           IMAGE_SHARE * budget.total / budget.scale, image_norm.search_job, spec, ctx)
+        if st2 == "ok" and got[0] is None:
+            run.note("proved (premises: identity, sign, inverse)")
+            return _image_result(ctx, run, t0, "symbolic (sympy)", got[1])
+        if st2 == "ok":
+            run.note(f"not proved: {got[0]}")
+    if plan is None:
+        st, val, psub = (f"no symbolic integration in {domains.of(spec).integration(spec).kind!r} "
+                         "coordinates"), None, {}
+    else:
+        label, job, args, psub = plan
+        st, val = run.run(label, 5.0, job, *args)
 
     if st != "ok":
-        return image(f"integral not evaluated within budget ({st})")
+        return result(Status.UNKNOWN, f"integral not evaluated within budget ({st})")
     value, coords = val
     run.note("evaluated")
     ev["steps"] = {"coordinates": coords, "integral": sp.srepr(value), "simplified": value != 1}
-    if value != 1 and by_image and not value.is_number:
-        first = image("")     # cheaper than simplifying the integral's value
-        if first.status == Status.PROVED:
-            return first
     if value != 1:
         st, v2 = run.run("simplify integral", 3.0, _norm_value_job, value, psub)
         if st == "ok":
@@ -290,10 +278,10 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
             return result(Status.FAILED, f"∫ pdf dμ = {sstr(value)}, which is {v.real:.12g} at "
                           + ", ".join(f"{k}={x}" for k, x in mid.items()),
                           strategy="sympy integrate", value=v.real, at={str(k): sstr(x) for k, x in mid.items()})
-    return image(f"integral {sstr(value)[:200]} not simplified to 1")
+    return result(Status.UNKNOWN, f"integral {sstr(value)[:200]} not simplified to 1")
 
 
-IMAGE_SHARE = 0.6
+IMAGE_SHARE = 0.5
 
 
 def _image_result(ctx: Context, run: Runner, t0: float, method: str, record: dict[str, Any]) -> CheckResult:
