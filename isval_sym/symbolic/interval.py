@@ -650,7 +650,15 @@ class _Monotone:
             w = sp.Symbol(f"w_{s}", positive=True)
             a, b = _to_rational(lo), _to_rational(hi)
             free[s] = a + (b - a) * w / (1 + w)
-        key = ("face",) + tuple(sorted((str(k), str(v)) for k, v in list(fixed.items()) + list(free.items())))
+        plain = ("face",) + tuple(sorted((str(k), str(v)) for k, v in fixed.items()))
+        if plain not in self.exact:       # an identity in the free symbols (whatever their box)
+            try:
+                self.exact[plain] = sp.cancel(self.e.xreplace(fixed)) == 0
+            except Exception:
+                self.exact[plain] = False
+        if self.exact[plain]:
+            return True
+        key = plain + tuple(sorted((str(k), str(v)) for k, v in free.items()))
         if key not in self.exact:
             if len(self.exact) >= _MAX_EXACT:
                 return False

@@ -76,13 +76,32 @@ def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict,
     return None
 
 
-def _positive_ae(f: sp.Expr, box: Box) -> bool:
+def _positive_ae(f: sp.Expr, box: Box, depth: int = 0) -> bool:
     """f > 0 almost everywhere on the box: f >= 0 by interval arithmetic, f analytic (no |.|,
     sign, Min, Max, Piecewise, ...) and > 0 at the box's centre, so not identically 0 and its
     zero set is null (``sqrt(1 - c2)`` vanishes only at u1 = 0)."""
     from .interval import _NONANALYTIC, _centre_sign
     if isinstance(f, sp.Pow) and f.exp.is_Rational and f.exp > 0:
-        return _positive_ae(f.base, box)          # w**p > 0 where w > 0
+        return _positive_ae(f.base, box, depth)   # w**p > 0 where w > 0
+    if isinstance(f, sp.Add) and depth == 0:
+        # 1 - c**2 = -(c - 1)*(c + 1): each factor's sign alone (function terms kept whole)
+        fns = sorted(f.atoms(sp.Function), key=sstr)
+        rep = {fn: sp.Dummy(f"f{i}") for i, fn in enumerate(fns)}
+        g = sp.factor(f.xreplace(rep)).xreplace({d: fn for fn, d in rep.items()})
+        if isinstance(g, sp.Mul):
+            neg = 0
+            for a in g.args:
+                if a.is_number:
+                    if not (a.is_real and a != 0):
+                        return False
+                    neg += int(bool(a < 0))
+                elif _positive_ae(a, box, 1):
+                    continue
+                elif _positive_ae(-a, box, 1):
+                    neg += 1
+                else:
+                    return False
+            return neg % 2 == 0
     if f.has(*_NONANALYTIC) or not f.free_symbols <= set(box):
         return False
     used = {k: v for k, v in box.items() if k in f.free_symbols}
