@@ -172,7 +172,7 @@ def _branch_step(r: sp.Expr, cond: sp.Basic, supp: sp.Basic, box: dict) -> Optio
     rw = ae_rewrite.rewrite(r, box)
     for strat in _PLAN:      # each strategy on the residual, then on its interval rewrite
         for name, e in ((strat, r), (_RW + strat, rw)):
-            if e is rw and rw == r:
+            if name != strat and rw == r:
                 continue
             try:
                 if is_zero(apply_strategy(e, "raw", strat, {}, ())):
@@ -194,9 +194,59 @@ def _check_branch(r: sp.Expr, cond: sp.Basic, supp: sp.Basic, box: dict, step: s
     return step in _PLAN and is_zero(apply_strategy(r, "raw", step, {}, ()))
 
 
+def _entailed_by_where(spec: Spec, ctx: Context, o: sp.Symbol, lo: sp.Expr, hi: sp.Expr) -> bool:
+    """``-R <= o <= R`` follows from a ``where`` relation ``P < Q`` (proved at T(u) separately):
+    ``R² - o² - (Q - P) >= 0`` for every real x (interval arithmetic with the outputs on the real
+    line), as for the disk ``x² + y² < R²``.  Only for a symmetric box side."""
+    R = sp.sympify(hi).xreplace(ctx.base)
+    if sp.sympify(lo).xreplace(ctx.base) != -R or R in (sp.oo, -sp.oo):
+        return False
+    box = initial_box((), ctx.ranges)
+    for x in spec.outputs:
+        box[x] = (-INF, INF)
+    pbox = {k: v for k, v in box.items() if k in ctx.params}
+    if not R.free_symbols <= set(pbox) or nonneg_boxes(R, sp.true, pbox, BOXES) is None:
+        return False
+    for w in spec.support.where:
+        w = w.xreplace(ctx.base)
+        if isinstance(w, (sp.StrictLessThan, sp.LessThan)):
+            gap = w.rhs - w.lhs
+        elif isinstance(w, (sp.StrictGreaterThan, sp.GreaterThan)):
+            gap = w.lhs - w.rhs
+        else:
+            continue
+        if nonneg_boxes(sp.expand(R ** 2 - o ** 2 - gap), sp.true, box, BOXES) is not None:
+            return True
+    return False
+
+
+def _bounds(spec: Spec, ctx: Context) -> tuple[Optional[str], list[sp.Symbol]]:
+    """(None, outputs proved >= 0) if T(cube) lies in the support box a.e. (each side by a
+    ``where`` relation that entails it, else by interval arithmetic on the cube), else (why, [])."""
+    if not spec.support.where:
+        return inverse_side._bounds_job(spec, ctx)
+    box = initial_box(ctx.inputs, ctx.ranges)
+    tmap = _tmap(spec, ctx)
+    pbox = {p: v for p, v in box.items() if p in ctx.params}
+    positive: list[sp.Symbol] = []
+    for o, lo, hi in spec.support.box:
+        if not _entailed_by_where(spec, ctx, o, lo, hi):
+            t = tmap[o]
+            for b, sgn in ((lo, 1), (hi, -1)):
+                b = sp.sympify(b).xreplace(ctx.base)
+                if b in (sp.oo, -sp.oo):
+                    continue
+                if nonneg_boxes(sgn * (t - b), sp.true, box) is None:
+                    return (f"T maps into {o} in [{sstr(lo)}, {sstr(hi)}] not proved", [])
+        lo_e = sp.sympify(lo).xreplace(ctx.base)
+        if lo_e not in (sp.oo, -sp.oo) and nonneg_boxes(lo_e, sp.true, pbox) is not None:
+            positive.append(o)
+    return (None, positive)
+
+
 def search_job(spec: Spec, ctx: Context) -> tuple[Optional[str], Optional[dict]]:
     """(None, record) if (a), (b), (c) of the module doc hold, else (why, None)."""
-    why, positive = inverse_side._bounds_job(spec, ctx)
+    why, positive = _bounds(spec, ctx)
     if why is not None:
         return (why, None)
     rec: dict[str, Any] = {"kind": KIND, "positive": sorted(o.name for o in positive), "where": [], "cube": [],
@@ -227,7 +277,7 @@ def search_job(spec: Spec, ctx: Context) -> tuple[Optional[str], Optional[dict]]
 
 def replay_job(spec: Spec, ctx: Context, rec: dict) -> tuple[Optional[str], None]:
     """None if every recorded step reproduces (interval searches re-run, strategies re-executed)."""
-    why, positive = inverse_side._bounds_job(spec, ctx)
+    why, positive = _bounds(spec, ctx)
     if why is not None:
         return (why, None)
     if sorted(o.name for o in positive) != sorted(rec.get("positive") or []):
