@@ -117,9 +117,10 @@ def _generalise_atan2(e: sp.Expr) -> tuple[sp.Expr, dict]:
     return e.xreplace(rep), {t: (-sp.pi, sp.pi) for t in rep.values()}
 
 
-def _entailed(target: sp.Expr, cond: sp.Basic, box: Optional[dict] = None) -> bool:
+def _entailed(target: sp.Expr, cond: sp.Basic, box: Optional[dict] = None, outs: frozenset = frozenset()) -> bool:
     """``target >= 0`` follows from one relation ``g > 0`` (or ``g >= 0``) of the conjunction
-    ``cond``: ``target - g`` cancels to a number >= 0, or ``target/g`` is > 0 on ``box``."""
+    ``cond``: ``target - g`` cancels to a number >= 0, or ``target/g`` is a function of the params
+    alone (no output among ``outs``) that is > 0 on ``box``."""
     rels = cond.args if isinstance(cond, sp.And) else (cond,)
     for w in rels:
         if isinstance(w, (sp.StrictGreaterThan, sp.GreaterThan)):
@@ -132,21 +133,24 @@ def _entailed(target: sp.Expr, cond: sp.Basic, box: Optional[dict] = None) -> bo
         if d.is_number and d.is_real and d >= 0:
             return True
         q = sp.cancel(target / g)
-        if box is not None and nonneg_boxes(q, sp.true, box, BOXES, strict=True) is not None:
+        params = {k for k in (box or {}) if not str(k) in outs}
+        if box is not None and q.free_symbols <= params and \
+                nonneg_boxes(q, sp.true, box, BOXES, strict=True) is not None:
             return True                 # target = q·g with q > 0
     return False
 
 
-def _bound(target: sp.Expr, cond: sp.Basic, box: dict) -> bool:
+def _bound(target: sp.Expr, cond: sp.Basic, box: dict, outs: frozenset = frozenset()) -> bool:
     """target >= 0 wherever ``cond`` holds on ``box``: entailed by a relation of ``cond``, or by
     interval arithmetic."""
-    return _entailed(target, cond, box) or nonneg_boxes(target, cond, box, BOXES) is not None
+    return _entailed(target, cond, box, outs) or nonneg_boxes(target, cond, box, BOXES) is not None
 
 
-def _in_cube(s: sp.Expr, cond: sp.Basic, box: dict, generalise: bool) -> bool:
-    """0 <= s <= 1 wherever ``cond`` holds on ``box`` (interval arithmetic)."""
+def _in_cube(s: sp.Expr, cond: sp.Basic, box: dict, generalise: bool, outs: frozenset = frozenset()) -> bool:
+    """0 <= s <= 1 wherever ``cond`` holds on ``box`` (interval arithmetic); ``outs``: the names
+    of the output coordinates."""
     if not generalise:
-        return _bound(s, cond, box) and _bound(1 - s, cond, box)
+        return _bound(s, cond, box, outs) and _bound(1 - s, cond, box, outs)
     if generalise:
         s, extra = _generalise_atan2(s)
         if not extra:
@@ -155,6 +159,10 @@ def _in_cube(s: sp.Expr, cond: sp.Basic, box: dict, generalise: bool) -> bool:
         box.update(initial_box((), extra))
     return (nonneg_boxes(s, cond, box, BOXES) is not None
             and nonneg_boxes(1 - s, cond, box, BOXES) is not None)
+
+
+def _outs(spec: Spec) -> frozenset:
+    return frozenset(o.name for o in spec.outputs)
 
 
 def _round_trip(spec: Spec, ctx: Context, xs: dict) -> list[sp.Expr]:
@@ -260,7 +268,7 @@ def search_job(spec: Spec, ctx: Context) -> tuple[Optional[str], Optional[dict]]
     supp = _support_cond(spec, ctx, xs)
     for u, e in zip(spec.inputs, spec.inverse):
         s = e.xreplace(ctx.base).xreplace(xs)
-        how = next((g for g in (False, True) if _in_cube(s, supp, box, g)), None)
+        how = next((g for g in (False, True) if _in_cube(s, supp, box, g, _outs(spec))), None)
         if how is None:
             return (f"T⁻¹ maps the support into 0 <= {u} <= 1 not proved", None)
         rec["cube"].append("atan2 generalised" if how else "direct")
@@ -295,7 +303,7 @@ def replay_job(spec: Spec, ctx: Context, rec: dict) -> tuple[Optional[str], None
         return (f"{spec.n} inverse components, the certificate records {len(cube)}", None)
     for e, how in zip(spec.inverse, cube):
         if how not in ("direct", "atan2 generalised") or \
-                not _in_cube(e.xreplace(ctx.base).xreplace(xs), supp, box, how != "direct"):
+                not _in_cube(e.xreplace(ctx.base).xreplace(xs), supp, box, how != "direct", _outs(spec)):
             return (f"T⁻¹ maps the support into the cube is not proved ({how!r})", None)
     rts = list(rec.get("round_trip") or [])
     res = _round_trip(spec, ctx, xs)
