@@ -496,7 +496,8 @@ def replay_inverse(spec: Spec, record: dict[str, Any], limit: float) -> CheckRes
     ev: dict[str, Any] = {"assumptions": ctx.assumptions + ctx.interval_assumptions, "tried": run.tried}
     if why is not None:
         return replay_failure(CheckName.INVERSE, why, ev, t0)
-    ev.update(strategy=_STRATEGY, branches=[dict(u, status=Status.PROVED) for u in record["units"]])
+    ev.update(strategy=_STRATEGY, branches=[dict(u, status=Status.PROVED) for u in record["units"]],
+              linear_cuts=bool(record.get("linear_cuts")))   # kept when a replayed certificate is rewritten
     return CheckResult(check=CheckName.INVERSE, status=Status.PROVED, method=REPLAY_METHOD,
                        message=f"T⁻¹(T(u)) = u proved on {len(record['units'])} proof unit(s)", evidence=ev,
                        seconds=time.monotonic() - t0)

@@ -23,4 +23,4 @@ support:
 inverse:
   u1: (x**2 + y**2 - r0**2)/(r1**2 - r0**2)
   u2: where(atan2(y, x) < 0, atan2(y, x)/(2*pi) + 1, atan2(y, x)/(2*pi))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

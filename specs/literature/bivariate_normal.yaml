@@ -23,4 +23,4 @@ support:
 inverse:
   u1: exp(-(x**2 + ((y - rho*x)/sqrt(1 - rho**2))**2)/2)
   u2: where(atan2((y - rho*x)/sqrt(1 - rho**2), x) < 0, atan2((y - rho*x)/sqrt(1 - rho**2), x)/(2*pi) + 1, atan2((y - rho*x)/sqrt(1 - rho**2), x)/(2*pi))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

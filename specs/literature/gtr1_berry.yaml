@@ -25,4 +25,4 @@ support:
 inverse:
   u1: 1 - log(1 + (alpha**2 - 1)*z**2)/log(alpha**2)
   u2: where(atan2(y, x) < 0, atan2(y, x)/(2*pi) + 1, atan2(y, x)/(2*pi))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

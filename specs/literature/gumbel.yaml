@@ -17,4 +17,4 @@ support:
   box: {x: [-oo, oo]}
 inverse:
   u1: exp(-exp(-(x - mu)/beta))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

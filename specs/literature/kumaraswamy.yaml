@@ -17,4 +17,4 @@ support:
   box: {x: [0, 1]}
 inverse:
   u1: 1 - (1 - x**a)**b
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

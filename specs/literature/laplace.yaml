@@ -17,4 +17,4 @@ support:
   box: {x: [-oo, oo]}
 inverse:
   u1: where(x < mu, exp((x - mu)/b)/2, 1 - exp(-(x - mu)/b)/2)
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

@@ -19,4 +19,4 @@ support:
   box: {x: [-oo, oo]}
 inverse:
   u1: 1/(1 + exp(-(x - mu)/s))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

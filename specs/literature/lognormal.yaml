@@ -17,4 +17,4 @@ support:
   box: {x: [0, oo]}
 inverse:
   u1: (1 + erf((log(x) - mu)/(sigma*sqrt(2))))/2
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

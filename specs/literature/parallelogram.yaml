@@ -20,4 +20,4 @@ support:
 inverse:
   u1: x - s*y/h
   u2: y/h
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

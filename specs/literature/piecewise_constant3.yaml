@@ -15,4 +15,4 @@ support:
   box: {x: [0, 1]}
 inverse:
   u1: piecewise(3*x/2, x < 1/3, x + 1/6, x < 2/3, 5/6 + (x - 2/3)/2)
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

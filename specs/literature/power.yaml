@@ -15,4 +15,4 @@ support:
   box: {x: [0, 1]}
 inverse:
   u1: x**(n + 1)
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

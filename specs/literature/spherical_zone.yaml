@@ -24,4 +24,4 @@ support:
 inverse:
   u1: (z - z0)/(z1 - z0)
   u2: where(atan2(y, x) < 0, atan2(y, x)/(2*pi) + 1, atan2(y, x)/(2*pi))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

@@ -16,4 +16,4 @@ support:
   box: {x: [-r, r]}
 inverse:
   u1: where(x < 0, (1 + x/r)**2/2, 1 - (1 - x/r)**2/2)
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

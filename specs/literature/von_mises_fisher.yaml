@@ -23,4 +23,4 @@ support:
 inverse:
   u1: (exp(kappa*(z - 1)) - exp(-2*kappa))/(1 - exp(-2*kappa))
   u2: where(atan2(y, x) < 0, atan2(y, x)/(2*pi) + 1, atan2(y, x)/(2*pi))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

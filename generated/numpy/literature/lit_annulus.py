@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: annulus.yaml
-# spec sha256: e75c1d5744093f9fb91c0269c9ae37c582c1dde57f90001635ba89a2c68008a8
+# spec sha256: 67c3186dfa48f809400a475d9f1d545e4e1b44290ccbc0a7ebb3a9fa6a3b53ad
 # Uniform annulus r0 < r < r1 by inverting the radial cdf (Dutre, Bekaert and Bala 2006,
 # "Advanced Global Illumination", 2nd ed., and the Global Illumination Compendium, sec.
 # 18): r = sqrt(r0^2 + u1 (r1^2 - r0^2)), phi = 2 pi u2; pdf 1/(pi (r1^2 - r0^2)).
@@ -45,7 +45,7 @@ N_OUT = 2
 N_PARAMS = 2
 PARAMS = [("r0", 0.10000000000000001, 0.5), ("r1", 0.59999999999999998, 2.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "e75c1d5744093f9fb91c0269c9ae37c582c1dde57f90001635ba89a2c68008a8"
+SPEC_SHA256 = "67c3186dfa48f809400a475d9f1d545e4e1b44290ccbc0a7ebb3a9fa6a3b53ad"
 HAS_INVERSE = True
 
 

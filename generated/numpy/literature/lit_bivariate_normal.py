@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: bivariate_normal.yaml
-# spec sha256: 31db80609ec683e440e2eeee7f1e41aa3174b931a26415b1ad5b5a33aeb1a514
+# spec sha256: ada74e72c86fbe5255e27d373d1c21b4c3c8eb8c13ffa6dc5c3b987dd6283966
 # Correlated bivariate normal from the Box-Muller transform (Box and Muller 1958, "A
 # note on the generation of random normal deviates", Ann. Math. Stat. 29) and the
 # Cholesky factor of [[1, rho], [rho, 1]] (Gentle 2003, "Random Number Generation and
@@ -48,7 +48,7 @@ N_OUT = 2
 N_PARAMS = 1
 PARAMS = [("rho", -0.90000000000000002, 0.90000000000000002)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "31db80609ec683e440e2eeee7f1e41aa3174b931a26415b1ad5b5a33aeb1a514"
+SPEC_SHA256 = "ada74e72c86fbe5255e27d373d1c21b4c3c8eb8c13ffa6dc5c3b987dd6283966"
 HAS_INVERSE = True
 
 

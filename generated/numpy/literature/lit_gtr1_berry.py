@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: gtr1_berry.yaml
-# spec sha256: 5cede2651835d61a930040be3b0c0e61f0ae9aa73575f67a674103e2efa8eae8
+# spec sha256: 11266027b89df51e96ca28986bc83492362ecc4357e9c431a653c1006f60b0a4
 # GTR with gamma = 1 (Berry) normal distribution of the Disney clearcoat (Burley 2012,
 # "Physically based shading at Disney", SIGGRAPH course notes, appendix B): D(m) =
 # (alpha^2 - 1)/(pi log(alpha^2) (1 + (alpha^2 - 1) cos^2)), sampled with cos^2(theta) =
@@ -48,7 +48,7 @@ N_OUT = 3
 N_PARAMS = 1
 PARAMS = [("alpha", 0.050000000000000003, 0.94999999999999996)]
 MEASURE = "surface"
-SPEC_SHA256 = "5cede2651835d61a930040be3b0c0e61f0ae9aa73575f67a674103e2efa8eae8"
+SPEC_SHA256 = "11266027b89df51e96ca28986bc83492362ecc4357e9c431a653c1006f60b0a4"
 HAS_INVERSE = True
 
 

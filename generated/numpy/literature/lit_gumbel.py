@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: gumbel.yaml
-# spec sha256: 636801e3551b9b90a15691676bb0b2aff0a33c5c9b895ae50958b7ec3f98b814
+# spec sha256: dc6086aa2c73b5f44b104789cba7df6e2f3935ccd265e0f7735c424484b97446
 # Gumbel (type I extreme value) distribution by inversion (Gumbel 1958, "Statistics of
 # Extremes"; Devroye 1986, ch. II.2.1): F(x) = exp(-exp(-(x - mu)/beta)), so x = mu -
 # beta log(-log(u1)) and the pdf is exp(-(z + exp(-z)))/beta with z = (x - mu)/beta.
@@ -39,7 +39,7 @@ N_OUT = 1
 N_PARAMS = 2
 PARAMS = [("mu", -2.0, 2.0), ("beta", 0.20000000000000001, 3.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "636801e3551b9b90a15691676bb0b2aff0a33c5c9b895ae50958b7ec3f98b814"
+SPEC_SHA256 = "dc6086aa2c73b5f44b104789cba7df6e2f3935ccd265e0f7735c424484b97446"
 HAS_INVERSE = True
 
 

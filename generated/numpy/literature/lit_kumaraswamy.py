@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: kumaraswamy.yaml
-# spec sha256: 81c97cd43ca0e37203418bda1018fd7d8d46f7c8f95c5595e94939e5c43136f4
+# spec sha256: 0f1a37ba1437f0c799cbbfcb1d57ed7758b78787510ee832e044426b8e67d46e
 # Kumaraswamy distribution by inversion (Kumaraswamy 1980, "A generalized probability
 # density function for double-bounded random processes", J. Hydrology 46): F(x) = 1 - (1
 # - x^a)^b on [0, 1], so x = (1 - (1 - u1)^(1/b))^(1/a) and the pdf is a b x^(a-1) (1 -
@@ -39,7 +39,7 @@ N_OUT = 1
 N_PARAMS = 2
 PARAMS = [("a", 0.5, 5.0), ("b", 0.5, 5.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "81c97cd43ca0e37203418bda1018fd7d8d46f7c8f95c5595e94939e5c43136f4"
+SPEC_SHA256 = "0f1a37ba1437f0c799cbbfcb1d57ed7758b78787510ee832e044426b8e67d46e"
 HAS_INVERSE = True
 
 

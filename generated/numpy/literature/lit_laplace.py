@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: laplace.yaml
-# spec sha256: 40e56696d90d27862e84ecb80b7029d1f68a49629b2162bb7967880963e80ec6
+# spec sha256: 911b9bf142faf56600568347140080b3a788b022a84e2dd709f1d0b6a47003fd
 # Laplace (double exponential) distribution by inversion (Devroye 1986, "Non-Uniform
 # Random Variate Generation", ch. II.2.1): x = mu + b log(2 u1) for u1 < 1/2 and mu - b
 # log(2 (1 - u1)) otherwise; pdf exp(-|x - mu|/b)/(2b). Inverse: u1 = exp((x - mu)/b)/2
@@ -39,7 +39,7 @@ N_OUT = 1
 N_PARAMS = 2
 PARAMS = [("mu", -2.0, 2.0), ("b", 0.10000000000000001, 3.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "40e56696d90d27862e84ecb80b7029d1f68a49629b2162bb7967880963e80ec6"
+SPEC_SHA256 = "911b9bf142faf56600568347140080b3a788b022a84e2dd709f1d0b6a47003fd"
 HAS_INVERSE = True
 
 

@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: logistic.yaml
-# spec sha256: 80695ccc4a64f3e8dc1961bf0adc82cc3b5c7e5c7dbb9f67e26c0538c0cb4309
+# spec sha256: 64776708bafd400df962ef156478f92dd6c3bea4a4d34d7ce0f2c00fededc1b2
 # Logistic distribution by inversion (Devroye 1986, "Non-Uniform Random Variate
 # Generation", ch. II.2.1): F(x) = 1/(1 + exp(-(x - mu)/s)), so x = mu + s log(u1/(1 -
 # u1)) and the pdf is exp(-(x - mu)/s)/(s (1 + exp(-(x - mu)/s))^2), written in the
@@ -40,7 +40,7 @@ N_OUT = 1
 N_PARAMS = 2
 PARAMS = [("mu", -2.0, 2.0), ("s", 0.10000000000000001, 3.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "80695ccc4a64f3e8dc1961bf0adc82cc3b5c7e5c7dbb9f67e26c0538c0cb4309"
+SPEC_SHA256 = "64776708bafd400df962ef156478f92dd6c3bea4a4d34d7ce0f2c00fededc1b2"
 HAS_INVERSE = True
 
 

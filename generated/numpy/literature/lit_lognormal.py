@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: lognormal.yaml
-# spec sha256: 872ff198c1c3e824e228cf03fdd2b838704dd7ff7acd3f6d4de090898a39d76a
+# spec sha256: 71a5f8b45c9823921d5fce5be212f8fab504425690febfe77b81d51222675c9a
 # Log-normal distribution, the exponential of an erfinv normal (Johnson, Kotz and
 # Balakrishnan 1994, "Continuous Univariate Distributions", vol. 1, ch. 14): x = exp(mu
 # + sigma sqrt(2) erfinv(2 u1 - 1)); pdf exp(-(log x - mu)^2/(2 sigma^2))/(x sigma
@@ -40,7 +40,7 @@ N_OUT = 1
 N_PARAMS = 2
 PARAMS = [("mu", -1.0, 1.0), ("sigma", 0.10000000000000001, 1.5)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "872ff198c1c3e824e228cf03fdd2b838704dd7ff7acd3f6d4de090898a39d76a"
+SPEC_SHA256 = "71a5f8b45c9823921d5fce5be212f8fab504425690febfe77b81d51222675c9a"
 HAS_INVERSE = True
 
 

@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: parallelogram.yaml
-# spec sha256: 84021d0f39137eabba1c0a3b960eb346ccd9554e51768ae002a4739b4e7cd205
+# spec sha256: a33df3f15766423afc3d3cda96997a7b3486a7f9e6175f571deec37b1a0cb9ac
 # Uniform parallelogram spanned by (1, 0) and (s, h), the affine image of the unit
 # square (Arvo 2001, "Stratified sampling of 2-manifolds", SIGGRAPH course notes, sec.
 # 2; Pharr, Jakob and Humphreys 2023, "Physically Based Rendering", 4th ed., sec. A.5):
@@ -43,7 +43,7 @@ N_OUT = 2
 N_PARAMS = 2
 PARAMS = [("s", 0.0, 1.0), ("h", 0.5, 2.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "84021d0f39137eabba1c0a3b960eb346ccd9554e51768ae002a4739b4e7cd205"
+SPEC_SHA256 = "a33df3f15766423afc3d3cda96997a7b3486a7f9e6175f571deec37b1a0cb9ac"
 HAS_INVERSE = True
 
 

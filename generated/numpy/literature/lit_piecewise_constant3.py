@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: piecewise_constant3.yaml
-# spec sha256: 4288f03184afb9d913adf789524f218726f053e6f49767d805447e356f6149fc
+# spec sha256: b5dbe0f1b4cc48cf2093a49b3e2054ba8aaab66fff80efbe462665bfa17d839a
 # A 3-bin piecewise-constant density on [0, 1] sampled by inverting its piecewise-linear
 # cdf (Pharr, Jakob and Humphreys 2023, "Physically Based Rendering", 4th ed., sec.
 # A.4.6, PiecewiseConstant1D::Sample) with bin masses 1/2, 1/3, 1/6 on [0, 1/3), [1/3,
@@ -38,7 +38,7 @@ N_OUT = 1
 N_PARAMS = 0
 PARAMS = []
 MEASURE = "lebesgue"
-SPEC_SHA256 = "4288f03184afb9d913adf789524f218726f053e6f49767d805447e356f6149fc"
+SPEC_SHA256 = "b5dbe0f1b4cc48cf2093a49b3e2054ba8aaab66fff80efbe462665bfa17d839a"
 HAS_INVERSE = True
 
 

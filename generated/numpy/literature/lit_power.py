@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: power.yaml
-# spec sha256: 6e167e665c829ce67be2daf327a2e4a5f0f3461a9c707ace9d43e9bfb1a7f097
+# spec sha256: 7584217dc30ced03d487a4f08dc6a30e03e23001dfd298a5cb8830b08533e876
 # Power-function distribution on [0, 1] (the maximum of n+1 uniforms; Devroye 1986,
 # "Non-Uniform Random Variate Generation", ch. II.2.1): F(x) = x^(n+1), so x =
 # u1^(1/(n+1)) and the pdf is (n+1) x^n. n = 1 is the linear ramp 2x. Inverse: u1 =
@@ -38,7 +38,7 @@ N_OUT = 1
 N_PARAMS = 1
 PARAMS = [("n", 0.0, 8.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "6e167e665c829ce67be2daf327a2e4a5f0f3461a9c707ace9d43e9bfb1a7f097"
+SPEC_SHA256 = "7584217dc30ced03d487a4f08dc6a30e03e23001dfd298a5cb8830b08533e876"
 HAS_INVERSE = True
 
 

@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: spherical_zone.yaml
-# spec sha256: 78ff443d0bc1ac21ac0f2cb408459c8d0c064bb347dad3acf1064b62108f827e
+# spec sha256: cb6bcb07901cf4b994db177db4cd464ccb4f5a3553a172e93a0f5bda5c1813dc
 # Uniform spherical zone z0 < z < z1 by Archimedes' cylindrical equal-area projection
 # (Archimedes, "On the Sphere and Cylinder"; Snyder 1987, "Map Projections - A Working
 # Manual", p. 76): z = z0 + (z1 - z0) u1, phi = 2 pi u2, (x, y) = sqrt(1 - z^2)(cos phi,
@@ -47,7 +47,7 @@ N_OUT = 3
 N_PARAMS = 2
 PARAMS = [("z0", -0.90000000000000002, -0.10000000000000001), ("z1", 0.0, 0.90000000000000002)]
 MEASURE = "surface"
-SPEC_SHA256 = "78ff443d0bc1ac21ac0f2cb408459c8d0c064bb347dad3acf1064b62108f827e"
+SPEC_SHA256 = "cb6bcb07901cf4b994db177db4cd464ccb4f5a3553a172e93a0f5bda5c1813dc"
 HAS_INVERSE = True
 
 

@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: tent.yaml
-# spec sha256: 3151692f15002e6b49226ac5c9c1aa886d7e7b8c6b7781444924eb2b25cbb213
+# spec sha256: e1f706e1c5ee05f745d8f29a57c401d3e80284b9f390dbd77f092f232585f7f1
 # Tent (triangle) filter on [-r, r] (Pharr, Jakob and Humphreys 2023, "Physically Based
 # Rendering", 4th ed., sec. A.4.4, SampleTent): the sample picks a side with u1 < 1/2
 # and inverts the linear ramp on it: x = r(-1 + sqrt(2 u1)) or r(1 - sqrt(2 (1 - u1)));
@@ -38,7 +38,7 @@ N_OUT = 1
 N_PARAMS = 1
 PARAMS = [("r", 0.20000000000000001, 3.0)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "3151692f15002e6b49226ac5c9c1aa886d7e7b8c6b7781444924eb2b25cbb213"
+SPEC_SHA256 = "e1f706e1c5ee05f745d8f29a57c401d3e80284b9f390dbd77f092f232585f7f1"
 HAS_INVERSE = True
 
 

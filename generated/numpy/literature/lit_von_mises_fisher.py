@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: von_mises_fisher.yaml
-# spec sha256: 013972569cadc7501a4bd80626262765bcff998b2a19a2f4dcf23467b7327465
+# spec sha256: e75222ec55e312f4535e0d6cca019cb7d6ac3d670e3f49104a5afef1eaa4fc48
 # Von Mises-Fisher distribution on the sphere about +z, Jakob's numerically stable
 # inversion (Jakob 2012, "Numerically stable sampling of the von Mises Fisher
 # distribution on S^2", tech. note): z = 1 + log(u1 + (1 - u1) exp(-2 kappa))/kappa, phi
@@ -45,7 +45,7 @@ N_OUT = 3
 N_PARAMS = 1
 PARAMS = [("kappa", 0.5, 50.0)]
 MEASURE = "surface"
-SPEC_SHA256 = "013972569cadc7501a4bd80626262765bcff998b2a19a2f4dcf23467b7327465"
+SPEC_SHA256 = "e75222ec55e312f4535e0d6cca019cb7d6ac3d670e3f49104a5afef1eaa4fc48"
 HAS_INVERSE = True
 
 
