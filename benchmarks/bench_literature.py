@@ -9,7 +9,8 @@ Per spec and check it lists the status, the method and strategy that decided it 
 time; per run the verdict counts, wall and CPU time (children included, from
 ``resource.getrusage``), and beside them the previous figures
 (``benchmarks/results/literature_baseline.json``: the same specs proved by the code before
-the interval-arithmetic strategies, commit 8d8b916).  The machine is shared, so wall-clock
+the interval-arithmetic strategies, commit 8d8b916) and the last session's certificate verdicts
+(``benchmarks/results/literature_previous.json``).  The machine is shared, so wall-clock
 budgets are starved under load: the load average is recorded with each run.
 Writes benchmarks/results/literature.json and literature.md.
 Run: ``python benchmarks/bench_literature.py [--timeout 8] [--skip-search]``.
@@ -93,17 +94,28 @@ def markdown(res: dict) -> str:
         c = counts(base["specs"])
         lines.append(f"- **previous** ({base['note']}): {c.get('PROVED', 0)}/{n} PROVED, "
                      f"{c.get('VERIFIED', 0)} VERIFIED, {c.get('FAILED', 0)} FAILED, {c.get('ERROR', 0)} ERROR")
-    lines += ["", "Per spec (search run; status, then how each check was decided and its time):", "",
-              "| spec | verdict | previous | " + " | ".join(CHECKS) + " |",
-              "|---|---|---|" + "---|" * len(CHECKS)]
+    last = res.get("last_session") or {}
+    if last.get("replay"):
+        c = counts(last["replay"]["specs"])
+        lines.append(f"- **last session** (`{last.get('note', 'the results file before this run')}`): "
+                     f"{c.get('PROVED', 0)}/{len(last['replay']['specs'])} PROVED from certificates")
     prev = {s["name"]: s["verdict"] for s in (base or {}).get("specs", [])}
-    r = res.get("search") or res.get("replay")
-    for s in r["specs"]:
-        cells = []
-        for ch in CHECKS:
-            c = s["checks"].get(ch)
-            cells.append("-" if c is None else f"{c['status']} {c['how']} {c['seconds'] or 0:.2f}s".replace("|", "/"))
-        lines.append(f"| {s['name']} | {s['verdict']} | {prev.get(s['name'], '?')} | " + " | ".join(cells) + " |")
+    prev_cert = {s["name"]: s["verdict"] for s in (last.get("replay") or {}).get("specs", [])}
+    for key, title in (("replay", "replay run (the committed certificates, as a user's run)"),
+                       ("search", "search run (no certificates)")):
+        r = res.get(key)
+        if not r:
+            continue
+        lines += ["", f"Per spec, {title}: status, then how each check was decided and its time:", "",
+                  "| spec | verdict | last session (certificates) | previous (8d8b916) | " + " | ".join(CHECKS) + " |",
+                  "|---|---|---|---|" + "---|" * len(CHECKS)]
+        for s in r["specs"]:
+            cells = []
+            for ch in CHECKS:
+                c = s["checks"].get(ch)
+                cells.append("-" if c is None else f"{c['status']} {c['how']} {c['seconds'] or 0:.2f}s".replace("|", "/"))
+            lines.append(f"| {s['name']} | {s['verdict']} | {prev_cert.get(s['name'], '?')} | {prev.get(s['name'], '?')} | "
+                         + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -116,6 +128,11 @@ def main() -> int:
     basefile = RESULTS / "literature_baseline.json"
     if basefile.exists():
         res["baseline"] = json.loads(basefile.read_text())
+    lastfile = RESULTS / "literature_previous.json"     # the results of the session before (issue 13)
+    if lastfile.exists():
+        last = json.loads(lastfile.read_text())
+        res["last_session"] = {"note": "benchmarks/results/literature_previous.json",
+                               "replay": {"specs": last.get("replay", {}).get("specs", [])}}
     if not ns.skip_search:
         res["search"] = run(["--no-proofs", "--timeout", f"{ns.timeout:g}"])
     res["replay"] = run(["--check-proofs"])
