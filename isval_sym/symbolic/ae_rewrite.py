@@ -5,9 +5,11 @@
   on u ∈ [0, 1], ``sqrt(1 - rho**2)`` with |rho| < 1);
 * ``(w**p)**q = w**(p*q)`` where ``w > 0`` almost everywhere on the box (``w >= 0`` by interval
   arithmetic, ``w`` analytic and > 0 at the box's centre, so its zero set is null) and ``p``, ``q``
-  are real there.
+  are real there;
+* ``|a| = ±a``, ``sign(a) = ±1``, ``Max``/``Min`` resolved where interval arithmetic decides the
+  sign of the argument on the whole box (:func:`.branches.resolve_on_box`).
 
-Both are identities of real analysis under those facts, so a residual they reduce to the
+All are identities of real analysis under those facts, so a residual they reduce to the
 literal 0 is 0 almost everywhere on the box.  Nothing else is rewritten; a fact that interval
 arithmetic does not prove leaves the term as it is.
 """
@@ -58,4 +60,6 @@ def rewrite(e: sp.Expr, box: Box) -> sp.Expr:
             return sp.Pow(w, p * q)
         return x
     e = e.replace(lambda x: isinstance(x, sp.log) and isinstance(x.args[0], sp.exp), logexp)
-    return e.replace(lambda x: isinstance(x, sp.Pow) and isinstance(x.base, sp.Pow), denest)
+    e = e.replace(lambda x: isinstance(x, sp.Pow) and isinstance(x.base, sp.Pow), denest)
+    from .branches import resolve_on_box
+    return resolve_on_box(e, box)

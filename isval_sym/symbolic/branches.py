@@ -71,6 +71,24 @@ def resolve(e: sp.Expr, cond: sp.Basic, ctx: Context) -> Optional[tuple[sp.Expr,
     return None
 
 
+def resolve_on_box(e: sp.Basic, box: dict) -> sp.Basic:
+    """``e`` with each |.|, sign, Max, Min whose argument's sign interval arithmetic decides on
+    the whole ``box`` rewritten (innermost first); undecided terms are left as they are."""
+    for _ in range(64):
+        terms = sorted({t for t in sp.preorder_traversal(e) if isinstance(t, _KINDS)
+                        and not any(a.has(*_KINDS) for a in t.args) and t.free_symbols <= set(box)}, key=sstr)
+        done = False
+        for t in terms:
+            got = _resolve_one(t, sp.true, box)
+            if got is not None:
+                e = e.xreplace({t: got[0]})
+                done = True
+                break
+        if not done:
+            return e
+    return e
+
+
 def vacuous_job(cond: sp.Basic, ctx: Context) -> Optional[int]:
     """Boxes of an interval proof that ``cond`` is false on the whole box (None if not proved)."""
     got = decide_boxes(cond, initial_box(ctx.inputs, ctx.ranges))

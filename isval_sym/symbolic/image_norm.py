@@ -171,12 +171,75 @@ def _round_trip(spec: Spec, ctx: Context, xs: dict) -> list[sp.Expr]:
     return [t.xreplace(ctx.base).xreplace(S) - xs[o] for o, t in zip(spec.outputs, spec.transform)]
 
 
-def _branch_step(r: sp.Expr, cond: sp.Basic, supp: sp.Basic, box: dict) -> Optional[str]:
-    """'vacuous' if interval arithmetic shows ``cond`` ∧ support empty, else a strategy giving 0."""
+def _cuts(cond: sp.Basic, ranges: dict, box: dict) -> dict:
+    """Per output x with a finite range [lo, hi], the points where a relation of ``cond`` linear
+    in x alone changes (``x < c``): roots in the params proved strictly inside (lo, hi) over the
+    param box, at most one per output (so their order is trivial)."""
+    pbox = {k: v for k, v in box.items() if k not in ranges}
+    out: dict = {}
+    for a in sorted(cond.atoms(sp.core.relational.Relational), key=sstr):
+        d = sp.expand(a.lhs - a.rhs)
+        xs = d.free_symbols & set(ranges)
+        if len(xs) != 1:
+            continue
+        x = next(iter(xs))
+        lo, hi = ranges[x]
+        if x in out or lo in (sp.oo, -sp.oo) or hi in (sp.oo, -sp.oo):
+            continue
+        try:
+            poly = sp.Poly(d, x)
+        except sp.PolynomialError:
+            continue
+        if poly.degree() != 1:
+            continue
+        c1, c0 = poly.all_coeffs()
+        root = sp.cancel(-c0 / c1)
+        if root.free_symbols - set(pbox) or c1.free_symbols & set(ranges):
+            continue
+        if (nonneg_boxes(root - lo, sp.true, pbox, BOXES, strict=True) is not None
+                and nonneg_boxes(hi - root, sp.true, pbox, BOXES, strict=True) is not None):
+            out[x] = root
+    return out
+
+
+def _vacuous_on_cells(cond: sp.Basic, supp: sp.Basic, box: dict, ranges: dict) -> bool:
+    """``cond`` ∧ support is empty on each cell that the linear branch points of ``cond`` cut the
+    output box into: each cell on the exact chart x = a + (b - a)·τ, τ ∈ [0, 1] (interval
+    arithmetic; the cells tile the box up to their null boundaries)."""
+    cuts = _cuts(cond, ranges, box)
+    if not cuts:
+        return False
+    cells: list[dict] = [{}]
+    for x, r in sorted(cuts.items(), key=lambda kv: str(kv[0])):
+        lo, hi = ranges[x]
+        cells = [dict(c, **{x.name: (x, a, b)}) for c in cells for a, b in ((lo, r), (r, hi))]
+    both = sp.And(cond, supp)
+    for cell in cells:
+        chart, cbox = {}, {k: v for k, v in box.items() if k not in [x for x, _, _ in cell.values()]}
+        for x, a, b in cell.values():
+            tau = sp.Symbol(f"tau_{x.name}", positive=True)
+            chart[x] = a + (b - a) * tau
+            cbox.update(initial_box((tau,), {}))
+        c = both.xreplace(chart)
+        if c is sp.false:
+            continue
+        from .branches import resolve_on_box
+        c = resolve_on_box(c, cbox)
+        got = decide_boxes(c, cbox, BOXES) if c.free_symbols <= set(cbox) else None
+        if got is None or got[0] is not False:
+            return False
+    return True
+
+
+def _branch_step(r: sp.Expr, cond: sp.Basic, supp: sp.Basic, box: dict, ranges: Optional[dict] = None) -> Optional[str]:
+    """'vacuous' if interval arithmetic shows ``cond`` ∧ support empty (on the whole box, or
+    'vacuous_cells' on each cell of its linear branch points), else a strategy giving 0."""
     if cond is not sp.true:
         got = decide_boxes(sp.And(cond, supp), box, BOXES)
         if got is not None and got[0] is False:
             return "vacuous"
+        if ranges is not None and _vacuous_on_cells(cond, supp, box, ranges):
+            return "vacuous_cells"
     rw = ae_rewrite.rewrite(r, box)
     for strat in _PLAN:      # each strategy on the residual, then on its interval rewrite
         for name, e in ((strat, r), (_RW + strat, rw)):
@@ -193,10 +256,13 @@ def _branch_step(r: sp.Expr, cond: sp.Basic, supp: sp.Basic, box: dict) -> Optio
 _RW = "interval_rewrite+"
 
 
-def _check_branch(r: sp.Expr, cond: sp.Basic, supp: sp.Basic, box: dict, step: str) -> bool:
+def _check_branch(r: sp.Expr, cond: sp.Basic, supp: sp.Basic, box: dict, step: str,
+                  ranges: Optional[dict] = None) -> bool:
     if step == "vacuous":
         got = decide_boxes(sp.And(cond, supp), box, BOXES)
         return got is not None and got[0] is False
+    if step == "vacuous_cells":
+        return cond is not sp.true and ranges is not None and _vacuous_on_cells(cond, supp, box, ranges)
     if step.startswith(_RW):
         step, r = step[len(_RW):], ae_rewrite.rewrite(r, box)
     return step in _PLAN and is_zero(apply_strategy(r, "raw", step, {}, ()))
@@ -264,7 +330,7 @@ def search_job(spec: Spec, ctx: Context) -> tuple[Optional[str], Optional[dict]]
         if how is None:
             return (f"where relation {sstr(w)} at T(u) not proved on the cube", None)
         rec["where"].append(how)
-    xs, box, _ = _xbox(spec, ctx, positive)
+    xs, box, ranges = _xbox(spec, ctx, positive)
     supp = _support_cond(spec, ctx, xs)
     for u, e in zip(spec.inputs, spec.inverse):
         s = e.xreplace(ctx.base).xreplace(xs)
@@ -275,7 +341,7 @@ def search_job(spec: Spec, ctx: Context) -> tuple[Optional[str], Optional[dict]]
     for o, r in zip(spec.outputs, _round_trip(spec, ctx, xs)):
         steps = []
         for rb, cond in piecewise_branches(r):
-            st = _branch_step(rb, cond, supp, box)
+            st = _branch_step(rb, cond, supp, box, ranges)
             if st is None:
                 return (f"T(T⁻¹(x)) = x not proved for {o} on {sstr(cond)[:120]}", None)
             steps.append(st)
@@ -296,7 +362,7 @@ def replay_job(spec: Spec, ctx: Context, rec: dict) -> tuple[Optional[str], None
     for w, how in zip(spec.support.where, where):
         if how not in _REL_PLAN or not _where_at_T(spec, ctx, w, how):
             return (f"where relation {sstr(w)} at T(u) is not proved by {how!r}", None)
-    xs, box, _ = _xbox(spec, ctx, positive)
+    xs, box, ranges = _xbox(spec, ctx, positive)
     supp = _support_cond(spec, ctx, xs)
     cube = list(rec.get("cube") or [])
     if len(cube) != spec.n:
@@ -314,7 +380,7 @@ def replay_job(spec: Spec, ctx: Context, rec: dict) -> tuple[Optional[str], None
         if len(brs) != len(steps or []):
             return (f"{o}: {len(brs)} branches, the certificate records {len(steps or [])}", None)
         for (rb, cond), st in zip(brs, steps):
-            if not _check_branch(rb, cond, supp, box, str(st)):
+            if not _check_branch(rb, cond, supp, box, str(st), ranges):
                 return (f"T(T⁻¹(x)) = x for {o} on {sstr(cond)[:120]}: {st!r} does not reproduce", None)
     return (None, None)
 

@@ -658,6 +658,16 @@ class _Monotone:
                 self.exact[plain] = False
         if self.exact[plain]:
             return True
+        signed = _signed_roots(self.e.xreplace(fixed), box)
+        if signed is not None:
+            skey = plain + ("signed", signed[1])
+            if skey not in self.exact:    # an identity once each sqrt(Y**2) is ±Y by Y's sign on the box
+                try:
+                    self.exact[skey] = sp.cancel(signed[0]) == 0
+                except Exception:
+                    self.exact[skey] = False
+            if self.exact[skey]:
+                return True
         key = plain + tuple(sorted((str(k), str(v)) for k, v in free.items()))
         if key not in self.exact:
             if len(self.exact) >= _MAX_EXACT:
@@ -667,6 +677,37 @@ class _Monotone:
             except Exception:
                 self.exact[key] = False
         return self.exact[key]
+
+
+def _signed_roots(e: sp.Expr, box: Box) -> Optional[tuple[sp.Expr, str]]:
+    """``e`` with each square root of a product holding ``Y**2`` rewritten as ``±Y·sqrt(rest)``,
+    the sign being that of ``Y``'s enclosure on ``box`` (constant there, by interval arithmetic);
+    with the signs used as a key.  None if there is no such root or a sign is not constant."""
+    roots = sorted({t for t in e.atoms(sp.Pow) if t.exp == sp.Rational(1, 2)}, key=str)
+    rep, signs = {}, []
+    for t in roots:
+        out, rest = [], []
+        for f in sp.Mul.make_args(t.base):
+            if isinstance(f, sp.Pow) and f.exp == 2 and f.base.free_symbols <= set(box):
+                try:
+                    lo, hi = compile_expr(f.base)({k: v for k, v in box.items() if k in f.base.free_symbols})
+                except Undefined:
+                    return None
+                if _sign(lo) >= 0:
+                    out.append(f.base)
+                    signs.append("+")
+                elif _sign(hi) <= 0:
+                    out.append(-f.base)
+                    signs.append("-")
+                else:
+                    return None
+            else:
+                rest.append(f)
+        if out:
+            rep[t] = sp.Mul(*out) * sp.sqrt(sp.Mul(*rest))
+    if not rep:
+        return None
+    return e.xreplace(rep), "".join(signs)
 
 
 def _exact_nonneg(e: sp.Expr, box: Box) -> bool:

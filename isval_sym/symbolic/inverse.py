@@ -238,7 +238,7 @@ def _on_box(c: sp.Basic, cbox: tuple[dict, Box]) -> Optional[bool]:
     """Truth value of ``c`` on the whole cell by interval arithmetic (almost everywhere: see
     :mod:`.interval`), or None."""
     aff, box = cbox
-    c = _factor_radicands(c.xreplace(aff))
+    c = inverse_trig.resolve_on_box(_factor_radicands(c.xreplace(aff)), box)
     if not c.free_symbols <= set(box):
         return None
     got = decide_boxes(c, box, VACUOUS_BOXES)
