@@ -26,7 +26,8 @@ from ..localise import name_constant
 from .. import domains
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
-from . import image_norm
+from . import branches, image_norm
+from .interval import initial_box
 from .core import (REPLAY_METHOD, Context, Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params,
                    num_at, replay, replay_failure, resolve_piecewise, sstr)
 
@@ -183,9 +184,11 @@ def _all_branches_one(val: sp.Expr) -> bool:
     return False
 
 
-def _norm_value_job(val: sp.Expr, sub: dict) -> sp.Expr:
+def _norm_value_job(val: sp.Expr, sub: dict, pbox: Optional[dict] = None) -> sp.Expr:
     """Simplify an integral value; Piecewise conditions on params are decided from their
-    ranges where possible; 1 (proved) if every remaining branch is 1."""
+    ranges where possible; 1 (proved) if every remaining branch is 1.  Last, with the param
+    box, Min/Max/|.|/sign of params are resolved by interval arithmetic (``Min(1, c) = c`` for
+    c <= 9/10)."""
     v = sp.simplify(val)
     if _all_branches_one(v):
         return sp.Integer(1)
@@ -197,6 +200,10 @@ def _norm_value_job(val: sp.Expr, sub: dict) -> sp.Expr:
         if _all_branches_one(v2):
             return sp.Integer(1)
         v = v2
+    if pbox and branches.applies(v):
+        v2 = sp.simplify(branches.resolve_on_box(v, pbox))
+        if _all_branches_one(v2):
+            return sp.Integer(1)
     return v
 
 
@@ -259,7 +266,7 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
     run.note("evaluated")
     ev["steps"] = {"coordinates": coords, "integral": sp.srepr(value), "simplified": value != 1}
     if value != 1:
-        st, v2 = run.run("simplify integral", 3.0, _norm_value_job, value, psub)
+        st, v2 = run.run("simplify integral", 3.0, _norm_value_job, value, psub, initial_box((), ctx.ranges))
         if st == "ok":
             value = v2
     ev["coordinates"] = coords
@@ -301,14 +308,15 @@ def normalisation_steps(result: CheckResult) -> Optional[dict[str, Any]]:
     return dict(result.evidence["steps"]) if result.status == Status.PROVED and "steps" in result.evidence else None
 
 
-def _replay_job(job: Any, args: tuple, psub: dict, record: dict[str, Any]) -> tuple[Optional[str], None]:
+def _replay_job(job: Any, args: tuple, psub: dict, record: dict[str, Any],
+                pbox: Optional[dict] = None) -> tuple[Optional[str], None]:
     """None if the integral is reproduced (same coordinates, same value) and simplifies to 1, else why not."""
     value, coords = job(*args)
     if coords != record.get("coordinates"):
         return (f"coordinates {coords!r} differ from the recorded {record.get('coordinates')!r}", None)
     if sp.srepr(value) != record.get("integral"):
         return (f"integral {sstr(value)[:120]} differs from the recorded one", None)
-    if value != 1 and _norm_value_job(value, psub) != 1:
+    if value != 1 and _norm_value_job(value, psub, pbox) != 1:
         return (f"integral {sstr(value)[:120]} does not simplify to 1", None)
     return (None, None)
 
@@ -332,7 +340,8 @@ def replay_normalisation(spec: Spec, record: dict[str, Any], limit: float) -> Ch
         return replay_failure(CheckName.NORMALISATION, "no symbolic integration in this domain's coordinates",
                               {"assumptions": ctx.assumptions}, t0)
     label, job, args, psub = plan
-    run, why, _ = replay(f"certificate replay: {label}", limit, _replay_job, job, args, psub, record)
+    run, why, _ = replay(f"certificate replay: {label}", limit, _replay_job, job, args, psub, record,
+                         initial_box((), ctx.ranges))
     ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
     if why is not None:
         return replay_failure(CheckName.NORMALISATION, why, ev, t0)
