@@ -16,4 +16,4 @@ support:
   box: {x: [0, 1]}
 inverse:
   u1: where(x < c, x**2/c, 1 - (1 - x)**2/(1 - c))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}

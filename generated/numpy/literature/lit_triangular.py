@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is |det J| with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: triangular.yaml
-# spec sha256: d3d32816d17eaa7cf9f5125b00366662353fd7ff5c6aba26d9189c8f3c4415e7
+# spec sha256: 954c247d1bcc878fed22fcaca85ffb72e38fe70fc90d0d73c7216906d52050db
 # Triangular distribution on [0, 1] with mode c by piecewise inversion (Devroye 1986,
 # "Non-Uniform Random Variate Generation", ch. II.2.1; Kotz and van Dorp 2004, "Beyond
 # Beta", ch. 1): x = sqrt(c u1) if u1 < c, else 1 - sqrt((1 - c)(1 - u1)); pdf 2x/c on x
@@ -38,7 +38,7 @@ N_OUT = 1
 N_PARAMS = 1
 PARAMS = [("c", 0.10000000000000001, 0.90000000000000002)]
 MEASURE = "lebesgue"
-SPEC_SHA256 = "d3d32816d17eaa7cf9f5125b00366662353fd7ff5c6aba26d9189c8f3c4415e7"
+SPEC_SHA256 = "954c247d1bcc878fed22fcaca85ffb72e38fe70fc90d0d73c7216906d52050db"
 HAS_INVERSE = True
 
 
