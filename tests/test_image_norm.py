@@ -8,6 +8,7 @@ import json
 from dataclasses import replace
 from types import SimpleNamespace
 
+import pytest
 import sympy as sp
 from flint import arb
 
@@ -115,3 +116,23 @@ def test_interval_rewrites_apply_only_where_proved() -> None:
     assert ae_rewrite.rewrite(e, box) == e
     f = sp.log(sp.exp(sp.sqrt(u - 2)))
     assert ae_rewrite.rewrite(f, box) == f
+
+
+def test_resolve_on_box_rewrites_decided_terms_only() -> None:
+    from isval_sym.symbolic.branches import resolve_on_box
+    box = interval.initial_box((u,), {})
+    assert resolve_on_box(sp.Abs(u - 2) + sp.Min(u, 3), box) == 2 - u + u
+    e = sp.Abs(u - HALF)                              # changes sign on [0, 1]: left as it is
+    assert resolve_on_box(e, box) == e
+
+
+@pytest.mark.slow
+def test_image_route_proves_triangular_on_cells_of_its_branch_point() -> None:
+    spec = load_spec("specs/literature/triangular.yaml")     # x < c: cells (0, c), (c, 1)
+    ctx = make_context(spec)
+    why, rec = image_norm.search_job(spec, ctx)
+    assert why is None and "vacuous_cells" in rec["round_trip"][0]
+    assert image_norm.replay_job(spec, ctx, rec) == (None, None)
+    bad = json.loads(json.dumps(rec))
+    bad["round_trip"][0] = ["vacuous_cells"] * len(bad["round_trip"][0])   # the real branch is not empty
+    assert image_norm.replay_job(spec, ctx, bad)[0] is not None
