@@ -26,6 +26,8 @@ from ..localise import name_constant
 from .. import domains
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
+from . import branches, image_norm
+from .interval import initial_box
 from .core import (REPLAY_METHOD, Context, Runner, Undecided, decide_rel, exact, factor_sums, make_context, mid_params,
                    num_at, replay, replay_failure, resolve_piecewise, sstr)
 
@@ -182,9 +184,11 @@ def _all_branches_one(val: sp.Expr) -> bool:
     return False
 
 
-def _norm_value_job(val: sp.Expr, sub: dict) -> sp.Expr:
+def _norm_value_job(val: sp.Expr, sub: dict, pbox: Optional[dict] = None) -> sp.Expr:
     """Simplify an integral value; Piecewise conditions on params are decided from their
-    ranges where possible; 1 (proved) if every remaining branch is 1."""
+    ranges where possible; 1 (proved) if every remaining branch is 1.  Last, with the param
+    box, Min/Max/|.|/sign of params are resolved by interval arithmetic (``Min(1, c) = c`` for
+    c <= 9/10)."""
     v = sp.simplify(val)
     if _all_branches_one(v):
         return sp.Integer(1)
@@ -196,6 +200,10 @@ def _norm_value_job(val: sp.Expr, sub: dict) -> sp.Expr:
         if _all_branches_one(v2):
             return sp.Integer(1)
         v = v2
+    if pbox and branches.applies(v):
+        v2 = sp.simplify(branches.resolve_on_box(v, pbox))
+        if _all_branches_one(v2):
+            return sp.Integer(1)
     return v
 
 
@@ -223,17 +231,13 @@ def _integration(spec: Spec, ctx: Context) -> Optional[tuple[str, Any, tuple, di
 
 
 def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
-    """Prove ∫_support pdf dμ = 1 for all params in range (dμ includes a measure density)."""
+    """Prove ∫_support pdf dμ = 1 for all params in range (dμ includes a measure density):
+    by the image (:mod:`.image_norm`, conditional on the identity, sign and inverse; tried first,
+    within IMAGE_SHARE of the budget), else by sympy ``integrate``."""
     t0 = time.monotonic()
     ctx = make_context(spec)
     run = Runner(budget)
     plan = _integration(spec, ctx)
-    if plan is None:
-        st, val, psub = (f"no symbolic integration in {domains.of(spec).integration(spec).kind!r} "
-                         "coordinates"), None, {}
-    else:
-        label, job, args, psub = plan
-        st, val = run.run(label, 5.0, job, *args)
     ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
 
     def result(status: str, msg: str, **extra: Any) -> CheckResult:
@@ -241,13 +245,28 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
         return CheckResult(check=CheckName.NORMALISATION, status=status, method="symbolic (sympy integrate)",
                            message=msg, evidence=ev, seconds=time.monotonic() - t0)
 
+    if image_norm.applies(spec):
+        st2, got = run.run("normalisation by the image (interval arithmetic, T(T⁻¹(x)) = x)",
+                           IMAGE_SHARE * budget.total / budget.scale, image_norm.search_job, spec, ctx)
+        if st2 == "ok" and got[0] is None:
+            run.note("proved (premises: identity, sign, inverse)")
+            return _image_result(ctx, run, t0, "symbolic (sympy)", got[1])
+        if st2 == "ok":
+            run.note(f"not proved: {got[0]}")
+    if plan is None:
+        st, val, psub = (f"no symbolic integration in {domains.of(spec).integration(spec).kind!r} "
+                         "coordinates"), None, {}
+    else:
+        label, job, args, psub = plan
+        st, val = run.run(label, 5.0, job, *args)
+
     if st != "ok":
         return result(Status.UNKNOWN, f"integral not evaluated within budget ({st})")
     value, coords = val
     run.note("evaluated")
     ev["steps"] = {"coordinates": coords, "integral": sp.srepr(value), "simplified": value != 1}
     if value != 1:
-        st, v2 = run.run("simplify integral", 3.0, _norm_value_job, value, psub)
+        st, v2 = run.run("simplify integral", 3.0, _norm_value_job, value, psub, initial_box((), ctx.ranges))
         if st == "ok":
             value = v2
     ev["coordinates"] = coords
@@ -269,19 +288,35 @@ def prove_normalisation(spec: Spec, budget: Budget) -> CheckResult:
     return result(Status.UNKNOWN, f"integral {sstr(value)[:200]} not simplified to 1")
 
 
+IMAGE_SHARE = 0.5
+
+
+def _image_result(ctx: Context, run: Runner, t0: float, method: str, record: dict[str, Any]) -> CheckResult:
+    """PROVED by the image, conditional on the identity, sign and inverse (``requires``)."""
+    ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried, "strategy": image_norm.describe(),
+                          "requires": list(image_norm.REQUIRES), "steps": dict(record),
+                          "integral": "1 (change of variables over T's image)"}
+    return CheckResult(check=CheckName.NORMALISATION, status=Status.PROVED, method=method,
+                       message=("∫ pdf dμ = 1 by the change of variables: the support is T's image up to a "
+                                "null set (requires the identity, sign and inverse PROVED)"),
+                       evidence=ev, seconds=time.monotonic() - t0)
+
+
 def normalisation_steps(result: CheckResult) -> Optional[dict[str, Any]]:
-    """The replayable record of a PROVED normalisation: coordinates, the integral (srepr), whether simplified."""
+    """The replayable record of a PROVED normalisation: coordinates, the integral (srepr), whether
+    simplified; or the image route's record (``kind: image``)."""
     return dict(result.evidence["steps"]) if result.status == Status.PROVED and "steps" in result.evidence else None
 
 
-def _replay_job(job: Any, args: tuple, psub: dict, record: dict[str, Any]) -> tuple[Optional[str], None]:
+def _replay_job(job: Any, args: tuple, psub: dict, record: dict[str, Any],
+                pbox: Optional[dict] = None) -> tuple[Optional[str], None]:
     """None if the integral is reproduced (same coordinates, same value) and simplifies to 1, else why not."""
     value, coords = job(*args)
     if coords != record.get("coordinates"):
         return (f"coordinates {coords!r} differ from the recorded {record.get('coordinates')!r}", None)
     if sp.srepr(value) != record.get("integral"):
         return (f"integral {sstr(value)[:120]} differs from the recorded one", None)
-    if value != 1 and _norm_value_job(value, psub) != 1:
+    if value != 1 and _norm_value_job(value, psub, pbox) != 1:
         return (f"integral {sstr(value)[:120]} does not simplify to 1", None)
     return (None, None)
 
@@ -290,12 +325,23 @@ def replay_normalisation(spec: Spec, record: dict[str, Any], limit: float) -> Ch
     """Re-execute a certificate's integration and simplification (no search) under ``limit`` seconds."""
     t0 = time.monotonic()
     ctx = make_context(spec)
+    if record.get("kind") == image_norm.KIND:
+        if not image_norm.applies(spec):
+            return replay_failure(CheckName.NORMALISATION, "the image route does not apply to this spec",
+                                  {"assumptions": ctx.assumptions}, t0)
+        run, why, _ = replay("certificate replay: normalisation by the image", limit, image_norm.replay_job,
+                             spec, ctx, record)
+        if why is not None:
+            return replay_failure(CheckName.NORMALISATION, why, {"assumptions": ctx.assumptions, "tried": run.tried},
+                                  t0)
+        return _image_result(ctx, run, t0, REPLAY_METHOD, record)
     plan = _integration(spec, ctx)
     if plan is None:
         return replay_failure(CheckName.NORMALISATION, "no symbolic integration in this domain's coordinates",
                               {"assumptions": ctx.assumptions}, t0)
     label, job, args, psub = plan
-    run, why, _ = replay(f"certificate replay: {label}", limit, _replay_job, job, args, psub, record)
+    run, why, _ = replay(f"certificate replay: {label}", limit, _replay_job, job, args, psub, record,
+                         initial_box((), ctx.ranges))
     ev: dict[str, Any] = {"assumptions": ctx.assumptions, "tried": run.tried}
     if why is not None:
         return replay_failure(CheckName.NORMALISATION, why, ev, t0)
