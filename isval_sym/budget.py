@@ -9,16 +9,25 @@ outer safety net; the deterministic limits (expression size) live with the strat
 """
 from __future__ import annotations
 
+import math
 import multiprocessing as mp
+import resource
+import signal
 import time
-from typing import Any, Callable
+from typing import Any, Callable, Optional
 
 _CTX = mp.get_context("fork")
 _REAP_S = 0.1
 
 
-def _child(conn: Any, fn: Callable[..., Any], args: tuple[Any, ...]) -> None:
-    """Child body: send ("ok", value) or ("error", "ExcType: msg") down ``conn``."""
+def _child(conn: Any, fn: Callable[..., Any], args: tuple[Any, ...], cpu_limit: Optional[float] = None) -> None:
+    """Child body: send ("ok", value) or ("error", "ExcType: msg") down ``conn``.  With
+    ``cpu_limit``, the kernel ends the child after that many CPU seconds (RLIMIT_CPU, rounded
+    up to whole seconds: SIGXCPU, then SIGKILL one second later), with no core file."""
+    if cpu_limit is not None:
+        soft = max(1, math.ceil(cpu_limit))
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+        resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 1))
     try:
         msg: tuple[str, Any] = ("ok", fn(*args))
     except BaseException as exc:  # noqa: BLE001 - everything is reported to the parent
@@ -39,16 +48,21 @@ def _reap(proc: Any) -> None:
         proc.join()
 
 
-def run_limited(fn: Callable[..., Any], *args: Any, timeout: float) -> tuple[str, Any]:
+_CPU_SIGNALS = (-signal.SIGXCPU, -signal.SIGKILL)
+
+
+def run_limited(fn: Callable[..., Any], *args: Any, timeout: float,
+                cpu_limit: Optional[float] = None) -> tuple[str, Any]:
     """Run ``fn(*args)`` in a forked child with a hard limit of ``timeout`` seconds.
 
-    Returns ``("ok", value)``, ``("timeout", None)`` or ``("error", "ExcType: msg")``.
+    Returns ``("ok", value)``, ``("timeout", None)`` or ``("error", "ExcType: msg")``, and
+    ``("cpu", None)`` when a child given ``cpu_limit`` CPU seconds was ended by that limit.
     ``value`` must be picklable.
     """
     if timeout <= 0:
         return ("timeout", None)
     recv, send = _CTX.Pipe(duplex=False)
-    proc = _CTX.Process(target=_child, args=(send, fn, args), daemon=True)
+    proc = _CTX.Process(target=_child, args=(send, fn, args, cpu_limit), daemon=True)
     proc.start()
     send.close()
     try:
@@ -56,6 +70,9 @@ def run_limited(fn: Callable[..., Any], *args: Any, timeout: float) -> tuple[str
             try:
                 return recv.recv()
             except (EOFError, OSError):
+                proc.join(_REAP_S)
+                if cpu_limit is not None and proc.exitcode in _CPU_SIGNALS:
+                    return ("cpu", None)
                 return ("error", f"ChildDied: exit code {proc.exitcode}")
         return ("timeout", None)
     finally:

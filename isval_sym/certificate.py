@@ -10,11 +10,19 @@ expressions and ranges, not of the file bytes), the isval version and sympy's ve
 
 Replay rule: a certificate is only ever a hint of *which* step to run.  Replay
 recomputes every residual, branch, cell and integral from the spec itself, runs the
-recorded step on it (no search) under a generous wall-clock limit, and says PROVED
+recorded step on it (no search), and says PROVED
 only if that computation gives the literal 0 / 1 again and the recomputed structure
 (branch conditions, cells, coordinates, integral) equals the recorded one.  A replay
 that does not reproduce is UNKNOWN with "certificate failed to replay" (never a silent
 PROVED, and no search behind it); a missing or stale certificate means the normal search.
+
+All recorded checks of one spec replay in one forked child (:func:`replay_all`): one fork,
+one derivation of the residuals' context, a warm sympy cache from check to check.  The child
+has a CPU-time limit (``cpu_s``: an interval timer on its own CPU time, and RLIMIT_CPU one
+second above it as the kernel's backstop), which does not depend on how busy the machine
+is, and a wall-clock backstop of ``WALL_FACTOR`` x that; both are part of
+``prove.total_bound``.  A check the child did not finish within them is UNKNOWN,
+"certificate failed to replay: ... (CPU limit)" or "(wall clock)", never PROVED.
 
 A matching certificate fixes the whole symbolic outcome: a check it does not record was
 not proved when it was written, so it is not searched again (UNKNOWN, and the numeric
@@ -28,18 +36,25 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import time
 from typing import Any, Optional
 
 import sympy as sp
 
-from . import __version__, symbolic
-from .budget import Budget
-from .derive import Derivation
+from . import __version__, deadline, symbolic
+from .budget import Budget, run_limited
+from .derive import Derivation, derive
 from .model import CheckResult, Spec, SpecReport
 from .results import CheckName, Status
+from .symbolic import core
 
 FORMAT = "isval-proof-certificate/1"
-REPLAY_LIMIT_S = 120.0        # outer safety net per replayed check (wall clock)
+REPLAY_CPU_S = 30.0
+"""CPU seconds of one spec's replay child at the default ``--timeout`` (``prove.replay_cpu``);
+the largest bundled replay needs about 5."""
+WALL_FACTOR = 3.0
+"""Wall-clock backstop of the replay child: WALL_FACTOR x its CPU seconds (a shared machine)."""
+REPLAY_LIMIT_S = WALL_FACTOR * REPLAY_CPU_S   # the wall backstop at the default limit
 CHECKS = ("identity", "sign", "normalisation", "inverse")
 
 # evidence["certificate"] states
@@ -129,6 +144,79 @@ def _steps(check: str, res: Optional[CheckResult]) -> Optional[dict[str, Any]]:
     return fn(res)
 
 
+def _replay_one(check: str, spec: Spec, deriv: Optional[Derivation], rec: dict[str, Any],
+                limit: float) -> CheckResult:
+    if check == "identity":
+        assert deriv is not None
+        return symbolic.replay_identity(spec, deriv, rec, limit)
+    if check == "sign":
+        assert deriv is not None
+        return symbolic.replay_sign(spec, deriv, rec, limit)
+    if check == "normalisation":
+        return symbolic.replay_normalisation(spec, rec, limit)
+    return symbolic.replay_inverse(spec, rec, limit)
+
+
+def _replay_all_job(spec: Spec, deriv: Optional[Derivation], recorded: dict[str, dict[str, Any]],
+                    cpu_s: float, wall_s: float) -> tuple[dict[str, CheckResult], Optional[str], float]:
+    """In the replay child: every recorded check in turn, in this process, under one CPU limit.
+    Returns (the results finished, the limit that ended the rest or None, CPU seconds used)."""
+    core.INLINE = True
+    done: dict[str, CheckResult] = {}
+
+    def work() -> None:
+        d = deriv
+        if d is None and ("identity" in recorded or "sign" in recorded):
+            d = derive(spec)
+        for check in CHECKS:
+            if check in recorded:
+                done[check] = _replay_one(check, spec, d, recorded[check], wall_s)
+    _, use = deadline.run(work, cpu_s, wall_s)
+    return done, use.ended_by, use.cpu
+
+
+_LIMIT_NAMES = {"cpu time": "CPU limit", "cpu": "CPU limit", "wall clock": "wall clock", "timeout": "wall clock"}
+
+
+def replay_all(spec: Spec, deriv: Optional[Derivation], recorded: dict[str, dict[str, Any]],
+               cpu_s: float = REPLAY_CPU_S) -> dict[str, CheckResult]:
+    """The replay of every check in ``recorded`` (check -> steps), in one child with ``cpu_s``
+    CPU seconds and a wall backstop of ``WALL_FACTOR`` x ``cpu_s``.  A check the child did not
+    finish is UNKNOWN "certificate failed to replay: ... (CPU limit)" / "(wall clock)"."""
+    t0 = time.monotonic()
+    wall_s = WALL_FACTOR * cpu_s
+    status, val = run_limited(_replay_all_job, spec, deriv, recorded, cpu_s, wall_s,
+                              timeout=wall_s + 1.0, cpu_limit=cpu_s + 1.0)
+    done: dict[str, CheckResult] = {}
+    ended, used = None, None
+    if status == "ok":
+        done, ended, used = val
+    elif status == "error":
+        ended = "error: " + str(val)
+    else:
+        ended = status
+    budget = {"cpu_limit_s": float(f"{cpu_s:.4g}"), "wall_limit_s": float(f"{wall_s:.4g}"),
+              "ended_by": _LIMIT_NAMES.get(ended or "", ended), "scope": "every recorded check of this spec, one child",
+              "seconds": {"cpu": float(f"{used:.4g}") if used is not None else None,
+                          "wall": float(f"{time.monotonic() - t0:.4g}")}}
+    out: dict[str, CheckResult] = {}
+    for check in CHECKS:
+        if check not in recorded:
+            continue
+        res = done.get(check)
+        if res is None:
+            if ended in _LIMIT_NAMES:
+                limit = _LIMIT_NAMES[ended]
+                what = f"{cpu_s:g} s CPU" if limit == "CPU limit" else f"{wall_s:g} s wall"
+                why = f"not finished within the replay budget of {what} ({limit})"
+            else:
+                why = f"the replay child failed ({ended})"
+            res = core.replay_failure(CheckName(check), why, {"tried": []}, t0)
+        res.evidence["replay_budget"] = dict(budget, seconds=dict(budget["seconds"]))
+        out[check] = res
+    return out
+
+
 class Session:
     """Certificate handling for one spec: replay when a matching certificate exists, else search.
 
@@ -136,8 +224,10 @@ class Session:
     "off" (search only, no certificate read).
     """
 
-    def __init__(self, spec: Spec, mode: str = "use", limit: float = REPLAY_LIMIT_S) -> None:
-        self.spec, self.mode, self.limit = spec, mode, limit
+    def __init__(self, spec: Spec, mode: str = "use", cpu_limit: float = REPLAY_CPU_S,
+                 deriv: Optional[Derivation] = None) -> None:
+        self.spec, self.mode, self.cpu_limit, self.deriv = spec, mode, cpu_limit, deriv
+        self._replayed: Optional[dict[str, CheckResult]] = None
         self.path = path_for(spec) if mode != "off" else None
         self.key = key(spec) if self.path else None
         doc = load(self.path) if self.path else None
@@ -151,27 +241,35 @@ class Session:
 
     # -- drop-ins for symbolic.prove_* ---------------------------------------------------
     def prove_identity(self, spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
-        return self._run("identity", lambda rec: symbolic.replay_identity(spec, deriv, rec, self.limit),
-                         lambda: symbolic.prove_identity(spec, deriv, budget))
+        self.deriv = self.deriv if self.deriv is not None else deriv
+        return self._run("identity", lambda: symbolic.prove_identity(spec, deriv, budget))
 
     def prove_sign(self, spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
-        return self._run("sign", lambda rec: symbolic.replay_sign(spec, deriv, rec, self.limit),
-                         lambda: symbolic.prove_sign(spec, deriv, budget))
+        self.deriv = self.deriv if self.deriv is not None else deriv
+        return self._run("sign", lambda: symbolic.prove_sign(spec, deriv, budget))
 
     def prove_normalisation(self, spec: Spec, budget: Budget) -> CheckResult:
-        return self._run("normalisation", lambda rec: symbolic.replay_normalisation(spec, rec, self.limit),
-                         lambda: symbolic.prove_normalisation(spec, budget))
+        return self._run("normalisation", lambda: symbolic.prove_normalisation(spec, budget))
 
     def prove_inverse(self, spec: Spec, budget: Budget) -> Optional[CheckResult]:
         if spec.inverse is None:
             return None
-        return self._run("inverse", lambda rec: symbolic.replay_inverse(spec, rec, self.limit),
-                         lambda: symbolic.prove_inverse(spec, budget))
+        return self._run("inverse", lambda: symbolic.prove_inverse(spec, budget))
 
-    def _run(self, check: str, replay: Any, search: Any) -> CheckResult:
+    def replayed(self, check: str) -> CheckResult:
+        """The replay of ``check``'s recorded steps: every recorded check of the spec replays
+        at the first request, in one child (:func:`replay_all`)."""
+        if self._replayed is None:
+            recorded = {k: v for k, v in self.recorded.items() if k in CHECKS and isinstance(v, dict)}
+            if self.spec.inverse is None:
+                recorded.pop("inverse", None)
+            self._replayed = replay_all(self.spec, self.deriv, recorded, self.cpu_limit)
+        return self._replayed[check]
+
+    def _run(self, check: str, search: Any) -> CheckResult:
         rec = self.recorded.get(check)
         if isinstance(rec, dict):
-            res = replay(rec)
+            res = self.replayed(check)
             self.state[check] = REPLAYED if res.status == Status.PROVED else FAILED
             if res.status != Status.PROVED and self.mode == "write":
                 res = search()   # rewriting: the failed certificate is replaced by a fresh search

@@ -29,10 +29,32 @@ def _job_in_child(path: str, job: Callable[[Spec], Any]) -> tuple[Any, ...]:
         return ("spec-error", err.file, err.field, err.message)
 
 
+_WARM = ("yaml", "isval_sym.spec", "isval_sym.exprparse", "isval_sym.mixture_load",
+         "sympy.integrals", "sympy.codegen", "sympy.sets", "sympy.combinatorics", "sympy.tensor",
+         "sympy.assumptions", "isval_sym.symbolic.interval")
+_warmed = False
+
+
+def warm() -> None:
+    """Import, once in this process, the modules the forked children (loading, certificate
+    replay, symbolic strategies) would otherwise each import again: a fork inherits them."""
+    global _warmed
+    if _warmed:
+        return
+    _warmed = True
+    import importlib
+    for name in _WARM:
+        try:
+            importlib.import_module(name)
+        except ImportError:   # an optional module: the child imports what it needs
+            pass
+
+
 def run_on_spec(path: str, job: Callable[[Spec], Any], timeout: float, what: str) -> Any:
     """``job(load_spec(path))`` in one child killed after ``timeout`` seconds: loading and
     whatever sympy does for the job (e.g. printing code) share that limit; the result
     (picklable) comes back, a timeout or error as a one-line SpecError naming ``what``."""
+    warm()
     status, value = run_limited(_job_in_child, path, job, timeout=timeout)
     if status == "timeout":
         raise SpecError(path, "spec", f"{what} exceeded its budget of {timeout:g} s "

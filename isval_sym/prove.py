@@ -49,6 +49,16 @@ WALL_FACTOR = 3.0
 """Wall-clock backstop of a numeric slice: WALL_FACTOR x its CPU seconds (a shared machine)."""
 LOAD_SHARE = 1.0
 """Loading and deriving a spec run in a child limited to LOAD_SHARE x ``--timeout`` (``loading``)."""
+REPLAY_FACTOR = 2.0
+REPLAY_FLOOR = certificate.REPLAY_CPU_S
+"""A spec's certificate replays (all its recorded checks, one child) get
+max(REPLAY_FLOOR, REPLAY_FACTOR x ``--timeout``) CPU seconds, with a wall backstop of
+``certificate.WALL_FACTOR`` x that (``replay_cpu``)."""
+
+
+def replay_cpu(timeout: float) -> float:
+    """CPU seconds of one spec's certificate replay child at ``--timeout``."""
+    return max(float(REPLAY_FLOOR), REPLAY_FACTOR * timeout)
 
 
 def numeric_cpu(timeout: float, floor: float = NUMERIC_FLOOR) -> float:
@@ -57,12 +67,22 @@ def numeric_cpu(timeout: float, floor: float = NUMERIC_FLOOR) -> float:
 
 
 def total_bound(timeout: float, floor: float = NUMERIC_FLOOR) -> dict[str, float]:
-    """The stated wall-clock bound of ``prove`` on one spec at ``--timeout`` (seconds): loading,
-    the symbolic slices, the numeric slices' wall backstops; certificate replays and process
-    start-up are outside it."""
+    """The stated wall-clock bound of ``prove`` on one spec at ``--timeout`` (seconds):
+
+    ``total = load + symbolic + replay_wall + numeric_wall`` where ``load`` is the loading
+    child's limit (``loading.load_and_derive``), ``symbolic`` the search slices (wall clock),
+    ``replay_wall`` the wall backstop of the certificate replay child (its primary limit is
+    ``replay_cpu`` CPU seconds, load-independent) and ``numeric_wall`` the wall backstops of the
+    numeric slices (primary limit ``numeric_cpu`` CPU seconds).  The replay and the search both
+    appear, since a certificate that fails to replay under ``--write-proofs`` is searched again.
+    Process start-up is outside it."""
+    from .loading import LOAD_FLOOR_S
     numeric = WALL_FACTOR * numeric_cpu(timeout, floor)
-    return {"load": LOAD_SHARE * timeout, "symbolic": timeout, "numeric_wall": numeric,
-            "numeric_cpu": numeric_cpu(timeout, floor), "total": LOAD_SHARE * timeout + timeout + numeric}
+    load = max(LOAD_SHARE * timeout, LOAD_FLOOR_S)
+    replay = certificate.WALL_FACTOR * replay_cpu(timeout)
+    return {"load": load, "symbolic": timeout, "replay_cpu": replay_cpu(timeout), "replay_wall": replay,
+            "numeric_wall": numeric, "numeric_cpu": numeric_cpu(timeout, floor),
+            "total": load + timeout + replay + numeric}
 
 
 @dataclass(frozen=True)
@@ -373,8 +393,8 @@ def prove_spec(spec: Spec, opts: ProveOptions = ProveOptions(),
                deriv: Optional[Derivation] = None) -> SpecReport:
     """All checks on ``spec``; never raises for a valid spec (internal errors become ERROR reports)."""
     t0 = time.perf_counter()
-    ctx = ProveContext(spec, deriv if deriv is not None else derive(spec), opts,
-                       certificate.Session(spec, opts.proofs))
+    deriv = deriv if deriv is not None else derive(spec)
+    ctx = ProveContext(spec, deriv, opts, certificate.Session(spec, opts.proofs, replay_cpu(opts.timeout), deriv))
     checks = prove_checks(opts)
     results = _in_order(run_checks(checks, ctx))
     explain = symbolic.explain(spec, ctx.deriv, results[0]) if opts.explain else None

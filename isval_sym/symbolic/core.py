@@ -462,13 +462,28 @@ class Runner:
 
 REPLAY_METHOD = "symbolic (certificate replay)"
 
+INLINE = False
+"""True in the one child that replays all of a spec's certificate (``certificate.replay_all``):
+each replay job then runs in that process, under the child's CPU limit, instead of a child of
+its own."""
+
 
 def replay(label: str, limit: float, job: Callable[..., tuple[Optional[str], Any]],
            *args: Any) -> tuple[Runner, Optional[str], Any]:
     """Run a certificate replay ``job`` (returning (None, payload) when every recorded step
-    reproduced, else (reason, _)) in a killed child under ``limit`` s: (runner, reason, payload)."""
+    reproduced, else (reason, _)): in-process when :data:`INLINE` (the per-spec replay child,
+    whose CPU and wall limits bound it), else in a killed child under ``limit`` s wall clock.
+    Returns (runner, reason, payload)."""
     run = Runner(Budget(limit))
-    st, val = run.run(label, limit, job, *args)
+    if INLINE:
+        t0 = time.monotonic()
+        try:
+            st, val = "ok", job(*args)
+        except Exception as exc:  # noqa: BLE001 - a replay that raises did not reproduce
+            st, val = "error", f"{type(exc).__name__}: {exc}"
+        run.tried.append({"strategy": label, "seconds": round(time.monotonic() - t0, 3), "outcome": st})
+    else:
+        st, val = run.run(label, limit, job, *args)
     if st != "ok":
         why, payload = (f"replay {st}: {val}" if st == "error" else f"ended by: wall clock {limit:g} s"), None
     else:
