@@ -48,7 +48,20 @@ def lambdify_exprs(args: Sequence[sp.Symbol], exprs: Any, *, backend: Backend = 
         exprs = _big_rationals_as_floats(exprs)
     if cse is None:
         cse = _cse_safe(exprs, backend)
-    return safe_lambdify(tuple(args), exprs, modules=_MODULES[backend], cse=cse)
+    return safe_lambdify(tuple(args), exprs, modules=_MODULES[backend], cse=_shared_subtrees if cse else False)
+
+
+def _shared_subtrees(exprs: Any) -> tuple[list, Any]:
+    """``lambdify``'s ``cse``: every repeated subtree evaluated once (sympy's ``tree_cse``),
+    without ``sympy.cse``'s extra search for common factors of different products and sums
+    (``opt_cse``), which took most of the printing time and would regroup the arithmetic.
+    The code then evaluates exactly the given tree, each shared node once."""
+    from sympy.simplify.cse_main import numbered_symbols, tree_cse
+    items = list(exprs) if isinstance(exprs, (list, tuple)) else [exprs]
+    if not all(isinstance(e, sp.Basic) and not isinstance(e, sp.MatrixBase) for e in items):
+        return sp.cse(exprs)
+    replacements, reduced = tree_cse(items, numbered_symbols(cls=sp.Symbol), {}, "none", ())
+    return replacements, (reduced if isinstance(exprs, (list, tuple)) else reduced[0])
 
 
 def _cse_safe(exprs: Any, backend: Backend) -> bool:
