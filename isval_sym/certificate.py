@@ -20,7 +20,7 @@ All recorded checks of one spec replay in one forked child (:func:`replay_all`):
 one derivation of the residuals' context, a warm sympy cache from check to check.  The child
 has a CPU-time limit (``cpu_s``: an interval timer on its own CPU time, and RLIMIT_CPU one
 second above it as the kernel's backstop), which does not depend on how busy the machine
-is, and a wall-clock backstop of ``WALL_FACTOR`` x that; both are part of
+is, and a wall-clock backstop of ``WALL_FACTOR`` x that (at least ``WALL_MIN_S``); both are part of
 ``prove.total_bound``.  A check the child did not finish within them is UNKNOWN,
 "certificate failed to replay: ... (CPU limit)" or "(wall clock)", never PROVED.
 
@@ -53,8 +53,17 @@ REPLAY_CPU_S = 30.0
 """CPU seconds of one spec's replay child at the default ``--timeout`` (``prove.replay_cpu``);
 the largest bundled replay needs about 5."""
 WALL_FACTOR = 3.0
-"""Wall-clock backstop of the replay child: WALL_FACTOR x its CPU seconds (a shared machine)."""
-REPLAY_LIMIT_S = WALL_FACTOR * REPLAY_CPU_S   # the wall backstop at the default limit
+WALL_MIN_S = 10.0
+"""Wall-clock backstop of the replay child: max(WALL_FACTOR x its CPU seconds, WALL_MIN_S)
+(a shared machine; ``replay_wall``)."""
+
+
+def replay_wall(cpu_s: float) -> float:
+    """The wall-clock backstop of a replay child given ``cpu_s`` CPU seconds."""
+    return max(WALL_FACTOR * cpu_s, WALL_MIN_S)
+
+
+REPLAY_LIMIT_S = replay_wall(REPLAY_CPU_S)   # the wall backstop at the default limit
 CHECKS = ("identity", "sign", "normalisation", "inverse")
 
 # evidence["certificate"] states
@@ -181,10 +190,10 @@ _LIMIT_NAMES = {"cpu time": "CPU limit", "cpu": "CPU limit", "wall clock": "wall
 def replay_all(spec: Spec, deriv: Optional[Derivation], recorded: dict[str, dict[str, Any]],
                cpu_s: float = REPLAY_CPU_S) -> dict[str, CheckResult]:
     """The replay of every check in ``recorded`` (check -> steps), in one child with ``cpu_s``
-    CPU seconds and a wall backstop of ``WALL_FACTOR`` x ``cpu_s``.  A check the child did not
+    CPU seconds and a wall backstop of ``replay_wall(cpu_s)``.  A check the child did not
     finish is UNKNOWN "certificate failed to replay: ... (CPU limit)" / "(wall clock)"."""
     t0 = time.monotonic()
-    wall_s = WALL_FACTOR * cpu_s
+    wall_s = replay_wall(cpu_s)
     status, val = run_limited(_replay_all_job, spec, deriv, recorded, cpu_s, wall_s,
                               timeout=wall_s + 1.0, cpu_limit=cpu_s + 1.0)
     done: dict[str, CheckResult] = {}

@@ -53,7 +53,7 @@ REPLAY_FACTOR = 2.0
 REPLAY_FLOOR = certificate.REPLAY_CPU_S
 """A spec's certificate replays (all its recorded checks, one child) get
 max(REPLAY_FLOOR, REPLAY_FACTOR x ``--timeout``) CPU seconds, with a wall backstop of
-``certificate.WALL_FACTOR`` x that (``replay_cpu``)."""
+``certificate.WALL_FACTOR`` x that (``replay_cpu``, ``certificate.replay_wall``)."""
 
 
 def replay_cpu(timeout: float) -> float:
@@ -79,7 +79,7 @@ def total_bound(timeout: float, floor: float = NUMERIC_FLOOR) -> dict[str, float
     from .loading import LOAD_FLOOR_S
     numeric = WALL_FACTOR * numeric_cpu(timeout, floor)
     load = max(LOAD_SHARE * timeout, LOAD_FLOOR_S)
-    replay = certificate.WALL_FACTOR * replay_cpu(timeout)
+    replay = certificate.replay_wall(replay_cpu(timeout))
     return {"load": load, "symbolic": timeout, "replay_cpu": replay_cpu(timeout), "replay_wall": replay,
             "numeric_wall": numeric, "numeric_cpu": numeric_cpu(timeout, floor),
             "total": load + timeout + replay + numeric}

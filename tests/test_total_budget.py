@@ -8,8 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from isval_sym import deadline
-from isval_sym.prove import NUMERIC_FACTOR, NUMERIC_FLOOR, NUMERIC_SLICES, ProveOptions, prove_path, prove_spec, total_bound
+from isval_sym import certificate, deadline
+from isval_sym.budget import Budget, run_limited
+from isval_sym.derive import derive
+from isval_sym.prove import (NUMERIC_FACTOR, NUMERIC_FLOOR, NUMERIC_SLICES, REPLAY_FACTOR, REPLAY_FLOOR, ProveOptions,
+                             prove_path, prove_spec, replay_cpu, total_bound)
+from isval_sym.model import SpecReport
+from isval_sym.results import Status
 from isval_sym.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,8 +46,12 @@ def test_deadline_zero_budget_runs_nothing() -> None:
 
 def test_total_bound_is_stated_in_parts() -> None:
     b = total_bound(8.0)
-    assert b["total"] == b["load"] + b["symbolic"] + b["numeric_wall"]
+    assert b["total"] == b["load"] + b["symbolic"] + b["replay_wall"] + b["numeric_wall"]
     assert b["numeric_cpu"] == NUMERIC_FACTOR * 8.0
+    # certificate replays are inside the bound: a CPU limit, and its wall backstop counted
+    assert b["replay_cpu"] == replay_cpu(8.0) == max(REPLAY_FLOOR, REPLAY_FACTOR * 8.0)
+    assert b["replay_wall"] == certificate.replay_wall(b["replay_cpu"]) == certificate.WALL_FACTOR * b["replay_cpu"]
+    assert total_bound(100.0)["replay_cpu"] == REPLAY_FACTOR * 100.0
     assert total_bound(0.0)["numeric_cpu"] == NUMERIC_FLOOR          # --timeout 0 still runs numerics
     assert sum(NUMERIC_SLICES.values()) == pytest.approx(1.0)
 
@@ -79,3 +88,61 @@ def test_many_let_spec_answers_within_its_budget() -> None:
     budgets = [c.evidence.get("budget") or c.evidence.get("numeric_confirmation", {}).get("budget")
                for c in rep.checks if c.method != "qmc (via identity ratio)" and not c.method.startswith("symbolic")]
     assert budgets and all(b is not None and b["timeout"] == 8.0 for b in budgets)
+
+
+# ---------------------------------------------------------------- certificate replays in the bound
+
+def _certified(name: str = "cosine_hemisphere") -> tuple:
+    spec = load_spec(str(ROOT / "specs" / f"{name}.yaml"))
+    doc = certificate.load(certificate.path_for(spec))
+    assert doc is not None and doc["key"] == certificate.key(spec)
+    return spec, derive(spec), doc["checks"]
+
+
+def test_replays_record_their_limits() -> None:
+    """Every replayed check names the replay child's limits, which are those of total_bound."""
+    spec = load_spec(str(ROOT / "specs" / "cosine_hemisphere.yaml"))
+    rep = prove_spec(spec, ProveOptions(points=1024, coverage_points=256))
+    replayed = [c for c in rep.checks if c.evidence.get("certificate") == certificate.REPLAYED]
+    assert {c.check for c in replayed} == {"identity", "sign", "normalisation", "inverse"}
+    for c in replayed:
+        b = c.evidence["replay_budget"]
+        assert b["cpu_limit_s"] == total_bound(8.0)["replay_cpu"]
+        assert b["wall_limit_s"] == total_bound(8.0)["replay_wall"]
+        assert b["ended_by"] is None and c.status == "PROVED"
+
+
+def test_replay_over_its_cpu_limit_is_unknown_and_loud() -> None:
+    """A replay child that runs out of CPU time proves nothing: each recorded check is UNKNOWN,
+    'certificate failed to replay ... (CPU limit)', with the limit recorded."""
+    spec, deriv, recorded = _certified()
+    out = certificate.replay_all(spec, deriv, recorded, cpu_s=1e-3)
+    assert set(out) == set(recorded)
+    for res in out.values():
+        assert res.status == "UNKNOWN"
+        assert res.message.startswith("certificate failed to replay") and "(CPU limit)" in res.message
+        assert res.evidence["replay_budget"]["ended_by"] == "CPU limit"
+        assert res.evidence["replay_budget"]["cpu_limit_s"] == 1e-3
+
+
+def test_session_over_its_cpu_limit_never_proves() -> None:
+    spec, deriv, _ = _certified()
+    s = certificate.Session(spec, "use", cpu_limit=1e-3, deriv=deriv)
+    res = [s.prove_identity(spec, deriv, Budget(0.0)), s.prove_sign(spec, deriv, Budget(0.0)),
+           s.prove_normalisation(spec, Budget(0.0)), s.prove_inverse(spec, Budget(0.0))]
+    assert all(r is not None and r.status == "UNKNOWN" and "(CPU limit)" in r.message for r in res)
+    assert all(r.evidence["certificate"] == certificate.FAILED for r in res if r is not None)
+    rep = s.finish(SpecReport(path=spec.path, name=spec.name, verdict=Status.UNKNOWN, assumptions=[],
+                              checks=[r for r in res if r is not None]))
+    (line,) = certificate.problems([rep])                     # loud: --check-proofs and prove list it
+    assert line.count(certificate.FAILED) == 4
+
+
+def _spin() -> None:
+    while True:
+        pass
+
+
+def test_kernel_cpu_limit_ends_a_child_that_ignores_its_timer() -> None:
+    """The replay child's backstop: RLIMIT_CPU ends a child whatever it runs, reported as 'cpu'."""
+    assert run_limited(_spin, timeout=120.0, cpu_limit=0.5) == ("cpu", None)
