@@ -2,7 +2,11 @@
 
 Targets (issue 2): whole library <= 120 s wall on a 2-core machine with default
 budgets; >= 75% of the correct specs PROVED symbolically; every broken spec
-FAILED with a region.  Writes benchmarks/results/prove.json and prove.md.
+FAILED with a region.  Issue 12: with the committed certificates, ``isval prove specs/``
+<= 15 s wall (idle 2 cores).  Wall time depends on what else runs, so the run also records
+its CPU seconds (this process's waited-for descendants: the CLI, its workers and every
+child they fork) and the load average before it; idle wall is about CPU / cores.
+Writes benchmarks/results/prove.json and prove.md.
 
 Run: python benchmarks/bench_prove.py
 """
@@ -10,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -19,12 +24,19 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results"
 
 
+def _children_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def main() -> int:
-    t0 = time.perf_counter()
+    load_before = os.getloadavg()[0]
+    c0, t0 = _children_cpu(), time.perf_counter()
     res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", "specs", "--json", "--quiet"],
                          cwd=ROOT, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
     doc = json.loads(res.stdout)
+    states = [c.get("evidence", {}).get("certificate") for r in doc["results"] for c in r["checks"]]
     rows = []
     for r in doc["results"]:
         by = {c["check"]: c for c in r["checks"]}
@@ -50,6 +62,13 @@ def main() -> int:
         "broken_failed": sum(r["verdict"] == "FAILED" for r in broken),
         "broken_failed_with_region": sum(r["verdict"] == "FAILED" and r["region_reported"] for r in broken),
         "expectations_met": sum(bool(r["expectation_met"]) for r in rows),
+        "with_certificates": {
+            "specs": len(rows), "wall_seconds": round(wall, 1), "cpu_seconds": round(cpu, 1),
+            "idle_wall_estimate_seconds": round(cpu / max(1, os.cpu_count() or 1), 1),
+            "target_wall_seconds": 15, "load_average_before": round(load_before, 2),
+            "checks_replayed": states.count("replayed"),
+            "certificate_failed_to_replay": states.count("failed to replay"),
+        },
     }
     summary["identity_proved_fraction"] = round(summary["identity_proved_symbolically"] / max(1, len(correct)), 3)
     OUT.mkdir(parents=True, exist_ok=True)
@@ -63,7 +82,13 @@ def main() -> int:
           f"{len(correct)} correct specs ({summary['identity_proved_fraction']:.0%}, target >= 75%), "
           f"overall PROVED (identity + sign + normalisation + inverse) for {summary['overall_proved']}/"
           f"{len(correct)}; broken specs FAILED: {summary['broken_failed']}/{len(broken)} "
-          f"({summary['broken_failed_with_region']} with a region or ratio).\n\n" + "\n".join(lines) + "\n")
+          f"({summary['broken_failed_with_region']} with a region or ratio).\n\n"
+          f"With certificates ({summary['with_certificates']['checks_replayed']} checks replayed, "
+          f"{summary['with_certificates']['certificate_failed_to_replay']} failed to replay): "
+          f"{summary['with_certificates']['cpu_seconds']} s CPU, {summary['wall_seconds']} s wall at load average "
+          f"{summary['with_certificates']['load_average_before']} (idle estimate CPU/cores "
+          f"{summary['with_certificates']['idle_wall_estimate_seconds']} s; target <= 15 s wall).\n\n"
+          + "\n".join(lines) + "\n")
     (OUT / "prove.md").write_text(md)
     print(md)
     return 0

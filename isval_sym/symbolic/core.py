@@ -411,6 +411,12 @@ def ops(e: Any) -> int:
     return int(sp.count_ops(e)) if isinstance(e, sp.Basic) else 0
 
 
+INLINE = False
+"""True in the one child that replays all of a spec's certificate (``certificate.replay_all``):
+each replay job then runs in that process, under the child's CPU limit, instead of a child of
+its own."""
+
+
 class Runner:
     """Runs named attempts under the budget and records them in ``tried``.
 
@@ -443,7 +449,13 @@ class Runner:
                                "ended_by": f"wall clock (budget of {self.budget.total:g} s spent)"})
             return ("timeout", None)
         t0 = time.monotonic()
-        status, val = run_limited(fn, *args, timeout=limit)
+        if INLINE:   # inside the replay child, whose CPU and wall limits bound this call
+            try:
+                status, val = "ok", fn(*args)
+            except Exception as exc:  # noqa: BLE001 - reported like a child's error
+                status, val = "error", f"{type(exc).__name__}: {exc}"
+        else:
+            status, val = run_limited(fn, *args, timeout=limit)
         rec: dict[str, Any] = {"strategy": label, "seconds": round(time.monotonic() - t0, 3), "outcome": status}
         if n is not None:
             rec["count_ops"] = n
@@ -461,12 +473,6 @@ class Runner:
 
 
 REPLAY_METHOD = "symbolic (certificate replay)"
-
-INLINE = False
-"""True in the one child that replays all of a spec's certificate (``certificate.replay_all``):
-each replay job then runs in that process, under the child's CPU limit, instead of a child of
-its own."""
-
 
 def replay(label: str, limit: float, job: Callable[..., tuple[Optional[str], Any]],
            *args: Any) -> tuple[Runner, Optional[str], Any]:
