@@ -438,6 +438,12 @@ def ops(e: Any) -> int:
     return int(sp.count_ops(e)) if isinstance(e, sp.Basic) else 0
 
 
+INLINE = False
+"""True in the one child that replays all of a spec's certificate (``certificate.replay_all``):
+each replay job then runs in that process, under the child's CPU limit, instead of a child of
+its own."""
+
+
 class Runner:
     """Runs named attempts under the budget and records them in ``tried``.
 
@@ -470,7 +476,13 @@ class Runner:
                                "ended_by": f"wall clock (budget of {self.budget.total:g} s spent)"})
             return ("timeout", None)
         t0 = time.monotonic()
-        status, val = run_limited(fn, *args, timeout=limit)
+        if INLINE:   # inside the replay child, whose CPU and wall limits bound this call
+            try:
+                status, val = "ok", fn(*args)
+            except Exception as exc:  # noqa: BLE001 - reported like a child's error
+                status, val = "error", f"{type(exc).__name__}: {exc}"
+        else:
+            status, val = run_limited(fn, *args, timeout=limit)
         rec: dict[str, Any] = {"strategy": label, "seconds": round(time.monotonic() - t0, 3), "outcome": status}
         if n is not None:
             rec["count_ops"] = n
@@ -489,13 +501,22 @@ class Runner:
 
 REPLAY_METHOD = "symbolic (certificate replay)"
 
-
 def replay(label: str, limit: float, job: Callable[..., tuple[Optional[str], Any]],
            *args: Any) -> tuple[Runner, Optional[str], Any]:
     """Run a certificate replay ``job`` (returning (None, payload) when every recorded step
-    reproduced, else (reason, _)) in a killed child under ``limit`` s: (runner, reason, payload)."""
+    reproduced, else (reason, _)): in-process when :data:`INLINE` (the per-spec replay child,
+    whose CPU and wall limits bound it), else in a killed child under ``limit`` s wall clock.
+    Returns (runner, reason, payload)."""
     run = Runner(Budget(limit))
-    st, val = run.run(label, limit, job, *args)
+    if INLINE:
+        t0 = time.monotonic()
+        try:
+            st, val = "ok", job(*args)
+        except Exception as exc:  # noqa: BLE001 - a replay that raises did not reproduce
+            st, val = "error", f"{type(exc).__name__}: {exc}"
+        run.tried.append({"strategy": label, "seconds": round(time.monotonic() - t0, 3), "outcome": st})
+    else:
+        st, val = run.run(label, limit, job, *args)
     if st != "ok":
         why, payload = (f"replay {st}: {val}" if st == "error" else f"ended by: wall clock {limit:g} s"), None
     else:
