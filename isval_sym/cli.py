@@ -242,7 +242,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout", type=float, default=8.0,
                    help="budget per spec in seconds (default %(default)s): loading and derivation get "
                    "as much, the symbolic steps as much in slices, the numeric checks 2x as much CPU time (at least 2 s) "
-                   "(3x that of wall clock) in slices; a check out of budget is UNKNOWN")
+                   "(3x that of wall clock) in slices; replaying a spec's proof certificates gets max(30, 2x) s "
+                   "of CPU time (3x that of wall clock, at least 10 s); a check out of budget is UNKNOWN "
+                   "(prove.total_bound states the whole bound)")
     p.add_argument("--points", type=int, default=4096,
                    help="QMC points for the identity check (default %(default)s)")
     _point_options(p, normalisation=2 ** 13, coverage=2 ** 12, inverse=2 ** 12)
