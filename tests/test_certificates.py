@@ -266,3 +266,30 @@ def test_spec_hash_does_not_depend_on_what_the_process_built_before(tmp_path: Pa
     hashes = [subprocess.run([sys.executable, "-c", code.format(pre=p), str(spec)], capture_output=True,
                              text=True, check=True).stdout for p in ("", pre)]
     assert hashes[0] == hashes[1] and len(hashes[0].strip()) == 64
+
+
+# certificates whose records carry the kinds a rewrite could drop: linear cuts, the image
+# route, the inverse side, per-cell resolution, interval sign, the sphere and a mixture branch
+REWRITTEN = ["literature/kumaraswamy", "literature/triangular", "literature/weibull", "literature/tent",
+             "literature/annulus", "literature/normal_erfinv", "concentric_disk", "uniform_spherical_cap"]
+
+
+@pytest.mark.parametrize("stem", REWRITTEN)
+def test_rewriting_a_certificate_from_its_replay_keeps_every_record(tmp_path: Path, stem: str) -> None:
+    """``--write-proofs`` re-records a replayed check from the replay's result: every record
+    comes back byte for byte (kumaraswamy's once lost its linear_cuts flag and then no longer
+    replayed).  --timeout 0: no search, only the replays."""
+    from isval_sym.prove import prove_path
+    src = ROOT / "specs" / f"{stem}.yaml"
+    proof = src.parent / ".proofs" / f"{src.stem}.json"
+    (tmp_path / ".proofs").mkdir()
+    shutil.copy(src, tmp_path / src.name)
+    shutil.copy(proof, tmp_path / ".proofs" / proof.name)
+    before = json.loads(proof.read_text())
+    assert before["checks"], stem
+    rep = prove_path(str(tmp_path / src.name), ProveOptions(timeout=0.0, proofs="write"))
+    replayed = {c.check: c.evidence.get("certificate") for c in rep.checks if c.check in before["checks"]}
+    assert set(replayed.values()) == {certificate.REPLAYED}, replayed
+    after = json.loads((tmp_path / ".proofs" / proof.name).read_text())
+    assert after["key"] == before["key"]
+    assert {k: after["checks"].get(k) for k in before["checks"]} == before["checks"]
