@@ -121,12 +121,13 @@ def test_nonfinite_on_a_region_fails():
 
 
 def test_float_roundoff_is_not_a_failure():
-    # ratio = ((1 + t) - 1) / t, t = 1e-12 * u: float64 loses ~4 digits, exact value is 1
+    # ratio = (cos(t)^2 + sin(t)^2 + t - 1) / t, t = 1e-12 * u: float64 loses ~4 digits to the
+    # cancellation, the exact value is 1 (sympy does not fold cos^2 + sin^2, and lambdify's
+    # common subexpressions rebuild a tree evaluated, so an unevaluated (1 + t) - 1 would be t)
     t = U1 * sp.Rational(1, 10 ** 12)
-    spec = mk((U1,), (X,), (U1,), ((1 + t) - 1) / t, measure="lebesgue", domain="box", box=unit_box(X))
-    # sympy folds (1 + t) - 1 -> t; build the cancelling form unevaluated via the ratio directly
+    spec = mk((U1,), (X,), (U1,), sp.Integer(1), measure="lebesgue", domain="box", box=unit_box(X))
     d = derive(spec)
-    ratio = sp.Add(sp.Add(1, t, evaluate=False), -1, evaluate=False) / t
+    ratio = (sp.cos(t) ** 2 + sp.sin(t) ** 2 + t - 1) / t
     res = identity_at(spec, type(d)(**{**d.__dict__, "ratio": ratio}), np.array([[0.3], [0.7]]), np.zeros((2, 0)))
     assert np.all(np.abs(res.float_ratio - 1) > 1e-9)
     assert res.status.tolist() == [ROUNDOFF, ROUNDOFF]
