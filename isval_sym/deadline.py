@@ -12,6 +12,12 @@ Either raises :class:`OutOfTime` (a ``BaseException``, so no ``except Exception`
 library swallows it) at the next Python bytecode; ``run`` returns ``(value, usage)`` or
 ``(None, usage)`` with ``usage.ended_by`` naming the limit.  Timers work in the main thread
 only; elsewhere ``fn`` runs unlimited and ``usage.limited`` is False.  Not reentrant.
+
+A signal handler's exception can still be lost: Python prints and ignores an exception
+raised while it runs a finaliser (``__del__``, a weakref or garbage-collector callback), and
+the signal may land there.  So a value is kept only if ``fn`` also *measured* within both
+limits; one computed past a limit is discarded (``ended_by`` names that limit), whichever
+way the limit was missed.
 """
 from __future__ import annotations
 
@@ -88,4 +94,6 @@ def run(fn: Callable[[], T], cpu_s: float, wall_s: float) -> tuple[Optional[T], 
         signal.signal(signal.SIGPROF, old_prof)
         signal.signal(signal.SIGALRM, old_alrm)
         use.cpu, use.wall = time.process_time() - c0, time.monotonic() - w0
+    if use.ended_by is None and (use.cpu > cpu_s or use.wall > wall_s):   # the signal was lost
+        value, use.ended_by = None, "cpu time" if use.cpu > cpu_s else "wall clock"
     return value, use

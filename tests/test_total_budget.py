@@ -33,6 +33,22 @@ def test_deadline_stops_a_cpu_bound_loop() -> None:
     assert value is None and use.ended_by == "cpu time"
 
 
+def test_deadline_discards_a_value_computed_past_a_lost_signal() -> None:
+    """The timer's exception can be lost (Python ignores an exception raised in a finaliser);
+    a value measured past the CPU limit is discarded all the same."""
+    def swallow_then_finish() -> int:
+        t0 = time.process_time()
+        while time.process_time() - t0 < 0.3:
+            try:
+                while time.process_time() - t0 < 0.3:
+                    pass
+            except deadline.OutOfTime:   # as if it had landed in a __del__
+                pass
+        return 42
+    value, use = deadline.run(swallow_then_finish, cpu_s=0.05, wall_s=30.0)
+    assert value is None and use.ended_by == "cpu time" and use.cpu >= 0.3
+
+
 def test_deadline_wall_clock_backstop_stops_a_sleeper() -> None:
     value, use = deadline.run(lambda: time.sleep(30), cpu_s=30.0, wall_s=0.05)
     assert value is None and use.ended_by == "wall clock"
@@ -130,7 +146,8 @@ def test_session_over_its_cpu_limit_never_proves() -> None:
     s = certificate.Session(spec, "use", cpu_limit=1e-3, deriv=deriv)
     res = [s.prove_identity(spec, deriv, Budget(0.0)), s.prove_sign(spec, deriv, Budget(0.0)),
            s.prove_normalisation(spec, Budget(0.0)), s.prove_inverse(spec, Budget(0.0))]
-    assert all(r is not None and r.status == "UNKNOWN" and "(CPU limit)" in r.message for r in res)
+    assert all(r is not None and r.status == "UNKNOWN" and "(CPU limit)" in r.message for r in res), \
+        [(r.status, r.message) for r in res if r is not None]
     assert all(r.evidence["certificate"] == certificate.FAILED for r in res if r is not None)
     rep = s.finish(SpecReport(path=spec.path, name=spec.name, verdict=Status.UNKNOWN, assumptions=[],
                               checks=[r for r in res if r is not None]))
