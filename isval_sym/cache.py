@@ -34,7 +34,7 @@ import shutil
 import subprocess
 import tempfile
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence, TypeVar
 
 import numpy as np
 import sympy as sp
@@ -49,6 +49,7 @@ from .isolate import compile_c, render_driver
 from .model import Spec
 
 FORMAT = 1
+Entry = TypeVar("Entry", Reference, Prepared)
 MAX_MB = 1024
 """Default bound of the cache's size (``$ISVAL_CACHE_MAX_MB`` overrides): a reference entry
 is 1–10 MB per spec and precision, so a library of about a hundred specs fits."""
@@ -215,25 +216,24 @@ class ReferenceCache:
             pass   # an unwritable cache only costs time
 
     def get_or_compute(self, spec: Spec, points: int, seed: int, precision: str) -> Reference:
-        digest = key(spec, points, seed, precision)
-        ref = self.load(digest)
-        if ref is not None:
-            self.hits += 1
-            return ref
-        self.misses += 1
-        ref = reference(spec, points, seed, precision)
-        self.store(digest, ref)
-        return ref
+        """``impl.reference(spec, points, seed, precision)``, from disk when stored."""
+        return self._get_or_compute(key(spec, points, seed, precision), self.load,
+                                    lambda: reference(spec, points, seed, precision))
 
     def get_or_compute_normalisation(self, spec: Spec, points: int, seed: int, precision: str) -> Prepared:
         """``impl.normalisation_reference(spec, points, seed, precision)``, from disk when stored."""
-        digest = key(spec, points, seed, precision, kind="normalisation")
-        got = self.load_normalisation(digest)
+        return self._get_or_compute(key(spec, points, seed, precision, kind="normalisation"),
+                                    self.load_normalisation,
+                                    lambda: normalisation_reference(spec, points, seed, precision))
+
+    def _get_or_compute(self, digest: str, load: Callable[[str], Optional[Entry]],
+                        compute: Callable[[], Entry]) -> Entry:
+        got = load(digest)
         if got is not None:
             self.hits += 1
             return got
         self.misses += 1
-        got = normalisation_reference(spec, points, seed, precision)
+        got = compute()
         self.store(digest, got)
         return got
 

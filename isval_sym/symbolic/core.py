@@ -339,11 +339,16 @@ class Undecided(Exception):
     """A Piecewise condition whose truth value on a cell is not proved."""
 
 
-def resolve_piecewise(e: sp.Expr, sub: dict[sp.Symbol, sp.Expr]) -> sp.Expr:
-    """Replace each Piecewise by the branch that provably applies on the (substituted) cell."""
+def resolve_piecewise(e: sp.Expr, sub: dict[sp.Symbol, sp.Expr],
+                      decide: Optional[Callable[[sp.Basic], Optional[bool]]] = None) -> sp.Expr:
+    """Replace each Piecewise (innermost first) by the branch that provably applies on the
+    (substituted) cell; ``decide(cond)`` -> True / False / None (undecided), by default
+    ``decide_rel(cond, sub)``."""
+    decide = decide or (lambda cond: decide_rel(cond, sub))
+
     def pick(pw: sp.Piecewise) -> sp.Expr:
         for expr, cond in pw.args:
-            d = decide_rel(cond, sub)
+            d = decide(cond)
             if d is True:
                 return expr
             if d is None:

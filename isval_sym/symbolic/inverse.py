@@ -268,15 +268,7 @@ def _decide_on_cell(c: sp.Basic, csub: dict, box: Optional[tuple[dict, Box]]) ->
 
 def _resolve_on_cell(e: sp.Expr, csub: dict, box: tuple[dict, Box]) -> sp.Expr:
     """Each Piecewise (innermost first) replaced by the branch that provably applies on the cell."""
-    def pick(pw: sp.Piecewise) -> sp.Expr:
-        for expr, cond in pw.args:
-            d = _decide_on_cell(cond, csub, box)
-            if d is True:
-                return expr
-            if d is None:
-                raise Undecided(sstr(cond))
-        raise Undecided("no branch applies")
-    return e.replace(lambda x: isinstance(x, sp.Piecewise), pick)
+    return resolve_piecewise(e, csub, lambda cond: _decide_on_cell(cond, csub, box))
 
 
 def _cell_pieces(r: sp.Expr, repl: dict, csub: dict, box: Optional[tuple[dict, Box]] = None) -> list[tuple[sp.Expr, sp.Basic]]:
