@@ -265,8 +265,10 @@ def _numeric_identity(check: dict) -> tuple[str, dict]:
 
 
 def _bundled_paths() -> list[str]:
+    """Every bundled single-map spec (multi-lobe specs' per-branch numerics are test_mixture's)."""
+    from isval_sym.mixture_prove import is_mixture_path
     from isval_sym.spec import find_specs
-    return find_specs(str(SPECS))
+    return [p for p in find_specs(str(SPECS)) if not is_mixture_path(p)]
 
 
 @pytest.mark.slow
@@ -276,10 +278,7 @@ def test_all_bundled_specs_match_expectations(library_reports, path):
     The identity's QMC run is the one the shared ``library`` run recorded (the same
     ``check_identity`` defaults); the RQMC normalisation runs here (``prove`` skips it when the
     integral is proved)."""
-    from isval_sym.mixture import Mixture
     s = load_spec(path)
-    if isinstance(s, Mixture):
-        pytest.skip("multi-lobe spec: its per-branch numerics are test_mixture's")
     rel = str(Path(path).relative_to(SPECS.parent))
     check = {c["check"]: c for c in library_reports[rel]["checks"]}["identity"]
     ri_status, ri_where = _numeric_identity(check)
