@@ -117,17 +117,24 @@ def _generalise_atan2(e: sp.Expr) -> tuple[sp.Expr, dict]:
     return e.xreplace(rep), {t: (-sp.pi, sp.pi) for t in rep.values()}
 
 
+def _slack(rel: sp.Basic) -> Optional[sp.Expr]:
+    """g with ``rel`` equivalent to g > 0 (or g >= 0): lhs - rhs for >, >=, rhs - lhs for <, <=;
+    None for anything else."""
+    if isinstance(rel, (sp.StrictGreaterThan, sp.GreaterThan)):
+        return rel.lhs - rel.rhs
+    if isinstance(rel, (sp.StrictLessThan, sp.LessThan)):
+        return rel.rhs - rel.lhs
+    return None
+
+
 def _entailed(target: sp.Expr, cond: sp.Basic, box: Optional[dict] = None, outs: frozenset = frozenset()) -> bool:
     """``target >= 0`` follows from one relation ``g > 0`` (or ``g >= 0``) of the conjunction
     ``cond``: ``target - g`` cancels to a number >= 0, or ``target/g`` is a function of the params
     alone (no output among ``outs``) that is > 0 on ``box``."""
     rels = cond.args if isinstance(cond, sp.And) else (cond,)
     for w in rels:
-        if isinstance(w, (sp.StrictGreaterThan, sp.GreaterThan)):
-            g = w.lhs - w.rhs
-        elif isinstance(w, (sp.StrictLessThan, sp.LessThan)):
-            g = w.rhs - w.lhs
-        else:
+        g = _slack(w)
+        if g is None:
             continue
         d = sp.cancel(target - g)
         if d.is_number and d.is_real and d >= 0:
@@ -282,12 +289,8 @@ def _entailed_by_where(spec: Spec, ctx: Context, o: sp.Symbol, lo: sp.Expr, hi: 
     if not R.free_symbols <= set(pbox) or nonneg_boxes(R, sp.true, pbox, BOXES) is None:
         return False
     for w in spec.support.where:
-        w = w.xreplace(ctx.base)
-        if isinstance(w, (sp.StrictLessThan, sp.LessThan)):
-            gap = w.rhs - w.lhs
-        elif isinstance(w, (sp.StrictGreaterThan, sp.GreaterThan)):
-            gap = w.lhs - w.rhs
-        else:
+        gap = _slack(w.xreplace(ctx.base))
+        if gap is None:
             continue
         if nonneg_boxes(sp.expand(R ** 2 - o ** 2 - gap), sp.true, box, BOXES) is not None:
             return True
