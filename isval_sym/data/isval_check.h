@@ -1426,6 +1426,28 @@ static inline void isval_i_edges_grid(isval_i_ctx *k, isval_result *res)
     }
 }
 
+/* Append prefix, the n values of v ("%.*g" with `digits`, separated by ", ") and ")" to buf
+   at *used, truncating at size; -1 on an encoding error. */
+static inline int isval_i_put_vec(char *buf, size_t size, size_t *used, const char *prefix,
+                                  const double *v, int n, int digits)
+{
+    int d, w;
+    if (*used < size) {
+        w = snprintf(buf + *used, size - *used, "%s", prefix);
+        *used += w > 0 ? (size_t)w : 0;
+    }
+    for (d = 0; d < n && *used < size; ++d) {
+        w = snprintf(buf + *used, size - *used, "%s%.*g", d ? ", " : "", digits, v[d]);
+        if (w < 0) return -1;
+        *used += (size_t)w;
+    }
+    if (*used < size) {
+        w = snprintf(buf + *used, size - *used, ")");
+        *used += w > 0 ? (size_t)w : 0;
+    }
+    return 0;
+}
+
 /* The verdict's edge part of the message: "" when nothing to say. */
 static inline void isval_i_edge_message(const isval_result *res, char *buf, size_t size)
 {
@@ -1433,32 +1455,15 @@ static inline void isval_i_edge_message(const isval_result *res, char *buf, size
     if (res->edge_failing > 0) {
         const isval_edge_point *e = &res->edge_fail[0];
         size_t used;
-        int d, w;
-        w = snprintf(buf, size, "%ld of %ld edge probes fail (first: %s at u=(", res->edge_failing,
+        int w;
+        w = snprintf(buf, size, "%ld of %ld edge probes fail (first: %s at u=", res->edge_failing,
                      res->edge_probes, isval_edge_kind_name(e->kind));
         used = w > 0 ? (size_t)w : 0;
-        for (d = 0; d < res->n && used < size; ++d) {
-            w = snprintf(buf + used, size - used, "%s%.17g", d ? ", " : "", e->u[d]);
-            if (w < 0) return;
-            used += (size_t)w;
-        }
-        if (used < size) {
-            w = snprintf(buf + used, size - used, ")");
-            used += w > 0 ? (size_t)w : 0;
-        }
-        if (res->n_params > 0 && used < size) {
-            w = snprintf(buf + used, size - used, " params=(");
-            used += w > 0 ? (size_t)w : 0;
-            for (d = 0; d < res->n_params && used < size; ++d) {
-                w = snprintf(buf + used, size - used, "%s%.9g", d ? ", " : "", e->params[d]);
-                if (w < 0) return;
-                used += (size_t)w;
-            }
-            if (used < size) {
-                w = snprintf(buf + used, size - used, ")");
-                used += w > 0 ? (size_t)w : 0;
-            }
-        }
+        if (isval_i_put_vec(buf, size, &used, "(", e->u, res->n, 17) != 0)
+            return;
+        if (res->n_params > 0 &&
+            isval_i_put_vec(buf, size, &used, " params=(", e->params, res->n_params, 9) != 0)
+            return;
         if (e->kind == ISVAL_EDGE_OUTSIDE_SUPPORT && used < size)
             snprintf(buf + used, size - used, ", distance %.3g > edge bound %.3g)", e->distance,
                      isval_i_max(res->edge_bound, e->bound));
