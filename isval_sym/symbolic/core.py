@@ -19,6 +19,8 @@ provably false on the box (:func:`decide_rel`) is vacuous.
 """
 from __future__ import annotations
 
+import functools
+
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
@@ -164,13 +166,21 @@ def make_context(spec: Spec, n_probes: int = 8) -> Context:
 # pure helpers (run inside children)
 # ----------------------------------------------------------------------------
 
+@functools.lru_cache(maxsize=64)
+def _mp_function(keys: tuple, expr: sp.Basic) -> Callable[..., Any]:
+    """The mpmath function of ``expr`` at ``keys``, compiled once per (keys, expr): the probes
+    evaluate one residual at several points (its constants are mpmath's, read at call time,
+    so the working precision of each call applies)."""
+    return lambdify_exprs(keys, expr, backend="mpmath")
+
+
 def num_at(expr: sp.Basic, pt: dict[sp.Symbol, sp.Expr], dps: int = _PROBE_DPS) -> Optional[complex]:
     """``expr`` at the exact point ``pt`` to about ``dps`` digits (mpmath), or None."""
     import mpmath
     keys = sorted(pt, key=str)
     try:
         with mpmath.workdps(dps + 10):
-            f = lambdify_exprs(keys, expr, backend="mpmath")
+            f = _mp_function(tuple(keys), expr)
             args = [mpmath.mpf(sp.Rational(pt[k]).p) / sp.Rational(pt[k]).q if pt[k].is_Rational
                     else mpmath.mpf(str(sp.N(pt[k], dps + 10))) for k in keys]
             v = mpmath.mpc(f(*args))

@@ -293,10 +293,21 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
     """Prove det(JᵀJ)(w·pdf)² − p_in² ≡ 0 (and, for m == n, |det J|·w·pdf − p_in ≡ 0)."""
     t0 = time.monotonic()
     ctx = make_context(spec)
-    outer, side = budget, inverse_side.applies(spec)
-    if side:       # the forward search gets 60 %, the inverse side (:mod:`.inverse_side`) the rest
+    outer, side = budget, inverse_side.applies_any(spec)
+    first: list = []
+    if side and not inverse_side.applies(spec):
+        # on the sphere the chart route is tried first, within 60 % (forward Jacobians of sphere
+        # maps are the slow ones; its x-residual step is capped at SPHERE_X_CAP, so a chart
+        # residual that does not simplify leaves the forward search most of the budget)
+        run0 = Runner(Budget(outer.remaining() * inverse_side.FORWARD_SHARE, outer.scale))
+        got = inverse_side.prove(spec, ctx, run0, run0.budget)
+        if got is not None:
+            return got
+        first, side = run0.tried, False
+    elif side:     # the forward search gets 60 %, the inverse side (:mod:`.inverse_side`) the rest
         budget = Budget(budget.remaining() * inverse_side.FORWARD_SHARE, budget.scale)
     run = Runner(budget)
+    run.tried[:0] = first
     forms = _forms(spec, deriv, ctx)
     A, B, power, plan, stepwise = forms["squared"]
     res = _prove_form(A, B, power, ctx, run, plan, stepwise)

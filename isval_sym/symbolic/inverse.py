@@ -68,9 +68,10 @@ def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict,
         h = common_factor(sp.Matrix([X, Y]))
         rest = sp.trigsimp(sp.cancel((X * sp.cos(phi) + Y * sp.sin(phi)) / h))
         sub_in = {k: v for k, v in sub.items() if k in inputs}
-        if all(proved_positive(f, sub) or proved_positive(factor_sums(f.xreplace(sub_in)))
+        # cheapest first (the disjunction, not the order, decides)
+        if all(proved_positive(f, sub) or (box is not None and _positive_ae(f, box))
+               or proved_positive(factor_sums(f.xreplace(sub_in)))
                or proved_positive(factor_sums(f.xreplace(sub)))
-               or (box is not None and _positive_ae(f, box))
                for f in (h, rest)):
             return (phi,) + lin
     return None
@@ -82,7 +83,8 @@ def _positive_ae(f: sp.Expr, box: Box, depth: int = 0) -> bool:
     zero set is null (``sqrt(1 - c2)`` vanishes only at u1 = 0)."""
     from .interval import _NONANALYTIC, _centre_sign
     if isinstance(f, sp.Pow) and f.exp.is_Rational and f.exp > 0:
-        return _positive_ae(f.base, box, depth)   # w**p > 0 where w > 0
+        return _positive_ae(f.base, box, depth) or (   # w**p > 0 where w > 0
+            f.exp.is_integer and f.exp.is_even and _positive_ae(-f.base, box, depth))   # or w**(2k) where w < 0
     if isinstance(f, sp.Add) and depth == 0:
         # 1 - c**2 = -(c - 1)*(c + 1): each factor's sign alone (function terms kept whole)
         fns = sorted(f.atoms(sp.Function), key=sstr)

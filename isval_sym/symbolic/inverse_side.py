@@ -34,12 +34,21 @@ from .interval import initial_box, nonneg_boxes
 
 FORM = "inverse_side"
 FORWARD_SHARE = 0.6        # of the identity budget, for the forward search tried first
+                           # (on the sphere: for the chart route tried first, :mod:`.identity`)
+SPHERE_X_CAP = 1.0         # seconds (times the budget's scale) for the sphere chart's x-residual
 _PLAN: tuple[tuple[str, str], ...] = (("raw", "cancel"), ("raw", "canon"), ("raw", "simplify"))
 
 
 def applies(spec: Spec) -> bool:
+    """The box form: m = n, Lebesgue measure, box support, a declared inverse."""
     return (spec.inverse is not None and spec.m == spec.n and spec.measure.kind == "lebesgue"
             and spec.support.domain == "box" and len(spec.support.box) == spec.m)
+
+
+def applies_any(spec: Spec) -> bool:
+    """The box form or the sphere form (:mod:`.inverse_sphere`)."""
+    from . import inverse_sphere
+    return applies(spec) or inverse_sphere.applies(spec)
 
 
 def _bounds_job(spec: Spec, ctx: Context) -> tuple[Optional[str], list[sp.Symbol]]:
@@ -120,10 +129,12 @@ def _replay_x_job(spec: Spec, ctx: Context, rec: dict) -> Optional[str]:
         return why
     if sorted(o.name for o in positive) != sorted(rec.get("positive", [])):
         return "positivity of the coordinates differs from the certificate"
-    r = _x_residual(spec, ctx, positive)
-    xctx = _x_box_ctx(spec, ctx, positive)
+    return replay_branches(_x_residual(spec, ctx, positive), _x_box_ctx(spec, ctx, positive), rec.get("steps") or [])
+
+
+def replay_branches(r: sp.Expr, xctx: Context, steps: list) -> Optional[str]:
+    """None if each branch of the x-residual ``r`` is proved by its recorded step, else why not."""
     brs = piecewise_branches(r)
-    steps = rec.get("steps") or []
     if len(brs) != len(steps):
         return f"{len(brs)} branches, the certificate records {len(steps)}"
     for (rb, cond), st in zip(brs, steps):
@@ -151,23 +162,32 @@ def _result(spec: Spec, ctx: Context, run: Runner, positive: list[str], t0: floa
 def prove(spec: Spec, ctx: Context, run: Runner, budget: Budget) -> Optional[CheckResult]:
     """The identity on the inverse side within ``run``'s budget, or None if not proved."""
     from .inverse import inverse_steps, prove_inverse
-    if not applies(spec):
+    from . import inverse_sphere
+    sphere = not applies(spec)
+    if sphere and not inverse_sphere.applies(spec):
         return None
     t0 = time.monotonic()
-    st, val = run.run("inverse side: T(cube) ⊂ box, x-residual", 3.0, _x_job, spec, ctx)
+    if sphere:
+        st, val = run.run("inverse side on the sphere chart: |T| = 1, x-residual", SPHERE_X_CAP,
+                          inverse_sphere.x_job, spec, ctx)
+    else:
+        st, val = run.run("inverse side: T(cube) ⊂ box, x-residual", 3.0, _x_job, spec, ctx)
     if st != "ok" or val[0] is not None:
         if st == "ok":
             run.note(f"not proved: {val[0]}")
         return None
-    positive, steps = val[1]
     run.note("x-residual 0 on every branch")
     if budget.remaining() < 0.5:
         return None
-    inv = prove_inverse(spec, Budget(budget.remaining()))
+    inv = prove_inverse(spec, Budget(budget.remaining(), budget.scale))
     run.tried.append({"strategy": "inverse side: T⁻¹∘T = id", "seconds": round(inv.seconds, 3) if inv else 0.0,
                       "outcome": inv.status if inv else "no inverse"})
     if inv is None or inv.status != Status.PROVED:
         return None
+    if sphere:
+        rec = dict(val[1], inverse=inverse_steps(inv))
+        return inverse_sphere.result(spec, ctx, run, t0, "symbolic (sympy)", rec)
+    positive, steps = val[1]
     rec = {"positive": positive, "steps": steps, "inverse": inverse_steps(inv)}
     return _result(spec, ctx, run, positive, t0, "symbolic (sympy)", {"inverse_side": rec})
 
@@ -184,9 +204,15 @@ def replay(spec: Spec, ctx: Context, record: dict[str, Any], limit: float) -> Ch
     """Re-execute a recorded inverse-side proof: (b) and (c) re-run, (a) replayed from its steps."""
     from .core import replay as run_replay, replay_failure
     from .inverse import replay_inverse
+    from . import inverse_sphere
     t0 = time.monotonic()
     rec = record.get("inverse_side") or {}
-    run, why, _ = run_replay("certificate replay (inverse side)", limit, lambda: (_replay_x_job(spec, ctx, rec), None))
+    sphere = "chart" in rec
+    if sphere and not inverse_sphere.applies(spec) or not sphere and not applies(spec):
+        return replay_failure(CheckName.IDENTITY, "the inverse-side form recorded does not apply to this spec",
+                              {"tried": []}, t0)
+    job = inverse_sphere.replay_x_job if sphere else _replay_x_job
+    run, why, _ = run_replay("certificate replay (inverse side)", limit, lambda: (job(spec, ctx, rec), None))
     if why is None:
         inv = replay_inverse(spec, rec.get("inverse") or {}, limit)
         run.tried.append({"strategy": "replay T⁻¹∘T = id", "outcome": inv.status})
@@ -194,5 +220,7 @@ def replay(spec: Spec, ctx: Context, record: dict[str, Any], limit: float) -> Ch
             why = f"T⁻¹∘T = id: {inv.message}"
     if why is not None:
         return replay_failure(CheckName.IDENTITY, why, {"tried": run.tried}, t0)
+    if sphere:
+        return inverse_sphere.result(spec, ctx, run, t0, REPLAY_METHOD, rec)
     return _result(spec, ctx, run, list(rec.get("positive", [])), t0, REPLAY_METHOD, {"inverse_side": rec})
 

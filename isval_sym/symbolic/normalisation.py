@@ -204,7 +204,31 @@ def _norm_value_job(val: sp.Expr, sub: dict, pbox: Optional[dict] = None) -> sp.
         v2 = sp.simplify(branches.resolve_on_box(v, pbox))
         if _all_branches_one(v2):
             return sp.Integer(1)
+    if pbox:
+        v2 = _root_of_squares(v)
+        if v2 != v:
+            v2 = sp.simplify(branches.resolve_on_box(v2, pbox)) if branches.applies(v2) else sp.simplify(v2)
+            if _all_branches_one(v2):
+                return sp.Integer(1)
     return v
+
+
+def _root_of_squares(v: sp.Expr) -> sp.Expr:
+    """Each ``b^(k/2)`` (k odd) whose base factors as ``c·Π q_i^(2 m_i)`` (c > 0, real q_i)
+    written ``c^(k/2)·Π |q_i|^(m_i k)``, which :func:`branches.resolve_on_box` then decides by the sign of q on the param
+    box: ``sqrt(g² - 2g + 1) = |g - 1| = 1 - g`` for g in [0.1, 0.9]."""
+    def square_root(x: sp.Expr) -> sp.Expr:
+        if not all(s.is_real for s in x.base.free_symbols):
+            return x
+        try:
+            c, fs = sp.factor_list(x.base)
+        except sp.PolynomialError:
+            return x
+        if not (c.is_number and c > 0) or not fs or any(k % 2 for _, k in fs):
+            return x
+        return c ** x.exp * sp.Mul(*[sp.Abs(q.as_expr()) ** (k * x.exp) for q, k in fs])
+    return v.replace(lambda x: isinstance(x, sp.Pow) and x.exp.is_Rational and x.exp.q == 2
+                     and x.base.free_symbols and isinstance(x.base, sp.Add), square_root)
 
 
 def _integration(spec: Spec, ctx: Context) -> Optional[tuple[str, Any, tuple, dict]]:

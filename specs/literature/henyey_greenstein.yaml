@@ -23,4 +23,4 @@ support:
 inverse:
   u1: ((1 - g**2)/sqrt(1 + g**2 - 2*g*z) - 1 + g)/(2*g)
   u2: where(atan2(y, x) < 0, atan2(y, x)/(2*pi) + 1, atan2(y, x)/(2*pi))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}
