@@ -105,3 +105,18 @@ def test_even_power_of_a_negative_factor_is_positive_ae() -> None:
     box = initial_box((u,), {g: (sp.Rational(1, 10), sp.Rational(9, 10))})
     assert inverse._positive_ae((g - 1) ** 2, box)
     assert not inverse._positive_ae((g - 1) ** 3, box)                       # negative on the box
+
+
+def test_positive_ae_resolves_abs_and_sign_decided_on_the_box_only() -> None:
+    u = sp.Symbol("u1", positive=True)
+    box = initial_box((u,), {})
+    # the real cube root of a positive radicand, as in Frisvad's Rayleigh sampler
+    assert inverse._positive_ae(sp.sign(u + 1) * sp.Abs(u + 1) ** sp.Rational(1, 3) * u, box)
+    # |u - 1/2| - (u - 1/2) vanishes on all of (1/2, 1): not positive a.e., and its |.| is undecided
+    assert not inverse._positive_ae(sp.Abs(u - sp.Rational(1, 2)) - (u - sp.Rational(1, 2)), box)
+
+
+def test_rayleigh_inverse_certificate_replays() -> None:
+    spec = load_spec("specs/literature/rayleigh_phase.yaml")
+    doc = json.load(open("specs/literature/.proofs/rayleigh_phase.json"))
+    assert inverse.replay_inverse(spec, doc["checks"]["inverse"], 120).status == "PROVED"

@@ -82,6 +82,8 @@ def _positive_ae(f: sp.Expr, box: Box, depth: int = 0) -> bool:
     sign, Min, Max, Piecewise, ...) and > 0 at the box's centre, so not identically 0 and its
     zero set is null (``sqrt(1 - c2)`` vanishes only at u1 = 0)."""
     from .interval import _NONANALYTIC, _centre_sign
+    if depth == 0 and f.has(sp.Abs, sp.sign, sp.Max, sp.Min):
+        f = inverse_trig.resolve_on_box(f, box)   # |a|, sign(a) of an a whose sign is proved on the box
     if isinstance(f, sp.Pow) and f.exp.is_Rational and f.exp > 0:
         return _positive_ae(f.base, box, depth) or (   # w**p > 0 where w > 0
             f.exp.is_integer and f.exp.is_even and _positive_ae(-f.base, box, depth))   # or w**(2k) where w < 0

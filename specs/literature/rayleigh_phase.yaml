@@ -22,4 +22,4 @@ support:
 inverse:
   u1: (z**3 + 3*z + 4)/8
   u2: where(atan2(y, x) < 0, atan2(y, x)/(2*pi) + 1, atan2(y, x)/(2*pi))
-expect: {verdict: VERIFIED}
+expect: {verdict: PROVED}
