@@ -120,3 +120,36 @@ def test_rayleigh_inverse_certificate_replays() -> None:
     spec = load_spec("specs/literature/rayleigh_phase.yaml")
     doc = json.load(open("specs/literature/.proofs/rayleigh_phase.json"))
     assert inverse.replay_inverse(spec, doc["checks"]["inverse"], 120).status == "PROVED"
+
+
+def test_sphere_arc_of_half_planes_and_its_refusals() -> None:
+    from isval_sym.symbolic.normalisation import _arc, _sphere_job
+    x, y, z = sp.symbols("x y z", real=True)
+    assert _arc([x > 0, y > 0], x, y) == (0, sp.pi / 2)
+    assert _arc([x > 0, x < 0], x, y)[0] == _arc([x > 0, x < 0], x, y)[1]          # empty
+    assert _arc([x > 0, x ** 2 + y > 0], x, y) is None                            # not a half plane
+    assert _arc([x > z, y > 0], x, y) is None                                     # not homogeneous in (x, y)
+    octant = (x > 0, y > 0, z > 0)
+    assert _sphere_job(2 / sp.pi, (x, y, z), octant, {})[0] == 1
+    assert _sphere_job(2 / sp.pi * (1 + sp.Rational(1, 10 ** 20)), (x, y, z), octant, {})[0] != 1
+    assert _sphere_job(1 / (4 * sp.pi), (x, y, z), (x > 0, y > 0, x < 0), {})[0] == 0
+
+
+def test_atan2_angle_resolves_abs_only_where_the_box_decides_it() -> None:
+    u = sp.Symbol("u1", positive=True)
+    box = initial_box((u,), {})
+    t = sp.pi * u / 2
+    # (cos t, sqrt(1 - cos² t)) = (cos t, |sin t|) = (cos t, sin t) for t in [0, pi/2]
+    assert inverse._atan2_angle(sp.atan2(sp.sqrt(1 - sp.cos(t) ** 2), sp.cos(t)), (u,), {}, box) is not None
+    # for t = 2 pi u1 |sin t| != sin t on (1/2, 1): the angle must not be claimed
+    t2 = 2 * sp.pi * u
+    assert inverse._atan2_angle(sp.atan2(sp.sqrt(1 - sp.cos(t2) ** 2), sp.cos(t2)), (u,), {}, box) is None
+
+
+def test_arvo_certificate_replays_its_inverse_and_octant_normalisation() -> None:
+    from isval_sym.symbolic import replay_normalisation
+    spec = load_spec("specs/literature/arvo_spherical_triangle.yaml")
+    doc = json.load(open("specs/literature/.proofs/arvo_spherical_triangle.json"))
+    assert "phi in (0, pi/2)" in doc["checks"]["normalisation"]["coordinates"]
+    assert replay_normalisation(spec, doc["checks"]["normalisation"], 120).status == "PROVED"
+    assert inverse.replay_inverse(spec, doc["checks"]["inverse"], 120).status == "PROVED"

@@ -63,10 +63,13 @@ def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict,
         if lin is None:
             continue
         Z = X * sp.sin(phi) - Y * sp.cos(phi)
-        if not (is_zero(sp.cancel(sp.together(Z))) or is_zero(sp.trigsimp(Z))):
+        if not (is_zero(sp.cancel(sp.together(Z))) or is_zero(sp.trigsimp(Z))
+                or (box is not None and _zero_on_box(sp.trigsimp(Z), box))):
             continue
         h = common_factor(sp.Matrix([X, Y]))
         rest = sp.trigsimp(sp.cancel((X * sp.cos(phi) + Y * sp.sin(phi)) / h))
+        if box is not None and rest.has(sp.Abs, sp.sign):
+            rest = sp.trigsimp(inverse_trig.resolve_on_box(rest, box))
         sub_in = {k: v for k, v in sub.items() if k in inputs}
         # cheapest first (the disjunction, not the order, decides)
         if all(proved_positive(f, sub) or (box is not None and _positive_ae(f, box))
@@ -75,6 +78,15 @@ def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict,
                for f in (h, rest)):
             return (phi,) + lin
     return None
+
+
+def _zero_on_box(z: sp.Expr, box: Box) -> bool:
+    """``z ≡ 0`` on the box after its |.| and sign are resolved where interval arithmetic decides
+    their argument's sign on the whole box (``sqrt(1 - cos²t) = |sin t| = sin t`` for t in [0, π/2])."""
+    if not z.has(sp.Abs, sp.sign):
+        return False
+    r = inverse_trig.resolve_on_box(z, box)
+    return r != z and (is_zero(sp.cancel(r)) or is_zero(sp.trigsimp(r)))
 
 
 def _positive_ae(f: sp.Expr, box: Box, depth: int = 0) -> bool:

@@ -116,6 +116,13 @@ def _sphere_job(f: sp.Expr, outs: tuple, where: tuple, sub: dict) -> tuple[sp.Ex
     lo, hi, rest = _tighten(sp.Integer(-1), sp.Integer(1), list(where), a, sub, set(outs))
     rho = sp.sqrt(1 - a ** 2)
     g = f.xreplace({b: rho * sp.cos(phi), c: rho * sp.sin(phi)})
+    arc = _arc(rest, b, c) if rest else None
+    if arc is not None:
+        desc = (f"{a} in ({sstr(lo)}, {sstr(hi)}), {b} = sqrt(1-{a}**2)*cos(phi), {c} = sqrt(1-{a}**2)*sin(phi), "
+                f"phi in ({sstr(arc[0])}, {sstr(arc[1])}), dA = d{a} dphi")
+        if arc[0] == arc[1]:
+            return sp.Integer(0), desc
+        return _integrate(g, (phi, arc[0], arc[1]), (a, lo, hi)), desc
     if rest:
         g = sp.Piecewise((g, sp.And(*[r.xreplace({b: rho * sp.cos(phi), c: rho * sp.sin(phi)}) for r in rest])),
                          (0, True))
@@ -123,6 +130,55 @@ def _sphere_job(f: sp.Expr, outs: tuple, where: tuple, sub: dict) -> tuple[sp.Ex
     if not g.has(phi):
         return 2 * sp.pi * _integrate(g, (a, lo, hi)), desc
     return _integrate(g, (phi, 0, 2 * sp.pi), (a, lo, hi)), desc
+
+
+def _half_plane(cond: sp.Basic, b: sp.Symbol, c: sp.Symbol) -> Optional[sp.Expr]:
+    """θ₀ if ``cond`` is ``p·b + q·c > 0`` (or ≥, <, ≤ rewritten so) with real numbers p, q not
+    both 0: on the chart (b, c) = ρ(cos φ, sin φ), ρ > 0, it is cos(φ − θ₀) > 0 (up to the null
+    set of equality), θ₀ = atan2(q, p)."""
+    if isinstance(cond, (sp.StrictGreaterThan, sp.GreaterThan)):
+        d = cond.lhs - cond.rhs
+    elif isinstance(cond, (sp.StrictLessThan, sp.LessThan)):
+        d = cond.rhs - cond.lhs
+    else:
+        return None
+    d = sp.expand(d)
+    if d.free_symbols - {b, c}:
+        return None
+    try:
+        poly = sp.Poly(d, b, c)
+    except sp.PolynomialError:
+        return None
+    if not poly.is_homogeneous or poly.total_degree() != 1:
+        return None
+    p, q = poly.coeff_monomial(b), poly.coeff_monomial(c)
+    if not (p.is_real and q.is_real and p.is_number and q.is_number) or (p == 0 and q == 0):
+        return None
+    return sp.atan2(q, p)
+
+
+def _arc(conds: list, b: sp.Symbol, c: sp.Symbol) -> Optional[tuple[sp.Expr, sp.Expr]]:
+    """The arc (L, H) of φ where every half-plane condition of ``conds`` holds (L = H: empty), or
+    None unless all of them are half-planes.  Each is the open half circle (θ₀ − π/2, θ₀ + π/2)
+    mod 2π; an arc of length <= π meets at most one of a half circle's copies, so the
+    intersection stays one arc (exact comparisons of numbers)."""
+    thetas = [_half_plane(w, b, c) for w in conds]
+    if any(t is None for t in thetas):
+        return None
+    half = sp.pi / 2
+    lo, hi = thetas[0] - half, thetas[0] + half
+    for t in thetas[1:]:
+        hits = []
+        for k in range(-2, 3):
+            a, z = sp.Max(lo, t - half + 2 * sp.pi * k), sp.Min(hi, t + half + 2 * sp.pi * k)
+            if bool(a < z):
+                hits.append((a, z))
+        if len(hits) > 1:
+            return None
+        if not hits:
+            return (lo, lo)
+        lo, hi = hits[0]
+    return (lo, hi)
 
 
 def _triangle_job(f: sp.Expr, outs: tuple, verts: tuple, where: tuple) -> tuple[sp.Expr, str]:

@@ -7,6 +7,9 @@ description: >-
   u = t - cos(alpha), v = s + sin(alpha) cos(c), q = ((v t - u s) cos(alpha) - v)/((v s + u t) sin(alpha)),
   C' = q A + sqrt(1 - q^2) normalize(C - (C.A) A), z = 1 - u2 (1 - C'.B),
   P = z B + sqrt(1 - z^2) normalize(C' - (C'.B) B); pdf 1/area = 2/pi.
+  Inverse (pbrt-v4, Pharr, Jakob and Humphreys 2023, sec. A.5.5, InvertSphericalTriangleSample,
+  for this triangle): C' = normalize(P - (P.B) B) = (cos(pi u1/2), 0, sin(pi u1/2)), so
+  u1 = 2 atan2(z, x)/pi, and P.B = 1 - u2 (1 - C'.B) with C'.B = 0, so u2 = 1 - y.
 inputs: [u1, u2]
 let:
   - alpha: pi/2
@@ -32,4 +35,7 @@ pdf: 2/pi
 support:
   domain: sphere
   where: ["x > 0", "y > 0", "z > 0"]
-expect: {verdict: VERIFIED}
+inverse:
+  u1: 2*atan2(z, x)/pi
+  u2: 1 - y
+expect: {verdict: PROVED}
