@@ -6,6 +6,8 @@ import math
 from pathlib import Path
 
 import numpy as np
+from dataclasses import replace
+
 import pytest
 import sympy as sp
 
@@ -80,14 +82,20 @@ def _json(res) -> None:
 
 # ---------------------------------------------------------------------------- identity
 
-@pytest.mark.parametrize("make", [polar_disk, cosine_hemisphere, exponential_1d],
-                         ids=["polar_disk", "cosine_hemisphere", "exponential"])
-def test_correct_toy_specs_prove(make) -> None:
+def _forward_only(make):
+    return lambda: replace(make(), inverse=None)
+
+
+@pytest.mark.parametrize("make, form", [(polar_disk, "squared"), (_forward_only(cosine_hemisphere), "squared"),
+                                        (cosine_hemisphere, "inverse_side"), (exponential_1d, "squared")],
+                         ids=["polar_disk", "cosine_hemisphere_forward", "cosine_hemisphere", "exponential"])
+def test_correct_toy_specs_prove(make, form) -> None:
+    # on the sphere, with an inverse declared, the chart route (inverse_sphere) is tried first
     res = identity(make())
     _json(res)
     assert res.check == "identity" and res.status == "PROVED", res.message
     ev = res.evidence
-    assert ev["form"] == "squared" and ev["strategy"]
+    assert ev["form"] == form and ev["strategy"]
     assert "0 < u1 < 1" in ev["assumptions"]
     assert all(t["outcome"] for t in ev["tried"])
 
