@@ -8,10 +8,10 @@ Vectorised over N points: ``sample(u, params) -> x (N, N_OUT)``,
 ``_f`` functions; ``sample_f32``, ``pdf_f32`` (and ``inverse_f32``) are those float32
 twins with the two-argument signature of ``isval check-impl --py``.  The pair satisfies jacobian(u) * w(x) * pdf(x) = p_in(u) at
 x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
-The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
+``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: arvo_spherical_triangle.yaml
-# spec sha256: 4b112656c78716e0fecbff780d2e64e0d1546c5ed3fac44a8ebdb91a49922301
+# spec sha256: 0d1645c5ed972d4aa68ec6276c6e5dfdc1540e746848c75d2346656bb2a60ba7
 # Arvo's area-preserving map onto a spherical triangle (Arvo 1995, "Stratified sampling
 # of spherical triangles", SIGGRAPH), for the octant triangle A = (1, 0, 0), B = (0, 1,
 # 0), C = (0, 0, 1) (angles alpha = beta = gamma = pi/2, area pi/2, cos c = A.B = 0),
@@ -19,6 +19,10 @@ The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 # alpha), u = t - cos(alpha), v = s + sin(alpha) cos(c), q = ((v t - u s) cos(alpha) -
 # v)/((v s + u t) sin(alpha)), C' = q A + sqrt(1 - q^2) normalize(C - (C.A) A), z = 1 -
 # u2 (1 - C'.B), P = z B + sqrt(1 - z^2) normalize(C' - (C'.B) B); pdf 1/area = 2/pi.
+# Inverse (pbrt-v4, Pharr, Jakob and Humphreys 2023, sec. A.5.5,
+# InvertSphericalTriangleSample, for this triangle): C' = normalize(P - (P.B) B) =
+# (cos(pi u1/2), 0, sin(pi u1/2)), so u1 = 2 atan2(z, x)/pi, and P.B = 1 - u2 (1 - C'.B)
+# with C'.B = 0, so u2 = 1 - y.
 #
 # dimensions: n = 2 inputs (u1, u2) in [0,1)^n, m = 3 outputs (x, y, z)
 # input pdf: 1
@@ -49,7 +53,9 @@ The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 #   z = cpz*sqrt(1 - zz**2)/wn
 # pdf:
 #   2/pi  (on the support; 0 elsewhere)
-# inverse: none declared
+# inverse (u = T^-1(x), as declared):
+#   u1 = 2*atan2(z, x)/pi
+#   u2 = 1 - y
 import numpy
 
 NAME = "lit_arvo_spherical_triangle"
@@ -58,8 +64,8 @@ N_OUT = 3
 N_PARAMS = 0
 PARAMS = []
 MEASURE = "surface"
-SPEC_SHA256 = "4b112656c78716e0fecbff780d2e64e0d1546c5ed3fac44a8ebdb91a49922301"
-HAS_INVERSE = False
+SPEC_SHA256 = "0d1645c5ed972d4aa68ec6276c6e5dfdc1540e746848c75d2346656bb2a60ba7"
+HAS_INVERSE = True
 
 
 def _points(a, width, what, dtype):
@@ -159,6 +165,21 @@ def jacobian(u, params=None, dtype=numpy.float64):
     return out
 
 
+def inverse(x, params=None, dtype=numpy.float64):
+    """u = T^-1(x) as declared by the spec, for x of shape (N, 3); returns (N, 2)."""
+    x = _points(x, N_OUT, "x", dtype)
+    n_pts = x.shape[0]
+    params = _params(params, n_pts, dtype)
+    x_ = x[:, 0]
+    y = x[:, 1]
+    z = x[:, 2]
+    with numpy.errstate(all="ignore"):
+        u = numpy.empty((n_pts, N_IN), dtype=dtype)
+        u[:, 0] = 2*numpy.arctan2(z, x_)/numpy.pi
+        u[:, 1] = 1 - y
+    return u
+
+
 def sample_f32(u, params=None):
     """``sample`` evaluated in float32 (the twin of the C ``_f`` function); returns float32."""
     return sample(u, params, dtype=numpy.float32)
@@ -167,3 +188,8 @@ def sample_f32(u, params=None):
 def pdf_f32(x, params=None):
     """``pdf`` evaluated in float32; returns float32."""
     return pdf(x, params, dtype=numpy.float32)
+
+
+def inverse_f32(x, params=None):
+    """``inverse`` evaluated in float32; returns float32."""
+    return inverse(x, params, dtype=numpy.float32)

@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: henyey_greenstein.yaml
-# spec sha256: 34905518c8fdf305d74f9a09a73f53e62f9ed4b5acb13e559afb24170e6f31bd
+# spec sha256: 47b5698f185c0eef67a5fbd02dcfe428106091be0fe2206a8df77435b4a30464
 # Henyey-Greenstein phase function (Henyey and Greenstein 1941, "Diffuse radiation in
 # the galaxy", ApJ 93) sampled by inverting the cdf of cos(theta) (Pharr, Jakob and
 # Humphreys 2023, "Physically Based Rendering", 4th ed., sec. 11.3.1,
@@ -45,7 +45,7 @@ N_OUT = 3
 N_PARAMS = 1
 PARAMS = [("g", 0.10000000000000001, 0.90000000000000002)]
 MEASURE = "surface"
-SPEC_SHA256 = "34905518c8fdf305d74f9a09a73f53e62f9ed4b5acb13e559afb24170e6f31bd"
+SPEC_SHA256 = "47b5698f185c0eef67a5fbd02dcfe428106091be0fe2206a8df77435b4a30464"
 HAS_INVERSE = True
 
 

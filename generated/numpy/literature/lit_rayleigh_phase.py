@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 ``inverse(x, params) -> u (N, N_IN)`` is the spec's declared T^-1 (HAS_INVERSE).
 """
 # spec file: rayleigh_phase.yaml
-# spec sha256: 9f6f4e58ddcf972c121a8bb0c43b2bf78924ceaa4256cd24a199ba08ca5f576b
+# spec sha256: 76ebda8f043751f3de925e2f160940b30e418a2aa098c89f59e9a7b9dd671ab1
 # Rayleigh phase function p = 3 (1 + z^2)/(16 pi) sampled by solving the cubic cdf
 # (Frisvad 2011, "Importance sampling the Rayleigh phase function", JOSA A 28(12)): with
 # w = 4 u1 - 2 and A = cbrt(w + sqrt(w^2 + 1)), z = A - 1/A; phi = 2 pi u2. Inverse: u1
@@ -45,7 +45,7 @@ N_OUT = 3
 N_PARAMS = 0
 PARAMS = []
 MEASURE = "surface"
-SPEC_SHA256 = "9f6f4e58ddcf972c121a8bb0c43b2bf78924ceaa4256cd24a199ba08ca5f576b"
+SPEC_SHA256 = "76ebda8f043751f3de925e2f160940b30e418a2aa098c89f59e9a7b9dd671ab1"
 HAS_INVERSE = True
 
 
