@@ -8,6 +8,7 @@ module through ``check_fd``.
 """
 from __future__ import annotations
 
+import glob
 import importlib.util
 import os
 
@@ -15,7 +16,7 @@ import numpy as np
 import pytest
 from scipy.stats import qmc
 
-from isval_sym import codegen, fd
+from isval_sym import fd
 from isval_sym.spec import load_spec
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -304,10 +305,14 @@ def test_deterministic():
 # ----------------------------------------------------------------------------- generated modules
 
 @pytest.fixture(scope="module")
-def generated(tmp_path_factory):
+def generated():
+    """The committed generated/numpy modules of specs/ and specs/broken/ (test_codegen's
+    test_repo_generated_in_sync and ``isval gen --check`` prove they are what the specs
+    generate, so they are not generated a second time here)."""
     from isval_sym.mixture_prove import is_mixture_path
-    out = tmp_path_factory.mktemp("gen")
-    paths = codegen.write_generated([os.path.join(ROOT, "specs")], str(out), langs=["numpy"])
+    out = os.path.join(ROOT, "generated")
+    paths = sorted(glob.glob(os.path.join(out, "numpy", "*.py")) +
+                   glob.glob(os.path.join(out, "numpy", "broken", "*.py")))
     mods = {}
     for p in paths:
         rel = os.path.relpath(p, out).replace(os.sep, "/")

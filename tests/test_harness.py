@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from isval_sym import codegen, fd
+from isval_sym import fd
 from isval_sym.cprint import CPrinter
 from isval_sym.harness import harness_path, write_harness
 from isval_sym.qmc import sobol
@@ -441,10 +441,9 @@ def test_example_make_test(tmp_path):
     """examples/c builds with cc and exits 0: correct samplers pass, the broken one fails."""
     ex = tmp_path / "example"
     shutil.copytree(os.path.join(ROOT, "examples", "c"), ex, ignore=shutil.ignore_patterns("build"))
-    gen = tmp_path / "gen"
-    codegen.write_generated([os.path.join(ROOT, "specs", "cosine_hemisphere.yaml")], str(gen), ["c"])
+    gen = os.path.join(ROOT, "generated", "c")     # committed and in sync (gen --check)
     proc = subprocess.run(["make", "-C", str(ex), "test", "CC=cc", f"ISVAL_INCLUDE={INCLUDE}",
-                           f"GENERATED={gen / 'c'}", f"ROOT={ROOT}"], capture_output=True, text=True, timeout=120)
+                           f"GENERATED={gen}", f"ROOT={ROOT}"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     assert "OK: 0 unexpected result(s)" in proc.stdout
     assert "ok: buggy_concentric_disk fails, in the |2u1-1| <= |2u2-1| branch only" in proc.stdout
@@ -513,12 +512,14 @@ def spec_results(tmp_path_factory) -> tuple[dict[str, dict], dict[str, object]]:
     paths = sorted(p for p in glob.glob(os.path.join(ROOT, "specs", "*.yaml")) +
                    glob.glob(os.path.join(ROOT, "specs", "broken", "*.yaml")) if not is_mixture_path(p))
     specs = [load_spec(p) for p in paths]
-    codegen.write_generated([os.path.join(ROOT, "specs")], str(tmp / "gen"), ["c"])
+    # the committed generated/c headers: test_codegen's test_repo_generated_in_sync and
+    # `isval gen --check` prove they are what the specs generate (not generated again here)
+    gen = os.path.join(ROOT, "generated", "c")
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(HERE), undefined=jinja2.StrictUndefined)
     (tmp / "driver.c").write_text(env.get_template("specs_driver.c.j2").render(
         specs=[_spec_entry(s) for s in specs]))
     exe = _build(str(tmp / "driver"), [str(tmp / "driver.c")], STRICT_C,
-                 includes=[str(tmp / "gen" / "c"), str(tmp / "gen" / "c" / "broken")])
+                 includes=[gen, os.path.join(gen, "broken")])
     proc = subprocess.run([exe, "4096"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     return _results(proc.stdout), {s.name: s for s in specs}
