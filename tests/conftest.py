@@ -1,8 +1,8 @@
 """Shared test fixtures and the ``--fast`` selection.
 
 ``library`` is one run of ``isval prove specs/ --json`` for the whole session (with
-pytest-xdist, one run shared by every worker through a lock file), read by every test
-that needs the bundled library's verdicts.  ``pytest --fast`` skips the tests marked
+pytest-xdist, one run shared by every worker through a lock file; its JSON parsed
+strictly), read by every test that needs the bundled library's verdicts or its JSON.  ``pytest --fast`` skips the tests marked
 ``slow``; the full suite (CI, README) runs them.
 """
 from __future__ import annotations
@@ -34,11 +34,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             item.add_marker(skip)
 
 
+def _no_constant(name: str) -> None:
+    raise ValueError(f"non-standard JSON constant {name} in the library's --json output")
+
+
 def _prove_library() -> dict[str, Any]:
     res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", "specs", "--json", "--quiet"],
                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
     assert res.returncode in (0, 1), res.stderr
-    doc = json.loads(res.stdout)
+    doc = json.loads(res.stdout, parse_constant=_no_constant)     # strict JSON: no bare NaN/Infinity
     doc["_returncode"] = res.returncode
     doc["_stderr"] = res.stderr
     return doc

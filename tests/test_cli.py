@@ -1,17 +1,29 @@
-"""The command line as a user meets it: exit codes, JSON, budgets, gen --check, check-impl."""
+"""The command line as a user meets it: exit codes, JSON, budgets, gen --check, check-impl.
+
+Most commands run in one interpreter (``cli_each.isval_each``: ``cli.main(argv)`` per
+command, as ``python -m isval_sym`` runs it), so the module pays one sympy import, not one
+per command; check-impl's exit codes 0/1/2 and gen --check's exit 1 run as real processes.
+The JSON of ``prove`` on bundled specs is read from the session's shared ``library`` run
+(``isval prove specs --json``, parsed strictly: no bare NaN/Infinity anywhere).
+"""
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
+import pytest
+
+from cli_each import isval_each
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def isval(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "isval_sym", *args], cwd=ROOT, capture_output=True,
+def isval(*args: str, timeout: float = 300, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "isval_sym", *args], cwd=cwd, capture_output=True,
                           text=True, timeout=timeout)
 
 
@@ -31,11 +43,32 @@ STALL = textwrap.dedent("""\
     """)
 
 
-def test_stalling_spec_returns_within_budget_with_numeric_verdict(tmp_path: Path) -> None:
-    spec = tmp_path / "stall.yaml"
-    spec.write_text(STALL)
-    budget = 3.0
-    res = isval("prove", str(spec), "--timeout", str(budget), "--json", "--quiet", "-j", "1")
+STALL_BUDGET = 3.0
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, subprocess.CompletedProcess]:
+    """One interpreter, these commands in this order (the stalling spec first, so no sympy
+    cache warmed by another command helps its symbolic search)."""
+    tmp = tmp_path_factory.mktemp("cli")
+    (tmp / "stall.yaml").write_text(STALL)
+    text = (ROOT / "specs/broken/hemisphere_two_to_one.yaml").read_text()
+    (tmp / "two_to_one.yaml").write_text(text[:text.index("expect:")])
+    argvs = {
+        "stall": ["prove", str(tmp / "stall.yaml"), "--timeout", str(STALL_BUDGET), "--json", "--quiet",
+                  "-j", "1"],
+        "wrong": ["prove", str(tmp / "two_to_one.yaml"), "--quiet"],
+        "table": ["prove", "specs/ggx_isotropic.yaml", "specs/uniform_disk_polar.yaml"],
+        "explain": ["prove", "specs/uniform_disk_polar.yaml", "--explain", "--quiet"],
+        "harness": ["gen", "--harness", str(tmp / "harness")],
+    }
+    got = dict(zip(argvs, isval_each(list(argvs.values()), ROOT, timeout=900)))
+    got["harness_dir"] = tmp / "harness"      # type: ignore[assignment]
+    return got
+
+
+def test_stalling_spec_returns_within_budget_with_numeric_verdict(runs) -> None:
+    res = runs["stall"]
     doc = json.loads(res.stdout)
     (rep,) = doc["results"]
     checks = {c["check"]: c for c in rep["checks"]}
@@ -48,11 +81,9 @@ def test_stalling_spec_returns_within_budget_with_numeric_verdict(tmp_path: Path
     assert res.returncode == 0
 
 
-def test_json_is_machine_readable_and_names_evidence() -> None:
-    res = isval("prove", "specs/broken/cosine_hemisphere_missing_inv_pi.yaml", "--json", "--quiet")
-    assert res.returncode == 0  # fails exactly as its expect block says
-    doc = json.loads(res.stdout)
-    (rep,) = doc["results"]
+def test_json_is_machine_readable_and_names_evidence(library_reports) -> None:
+    """(The library run's exit status 0 says this spec fails exactly as its expect block says.)"""
+    rep = library_reports["specs/broken/cosine_hemisphere_missing_inv_pi.yaml"]
     assert rep["verdict"] == "FAILED" and rep["expectation_met"] is True
     ident = [c for c in rep["checks"] if c["check"] == "identity"][0]
     assert ident["status"] == "FAILED"
@@ -61,76 +92,70 @@ def test_json_is_machine_readable_and_names_evidence() -> None:
     assert rep["assumptions"] == ["0 < u1 < 1", "0 < u2 < 1"]
 
 
-def _no_constants(name: str) -> None:
-    raise ValueError(f"non-standard JSON constant {name}")
-
-
-def test_json_is_strict_even_with_infinite_ratios() -> None:
+def test_json_is_strict_even_with_infinite_ratios(library_reports) -> None:
     """A negative pdf makes region masses <= 0, so the sample/pdf ratios of the support
     cells that the normalisation failure names are infinite: they come out as the strings
-    "inf"/"-inf", never as bare Infinity."""
-    res = isval("prove", "specs/broken/uniform_cone_sign_flip.yaml", "--json", "--quiet")
-    assert res.returncode == 0
-    doc = json.loads(res.stdout, parse_constant=_no_constants)
-    norm = [c for c in doc["results"][0]["checks"] if c["check"] == "normalisation"][0]
+    "inf"/"-inf", never as bare Infinity (conftest parses the library's JSON refusing those)."""
+    rep = library_reports["specs/broken/uniform_cone_sign_flip.yaml"]
+    assert rep["expectation_met"] is True
+    norm = [c for c in rep["checks"] if c["check"] == "normalisation"][0]
     assert norm["status"] == "FAILED"
     assert any(row["ratio"] == "inf" for row in norm["where"]["over_covered"])
 
 
-def test_a_wrong_spec_without_expectation_exits_1(tmp_path: Path) -> None:
-    text = (ROOT / "specs/broken/hemisphere_two_to_one.yaml").read_text()
-    text = text[:text.index("expect:")]
-    spec = tmp_path / "two_to_one.yaml"
-    spec.write_text(text)
-    res = isval("prove", str(spec), "--quiet")
+def test_a_wrong_spec_without_expectation_exits_1(runs) -> None:
+    res = runs["wrong"]
     assert res.returncode == 1
     assert "constant ratio" in res.stdout and "= 2" in res.stdout
     assert "u-cell" in res.stdout or "bounding box" in res.stdout
 
 
-def test_table_prints_assumptions_and_progress() -> None:
-    res = isval("prove", "specs/ggx_isotropic.yaml", "specs/uniform_disk_polar.yaml")
+def test_table_prints_assumptions_and_progress(runs) -> None:
+    res = runs["table"]
     assert res.returncode == 0
     assert "[1/2]" in res.stderr and "[2/2]" in res.stderr
     assert "assumptions: 0 < u1 < 1, 0 < u2 < 1, 1/20 <= alpha <= 1" in res.stdout
     assert "PROVED" in res.stdout
 
 
-def test_explain_shows_jacobian_and_product() -> None:
-    res = isval("prove", "specs/uniform_disk_polar.yaml", "--explain", "--quiet")
+def test_explain_shows_jacobian_and_product(runs) -> None:
+    res = runs["explain"]
     assert res.returncode == 0
     assert "J: Matrix(" in res.stdout and "product: 1" in res.stdout
 
 
 def test_gen_check_detects_stale_output(tmp_path: Path) -> None:
-    out = tmp_path / "gen"
-    res = isval("gen", "specs/cosine_hemisphere.yaml", "-o", str(out))
-    assert res.returncode == 0, res.stderr
-    assert isval("gen", "specs/cosine_hemisphere.yaml", "-o", str(out), "--check").returncode == 0
-    header = out / "c" / "cosine_hemisphere.h"
+    """gen and gen --check with their defaults (specs/ -> generated/ in the working
+    directory): 0 when in sync, 1 naming the stale file (a real process: the exit status).
+    The repository's own generated/ tree is compared with what its specs generate once per
+    session, by test_codegen's test_repo_generated_in_sync."""
+    (tmp_path / "specs").mkdir()
+    shutil.copy(ROOT / "specs" / "cosine_hemisphere.yaml", tmp_path / "specs")
+    gen, check = isval_each([["gen"], ["gen", "--check"]], tmp_path, timeout=300)
+    assert gen.returncode == 0, gen.stderr
+    assert check.returncode == 0 and "generated: up to date (1 specs)" in check.stdout, check.stdout
+    header = tmp_path / "generated" / "c" / "cosine_hemisphere.h"
     header.write_text(header.read_text() + "\n/* edited */\n")
-    res = isval("gen", "specs/cosine_hemisphere.yaml", "-o", str(out), "--check")
-    assert res.returncode == 1 and "stale" in res.stdout
+    res = isval("gen", "--check", cwd=tmp_path)
+    assert res.returncode == 1 and "stale: generated/c/cosine_hemisphere.h" in res.stdout, res.stdout
 
 
-def test_repository_generated_tree_is_in_sync() -> None:
-    res = isval("gen", "--check")
-    assert res.returncode == 0, res.stdout + res.stderr
-
-
-def test_gen_harness_writes_header(tmp_path: Path) -> None:
-    res = isval("gen", "--harness", str(tmp_path))
-    assert res.returncode == 0
-    assert (tmp_path / "isval_check.h").read_text().startswith("/*")
+def test_gen_harness_writes_header(runs) -> None:
+    assert runs["harness"].returncode == 0
+    assert (runs["harness_dir"] / "isval_check.h").read_text().startswith("/*")
 
 
 def test_check_impl_cli_exit_codes(tmp_path: Path) -> None:
+    # the float32 corpus' point counts (tests/float32_corpus.POINTS): every check keeps its
+    # false-alarm bound, and the 1 % pdf error is still FAILED by self-consistency
+    few = ["--points", "4096", "--fd-points", "4096", "--normalisation-points", "8192",
+           "--coverage-points", "8192"]
     ok = isval("check-impl", "specs/cosine_hemisphere.yaml", "--c", "tests/impls/cosine_hemisphere.c",
-               "--points", "4096", "--json")
+               *few, "--json")
     assert ok.returncode == 0, ok.stdout[-2000:] + ok.stderr
     assert json.loads(ok.stdout)["results"][0]["verdict"] == "VERIFIED"
     bad = isval("check-impl", "specs/uniform_sphere.yaml", "--c", "tests/impls/mutants/uniform_sphere_pdf101.c",
-                "--points", "4096")
+                *few)
     assert bad.returncode == 1
     assert "self-consistency: FAILED" in bad.stdout
     err = isval("check-impl", "specs/cosine_hemisphere.yaml", "--c", "tests/impls/mutants/compile_error.c")
