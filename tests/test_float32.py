@@ -1,8 +1,10 @@
 """Issue 10: the precision model, float32 implementations, edge findings, exit status.
 
 The float32 corpus (``float32_corpus``): the float32 numpy twin and the float32 C
-reference of every bundled spec must be VERIFIED, check by check, at 8 seeds; every
-float32 mutant must be FAILED by the check its bug belongs to.
+reference of every bundled spec must be VERIFIED, check by check, at seed 0 (the corpus'
+point counts) and at seeds 1 and 7 (cheap point counts); every float32 mutant must be
+FAILED by the check its bug belongs to.  benchmarks/bench_float32.py runs the whole corpus
+(correct and mutants) at 8 seeds with the corpus' point counts (results/float32.md).
 """
 from __future__ import annotations
 
@@ -22,7 +24,10 @@ from isval_sym import fd
 
 ROOT = corpus.ROOT
 EDGE = ROOT / "tests" / "impls" / "edge"
-SEEDS = range(8)
+# seed 0 at the corpus' point counts, two more at cheap ones: 7 is the seed at which 2^11
+# normalisation points left the spherical cap UNKNOWN (why those stay at 2^13); the
+# benchmark covers seeds 0-7
+SEEDS = (1, 7)
 
 
 @pytest.fixture(scope="module")
@@ -94,20 +99,30 @@ def test_float64_model_rejects_a_float32_implementation_claimed_as_double() -> N
     assert rep.verdict != "VERIFIED"
 
 
+SHARDS = 3
+
+
+def test_float32_corpus_is_every_spec_twice() -> None:
+    assert len(corpus.correct()) == 2 * len(corpus.spec_names()) >= 38
+
+
 @pytest.mark.slow
-def test_float32_corpus_every_spec_verified(libs) -> None:
-    items = corpus.correct()
-    assert len(items) == 2 * len(corpus.spec_names()) >= 38
+@pytest.mark.parametrize("shard", range(SHARDS))
+def test_float32_corpus_every_spec_verified(libs, shard: int) -> None:
+    """Seed 0, the corpus' point counts, every item but the FAST specs' (checked, with more
+    asserted, by test_float32_twins_verified_fast); in shards so xdist spreads them."""
+    items = [it for it in corpus.correct() if it.name.split("[")[0] not in FAST][shard::SHARDS]
     reps = corpus.run(items, seed=0, libs=libs)
     alarms = {it.name: corpus.false_alarms(it, rep) for it, rep in zip(items, reps)}
     assert {k: v for k, v in alarms.items() if v} == {}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", SEEDS[1:])
-def test_float32_corpus_no_false_alarm_at_8_seeds(libs, seed: int) -> None:
-    """0 false alarms at each of the other 7 seeds (cheap point counts; the bounds are per
-    run).  One item per seed, so xdist spreads them."""
+@pytest.mark.parametrize("seed", SEEDS)
+def test_float32_corpus_no_false_alarm_at_other_seeds(libs, seed: int) -> None:
+    """0 false alarms at seeds 1 and 7 (cheap point counts; the bounds are per run); the
+    8-seed rates at the corpus' point counts are benchmarks/bench_float32.py's.  One item
+    per seed, so xdist spreads them."""
     items = corpus.correct()
     # normalisation keeps the corpus' 2^13 points: at 2^11 the float32 rejudging of the
     # RQMC estimate (numeric.check_normalisation) leaves the spherical cap UNKNOWN at seed 7
