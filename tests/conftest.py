@@ -2,8 +2,9 @@
 
 ``library`` is one run of ``isval prove specs/ --json`` for the whole session (with
 pytest-xdist, one run shared by every worker through a lock file; its JSON parsed
-strictly), read by every test that needs the bundled library's verdicts or its JSON.  ``pytest --fast`` skips the tests marked
-``slow``; the full suite (CI, README) runs them.
+strictly), read by every test that needs the bundled library's verdicts or its JSON.
+The slow items run first (longest first packs xdist's workers better).  ``pytest
+--fast`` skips the tests marked ``slow``; the full suite (CI, README) runs them.
 """
 from __future__ import annotations
 
@@ -26,6 +27,10 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The slow (long) items first, each group in collection order: with pytest-xdist's
+    work stealing (pyproject's addopts) the short ones then fill in, so the workers finish
+    together instead of one waiting for a long item collected last."""
+    items.sort(key=lambda item: "slow" not in item.keywords)
     if not config.getoption("--fast"):
         return
     skip = pytest.mark.skip(reason="slow (the full suite runs it; drop --fast)")
