@@ -53,12 +53,18 @@ def _prove_library() -> dict[str, Any]:
     return doc
 
 
-@pytest.fixture(scope="session")
-def library(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    """``isval prove specs/ --json`` (specs/ and specs/broken/), run once per test session."""
+def session_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A directory shared by every xdist worker of this session (the base temp without xdist)."""
     shared = tmp_path_factory.getbasetemp()
     if os.environ.get("PYTEST_XDIST_WORKER"):
         shared = shared.parent          # the directory every xdist worker's base temp lives in
+    return shared
+
+
+@pytest.fixture(scope="session")
+def library(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """``isval prove specs/ --json`` (specs/ and specs/broken/), run once per test session."""
+    shared = session_dir(tmp_path_factory)
     cache = shared / "library.json"
     with open(shared / "library.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)

@@ -33,11 +33,13 @@ import ast
 import ctypes
 import hashlib
 import importlib.util
+import json
 import os
 import shutil
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -50,6 +52,8 @@ from isval_sym.errors import SpecError
 from isval_sym.model import Measure, Param, Spec, Support
 from isval_sym.names import safe_lambdify
 from isval_sym.spec import load_spec
+
+from conftest import session_dir
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SPEC_DIR = os.path.join(ROOT, "specs")
@@ -165,13 +169,33 @@ def bundled_specs() -> list[Spec]:
     return [s for s, _ in bundled()]
 
 
+_SHARED: list[Path] = []   # the session's directory of generated texts, shared by xdist workers
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _shared_texts(tmp_path_factory: pytest.TempPathFactory) -> None:
+    d = session_dir(tmp_path_factory) / "codegen-texts"
+    d.mkdir(exist_ok=True)
+    _SHARED[:] = [d]
+
+
 def gen(spec: Spec, lang: str) -> str:
-    """The one generated text of ``spec`` in ``lang`` (memoised per test session)."""
+    """The one generated text of ``spec`` in ``lang`` (memoised per test session: in this
+    process, and on disk for the other xdist workers, so each spec is printed once)."""
     key = (spec.path, spec.source_sha256, spec.name)
     if key + (lang,) not in _GENERATED:
-        prep = codegen.prepare(spec)   # shared by both languages, as in write_generated
-        _GENERATED[key + ("c",)] = codegen.render_c(spec, prep)
-        _GENERATED[key + ("numpy",)] = codegen.render_numpy(spec, prep)
+        disk = _SHARED[0] / (hashlib.sha256(repr(key).encode()).hexdigest() + ".json") if _SHARED else None
+        if disk is not None and disk.is_file():
+            texts = json.loads(disk.read_text(encoding="utf-8"))
+        else:
+            prep = codegen.prepare(spec)   # shared by both languages, as in write_generated
+            texts = {"c": codegen.render_c(spec, prep), "numpy": codegen.render_numpy(spec, prep)}
+            if disk is not None:           # written whole, then renamed: a reader sees all or nothing
+                part = disk.with_suffix(f".{os.getpid()}.part")
+                part.write_text(json.dumps(texts), encoding="utf-8")
+                os.replace(part, disk)
+        _GENERATED[key + ("c",)] = texts["c"]
+        _GENERATED[key + ("numpy",)] = texts["numpy"]
     return _GENERATED[key + (lang,)]
 
 
