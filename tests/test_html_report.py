@@ -12,8 +12,6 @@ import json
 import math
 import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,13 +21,10 @@ from isval_sym import pictures
 from isval_sym.outlines import outlines, parse_cell_name, parse_value
 from isval_sym.spec import load_spec
 
+from cli_each import isval_each
+
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = "/usr/bin/chromium"
-
-
-def isval(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "isval_sym", *args], cwd=ROOT, capture_output=True,
-                          text=True, timeout=600)
 
 
 def page_data(page: Path) -> dict:
@@ -101,8 +96,9 @@ def pages(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
                  "--points", "4096", "--json"),
     }
     found = {}
-    for key, args in runs.items():
-        res = isval(*args, "--html", str(out / key))
+    # one interpreter for the three commands (cli_each: cli.main per argv, as `isval` runs it)
+    done = isval_each([[*args, "--html", str(out / key)] for key, args in runs.items()], ROOT, timeout=900)
+    for (key, args), res in zip(runs.items(), done):
         assert res.returncode in (0, 1), res.stderr
         found[key] = out / key / "index.html"
         assert found[key].is_file(), res.stderr
@@ -159,14 +155,15 @@ def test_folded_implementation_outlines_the_fold(pages: dict[str, Path]) -> None
 
 @pytest.mark.slow
 def test_report_command_rebuilds_the_page_from_json(pages: dict[str, Path], tmp_path: Path) -> None:
-    res = isval("report", str(pages["fold_json"]), "--html", str(tmp_path / "again"))
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    res, res_bad = isval_each([["report", str(pages["fold_json"]), "--html", str(tmp_path / "again")],
+                               ["report", str(bad), "--html", str(tmp_path / "x")]], ROOT, timeout=600)
     assert res.returncode == 0, res.stderr
     again, first = page_data(tmp_path / "again" / "index.html"), page_data(pages["fold"])
     assert again["reports"][0]["outlines"] == first["reports"][0]["outlines"]
     assert again["reports"][0]["figures"] == first["reports"][0]["figures"]
-    bad = tmp_path / "bad.json"
-    bad.write_text("{}")
-    res = isval("report", str(bad), "--html", str(tmp_path / "x"))
+    res = res_bad
     assert res.returncode == 2 and res.stderr.strip() == f"isval: error: {bad}: results: expected the output " \
         "of isval prove/check-impl --json"
 
