@@ -1,9 +1,10 @@
 """Shared test fixtures and the ``--fast`` selection.
 
 ``library`` is one run of ``isval prove specs/ --json`` for the whole session (with
-pytest-xdist, one run shared by every worker through a lock file), read by every test
-that needs the bundled library's verdicts.  ``pytest --fast`` skips the tests marked
-``slow``; the full suite (CI, README) runs them.
+pytest-xdist, one run shared by every worker through a lock file; its JSON parsed
+strictly), read by every test that needs the bundled library's verdicts or its JSON.
+The slow items run first (longest first packs xdist's workers better).  ``pytest
+--fast`` skips the tests marked ``slow``; the full suite (CI, README) runs them.
 """
 from __future__ import annotations
 
@@ -26,6 +27,10 @@ def pytest_addoption(parser: pytest.Parser) -> None:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The slow (long) items first, each group in collection order: with pytest-xdist's
+    work stealing (pyproject's addopts) the short ones then fill in, so the workers finish
+    together instead of one waiting for a long item collected last."""
+    items.sort(key=lambda item: "slow" not in item.keywords)
     if not config.getoption("--fast"):
         return
     skip = pytest.mark.skip(reason="slow (the full suite runs it; drop --fast)")
@@ -34,22 +39,32 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             item.add_marker(skip)
 
 
+def _no_constant(name: str) -> None:
+    raise ValueError(f"non-standard JSON constant {name} in the library's --json output")
+
+
 def _prove_library() -> dict[str, Any]:
     res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", "specs", "--json", "--quiet"],
                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
     assert res.returncode in (0, 1), res.stderr
-    doc = json.loads(res.stdout)
+    doc = json.loads(res.stdout, parse_constant=_no_constant)     # strict JSON: no bare NaN/Infinity
     doc["_returncode"] = res.returncode
     doc["_stderr"] = res.stderr
     return doc
 
 
-@pytest.fixture(scope="session")
-def library(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    """``isval prove specs/ --json`` (specs/ and specs/broken/), run once per test session."""
+def session_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A directory shared by every xdist worker of this session (the base temp without xdist)."""
     shared = tmp_path_factory.getbasetemp()
     if os.environ.get("PYTEST_XDIST_WORKER"):
         shared = shared.parent          # the directory every xdist worker's base temp lives in
+    return shared
+
+
+@pytest.fixture(scope="session")
+def library(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """``isval prove specs/ --json`` (specs/ and specs/broken/), run once per test session."""
+    shared = session_dir(tmp_path_factory)
     cache = shared / "library.json"
     with open(shared / "library.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
