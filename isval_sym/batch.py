@@ -16,7 +16,10 @@ What one-at-a-time ``check-impl`` runs repeat is done once here:
   (so the spec and its references are made once, and no interpreter lock serialises the
   two cores' Python work); or, where fork is not available (or other threads run) or
   ``jobs`` is 1, in threads after every spec is loaded and every C file compiled.  Each
-  entry's user code still runs in its own isolated worker, as in ``check-impl``.
+  entry's user code still runs in its own isolated worker, as in ``check-impl``; the
+  workers are forked from one fork server per checking process (``isolate.forking``:
+  a fork, not an interpreter start and numpy import, per entry), with the limits,
+  containment and reports of a started worker.
 
 Every entry goes through ``impl.check_impl`` with the same options as alone, so its
 verdict is the one-at-a-time verdict; the shared pieces are deterministic functions of
@@ -25,6 +28,7 @@ report for that entry only (its message names the file); the other entries still
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import multiprocessing
 import os
@@ -39,7 +43,7 @@ from .compiled import compiled
 from .errors import SpecError
 from .impl import Reference, check_impl, normalisation_reference, reference
 from .impl_normalisation import Prepared
-from .isolate import ImplLoadError, compile_c, make_workdir
+from .isolate import ImplLoadError, compile_c, forking, make_workdir
 from .loading import load_limited
 from .manifest import Entry
 from .model import Spec, SpecReport
@@ -57,10 +61,13 @@ class Batch:
 
     ``cache``: a ``ReferenceCache`` (None: compute every reference, store nothing).
     ``jobs``: compilations and entries run in parallel (default: the number of cores).
+    ``fork_server``: workers forked from a fork server (False: each started as in check-impl).
     """
 
-    def __init__(self, cache: Optional[ReferenceCache] = None, jobs: int = 0) -> None:
+    def __init__(self, cache: Optional[ReferenceCache] = None, jobs: int = 0,
+                 fork_server: bool = True) -> None:
         self.cache = cache
+        self.fork_server = fork_server
         self.jobs = max(1, jobs or os.cpu_count() or 1)
         self._specs: dict[str, Spec | SpecError] = {}
         self._refs: dict[tuple, Reference | Prepared] = {}
@@ -141,6 +148,10 @@ class Batch:
             return SpecReport(path=e.spec, name=e.name, verdict=Status.ERROR, assumptions=[],
                               checks=[], seconds=0.0, error=str(lib), expect=e.expect)
         return self.check(e, lib)
+
+    def workers(self) -> "contextlib.AbstractContextManager[object]":
+        """Where the entries' workers come from: a fork server, or (``fork_server`` False) none."""
+        return forking() if self.fork_server else contextlib.nullcontext()
 
     def _run_forked(self, entries: Sequence[Entry], groups: list[list[int]],
                     finished: Callable[[int, SpecReport], None]) -> None:
@@ -232,7 +243,7 @@ class Batch:
                 with lock:
                     finished(k, rep)
 
-            with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+            with self.workers(), ThreadPoolExecutor(max_workers=self.jobs) as pool:
                 list(pool.map(one, range(len(entries))))
             self.timings = {"load": t1 - t0, "compile": t2 - t1, "check": time.perf_counter() - t2}
             return [r for r in reports if r is not None]
@@ -263,8 +274,9 @@ def _check_group(group: list[int]) -> tuple[list[tuple[int, SpecReport]], tuple[
                 batch.spec(path)
             except SpecError:
                 pass
-        libs = batch._compile_all(mine, work)
-        out = [(k, batch._entry(e, libs.get(j))) for j, (k, e) in enumerate(zip(group, mine))]
+        with batch.workers():            # started while the C files compile
+            libs = batch._compile_all(mine, work)
+            out = [(k, batch._entry(e, libs.get(j))) for j, (k, e) in enumerate(zip(group, mine))]
     finally:
         for wd in work:
             shutil.rmtree(wd, ignore_errors=True)
@@ -287,6 +299,7 @@ def _can_fork() -> bool:
 
 
 def check_manifest(entries: Sequence[Entry], *, cache: Optional[ReferenceCache] = None, jobs: int = 0,
-                   progress: Optional[Callable[[int, int, SpecReport], None]] = None) -> list[SpecReport]:
+                   progress: Optional[Callable[[int, int, SpecReport], None]] = None,
+                   fork_server: bool = True) -> list[SpecReport]:
     """Check the manifest ``entries`` in one process (module doc); reports in manifest order."""
-    return Batch(cache=cache, jobs=jobs).run(entries, progress)
+    return Batch(cache=cache, jobs=jobs, fork_server=fork_server).run(entries, progress)

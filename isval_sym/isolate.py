@@ -49,10 +49,11 @@ import struct
 import subprocess
 import sys
 import tempfile
+import contextlib
 import time
 import uuid
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any, Iterator, Optional, Sequence
 
 import numpy as np
 
@@ -65,6 +66,9 @@ MEMORY_LIMIT_MB = 4096   # worker address space; numpy + the worker need about 2
 OUTPUT_LIMIT_MB = 64     # worker stdout + stderr, after which it is killed (SIGXFSZ)
 LOAD_TIMEOUT = 60.0      # s, at least, for the worker to start and load the user's code
 ROLES = ("sample", "pdf", "inverse")
+# numpy's BLAS single-threaded in every worker: a fork server must be single-threaded when
+# it forks, and a forked and a started worker run the user's code alike.
+WORKER_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 # ----------------------------------------------------------------------------- errors
@@ -289,6 +293,37 @@ def kill_marked(token: str) -> None:
         time.sleep(0.01)
 
 
+# ----------------------------------------------------------------------------- fork server
+
+_FORK_SERVER: Any = None   # forkserver.ForkServer of the innermost forking(), or None
+
+
+@contextlib.contextmanager
+def forking() -> Iterator[Any]:
+    """Within: every worker this process starts is forked from one fork server started
+    here (``forkserver``; ``python isolate.py zygote``), not started as a new interpreter.
+    Limits, containment and reports are those of a started worker; if the server is
+    not usable, workers are started the usual way.  On exit the server is stopped and
+    any process of it still alive is killed.  Threads of this process may share it."""
+    global _FORK_SERVER
+    from .forkserver import ForkServer
+    work = make_workdir()
+    token = f"{os.getpid()}-{uuid.uuid4().hex}"
+    env = dict(os.environ, **WORKER_THREADS, **{_MARKER: token})
+    fs = ForkServer([sys.executable, str(Path(__file__).resolve()), "zygote", work], env,
+                    str(Path(work) / "forkserver.stderr"), LOAD_TIMEOUT)
+    previous, _FORK_SERVER = _FORK_SERVER, fs
+    try:
+        yield fs
+    finally:
+        _FORK_SERVER = previous
+        try:
+            fs.close()
+        finally:
+            kill_marked(token)
+            shutil.rmtree(work, ignore_errors=True)
+
+
 # ----------------------------------------------------------------------------- parent side
 
 class Isolated:
@@ -304,6 +339,7 @@ class Isolated:
     def __init__(self, config: dict[str, Any], *, m: int, n: int, timeout: float,
                  workdir: Optional[str] = None, memory_limit: float = MEMORY_LIMIT_MB) -> None:
         self.config = config
+        self._fork_server = _FORK_SERVER      # set by forking(): workers are forked from it
         self.m, self.n = m, n
         self.timeout = float(timeout)
         self.memory_limit = float(memory_limit)
@@ -317,7 +353,8 @@ class Isolated:
         self._progress = str(Path(self._workdir) / "progress.bin")
         self._stderr = str(Path(self._workdir) / "worker.stderr")
         self._poisoned: dict[str, UserCodeError] = {}
-        self._proc: Optional[subprocess.Popen] = None
+        self._proc: Any = None               # subprocess.Popen, or forkserver.ForkedProcess
+        self.forked = False                  # the last worker came from the fork server
         self._loaded = self._ready = False
         self.calls = 0
         self.dtypes: dict[str, list[Optional[str]]] = {}   # role -> dtypes the user code returned last
@@ -329,21 +366,48 @@ class Isolated:
         return self._workdir
 
     def spawn(self) -> "Isolated":
-        """Start the worker process; it imports numpy while the caller compiles / prepares."""
+        """Start the worker process; it imports numpy while the caller compiles / prepares
+        (or, under :func:`forking`, is forked from the fork server, numpy imported)."""
         Path(self._progress).write_bytes(struct.pack("<q", -1))
+        limits = [int(self.memory_limit * 2 ** 20), OUTPUT_LIMIT_MB * 2 ** 20]
+        env = dict(os.environ, **WORKER_THREADS, **{_MARKER: self._token})
+        self._loaded = self._ready = self.forked = False
+        fs = self._fork_server
+        if fs is not None and not fs.broken:
+            from .forkserver import ForkServerError
+            try:
+                self._proc = self._fork(fs, env, *limits)
+                self.forked = True
+                return self
+            except ForkServerError:
+                pass                   # started the usual way below (the server stays unused)
         # The child runs this file by path, with the caller's cwd first on sys.path,
         # under the supervisor (limits, and nothing it starts outlives it).
-        limits = [str(int(self.memory_limit * 2 ** 20)), str(OUTPUT_LIMIT_MB * 2 ** 20)]
         argv = [sys.executable, "-I", "-S", str(_SUPERVISOR), str(os.getpid()), self.workdir,
-                *limits, "--", sys.executable, str(Path(__file__).resolve()), "worker"]
+                *map(str, limits), "--", sys.executable, str(Path(__file__).resolve()), "worker"]
         with open(self._stderr, "wb") as err:
             self._proc = subprocess.Popen(
                 argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err,
-                cwd=os.getcwd(), env=dict(os.environ, **{_MARKER: self._token}),
-                start_new_session=True)
-        self._loaded = False
-        self._ready = False
+                cwd=os.getcwd(), env=env, start_new_session=True)
         return self
+
+    def _fork(self, fs: Any, env: dict[str, str], as_bytes: int, fsize_bytes: int) -> Any:
+        """A worker forked by the fork server ``fs``, on pipes made here (ForkServerError)."""
+        from .forkserver import ForkedProcess
+        in_r, in_w = os.pipe()
+        out_r, out_w = os.pipe()
+        st_r, st_w = os.pipe()
+        err = os.open(self._stderr, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        ok = False
+        try:
+            pid = fs.spawn({"env": env, "cwd": os.getcwd(), "as_bytes": as_bytes,
+                            "fsize_bytes": fsize_bytes, "workdir": self.workdir},
+                           [in_r, out_w, err, st_w])
+            ok = True
+        finally:
+            for fd in (in_r, out_w, err, st_w, *(() if ok else (in_w, out_r, st_r))):
+                os.close(fd)
+        return ForkedProcess(pid, os.fdopen(in_w, "wb"), os.fdopen(out_r, "rb"), st_r)
 
     def load(self) -> "Isolated":
         """Send the configuration (library path or module) to the spawned worker."""
@@ -789,5 +853,52 @@ def _worker_main() -> int:
         _send(proto, {"ok": True, "dtypes": dtypes}, out)
 
 
+def _forked_worker() -> None:
+    """In a worker forked by the fork server (under its supervisor's limits): the signal
+    state of a fresh interpreter, a fresh numpy random state, then :func:`_worker_main`."""
+    rc = 1
+    try:
+        os.close(3)                                   # the supervisor's status pipe
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGPIPE, signal.SIG_IGN)
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        sys.argv = [os.path.abspath(__file__), "worker"]
+        np.random.seed()
+        rc = _worker_main()
+    finally:
+        for f in (sys.stdout, sys.stderr):
+            try:
+                f.flush()
+            except Exception:
+                pass
+        os._exit(rc)
+
+
+def _zygote_main(fd: int, own_dir: str) -> int:
+    """The fork server (``forkserver.serve``): the worker's imports done, nothing of the user's."""
+    import ctypes  # noqa: F401 - what a C worker imports, loaded once here
+    import importlib.util
+    import mmap  # noqa: F401
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    mods = {}
+    for name in ("supervise", "forkserver"):
+        spec = importlib.util.spec_from_file_location(f"_isval_{name}", os.path.join(here, f"{name}.py"))
+        assert spec is not None and spec.loader is not None
+        mods[name] = sys.modules[spec.name] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mods[name])
+    sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != here]
+    sup, fs = mods["supervise"], mods["forkserver"]
+
+    def child(req: dict[str, Any]) -> None:
+        sup.supervise(int(req["parent"]), str(req["workdir"]), int(req["as_bytes"]),
+                      int(req["fsize_bytes"]), _forked_worker, remove_workdir=False,
+                      status_fd=fs.STATUS_FD)
+
+    return fs.serve(fd, child, own_dir)
+
+
 if __name__ == "__main__" and sys.argv[1:] == ["worker"]:
     sys.exit(_worker_main())
+if __name__ == "__main__" and sys.argv[1:2] == ["zygote"]:
+    sys.exit(_zygote_main(int(sys.argv[3]), sys.argv[2]))

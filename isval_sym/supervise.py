@@ -26,9 +26,10 @@ import ctypes
 import os
 import shutil
 import signal
+import struct
 import sys
 import time
-from typing import Optional
+from typing import Callable, Optional
 
 PR_SET_PDEATHSIG = 1
 PR_SET_CHILD_SUBREAPER = 36
@@ -139,8 +140,9 @@ def _exit_like(status: int) -> None:
     os._exit(os.WEXITSTATUS(status) if os.WIFEXITED(status) else 1)
 
 
-def _child(argv: list[str], as_bytes: int, fsize_bytes: int) -> None:
-    """In the forked worker: limits, default signals, SIGKILL with the supervisor, exec."""
+def _child(start: Callable[[], None], as_bytes: int, fsize_bytes: int) -> None:
+    """In the forked worker: limits, default signals, SIGKILL with the supervisor, ``start()``
+    (which execs or runs the worker and never returns)."""
     try:
         import resource
         for sig in (*_STOP_SIGNALS, signal.SIGXFSZ, signal.SIGPIPE):
@@ -153,17 +155,32 @@ def _child(argv: list[str], as_bytes: int, fsize_bytes: int) -> None:
                 _, hard = resource.getrlimit(lim)
                 value = value if hard == resource.RLIM_INFINITY else min(value, hard)
                 resource.setrlimit(lim, (value, value))
-        os.execv(argv[0], argv)
+        start()
     except BaseException as e:  # noqa: BLE001 - nothing may escape a forked child
         try:
             os.write(2, f"isval supervisor: cannot start the worker: {e}\n".encode())
         finally:
             os._exit(127)
+    os._exit(127)
 
 
-def main(args: list[str]) -> int:
-    parent, workdir, as_bytes, fsize_bytes = int(args[0]), args[1], int(args[2]), int(args[3])
-    argv = args[args.index("--") + 1:]
+def _report_status(fd: int, status: int) -> None:
+    """Write the worker's wait status (``<i``) to ``fd`` (the fork server's status pipe)."""
+    if fd >= 0:
+        try:
+            os.write(fd, struct.pack("<i", status))
+        except OSError:
+            pass
+
+
+def supervise(parent: int, workdir: str, as_bytes: int, fsize_bytes: int,
+              start: Callable[[], None], *, remove_workdir: bool = True, status_fd: int = -1) -> None:
+    """Be the supervisor of the module doc (never returns): fork the worker, which runs
+    ``start()`` under the limits; wait; kill every descendant; exit like the worker.
+    ``parent``: the process whose death stops the run.  ``remove_workdir``: remove
+    WORKDIR when ``parent`` has died (the fork server removes it itself).  ``status_fd``
+    (>= 0): the worker's wait status is written there before exiting, for a parent that
+    cannot wait for us (the fork server's client)."""
     for sig in _STOP_SIGNALS:
         signal.signal(sig, _raise_stop)
     _prctl(PR_SET_CHILD_SUBREAPER, 1)
@@ -171,12 +188,12 @@ def main(args: list[str]) -> int:
     status = 0
     worker = None
     try:
-        if os.getppid() != parent:     # isval died before the death signal was armed
+        if os.getppid() != parent:     # the parent died before the death signal was armed
             raise _Stop
         signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)   # no _Stop inside the fork
         worker = os.fork()
         if worker == 0:
-            _child(argv, as_bytes, fsize_bytes)
+            _child(start, as_bytes, fsize_bytes)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
         # The protocol pipes belong to the worker alone.
         null = os.open(os.devnull, os.O_RDWR)
@@ -201,14 +218,21 @@ def main(args: list[str]) -> int:
         signal.signal(sig, signal.SIG_IGN)
     kill_descendants()
     if _stopping == [_DEATH_SIGNAL]:
-        # The death signal comes when isval's *thread* exits; the process may still be
+        # The death signal comes when the parent's *thread* exits; the process may still be
         # ending (its other threads), and we are re-parented only once it has ended.
         end = time.monotonic() + 5.0
         while os.getppid() == parent and time.monotonic() < end:
             time.sleep(0.01)
-    if os.getppid() != parent:           # isval is gone: nobody else will clean up
+    if remove_workdir and os.getppid() != parent:   # isval is gone: nobody else will clean up
         shutil.rmtree(workdir, ignore_errors=True)
+    _report_status(status_fd, status)
     _exit_like(status)
+
+
+def main(args: list[str]) -> int:
+    parent, workdir, as_bytes, fsize_bytes = int(args[0]), args[1], int(args[2]), int(args[3])
+    argv = args[args.index("--") + 1:]
+    supervise(parent, workdir, as_bytes, fsize_bytes, lambda: os.execv(argv[0], argv))
     return 0
 
 

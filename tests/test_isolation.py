@@ -6,7 +6,8 @@ double fork, either followed by a crash, a 20 GiB memory bomb, an output flood, 
 hang.  Each process they start appends "pid pgid sid" to $ISVAL_HOSTILE_PIDS.
 After check-impl returns (or its process is killed) the test checks that none of
 those pids is alive and that no process is left in any of their sessions or
-process groups, or with the run's environment.
+process groups, or with the run's environment.  Each runs with a started worker
+and with one forked from a fork server (``isolate.forking``, as batch mode does).
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from pathlib import Path
 import pytest
 
 from isval_sym import check_impl
-from isval_sym.isolate import MEMORY_LIMIT_MB, OUTPUT_LIMIT_MB, sweep_workdirs
+from isval_sym.isolate import MEMORY_LIMIT_MB, OUTPUT_LIMIT_MB, forking, sweep_workdirs
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = str(ROOT / "specs" / "cosine_hemisphere.yaml")
@@ -80,12 +81,22 @@ def survivors(pidfile: Path) -> list[str]:
     return found
 
 
-def run_hostile(lang: str, mode: str, tmp_path: Path, monkeypatch, **kw):
+def run_hostile(lang: str, mode: str, tmp_path: Path, monkeypatch, via: str = "started", **kw):
+    """check_impl of a hostile sampler; ``via`` "forked": its worker comes from a fork
+    server (which must have forked it, and must outlive whatever the sampler did)."""
     pidfile = tmp_path / "pids"
     monkeypatch.setenv("ISVAL_HOSTILE_PIDS", str(pidfile))
     target = {lang: str(HOSTILE / f"hostile.{lang}")}
-    rep = check_impl(SPEC, **target, sample=f"{mode}_sample", pdf="hostile_pdf",
-                     points=POINTS, timeout=60, **kw)
+
+    def run():
+        return check_impl(SPEC, **target, sample=f"{mode}_sample", pdf="hostile_pdf",
+                          points=POINTS, timeout=60, **kw)
+    if via == "started":
+        return run(), pidfile
+    with forking() as fs:
+        rep = run()
+        assert fs.spawned >= 1 and fs.broken is None and fs.proc.poll() is None
+    assert fs.proc.returncode == 0
     return rep, pidfile
 
 
@@ -94,15 +105,17 @@ def first_failure(rep):
 
 
 LANGS = ["c", "py"]
+VIAS = ["started", "forked"]
 
 
 # ----------------------------------------------------------------------------- forks
 
 @pytest.mark.parametrize("lang", LANGS)
 @pytest.mark.parametrize("mode,procs", [("fork", 2), ("setsid", 3)])
-def test_lingering_children_are_no_finding_and_do_not_survive(lang, mode, procs, tmp_path,
+@pytest.mark.parametrize("via", VIAS)
+def test_lingering_children_are_no_finding_and_do_not_survive(via, lang, mode, procs, tmp_path,
                                                                monkeypatch):
-    rep, pidfile = run_hostile(lang, mode, tmp_path, monkeypatch)
+    rep, pidfile = run_hostile(lang, mode, tmp_path, monkeypatch, via)
     assert rep.verdict == "VERIFIED", [c.message for c in rep.checks]
     recs = records(pidfile)
     assert len(recs) == procs                       # worker + child (+ grandchild)
@@ -113,8 +126,9 @@ def test_lingering_children_are_no_finding_and_do_not_survive(lang, mode, procs,
 
 @pytest.mark.parametrize("lang", LANGS)
 @pytest.mark.parametrize("mode", ["forkcrash", "setsidcrash"])
-def test_fork_then_crash_is_a_crash_at_the_point(lang, mode, tmp_path, monkeypatch):
-    rep, pidfile = run_hostile(lang, mode, tmp_path, monkeypatch)
+@pytest.mark.parametrize("via", VIAS)
+def test_fork_then_crash_is_a_crash_at_the_point(via, lang, mode, tmp_path, monkeypatch):
+    rep, pidfile = run_hostile(lang, mode, tmp_path, monkeypatch, via)
     sc = first_failure(rep)
     assert rep.verdict == "FAILED" and sc.check == "self-consistency"
     assert sc.evidence["user_error"] == "crash" and "SIGSEGV" in sc.message
@@ -128,9 +142,10 @@ def test_fork_then_crash_is_a_crash_at_the_point(lang, mode, tmp_path, monkeypat
 # ----------------------------------------------------------------------------- limits
 
 @pytest.mark.parametrize("lang", LANGS)
-def test_memory_bomb_is_stopped_by_the_limit(lang, tmp_path, monkeypatch):
+@pytest.mark.parametrize("via", VIAS)
+def test_memory_bomb_is_stopped_by_the_limit(via, lang, tmp_path, monkeypatch):
     # The bomb asks for 20 GiB and gives up (NaN, a different finding) after 3 GiB.
-    rep, pidfile = run_hostile(lang, "bomb", tmp_path, monkeypatch, memory_limit=512)
+    rep, pidfile = run_hostile(lang, "bomb", tmp_path, monkeypatch, via, memory_limit=512)
     sc = first_failure(rep)
     assert rep.verdict == "FAILED" and sc.check == "self-consistency"
     assert "bomb_sample" in sc.message
@@ -144,9 +159,10 @@ def test_memory_bomb_is_stopped_by_the_limit(lang, tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("limit,expected", [(None, MEMORY_LIMIT_MB * 2 ** 20), (700, 700 * 2 ** 20)])
-def test_worker_address_space_limit(limit, expected, tmp_path, monkeypatch):
+@pytest.mark.parametrize("via", VIAS)
+def test_worker_address_space_limit(via, limit, expected, tmp_path, monkeypatch):
     kw = {} if limit is None else {"memory_limit": limit}
-    rep, pidfile = run_hostile("py", "limits", tmp_path, monkeypatch, **kw)
+    rep, pidfile = run_hostile("py", "limits", tmp_path, monkeypatch, via, **kw)
     assert rep.verdict == "VERIFIED"
     assert int(Path(str(pidfile) + ".limits").read_text()) == expected
 
@@ -158,8 +174,9 @@ def test_memory_limit_default_is_in_help():
 
 
 @pytest.mark.parametrize("lang", LANGS)
-def test_output_flood_is_cut_at_the_cap(lang, tmp_path, monkeypatch):
-    rep, pidfile = run_hostile(lang, "flood", tmp_path, monkeypatch)
+@pytest.mark.parametrize("via", VIAS)
+def test_output_flood_is_cut_at_the_cap(via, lang, tmp_path, monkeypatch):
+    rep, pidfile = run_hostile(lang, "flood", tmp_path, monkeypatch, via)
     sc = first_failure(rep)
     assert rep.verdict == "FAILED" and sc.check == "self-consistency"
     assert sc.evidence["user_error"] == "crash" and "flood_sample" in sc.message
