@@ -6,6 +6,7 @@ and exit 2, and a C file that does not compile is that entry's ERROR only.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 
@@ -305,3 +306,79 @@ def test_cache_is_trimmed_to_its_bound_least_recently_used_first(tmp_path, monke
     spec = load_spec("specs/uniform_disk_polar.yaml")
     ReferenceCache(str(d)).get_or_compute(spec, 1024, 0, "float64")        # a write trims
     assert sum(f.stat().st_size for f in d.rglob("*") if f.is_file()) <= 2 ** 19
+
+
+# ----------------------------------------------------------------------------- fork server
+
+HOSTILE = IMPLS / "hostile"
+
+
+def _mapped_files(pid: int) -> set[str]:
+    return {ln.split(None, 5)[5].strip() for ln in Path(f"/proc/{pid}/maps").read_text().splitlines()
+            if len(ln.split(None, 5)) == 6}
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="reads /proc")
+def test_fork_server_survives_crash_and_hang_which_are_failed_at_the_point(tmp_path, monkeypatch):
+    """Under the fork server a crashing and a hanging sampler are FAILED naming the point, the
+    next entries still run (on the same server, alive throughout), and the server never has
+    the user's code: no file from the temp dir mapped, no user module imported by it."""
+    import tempfile
+
+    import isval_sym.batch as batch_mod
+
+    monkeypatch.setenv("ISVAL_HOSTILE_PIDS", str(tmp_path / "pids"))
+    record = tmp_path / "imported"
+    monkeypatch.setenv("ISVAL_TEST_IMPORTED", str(record))
+    user = tmp_path / "recording.py"
+    user.write_text("import os\n"
+                    "with open(os.environ['ISVAL_TEST_IMPORTED'], 'a') as f:\n"
+                    "    f.write(f'{os.getpid()}\\n')\n"
+                    f"exec(open({str(IMPLS / 'cosine_hemisphere.py')!r}).read())\n")
+    cos = str(SPECS / "cosine_hemisphere.yaml")
+    hostile = {"spec": cos, "c": str(HOSTILE / "hostile.c"), "pdf": "hostile_pdf"}
+    entries = [dict(hostile, name="crash", sample="forkcrash_sample"),
+               dict(hostile, name="hang", sample="hang_sample", timeout=3),
+               {"name": "py_user", "spec": cos, "py": str(user)},
+               dict(hostile, name="py_crash", c=None, py=str(HOSTILE / "hostile.py"), sample="forkcrash_sample"),
+               {"name": "ok_c", "spec": cos, "c": str(IMPLS / "cosine_hemisphere.c")},
+               {"name": "py_user_again", "spec": cos, "py": str(user)}]
+    entries = [{k: v for k, v in e.items() if v is not None} for e in entries]
+    servers, seen = [], []
+    real = batch_mod.forking
+
+    @contextlib.contextmanager
+    def watched():
+        with real() as fs:
+            servers.append(fs)
+            yield fs
+
+    def progress(done, total, rep):
+        fs = servers[-1]
+        seen.append((rep.name, fs.proc.poll(), _mapped_files(fs.proc.pid)))
+
+    monkeypatch.setattr(batch_mod, "forking", watched)
+    reports = check_manifest(load_manifest(write_manifest(tmp_path / "m.yaml", entries)), jobs=1,
+                             progress=progress)
+    by = {r.name: r for r in reports}
+    crash = next(c for c in by["crash"].checks if c.status == "FAILED")
+    assert by["crash"].verdict == "FAILED" and crash.evidence["user_error"] == "crash"
+    assert "SIGSEGV" in crash.message and crash.where["crash_point"]["u"][0] > 0.99
+    hang = next(c for c in by["hang"].checks if c.status == "FAILED")
+    assert by["hang"].verdict == "FAILED" and hang.evidence["user_error"] == "timeout"
+    assert "did not return within 3 s" in hang.message and " at point " in hang.message
+    py_crash = next(c for c in by["py_crash"].checks if c.status == "FAILED")
+    assert py_crash.evidence["user_error"] == "crash" and "SIGSEGV" in py_crash.message
+    assert [by[n].verdict for n in ("ok_c", "py_user", "py_user_again")] == ["VERIFIED"] * 3
+    (fs,) = servers
+    assert fs.broken is None and fs.spawned >= len(entries) and fs.proc.returncode == 0
+    assert [s[1] for s in seen] == [None] * len(entries)          # the server outlived every entry
+    tmp = tempfile.gettempdir()
+    assert not any(p.startswith((tmp, str(tmp_path))) or "hostile" in p for s in seen for p in s[2])
+    importers = [int(v) for v in record.read_text().split()]
+    assert len(importers) == 2 and len(set(importers)) == 2 and fs.proc.pid not in importers
+
+
+def test_batch_without_fork_server_gives_the_same_verdicts(manifest, individual, tmp_path):
+    reports = check_manifest(load_manifest(manifest), jobs=2, fork_server=False)
+    assert [outcome(r) for r in reports] == individual

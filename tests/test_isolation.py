@@ -243,3 +243,54 @@ def test_sweep_removes_only_dead_runs_dirs(tmp_path):
     assert sorted(removed) == sorted([str(dirs["dead"]), str(dirs["reused"])])
     assert dirs["live"].is_dir() and dirs["unowned"].is_dir()
     assert not dirs["dead"].exists() and not dirs["reused"].exists()
+
+
+def _zygotes(pidfile: Path) -> list[int]:
+    """Processes of the run's fork server (started with its environment): the server and
+    what it forked (their command line is the server's)."""
+    needle = f"ISVAL_HOSTILE_PIDS={pidfile}".encode()
+    found = []
+    for name in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            env = Path(f"/proc/{name}/environ").read_bytes().split(b"\0")
+            cmd = Path(f"/proc/{name}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if needle in env and b"zygote" in cmd:
+            found.append(int(name))
+    return found
+
+
+def test_killing_a_batch_leaves_no_fork_server_no_worker_and_no_temp_dir(tmp_path):
+    """SIGKILL of ``check-impl --manifest`` while a forked worker hangs: the fork server sees
+    its socket close, stops the worker's supervisor (which kills the escaped grandchild too),
+    removes the work directories, and exits."""
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    pidfile = tmp_path / "pids"
+    manifest = tmp_path / "m.json"
+    manifest.write_text(
+        '{"implementations": [{"spec": "%s", "py": "%s", "sample": "hang_sample", "pdf": "hostile_pdf", '
+        '"points": 256, "timeout": 300}]}' % (SPEC, HOSTILE / "hostile.py"))
+    env = dict(os.environ, TMPDIR=str(tmp), ISVAL_HOSTILE_PIDS=str(pidfile))
+    proc = subprocess.Popen([sys.executable, "-m", "isval_sym", "check-impl", "--manifest", str(manifest),
+                             "--no-cache", "-q"],
+                            cwd=str(tmp_path), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        _wait_for(lambda: len(records(pidfile)) >= 3, "the worker's escaping grandchild", proc)
+        (zygote,) = [p for p in _zygotes(pidfile) if int((_stat(p) or [0, 0])[1]) == proc.pid]
+        worker = records(pidfile)[0][0]
+        supervisor = int((_stat(worker) or [0, 0])[1])
+        assert int((_stat(supervisor) or [0, 0])[1]) == zygote      # the worker was forked by it
+        assert list(tmp.glob("isval_impl_*"))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    _wait_for(lambda: not survivors(pidfile) and not list(tmp.glob("isval_impl_*")),
+              "the run's processes and temp dirs to go", limit=60,
+              why=lambda: f"{survivors(pidfile)} {list(tmp.glob('isval_impl_*/*'))}")
+    assert survivors(pidfile) == [] and _zygotes(pidfile) == [] and list(tmp.glob("isval_impl_*")) == []
