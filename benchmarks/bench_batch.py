@@ -45,6 +45,10 @@ BEFORE = ("Before the issue-15 speed-ups (commit 4fcd04a: normalisation at 2^14 
           "idle machine 34.9 s cold / 38.2 s warm wall, 56.6 / 62.1 s CPU; the same code at load 8-10 beside this "
           "run's: 58.8 / 57.7 s CPU (141 / 148 s wall).")
 
+BEFORE_FORK = ("Before the fork server (commit c0487c0, each worker an interpreter start + numpy import, "
+               "~0.16 CPU s): cold 19.78 s / 35.66 CPU s, warm 15.71 s / 28.58 CPU s wall at load 1.5; isolated "
+               "workers 14.73 CPU s of the warm run's.")
+
 # (spec, file, checks that must fail): as tests/test_impl.py MUTANTS (C only); folds fail coverage
 MUTANTS = [
     ("concentric_disk", "mutants/concentric_branch_bug.c", ["self-consistency", "coverage"]),
@@ -88,7 +92,7 @@ def build_manifest(work: Path) -> Path:
     return path
 
 
-def child(manifest: str, cache_dir: str, out: str) -> None:
+def child(manifest: str, cache_dir: str, out: str, fork_server: bool = True) -> None:
     """One timed batch run in this (fresh) process: import, then ``Batch.run``."""
     t0 = time.perf_counter()
     sys.path.insert(0, str(ROOT))
@@ -100,7 +104,7 @@ def child(manifest: str, cache_dir: str, out: str) -> None:
     t_import = time.perf_counter() - t0
     entries = load_manifest(manifest)
     cache = ReferenceCache(cache_dir)
-    batch = Batch(cache=cache)
+    batch = Batch(cache=cache, fork_server=fork_server)
     reports = batch.run(entries)
     doc = {"import_s": t_import, "phases": batch.timings, "in_process_s": time.perf_counter() - t0,
            "cache": {"hits": cache.hits, "misses": cache.misses, "corrupt": cache.corrupt,
@@ -109,18 +113,20 @@ def child(manifest: str, cache_dir: str, out: str) -> None:
     Path(out).write_text(json.dumps(doc))
 
 
-def timed_run(manifest: Path, cache_dir: str, work: Path, label: str) -> dict:
+def timed_run(manifest: Path, cache_dir: str, work: Path, label: str, fork_server: bool = True) -> dict:
     out = work / f"{label}.json"
+    load = os.getloadavg()[0]
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
     c0 = ru.ru_utime + ru.ru_stime
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, __file__, "--child", str(manifest), cache_dir, str(out)], check=True,
-                   cwd=str(work))
+    subprocess.run([sys.executable, __file__, "--child", str(manifest), cache_dir, str(out),
+                    *([] if fork_server else ["--no-fork-server"])], check=True, cwd=str(work))
     wall = time.perf_counter() - t0
     doc = json.loads(out.read_text())
     doc["wall_s"] = wall
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
     doc["cpu_s"] = ru.ru_utime + ru.ru_stime - c0   # the run, its compilers and its workers
+    doc["load_avg_before"] = load
     return doc
 
 
@@ -204,9 +210,10 @@ def one_at_a_time(manifest: Path, names: list[str]) -> dict:
 def cpu_split(manifest: Path, cache_dir: str) -> dict:
     """CPU seconds by part of a warm batch run, in this process, one entry at a time (``jobs=1``):
     per check (this process's CPU between the checks' starts), the per-entry rest (worker
-    start-up on our side, reference look-up, report), and the isolated workers' CPU (user code
-    evaluations and worker start-up: a child's CPU is counted when it is reaped, at the
-    entry's end); plus the rows sent to sample/pdf/inverse per check, for every entry."""
+    start-up on our side, reference look-up, report), and the isolated workers' CPU (the fork
+    server's start, the forks, the user code's evaluations: counted when the fork server is
+    reaped, after the last entry), with the number of workers forked; plus the rows sent to
+    sample/pdf/inverse per check, for every entry."""
     sys.path.insert(0, str(ROOT))
     from isval_sym import impl, isolate
     from isval_sym.batch import Batch
@@ -259,17 +266,20 @@ def cpu_split(manifest: Path, cache_dir: str) -> dict:
         c1 = cpu()
         libs = batch._compile_all(entries, [])
         c2 = cpu()
-        entry_self = entry_children = 0.0
-        for k, e in enumerate(entries):
-            counts.clear()
-            current[0] = "setup"
-            a = cpu()
-            batch.check(e, libs.get(k))
-            b = cpu()
-            entry_self += b[0] - a[0]
-            entry_children += b[1] - a[1]
-            for check, n in counts.items():
-                rows.setdefault(check, {}).setdefault("rows", []).append(n)
+        entry_self = 0.0
+        with batch.workers() as fs:      # as Batch.run: workers forked from one fork server
+            for k, e in enumerate(entries):
+                counts.clear()
+                current[0] = "setup"
+                a = cpu()
+                batch.check(e, libs.get(k))
+                b = cpu()
+                entry_self += b[0] - a[0]
+                for check, n in counts.items():
+                    rows.setdefault(check, {}).setdefault("rows", []).append(n)
+        c3 = cpu()   # the fork server is reaped on leaving: its and its workers' CPU is counted now
+        entry_children = c3[1] - c2[1]
+        spawned = getattr(fs, "spawned", None)
     finally:
         impl.run_checks = orig_run
         for role, orig in saved.items():
@@ -279,7 +289,7 @@ def cpu_split(manifest: Path, cache_dir: str) -> dict:
             "compile_s": {"self": round(c2[0] - c1[0], 2), "children": round(c2[1] - c1[1], 2)},
             "checks_self_s": {k: round(v, 2) for k, v in sorted(by_check.items(), key=lambda kv: -kv[1])},
             "per_entry_rest_self_s": round(entry_self - checks_total, 2),
-            "workers_s": round(entry_children, 2), "entries": len(entries),
+            "workers_s": round(entry_children, 2), "workers_forked": spawned, "entries": len(entries),
             "rows_per_check": {k: {"min": min(v["rows"]), "median": statistics.median(v["rows"]),
                                    "max": max(v["rows"]), "total": sum(v["rows"])} for k, v in rows.items()}}
 
@@ -309,6 +319,9 @@ def main() -> None:
     load_start = os.getloadavg()
     cold = timed_run(manifest, cache_dir, work, "cold")
     warm = timed_run(manifest, cache_dir, work, "warm")
+    # A/B at the same load: warm runs with workers started (no fork server) and forked, alternating
+    ab = [(timed_run(manifest, cache_dir, work, f"ab{i}-started", fork_server=False),
+           timed_run(manifest, cache_dir, work, f"ab{i}-forked")) for i in range(2)]
     rows_cold, rows_warm = per_entry(cold), per_entry(warm)
     split = cpu_split(manifest, cache_dir)
     singles = one_at_a_time(manifest, SUBSET)
@@ -351,6 +364,12 @@ def main() -> None:
         "goals_s": {"cold": GOAL_COLD_S, "warm": GOAL_WARM_S},
         "cold": summary(cold, rows_cold), "warm": summary(warm, rows_warm),
         "met": {"cold": cold["wall_s"] <= GOAL_COLD_S, "warm": warm["wall_s"] <= GOAL_WARM_S},
+        "fork_server_ab_warm": [{"started": {"wall_s": round(a["wall_s"], 2), "cpu_s": round(a["cpu_s"], 2),
+                                             "load": a["load_avg_before"]},
+                                 "forked": {"wall_s": round(b["wall_s"], 2), "cpu_s": round(b["cpu_s"], 2),
+                                            "load": b["load_avg_before"]},
+                                 "same_verdicts": [(r["verdict"], r["statuses"]) for r in per_entry(a)]
+                                 == [(r["verdict"], r["statuses"]) for r in per_entry(b)]} for a, b in ab],
         "same_verdicts_cold_warm": same_cold_warm,
         "one_at_a_time": {"entries": SUBSET, "mismatches": mismatches,
                           "median_in_process_s": round(statistics.median(s["seconds"] for s in singles.values()), 3),
@@ -373,6 +392,7 @@ def markdown(doc: dict) -> str:
     c, w = doc["cold"], doc["warm"]
     kinds = doc.get("kinds", {})
     lines = ["# Batch mode: `isval check-impl --manifest`, 50 implementations", "",
+             "Run: `python benchmarks/bench_batch.py` (writes this file and batch.json).", "",
              f"{doc['implementations']} implementations ({kinds.get('gen', '?')} generated references double+float, "
              f"{kinds.get('mut', '?')} C mutants and folds); {doc['machine']['cpus']} cores, shared: load average "
              f"{doc['machine'].get('load_avg_at_start', [0])[0]:.1f} at the start, "
@@ -389,11 +409,21 @@ def markdown(doc: dict) -> str:
                      f"{s['cache']['hits']}/{s['cache']['misses']} | "
                      f"{s['cache'].get('lib_hits', '-')}/{s['cache'].get('lib_misses', '-')} |")
     o = doc["one_at_a_time"]
-    lines += ["", BEFORE]
+    lines += ["", BEFORE, "", BEFORE_FORK]
+    ab = doc.get("fork_server_ab_warm")
+    if ab:
+        lines += ["", "Fork server A/B (warm runs alternating, same load; workers started as before vs forked):", "",
+                  "| pair | load (1 min) | started: wall / CPU s | forked: wall / CPU s | CPU saved | same verdicts |",
+                  "|---|---|---|---|---|---|"]
+        for i, r in enumerate(ab):
+            a, b = r["started"], r["forked"]
+            lines.append(f"| {i + 1} | {a['load']:.1f} / {b['load']:.1f} | {a['wall_s']} / {a['cpu_s']} | "
+                         f"{b['wall_s']} / {b['cpu_s']} | {round(a['cpu_s'] - b['cpu_s'], 2)} | {r['same_verdicts']} |")
     lines += ["", "CPU = user + system seconds of the batch process, its forked checking processes, compilers and "
               "isolated workers (on an idle 2-core machine the wall time is at least CPU / 2). Entries are checked in "
               "2 forked processes, one spec file's entries in one process (which loads the spec and compiles its C "
-              "files), so the load and compile phases are inside the checks phase.", "",
+              "files), so the load and compile phases are inside the checks phase. Each checking process starts one "
+              "fork server (numpy imported, no user code) and forks every entry's isolated worker from it.", "",
               f"Sum over entries (2 at a time, wall): fixed {c['sum_fixed_per_impl_s']} s, checks {c['sum_checks_s']} s "
               f"(cold); fixed {w['sum_fixed_per_impl_s']} s, checks {w['sum_checks_s']} s (warm).",
               f"Verdicts cold = warm: {doc['same_verdicts_cold_warm']}; one-at-a-time `check_impl` on {len(o['entries'])} "
@@ -415,8 +445,9 @@ def markdown(doc: dict) -> str:
         lines += [f"| check {k} (our side) | {v} |" for k, v in sp["checks_self_s"].items()]
         lines += [f"| per entry, not in a check (worker launch, references from the cache, report) | "
                   f"{sp['per_entry_rest_self_s']} |",
-                  f"| isolated workers (start-up: supervisor + Python + numpy import, about 0.16 s each; then the "
-                  f"user code's evaluations) | {sp['workers_s']} |"]
+                  f"| isolated workers ({sp.get('workers_forked', '?')} forked from one fork server, which "
+                  f"started once with numpy imported: the server's start, two forks per worker, the user "
+                  f"code's evaluations) | {sp['workers_s']} |"]
         lines += ["", "Rows sent to the user's sample/pdf/inverse per check (every entry, warm):", "",
                   "| check | min | median | max | total |", "|---|---|---|---|---|"]
         for k, v in sp["rows_per_check"].items():
@@ -441,8 +472,9 @@ def markdown(doc: dict) -> str:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--child", nargs=3, metavar=("MANIFEST", "CACHE_DIR", "OUT"))
+    ap.add_argument("--no-fork-server", action="store_true", help="with --child: start every worker")
     ns = ap.parse_args()
     if ns.child:
-        child(*ns.child)
+        child(*ns.child, fork_server=not ns.no_fork_server)
     else:
         main()

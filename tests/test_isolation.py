@@ -96,6 +96,8 @@ def run_hostile(lang: str, mode: str, tmp_path: Path, monkeypatch, via: str = "s
     with forking() as fs:
         rep = run()
         assert fs.spawned >= 1 and fs.broken is None and fs.proc.poll() is None
+        # nothing of the entry is left while the server lives on (it has the run's environment)
+        assert [s for s in survivors(pidfile) if s != f"pid {fs.proc.pid} with the run's environment"] == []
     assert fs.proc.returncode == 0
     return rep, pidfile
 
