@@ -25,6 +25,7 @@ Writes benchmarks/results/batch.json and batch.md.  Run: ``python benchmarks/ben
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -294,6 +295,50 @@ def cpu_split(manifest: Path, cache_dir: str) -> dict:
                                    "max": max(v["rows"]), "total": sum(v["rows"])} for k, v in rows.items()}}
 
 
+def worker_ab(manifest: Path, cache_dir: str, rounds: int = 3) -> dict:
+    """CPU seconds of the isolated workers alone, started vs forked from a fork server: per
+    entry open the worker on its (cached) library, one 256-point sample and pdf call, close;
+    all entries, the two ways alternating ``rounds`` times.  CPU = this process + reaped
+    children (a fork server's and its workers' counted when it is reaped, inside the round)."""
+    sys.path.insert(0, str(ROOT))
+    import numpy as np
+
+    from isval_sym import isolate
+    from isval_sym.batch import Batch, _symbols
+    from isval_sym.cache import ReferenceCache
+    from isval_sym.manifest import load_manifest
+    entries = load_manifest(str(manifest))
+    batch = Batch(cache=ReferenceCache(cache_dir), jobs=1)
+    libs = batch._compile_all(entries, [])
+    specs = {e.spec: batch.spec(e.spec) for e in entries}
+
+    def cpu() -> float:
+        a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+        return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+
+    def one_round() -> None:
+        for k, e in enumerate(entries):
+            spec = specs[e.spec]
+            iso = isolate.open_c(e.c, symbols=_symbols(e, spec), m=spec.m, n=spec.n,
+                                 use_float=e.precision == "float32", cflags=e.cflags, lib=libs[k])
+            try:
+                u = np.full((256, spec.n), 0.5)
+                x, _ = iso.sample(u, np.zeros((256, len(spec.params))))
+                iso.pdf(np.nan_to_num(x), np.zeros((256, len(spec.params))))
+            finally:
+                iso.close()
+
+    out: dict[str, list[float]] = {"started": [], "forked": []}
+    for _ in range(rounds):
+        for mode in ("started", "forked"):
+            c0 = cpu()
+            with (isolate.forking() if mode == "forked" else contextlib.nullcontext()):
+                one_round()
+            out[mode].append(round(cpu() - c0, 2))
+    return {"entries": len(entries), "rounds": out, "load_avg": os.getloadavg()[0],
+            "median_per_worker_ms": {m: round(1000 * statistics.median(v) / len(entries), 1) for m, v in out.items()}}
+
+
 def cli_one(manifest: Path, name: str, work: Path) -> float:
     """Wall time of a separate ``isval check-impl SPEC --c FILE`` process for one entry."""
     sys.path.insert(0, str(ROOT))
@@ -324,6 +369,7 @@ def main() -> None:
            timed_run(manifest, cache_dir, work, f"ab{i}-forked")) for i in range(2)]
     rows_cold, rows_warm = per_entry(cold), per_entry(warm)
     split = cpu_split(manifest, cache_dir)
+    workers = worker_ab(manifest, cache_dir)
     singles = one_at_a_time(manifest, SUBSET)
     cli_walls = {n: cli_one(manifest, n, work) for n in CLI_SUBSET}
 
@@ -380,6 +426,7 @@ def main() -> None:
         "time_breakdown_cold": breakdown(cold),
         "time_breakdown_warm": breakdown(warm),
         "cpu_split_warm": split,
+        "worker_cpu_ab": workers,
         "entries": [dict(r, warm_seconds=rw["seconds"]) for r, rw in zip(rows_cold, rows_warm)],
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
@@ -419,6 +466,13 @@ def markdown(doc: dict) -> str:
             a, b = r["started"], r["forked"]
             lines.append(f"| {i + 1} | {a['load']:.1f} / {b['load']:.1f} | {a['wall_s']} / {a['cpu_s']} | "
                          f"{b['wall_s']} / {b['cpu_s']} | {round(a['cpu_s'] - b['cpu_s'], 2)} | {r['same_verdicts']} |")
+    wa = doc.get("worker_cpu_ab")
+    if wa:
+        lines += ["", f"Isolated workers alone (each of the {wa['entries']} entries: open the worker on its library, "
+                  "a 256-point sample and pdf call, close; the two ways alternating; CPU s of all of them, "
+                  f"load {wa['load_avg']:.1f}): started {wa['rounds']['started']}, forked {wa['rounds']['forked']}; "
+                  f"median per worker {wa['median_per_worker_ms']['started']} ms started, "
+                  f"{wa['median_per_worker_ms']['forked']} ms forked."]
     lines += ["", "CPU = user + system seconds of the batch process, its forked checking processes, compilers and "
               "isolated workers (on an idle 2-core machine the wall time is at least CPU / 2). Entries are checked in "
               "2 forked processes, one spec file's entries in one process (which loads the spec and compiles its C "

@@ -17,9 +17,9 @@ What one-at-a-time ``check-impl`` runs repeat is done once here:
   two cores' Python work); or, where fork is not available (or other threads run) or
   ``jobs`` is 1, in threads after every spec is loaded and every C file compiled.  Each
   entry's user code still runs in its own isolated worker, as in ``check-impl``; the
-  workers are forked from one fork server per checking process (``isolate.forking``:
-  a fork, not an interpreter start and numpy import, per entry), with the limits,
-  containment and reports of a started worker.
+  workers are forked from one fork server per checking process (``isolate.forking``,
+  started with the process, stopped at its exit: a fork, not an interpreter start and a
+  numpy import, per entry), with the limits, containment and reports of a started worker.
 
 Every entry goes through ``impl.check_impl`` with the same options as alone, so its
 verdict is the one-at-a-time verdict; the shared pieces are deterministic functions of
@@ -31,6 +31,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import multiprocessing
+import multiprocessing.util
 import os
 import shutil
 import threading
@@ -163,7 +164,8 @@ class Batch:
         _FORKED = (self, list(entries))
         try:
             ctx = multiprocessing.get_context("fork")
-            with ProcessPoolExecutor(max_workers=min(self.jobs, len(groups)), mp_context=ctx) as pool:
+            with ProcessPoolExecutor(max_workers=min(self.jobs, len(groups)), mp_context=ctx,
+                                     initializer=_start_workers) as pool:
                 futures = [pool.submit(_check_group, g) for g in groups]
                 for fut in as_completed(futures):
                     out, counts = fut.result()
@@ -259,6 +261,22 @@ _FORKED: Optional[tuple[Batch, list[Entry]]] = None
 _COUNTERS = ("hits", "misses", "corrupt", "lib_hits", "lib_misses")   # of a ReferenceCache
 
 
+def _start_workers() -> None:
+    """Initializer of a forked checking process: where its entries' workers come from
+    (``Batch.workers``: one fork server for every group it checks), stopped when the process
+    exits (a multiprocessing finalizer), so the server and its workers are reaped (their
+    CPU counted) before the process ends."""
+    global _WORKERS
+    assert _FORKED is not None
+    _WORKERS = _FORKED[0].workers()     # referenced here: not finalised early (nor in a fork of us)
+    _WORKERS.__enter__()
+    multiprocessing.util.Finalize(None, _WORKERS.__exit__, args=(None, None, None), exitpriority=100)
+
+
+_WORKERS: Optional[contextlib.AbstractContextManager[object]] = None
+"""The fork server context of a forked checking process (``_start_workers``)."""
+
+
 def _check_group(group: list[int]) -> tuple[list[tuple[int, SpecReport]], tuple[int, ...]]:
     """In a forked process: load the group's spec, compile its C files, check its entries;
     the reports and the cache counts this added."""
@@ -274,9 +292,8 @@ def _check_group(group: list[int]) -> tuple[list[tuple[int, SpecReport]], tuple[
                 batch.spec(path)
             except SpecError:
                 pass
-        with batch.workers():            # started while the C files compile
-            libs = batch._compile_all(mine, work)
-            out = [(k, batch._entry(e, libs.get(j))) for j, (k, e) in enumerate(zip(group, mine))]
+        libs = batch._compile_all(mine, work)
+        out = [(k, batch._entry(e, libs.get(j))) for j, (k, e) in enumerate(zip(group, mine))]
     finally:
         for wd in work:
             shutil.rmtree(wd, ignore_errors=True)

@@ -130,6 +130,7 @@ class ForkServer:
         finally:
             theirs.close()
         self._sock = ours
+        self._owner = os.getpid()       # a forked copy of this process must not stop the server
         self._lock = threading.Lock()
         self._ready = False
         self.broken: Optional[str] = None
@@ -151,6 +152,8 @@ class ForkServer:
         with self._lock:
             if self.broken:
                 raise ForkServerError(self.broken)
+            if os.getpid() != self._owner:
+                raise ForkServerError("the fork server belongs to the process that started it")
             try:
                 if not self._ready:
                     hello = self._recv()
@@ -169,7 +172,10 @@ class ForkServer:
             return int(reply["pid"])
 
     def close(self, timeout: float = 15.0) -> None:
-        """Stop the server (it stops any supervisor still running) and wait for it."""
+        """Stop the server (it stops any supervisor still running) and wait for it.  Only in
+        the process that started it (a fork of that process, e.g. a budgeted child, must not)."""
+        if os.getpid() != self._owner:
+            return
         with self._lock:
             try:
                 self._sock.send(json.dumps({"op": "exit"}).encode())

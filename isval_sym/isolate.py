@@ -36,6 +36,13 @@ itself was killed).  If isval dies (any signal, SIGKILL included), the superviso
 gets a death signal (``PR_SET_PDEATHSIG``), kills the worker tree and removes the
 temporary directory; temporary directories of dead runs are also swept by the
 next run.  This is containment of the user's own code, not a security sandbox.
+
+Fork server.  Within :func:`forking` (batch mode) workers are not started but forked,
+under the same supervisor and limits, from one fork server (``python isolate.py
+zygote``, ``forkserver``: this file with numpy, ctypes and mmap imported, never the
+user's code), so a worker costs two forks instead of an interpreter start and a numpy
+import.  Reports are the same; a fork server that is not usable is not used.  In
+every worker numpy's BLAS is single-threaded (:data:`WORKER_THREADS`).
 """
 from __future__ import annotations
 
@@ -313,15 +320,17 @@ def forking() -> Iterator[Any]:
     fs = ForkServer([sys.executable, str(Path(__file__).resolve()), "zygote", work], env,
                     str(Path(work) / "forkserver.stderr"), LOAD_TIMEOUT)
     previous, _FORK_SERVER = _FORK_SERVER, fs
+    owner = os.getpid()
     try:
         yield fs
     finally:
         _FORK_SERVER = previous
-        try:
-            fs.close()
-        finally:
-            kill_marked(token)
-            shutil.rmtree(work, ignore_errors=True)
+        if os.getpid() == owner:   # not in a forked copy of this process finalising this generator
+            try:
+                fs.close()
+            finally:
+                kill_marked(token)
+                shutil.rmtree(work, ignore_errors=True)
 
 
 # ----------------------------------------------------------------------------- parent side

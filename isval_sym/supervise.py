@@ -19,6 +19,12 @@ protocol pipes: the parent reads EOF exactly when the worker and its descendants
 are gone.  A limit of 0 means "no limit".  This is containment, not a sandbox:
 code that kills the supervisor with ``SIGKILL`` gets its descendants re-parented
 to init (isval's marker scan in ``isolate`` is the backstop).
+
+The fork server (``forkserver``) runs the same :func:`supervise` in a forked child
+instead of this file: PARENT is then the fork server (itself a subreaper, so what a
+killed supervisor leaves is re-parented to it and killed), the worker is the forked
+``isolate`` worker instead of an ``exec``, WORKDIR is left to the fork server, and the
+worker's wait status is written to a status pipe, isval not being our parent.
 """
 from __future__ import annotations
 

@@ -330,11 +330,7 @@ def test_fork_server_survives_crash_and_hang_which_are_failed_at_the_point(tmp_p
     monkeypatch.setenv("ISVAL_HOSTILE_PIDS", str(tmp_path / "pids"))
     record = tmp_path / "imported"
     monkeypatch.setenv("ISVAL_TEST_IMPORTED", str(record))
-    user = tmp_path / "recording.py"
-    user.write_text("import os\n"
-                    "with open(os.environ['ISVAL_TEST_IMPORTED'], 'a') as f:\n"
-                    "    f.write(f'{os.getpid()}\\n')\n"
-                    f"exec(open({str(IMPLS / 'cosine_hemisphere.py')!r}).read())\n")
+    user = recording_impl(tmp_path)
     cos = str(SPECS / "cosine_hemisphere.yaml")
     hostile = {"spec": cos, "c": str(HOSTILE / "hostile.c"), "pdf": "hostile_pdf"}
     entries = [dict(hostile, name="crash", sample="forkcrash_sample"),
@@ -375,8 +371,40 @@ def test_fork_server_survives_crash_and_hang_which_are_failed_at_the_point(tmp_p
     assert [s[1] for s in seen] == [None] * len(entries)          # the server outlived every entry
     tmp = tempfile.gettempdir()
     assert not any(p.startswith((tmp, str(tmp_path))) or "hostile" in p for s in seen for p in s[2])
-    importers = [int(v) for v in record.read_text().split()]
+    importers = [int(ln.split()[0]) for ln in record.read_text().splitlines()]
     assert len(importers) == 2 and len(set(importers)) == 2 and fs.proc.pid not in importers
+
+
+def test_forked_checking_processes_fork_their_workers_from_a_fork_server(tmp_path, monkeypatch):
+    """jobs=2 over two spec files (two checking processes): every worker is forked by a fork
+    server (its supervisor's parent), none is started, and the verdicts are those alone."""
+    record = tmp_path / "imported"
+    monkeypatch.setenv("ISVAL_TEST_IMPORTED", str(record))
+    user = recording_impl(tmp_path)
+    other = tmp_path / "cosine_hemisphere_copy.yaml"
+    other.write_text((SPECS / "cosine_hemisphere.yaml").read_text())
+    entries = [{"name": f"{k}{i}", "spec": spec, "py": str(user)}
+               for k, spec in (("a", str(SPECS / "cosine_hemisphere.yaml")), ("b", str(other))) for i in range(2)]
+    reports = check_manifest(load_manifest(write_manifest(tmp_path / "m.yaml", entries)), jobs=2)
+    assert [r.verdict for r in reports] == ["VERIFIED"] * 4
+    lines = record.read_text().splitlines()
+    assert len(lines) == 4 and all(ln.split()[1] == "forked" for ln in lines), lines
+
+
+def recording_impl(tmp_path: Path) -> Path:
+    """The correct Python cosine_hemisphere sampler, which appends to $ISVAL_TEST_IMPORTED at
+    import its pid and how its worker came to be: "forked" if its supervisor's parent is a
+    fork server, else "started"."""
+    user = tmp_path / "recording.py"
+    user.write_text(
+        "import os\n"
+        "_stat = open(f'/proc/{os.getppid()}/stat').read()\n"
+        "_grand = int(_stat[_stat.rfind(')') + 2:].split()[1])\n"
+        "_how = 'forked' if b'zygote' in open(f'/proc/{_grand}/cmdline', 'rb').read() else 'started'\n"
+        "with open(os.environ['ISVAL_TEST_IMPORTED'], 'a') as f:\n"
+        "    f.write(f'{os.getpid()} {_how}\\n')\n"
+        f"exec(open({str(IMPLS / 'cosine_hemisphere.py')!r}).read())\n")
+    return user
 
 
 def test_batch_without_fork_server_gives_the_same_verdicts(manifest, individual, tmp_path):
