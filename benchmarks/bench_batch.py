@@ -295,7 +295,7 @@ def cpu_split(manifest: Path, cache_dir: str) -> dict:
                                    "max": max(v["rows"]), "total": sum(v["rows"])} for k, v in rows.items()}}
 
 
-def worker_ab(manifest: Path, cache_dir: str, rounds: int = 3) -> dict:
+def worker_ab(manifest: Path, cache_dir: str, rounds: int = 2) -> dict:
     """CPU seconds of the isolated workers alone, started vs forked from a fork server: per
     entry open the worker on its (cached) library, one 256-point sample and pdf call, close;
     all entries, the two ways alternating ``rounds`` times.  CPU = this process + reaped
