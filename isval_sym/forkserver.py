@@ -82,6 +82,13 @@ class ForkedProcess:
             if not chunk:
                 break
             data += chunk
+        # As Popen.wait: return once the supervisor has exited (it writes, then exits; EOF
+        # comes when its files are released, its memory already gone), not while it exits.
+        end = time.monotonic() + 10.0
+        while len(data) == _STATUS.size and time.monotonic() < end:
+            ready, _, _ = select.select([self._status_fd], [], [], max(0.0, end - time.monotonic()))
+            if ready and not os.read(self._status_fd, 64):
+                break
         os.close(self._status_fd)
         if len(data) == _STATUS.size:
             (st,) = _STATUS.unpack(data)
@@ -211,7 +218,12 @@ def _threads() -> int:
 
 
 def _children(me: int) -> list[int]:
-    """Direct children of ``me`` (from /proc)."""
+    """Direct children of ``me``, a single-threaded process (from /proc)."""
+    try:
+        with open(f"/proc/{me}/task/{me}/children") as f:
+            return [int(v) for v in f.read().split()]
+    except OSError:           # no CONFIG_PROC_CHILDREN: scan every process
+        pass
     out = []
     for name in os.listdir("/proc"):
         if name.isdigit():
@@ -348,7 +360,11 @@ def serve(fd: int, child: Callable[[dict[str, Any]], None], own_dir: Optional[st
         finally:
             for f in fds:
                 os.close(f)
-        sock.send(json.dumps(reply).encode())
+        try:
+            sock.send(json.dumps(reply).encode())
+        except OSError:
+            break                             # isval is gone
+
     # At EOF isval is gone: the work directories it cannot remove any more go too.
     _stop(live, remove=[] if orderly else [*live.values(), *([own_dir] if own_dir else [])])
     return 0
