@@ -16,7 +16,10 @@ What one-at-a-time ``check-impl`` runs repeat is done once here:
   (so the spec and its references are made once, and no interpreter lock serialises the
   two cores' Python work); or, where fork is not available (or other threads run) or
   ``jobs`` is 1, in threads after every spec is loaded and every C file compiled.  Each
-  entry's user code still runs in its own isolated worker, as in ``check-impl``.
+  entry's user code still runs in its own isolated worker, as in ``check-impl``; the
+  workers are forked from one fork server per checking process (``isolate.forking``,
+  started with the process, stopped at its exit: a fork, not an interpreter start and a
+  numpy import, per entry), with the limits, containment and reports of a started worker.
 
 Every entry goes through ``impl.check_impl`` with the same options as alone, so its
 verdict is the one-at-a-time verdict; the shared pieces are deterministic functions of
@@ -25,8 +28,10 @@ report for that entry only (its message names the file); the other entries still
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import multiprocessing
+import multiprocessing.util
 import os
 import shutil
 import threading
@@ -39,7 +44,7 @@ from .compiled import compiled
 from .errors import SpecError
 from .impl import Reference, check_impl, normalisation_reference, reference
 from .impl_normalisation import Prepared
-from .isolate import ImplLoadError, compile_c, make_workdir
+from .isolate import ImplLoadError, compile_c, forking, make_workdir
 from .loading import load_limited
 from .manifest import Entry
 from .model import Spec, SpecReport
@@ -57,10 +62,13 @@ class Batch:
 
     ``cache``: a ``ReferenceCache`` (None: compute every reference, store nothing).
     ``jobs``: compilations and entries run in parallel (default: the number of cores).
+    ``fork_server``: workers forked from a fork server (False: each started as in check-impl).
     """
 
-    def __init__(self, cache: Optional[ReferenceCache] = None, jobs: int = 0) -> None:
+    def __init__(self, cache: Optional[ReferenceCache] = None, jobs: int = 0,
+                 fork_server: bool = True) -> None:
         self.cache = cache
+        self.fork_server = fork_server
         self.jobs = max(1, jobs or os.cpu_count() or 1)
         self._specs: dict[str, Spec | SpecError] = {}
         self._refs: dict[tuple, Reference | Prepared] = {}
@@ -142,6 +150,10 @@ class Batch:
                               checks=[], seconds=0.0, error=str(lib), expect=e.expect)
         return self.check(e, lib)
 
+    def workers(self) -> "contextlib.AbstractContextManager[object]":
+        """Where the entries' workers come from: a fork server, or (``fork_server`` False) none."""
+        return forking() if self.fork_server else contextlib.nullcontext()
+
     def _run_forked(self, entries: Sequence[Entry], groups: list[list[int]],
                     finished: Callable[[int, SpecReport], None]) -> None:
         """Check ``groups`` (entry indices sharing a spec file) in ``jobs`` forked processes:
@@ -152,7 +164,8 @@ class Batch:
         _FORKED = (self, list(entries))
         try:
             ctx = multiprocessing.get_context("fork")
-            with ProcessPoolExecutor(max_workers=min(self.jobs, len(groups)), mp_context=ctx) as pool:
+            with ProcessPoolExecutor(max_workers=min(self.jobs, len(groups)), mp_context=ctx,
+                                     initializer=_start_workers) as pool:
                 futures = [pool.submit(_check_group, g) for g in groups]
                 for fut in as_completed(futures):
                     out, counts = fut.result()
@@ -232,7 +245,7 @@ class Batch:
                 with lock:
                     finished(k, rep)
 
-            with ThreadPoolExecutor(max_workers=self.jobs) as pool:
+            with self.workers(), ThreadPoolExecutor(max_workers=self.jobs) as pool:
                 list(pool.map(one, range(len(entries))))
             self.timings = {"load": t1 - t0, "compile": t2 - t1, "check": time.perf_counter() - t2}
             return [r for r in reports if r is not None]
@@ -246,6 +259,22 @@ _FORKED: Optional[tuple[Batch, list[Entry]]] = None
 
 
 _COUNTERS = ("hits", "misses", "corrupt", "lib_hits", "lib_misses")   # of a ReferenceCache
+
+
+def _start_workers() -> None:
+    """Initializer of a forked checking process: where its entries' workers come from
+    (``Batch.workers``: one fork server for every group it checks), stopped when the process
+    exits (a multiprocessing finalizer), so the server and its workers are reaped (their
+    CPU counted) before the process ends."""
+    global _WORKERS
+    assert _FORKED is not None
+    _WORKERS = _FORKED[0].workers()     # referenced here: not finalised early (nor in a fork of us)
+    _WORKERS.__enter__()
+    multiprocessing.util.Finalize(None, _WORKERS.__exit__, args=(None, None, None), exitpriority=100)
+
+
+_WORKERS: Optional[contextlib.AbstractContextManager[object]] = None
+"""The fork server context of a forked checking process (``_start_workers``)."""
 
 
 def _check_group(group: list[int]) -> tuple[list[tuple[int, SpecReport]], tuple[int, ...]]:
@@ -287,6 +316,7 @@ def _can_fork() -> bool:
 
 
 def check_manifest(entries: Sequence[Entry], *, cache: Optional[ReferenceCache] = None, jobs: int = 0,
-                   progress: Optional[Callable[[int, int, SpecReport], None]] = None) -> list[SpecReport]:
+                   progress: Optional[Callable[[int, int, SpecReport], None]] = None,
+                   fork_server: bool = True) -> list[SpecReport]:
     """Check the manifest ``entries`` in one process (module doc); reports in manifest order."""
-    return Batch(cache=cache, jobs=jobs).run(entries, progress)
+    return Batch(cache=cache, jobs=jobs, fork_server=fork_server).run(entries, progress)
