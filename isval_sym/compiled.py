@@ -24,7 +24,7 @@ import numpy as np
 import sympy as sp
 
 from .model import Spec
-from .names import safe_lambdify
+from .names import dag_xreplace, safe_lambdify
 
 Backend = Literal["numpy", "mpmath"]
 _MODULES = {"numpy": ["scipy", "numpy"], "mpmath": "mpmath"}
@@ -85,9 +85,26 @@ def _big_rationals_as_floats(exprs: Any) -> Any:
         return type(exprs)(_big_rationals_as_floats(e) for e in exprs)
     if not isinstance(exprs, sp.Basic):
         return exprs
-    big = {r: sp.Float(r, 30) for r in exprs.atoms(sp.Rational)
+    big = {r: sp.Float(r, 30) for r in dag_atoms(exprs, sp.Rational)
            if abs(r.p) > _INT64 or abs(r.q) > _INT64}
-    return exprs.xreplace(big) if big else exprs
+    return dag_xreplace(exprs, big) if big else exprs
+
+
+def dag_atoms(expr: sp.Basic, types: Any) -> set:
+    """``expr.atoms(*types)`` visiting each distinct subtree once (``atoms`` walks a subtree
+    shared n times n times; a let chain inlined into a Jacobian shares thousands)."""
+    seen: set = set()
+    out: set = set()
+    stack = [expr]
+    while stack:
+        node = stack.pop()
+        if node in seen:
+            continue
+        seen.add(node)
+        if isinstance(node, types):
+            out.add(node)
+        stack.extend(node.args)
+    return out
 
 
 def vectorise(expr: sp.Basic, symbols: Sequence[sp.Symbol],
@@ -125,17 +142,20 @@ def lambdify_mp(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., An
     not selected is not used.  So the shared form is tried first, and a point where it
     raises is evaluated again by the lazy, unshared form, which raises only if the selected
     branch does."""
-    exact = expr.xreplace({f: sp.Rational(str(f)) for f in expr.atoms(sp.Float)})
-    if not exact.has(sp.Piecewise):
+    floats = {f: sp.Rational(str(f)) for f in dag_atoms(expr, sp.Float)}
+    exact = dag_xreplace(expr, floats) if floats else expr
+    if not dag_atoms(exact, sp.Piecewise):
         return lambdify_exprs(symbols, exact, backend="mpmath")
     shared = lambdify_exprs(symbols, exact, backend="mpmath", cse=True)
-    lazy = lambdify_exprs(symbols, exact, backend="mpmath", cse=False)
+    lazy: list[Callable[..., Any]] = []   # printed at the first point that needs it (often none)
 
     def call(*values: Any) -> Any:
         try:
             return shared(*values)
         except (ArithmeticError, ValueError, TypeError):
-            return lazy(*values)
+            if not lazy:
+                lazy.append(lambdify_exprs(symbols, exact, backend="mpmath", cse=False))
+            return lazy[0](*values)
     return call
 
 

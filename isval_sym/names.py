@@ -17,7 +17,7 @@ from __future__ import annotations
 import functools
 import keyword
 from importlib import resources
-from typing import Any, Collection, Iterable, Mapping, Sequence
+from typing import Any, Collection, Iterable, Mapping, Optional, Sequence
 
 import sympy as sp
 
@@ -130,13 +130,39 @@ def mangle(name: str, reserved: Collection[str], taken: Collection[str] = (),
     return n
 
 
+def dag_xreplace(expr: sp.Basic, mapping: Mapping[sp.Basic, sp.Basic],
+                 memo: Optional[dict[sp.Basic, sp.Basic]] = None) -> sp.Basic:
+    """``expr.xreplace(mapping)`` visiting each distinct subtree once: the same tree (a node in
+    ``mapping`` is replaced, else rebuilt from its replaced args when one changed), but a
+    subtree shared n times (a let chain inlined into a Jacobian) costs one visit, not n."""
+    memo = {} if memo is None else memo
+    stack: list[tuple[sp.Basic, bool]] = [(expr, False)]
+    while stack:
+        node, ready = stack.pop()
+        if node in memo:
+            continue
+        if node in mapping:
+            memo[node] = mapping[node]
+            continue
+        if not node.args:
+            memo[node] = node
+            continue
+        if not ready:
+            stack.append((node, True))
+            stack.extend((a, False) for a in node.args if a not in memo)
+            continue
+        args = [memo[a] for a in node.args]
+        memo[node] = node.func(*args) if any(a is not b for a, b in zip(args, node.args)) else node
+    return memo[expr]
+
+
 def _rename(obj: Any, mapping: Mapping[sp.Basic, sp.Basic]) -> Any:
     if isinstance(obj, sp.MatrixBase):
         return obj.xreplace(mapping)
     if isinstance(obj, (list, tuple)):
         return type(obj)(_rename(o, mapping) for o in obj)
     if isinstance(obj, sp.Basic):
-        return obj.xreplace(mapping)
+        return dag_xreplace(obj, mapping)
     return obj
 
 
@@ -169,4 +195,6 @@ def safe_lambdify(args: Any, expr: Any, modules: Any = None, **kwargs: Any) -> A
     mapping = positional(args, expr)
     with sp.evaluate(False):   # swap symbols only: the tree evaluates exactly as given
         renamed_args, renamed = _rename(args, mapping), _rename(expr, mapping)
-    return sp.lambdify(renamed_args, renamed, modules=modules, **kwargs)
+    # use_imps=False: no ``implemented_function`` is ever passed, and looking for one walks
+    # the whole tree (every occurrence of a shared subtree)
+    return sp.lambdify(renamed_args, renamed, modules=modules, use_imps=False, **kwargs)
