@@ -196,5 +196,6 @@ def safe_lambdify(args: Any, expr: Any, modules: Any = None, **kwargs: Any) -> A
     with sp.evaluate(False):   # swap symbols only: the tree evaluates exactly as given
         renamed_args, renamed = _rename(args, mapping), _rename(expr, mapping)
     # use_imps=False: no ``implemented_function`` is ever passed, and looking for one walks
-    # the whole tree (every occurrence of a shared subtree)
-    return sp.lambdify(renamed_args, renamed, modules=modules, use_imps=False, **kwargs)
+    # the whole tree (every occurrence of a shared subtree); docstring_limit=-1: no str() of
+    # the whole expression for the generated function's docstring
+    return sp.lambdify(renamed_args, renamed, modules=modules, use_imps=False, docstring_limit=-1, **kwargs)
