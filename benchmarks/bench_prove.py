@@ -24,9 +24,10 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results"
 
 
-def _children_cpu() -> float:
+def _children_cpu() -> tuple[float, float]:
+    """(user, system) CPU seconds of this process's waited-for descendants."""
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return ru.ru_utime + ru.ru_stime
+    return ru.ru_utime, ru.ru_stime
 
 
 def main() -> int:
@@ -34,7 +35,10 @@ def main() -> int:
     c0, t0 = _children_cpu(), time.perf_counter()
     res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", "specs", "--json", "--quiet"],
                          cwd=ROOT, capture_output=True, text=True)
-    wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
+    c1 = _children_cpu()
+    wall, user, system = time.perf_counter() - t0, c1[0] - c0[0], c1[1] - c0[1]
+    cpu = user + system
+    load_after = os.getloadavg()[0]
     doc = json.loads(res.stdout)
     states = [c.get("evidence", {}).get("certificate") for r in doc["results"] for c in r["checks"]]
     rows = []
@@ -65,7 +69,9 @@ def main() -> int:
         "with_certificates": {
             "specs": len(rows), "wall_seconds": round(wall, 1), "cpu_seconds": round(cpu, 1),
             "idle_wall_estimate_seconds": round(cpu / max(1, os.cpu_count() or 1), 1),
+            "cpu_user_seconds": round(user, 1), "cpu_system_seconds": round(system, 1),
             "target_wall_seconds": 15, "load_average_before": round(load_before, 2),
+            "load_average_after": round(load_after, 2),
             "checks_replayed": states.count("replayed"),
             "certificate_failed_to_replay": states.count("failed to replay"),
         },
@@ -86,7 +92,8 @@ def main() -> int:
           f"With certificates ({summary['with_certificates']['checks_replayed']} checks replayed, "
           f"{summary['with_certificates']['certificate_failed_to_replay']} failed to replay): "
           f"{summary['with_certificates']['cpu_seconds']} s CPU, {summary['wall_seconds']} s wall at load average "
-          f"{summary['with_certificates']['load_average_before']} (idle estimate CPU/cores "
+          f"{summary['with_certificates']['load_average_before']}-{summary['with_certificates']['load_average_after']} "
+          f"(before-after; idle estimate CPU/cores "
           f"{summary['with_certificates']['idle_wall_estimate_seconds']} s; target <= 15 s wall).\n\n"
           + "\n".join(lines) + "\n")
     (OUT / "prove.md").write_text(md)
