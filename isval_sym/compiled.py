@@ -103,7 +103,8 @@ def dag_atoms(expr: sp.Basic, types: Any) -> set:
         seen.add(node)
         if isinstance(node, types):
             out.add(node)
-        stack.extend(node.args)
+        if isinstance(node, sp.Basic):
+            stack.extend(node.args)
     return out
 
 

@@ -130,30 +130,32 @@ def mangle(name: str, reserved: Collection[str], taken: Collection[str] = (),
     return n
 
 
-def dag_xreplace(expr: sp.Basic, mapping: Mapping[sp.Basic, sp.Basic],
-                 memo: Optional[dict[sp.Basic, sp.Basic]] = None) -> sp.Basic:
-    """``expr.xreplace(mapping)`` visiting each distinct subtree once: the same tree (a node in
-    ``mapping`` is replaced, else rebuilt from its replaced args when one changed), but a
-    subtree shared n times (a let chain inlined into a Jacobian) costs one visit, not n."""
-    memo = {} if memo is None else memo
-    stack: list[tuple[sp.Basic, bool]] = [(expr, False)]
+def dag_xreplace(expr: sp.Basic, mapping: Mapping[sp.Basic, sp.Basic]) -> sp.Basic:
+    """``expr.xreplace(mapping)`` visiting each shared node once: the same tree (a node in
+    ``mapping`` is replaced, else rebuilt from its replaced args when one of them changed, else
+    kept as it is), but a subtree object shared n times (a let chain inlined into a Jacobian)
+    costs one visit, not n.  Nodes are remembered by identity (all stay alive inside ``expr``),
+    so an unchanged subtree comes back as the very same object, as with ``xreplace``."""
+    memo: dict[int, sp.Basic] = {}
+    stack: list[tuple[Any, bool]] = [(expr, False)]
     while stack:
         node, ready = stack.pop()
-        if node in memo:
+        key = id(node)
+        if key in memo:
             continue
         if node in mapping:
-            memo[node] = mapping[node]
+            memo[key] = mapping[node]
             continue
-        if not node.args:
-            memo[node] = node
+        if not isinstance(node, sp.Basic) or not node.args:
+            memo[key] = node
             continue
         if not ready:
             stack.append((node, True))
-            stack.extend((a, False) for a in node.args if a not in memo)
+            stack.extend((a, False) for a in node.args if id(a) not in memo)
             continue
-        args = [memo[a] for a in node.args]
-        memo[node] = node.func(*args) if any(a is not b for a, b in zip(args, node.args)) else node
-    return memo[expr]
+        args = [memo[id(a)] for a in node.args]
+        memo[key] = node.func(*args) if any(a is not b for a, b in zip(args, node.args)) else node
+    return memo[id(expr)]
 
 
 def _rename(obj: Any, mapping: Mapping[sp.Basic, sp.Basic]) -> Any:
