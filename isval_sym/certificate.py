@@ -190,10 +190,12 @@ _LIMIT_NAMES = {"cpu time": "CPU limit", "cpu": "CPU limit", "wall clock": "wall
 def replay_all(spec: Spec, deriv: Optional[Derivation], recorded: dict[str, dict[str, Any]],
                cpu_s: float = REPLAY_CPU_S) -> dict[str, CheckResult]:
     """The replay of every check in ``recorded`` (check -> steps), in one child with ``cpu_s``
-    CPU seconds and a wall backstop of ``replay_wall(cpu_s)``.  A check the child did not
+    CPU seconds and a wall backstop of ``replay_wall(cpu_s)`` x ``deadline.contention()`` (so
+    other jobs slowing the child never end it: its CPU limit does).  A check the child did not
     finish is UNKNOWN "certificate failed to replay: ... (CPU limit)" / "(wall clock)"."""
     t0 = time.monotonic()
-    wall_s = replay_wall(cpu_s)
+    stretch = deadline.contention()
+    wall_s = replay_wall(cpu_s) * stretch     # the backstop armed; replay_wall(cpu_s) is the stated one
     status, val = run_limited(_replay_all_job, spec, deriv, recorded, cpu_s, wall_s,
                               timeout=wall_s + 1.0, cpu_limit=cpu_s + 1.0)
     done: dict[str, CheckResult] = {}
@@ -204,10 +206,10 @@ def replay_all(spec: Spec, deriv: Optional[Derivation], recorded: dict[str, dict
         ended = "error: " + str(val)
     else:
         ended = status
-    budget = {"cpu_limit_s": float(f"{cpu_s:.4g}"), "wall_limit_s": float(f"{wall_s:.4g}"),
+    budget = {"cpu_limit_s": float(f"{cpu_s:.4g}"), "wall_limit_s": float(f"{replay_wall(cpu_s):.4g}"),
               "ended_by": _LIMIT_NAMES.get(ended or "", ended), "scope": "every recorded check of this spec, one child",
               "seconds": {"cpu": float(f"{used:.4g}") if used is not None else None,
-                          "wall": float(f"{time.monotonic() - t0:.4g}")}}
+                          "wall": float(f"{time.monotonic() - t0:.4g}"), "contention": float(f"{stretch:.4g}")}}
     out: dict[str, CheckResult] = {}
     for check in CHECKS:
         if check not in recorded:

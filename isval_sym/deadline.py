@@ -21,6 +21,7 @@ way the limit was missed.
 """
 from __future__ import annotations
 
+import os
 import signal
 import threading
 import time
@@ -28,6 +29,36 @@ from dataclasses import dataclass
 from typing import Any, Callable, Optional, TypeVar
 
 T = TypeVar("T")
+
+
+MAX_STRETCH = 8.0
+"""The most a wall-clock backstop is stretched by contention (``contention``)."""
+
+
+def _runnable() -> float:
+    """Runnable tasks now (the 4th field of /proc/loadavg, "running/total"), 0 if unknown."""
+    try:
+        with open("/proc/loadavg", encoding="ascii") as fh:
+            return float(fh.read().split()[3].split("/")[0])
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+def contention() -> float:
+    """How many runnable processes share each core: ``clip(max(L1, R) / cores, 1, MAX_STRETCH)``
+    with ``L1`` the 1-minute load average and ``R`` the runnable tasks now.
+
+    A CPU-bound step on a machine with ``k`` runnable processes per core gets about ``1/k`` of
+    a core, so using ``c`` CPU seconds takes about ``k·c`` seconds of wall clock.  Wall-clock
+    backstops of CPU-limited work are multiplied by this factor, so that they still only catch
+    a step that stops using CPU (blocked), never a step merely slowed by other jobs: the CPU
+    limit stays the one that decides, and the verdict does not depend on load."""
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = 0.0
+    cores = os.cpu_count() or 1
+    return float(min(MAX_STRETCH, max(1.0, max(load, _runnable()) / cores)))
 
 
 class OutOfTime(BaseException):
@@ -48,15 +79,17 @@ class Usage:
     wall: float = 0.0
     ended_by: Optional[str] = None      # None, "cpu time" or "wall clock"
     limited: bool = True
+    stretch: float = 1.0                # the wall clock armed was wall_limit x stretch (contention)
 
     def to_json(self) -> dict[str, Any]:
         def g(v: float) -> float:
             return float(f"{v:.4g}")
-        # the measured times go under "seconds" (like every timing of a report): the rest is
-        # deterministic, so two runs' JSON agree once timings are stripped
+        # the measured times and the machine's contention go under "seconds" (like every timing
+        # of a report): the rest is deterministic, so two runs' JSON agree once timings are
+        # stripped; "wall_limit_s" is the stated (idle) backstop, armed x seconds.contention
         return {"cpu_limit_s": g(self.cpu_limit), "wall_limit_s": g(self.wall_limit),
                 "ended_by": self.ended_by, "enforced": self.limited,
-                "seconds": {"cpu": g(self.cpu), "wall": g(self.wall)}}
+                "seconds": {"cpu": g(self.cpu), "wall": g(self.wall), "contention": g(self.stretch)}}
 
 
 def _raise(kind: str) -> Callable[[int, Any], None]:
@@ -65,9 +98,11 @@ def _raise(kind: str) -> Callable[[int, Any], None]:
     return handler
 
 
-def run(fn: Callable[[], T], cpu_s: float, wall_s: float) -> tuple[Optional[T], Usage]:
-    """``fn()`` under the two limits (module doc)."""
-    use = Usage(cpu_limit=float(cpu_s), wall_limit=float(wall_s))
+def run(fn: Callable[[], T], cpu_s: float, wall_s: float, stretch: float = 1.0) -> tuple[Optional[T], Usage]:
+    """``fn()`` under the two limits (module doc); the wall clock armed is ``wall_s x stretch``
+    (pass ``contention()`` so that a slice slowed by other jobs still ends by its CPU limit)."""
+    use = Usage(cpu_limit=float(cpu_s), wall_limit=float(wall_s), stretch=float(stretch))
+    wall_s = float(wall_s) * float(stretch)
     c0, w0 = time.process_time(), time.monotonic()
     if threading.current_thread() is not threading.main_thread():
         use.limited = False

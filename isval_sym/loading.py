@@ -1,4 +1,4 @@
-"""Spec loading and derivation under a hard wall-clock limit.
+"""Spec loading and derivation under a hard CPU-time limit (and a wall-clock backstop).
 
 Loading builds and checks sympy objects (lets substituted into the transform, a
 triangle's area) and derivation differentiates them; on a hostile spec either
@@ -14,11 +14,14 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from .budget import run_limited
+from .deadline import contention
 from .derive import Derivation, derive
 from .errors import SpecError
 from .model import Spec
 
-LOAD_TIMEOUT_S = 30.0   # loading budget of the commands without --timeout for sympy (gen, check-impl)
+LOAD_TIMEOUT_S = 30.0   # loading budget (CPU s) of the commands without --timeout for sympy (gen, check-impl)
+WALL_FACTOR = 3.0
+"""The wall-clock backstop of a loading child: WALL_FACTOR x its CPU seconds x contention."""
 
 
 def _job_in_child(path: str, job: Callable[[Spec], Any]) -> tuple[Any, ...]:
@@ -51,13 +54,17 @@ def warm() -> None:
 
 
 def run_on_spec(path: str, job: Callable[[Spec], Any], timeout: float, what: str) -> Any:
-    """``job(load_spec(path))`` in one child killed after ``timeout`` seconds: loading and
+    """``job(load_spec(path))`` in one child limited to ``timeout`` CPU seconds (the limit that
+    decides, load-independent) and killed after ``WALL_FACTOR x timeout x deadline.contention()``
+    seconds of wall clock (the backstop, for a child that stops using CPU): loading and
     whatever sympy does for the job (e.g. printing code) share that limit; the result
-    (picklable) comes back, a timeout or error as a one-line SpecError naming ``what``."""
+    (picklable) comes back, a time-out or error as a one-line SpecError naming ``what``."""
     warm()
-    status, value = run_limited(_job_in_child, path, job, timeout=timeout)
-    if status == "timeout":
-        raise SpecError(path, "spec", f"{what} exceeded its budget of {timeout:g} s "
+    wall = WALL_FACTOR * timeout * contention()
+    status, value = run_limited(_job_in_child, path, job, timeout=wall, cpu_limit=timeout)
+    if status in ("timeout", "cpu"):
+        limit = f"{timeout:g} s of CPU time" if status == "cpu" else f"{wall:.3g} s of wall clock"
+        raise SpecError(path, "spec", f"{what} exceeded its budget of {limit} "
                         "(the spec's expressions are too costly; simplify its lets, constants or vertices)")
     if status != "ok":
         raise SpecError(path, "spec", f"{what} failed: {value}")
@@ -87,6 +94,6 @@ still load."""
 
 def load_and_derive(path: str, timeout: float) -> tuple[Spec, Derivation]:
     """Load ``path`` and derive its identity quantities in one child limited to
-    ``max(timeout, LOAD_FLOOR_S)`` seconds (``isval prove --timeout``)."""
+    ``max(timeout, LOAD_FLOOR_S)`` CPU seconds (``isval prove --timeout``; ``run_on_spec``)."""
     return run_on_spec(path, _spec_and_derivation, max(timeout, LOAD_FLOOR_S),
                        "loading and derivation (--timeout)")

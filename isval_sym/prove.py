@@ -46,7 +46,9 @@ run (``ProveOptions.numeric_floor``)."""
 NUMERIC_SLICES = {CheckName.IDENTITY: 0.35, CheckName.SIGN: 0.10, CheckName.NORMALISATION: 0.25,
                   CheckName.INVERSE: 0.10, CheckName.COVERAGE: 0.20}
 WALL_FACTOR = 3.0
-"""Wall-clock backstop of a numeric slice: WALL_FACTOR x its CPU seconds (a shared machine)."""
+"""Wall-clock backstop of a numeric slice: WALL_FACTOR x its CPU seconds x the machine's
+contention when the slice starts (``deadline.contention``, 1 on an idle machine, at most
+``deadline.MAX_STRETCH``), so a slice slowed by other jobs still ends by its CPU limit."""
 LOAD_SHARE = 1.0
 """Loading and deriving a spec run in a child limited to LOAD_SHARE x ``--timeout`` (``loading``)."""
 REPLAY_FACTOR = 2.0
@@ -66,20 +68,23 @@ def numeric_cpu(timeout: float, floor: float = NUMERIC_FLOOR) -> float:
     return max(float(floor), NUMERIC_FACTOR * timeout)
 
 
-def total_bound(timeout: float, floor: float = NUMERIC_FLOOR) -> dict[str, float]:
-    """The stated wall-clock bound of ``prove`` on one spec at ``--timeout`` (seconds):
+def total_bound(timeout: float, floor: float = NUMERIC_FLOOR, stretch: float = 1.0) -> dict[str, float]:
+    """The stated wall-clock bound of ``prove`` on one spec at ``--timeout`` (seconds), on a
+    machine whose contention (``deadline.contention``) is ``stretch`` (1 idle; at most
+    ``deadline.MAX_STRETCH``), which multiplies the loading limit and the two backstops:
 
-    ``total = load + symbolic + replay_wall + numeric_wall`` where ``load`` is the loading
-    child's limit (``loading.load_and_derive``), ``symbolic`` the search slices (wall clock),
+    ``total = load + symbolic + replay_wall + numeric_wall`` where ``load`` is the wall backstop
+    of the loading child (``loading.load_and_derive``: its CPU limit x ``loading.WALL_FACTOR``), ``symbolic`` the search slices (wall clock),
     ``replay_wall`` the wall backstop of the certificate replay child (its primary limit is
     ``replay_cpu`` CPU seconds, load-independent) and ``numeric_wall`` the wall backstops of the
     numeric slices (primary limit ``numeric_cpu`` CPU seconds).  The replay and the search both
     appear, since a certificate that fails to replay under ``--write-proofs`` is searched again.
     Process start-up is outside it."""
+    from . import loading
     from .loading import LOAD_FLOOR_S
-    numeric = WALL_FACTOR * numeric_cpu(timeout, floor)
-    load = max(LOAD_SHARE * timeout, LOAD_FLOOR_S)
-    replay = certificate.replay_wall(replay_cpu(timeout))
+    numeric = WALL_FACTOR * numeric_cpu(timeout, floor) * stretch
+    load = loading.WALL_FACTOR * max(LOAD_SHARE * timeout, LOAD_FLOOR_S) * stretch
+    replay = certificate.replay_wall(replay_cpu(timeout)) * stretch
     return {"load": load, "symbolic": timeout, "replay_cpu": replay_cpu(timeout), "replay_wall": replay,
             "numeric_wall": numeric, "numeric_cpu": numeric_cpu(timeout, floor),
             "total": load + timeout + replay + numeric}
@@ -132,11 +137,13 @@ class ProveContext:
         runs out, an UNKNOWN ``check`` naming the budget and what was done.  ``progress`` is the
         [done, total] list the check's progress callback fills."""
         cpu = self.numeric_slice(step)
-        res, use = deadline.run(fn, cpu, WALL_FACTOR * cpu)
+        stretch = deadline.contention()
+        wall = WALL_FACTOR * cpu * stretch
+        res, use = deadline.run(fn, cpu, WALL_FACTOR * cpu, stretch)
         self.spent[step] = self.spent.get(step, 0.0) + use.cpu
         budget = dict(use.to_json(), step=str(step), timeout=self.opts.timeout,
                       slice=f"{NUMERIC_SLICES[step]:g} x max({self.opts.numeric_floor:g}, {NUMERIC_FACTOR:g} x "
-                            f"--timeout) CPU s, wall backstop {WALL_FACTOR:g}x")
+                            f"--timeout) CPU s, wall backstop {WALL_FACTOR:g}x x contention")
         if res is not None:
             res.evidence["budget"] = budget
             return res
@@ -145,7 +152,7 @@ class ProveContext:
             done = f"; done: {progress[0]} of {progress[1]} evaluations"
         return CheckResult(check=check, status=Status.UNKNOWN, method="qmc",
                            message=(f"{what} did not finish within its numeric budget ({use.ended_by}: "
-                                    f"{cpu:.3g} s CPU, {WALL_FACTOR * cpu:.3g} s wall, of --timeout "
+                                    f"{cpu:.3g} s CPU, {wall:.3g} s wall, of --timeout "
                                     f"{self.opts.timeout:g}){done}"),
                            evidence={"budget": budget, "points": progress[1] if progress else 0,
                                      "precision": "float64", "done": progress[0] if progress else 0},

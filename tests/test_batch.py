@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -369,8 +370,12 @@ def test_fork_server_survives_crash_and_hang_which_are_failed_at_the_point(tmp_p
     (fs,) = servers
     assert fs.broken is None and fs.spawned >= len(entries) and fs.proc.returncode == 0
     assert [s[1] for s in seen] == [None] * len(entries)          # the server outlived every entry
-    tmp = tempfile.gettempdir()
-    assert not any(p.startswith((tmp, str(tmp_path))) or "hostile" in p for s in seen for p in s[2])
+    # user code lives in the workers' temp dirs, the test's dir, the compiled-library cache and
+    # the hostile sources; the server maps only the interpreter and its packages (which may well
+    # live under the temp dir too, as a CI clone in /tmp does: so not every /tmp path is suspect)
+    from isval_sym import cache
+    user_places = (os.path.join(tempfile.gettempdir(), "isval_impl_"), str(tmp_path), cache.default_dir())
+    assert not any(p.startswith(user_places) or "hostile" in p or "isval_impl_" in p for s in seen for p in s[2])
     importers = [int(ln.split()[0]) for ln in record.read_text().splitlines()]
     assert len(importers) == 2 and len(set(importers)) == 2 and fs.proc.pid not in importers
 

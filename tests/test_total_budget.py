@@ -3,6 +3,7 @@ printing, numpy, mpmath re-evaluation) get fixed CPU slices with a wall-clock ba
 check that cannot finish in its slice is UNKNOWN, saying what was done."""
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import pytest
 from isval_sym import certificate, deadline
 from isval_sym.budget import Budget, run_limited
 from isval_sym.derive import derive
-from isval_sym.prove import (NUMERIC_FACTOR, NUMERIC_FLOOR, NUMERIC_SLICES, REPLAY_FACTOR, REPLAY_FLOOR, ProveOptions,
+from isval_sym.prove import (NUMERIC_FACTOR, NUMERIC_FLOOR, NUMERIC_SLICES, REPLAY_FACTOR, REPLAY_FLOOR, WALL_FACTOR, ProveOptions,
                              prove_path, prove_spec, replay_cpu, total_bound)
 from isval_sym.model import SpecReport
 from isval_sym.results import Status
@@ -70,6 +71,43 @@ def test_total_bound_is_stated_in_parts() -> None:
     assert total_bound(100.0)["replay_cpu"] == REPLAY_FACTOR * 100.0
     assert total_bound(0.0)["numeric_cpu"] == NUMERIC_FLOOR          # --timeout 0 still runs numerics
     assert sum(NUMERIC_SLICES.values()) == pytest.approx(1.0)
+    # on a busy machine the wall-clock parts (loading, the two backstops) stretch; the search does not
+    b2 = total_bound(8.0, stretch=2.0)
+    assert (b2["load"], b2["replay_wall"], b2["numeric_wall"]) == (2 * b["load"], 2 * b["replay_wall"], 2 * b["numeric_wall"])
+    assert b2["symbolic"] == b["symbolic"] and b2["replay_cpu"] == b["replay_cpu"] and b2["numeric_cpu"] == b["numeric_cpu"]
+
+
+def test_contention_is_runnable_processes_per_core_clipped(monkeypatch: pytest.MonkeyPatch) -> None:
+    cores = os.cpu_count() or 1
+    monkeypatch.setattr(deadline, "_runnable", lambda: 0.0)
+    monkeypatch.setattr(deadline.os, "getloadavg", lambda: (0.1, 0.1, 0.1))
+    assert deadline.contention() == 1.0                      # idle: backstops as stated
+    monkeypatch.setattr(deadline.os, "getloadavg", lambda: (3.0 * cores, 0.0, 0.0))
+    assert deadline.contention() == pytest.approx(3.0)
+    monkeypatch.setattr(deadline, "_runnable", lambda: 5.0 * cores)   # a burst the 1-min average lags behind
+    assert deadline.contention() == pytest.approx(5.0)
+    monkeypatch.setattr(deadline.os, "getloadavg", lambda: (1e6, 0.0, 0.0))
+    assert deadline.contention() == deadline.MAX_STRETCH      # bounded, so the total bound is too
+
+
+def test_numeric_backstop_stretches_with_contention_and_the_cpu_limit_does_not(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Other jobs slowing a numeric slice must not end it (the verdict would depend on load):
+    its wall backstop is WALL_FACTOR x CPU x contention, its CPU limit unchanged."""
+    spec = load_spec(str(ROOT / "specs" / "cosine_hemisphere.yaml"))
+    monkeypatch.setattr(deadline, "contention", lambda: 5.0)
+    rep = prove_spec(spec, ProveOptions(points=1024, coverage_points=256, proofs="off", timeout=0.0))
+    b = next(c for c in rep.checks if c.check == "identity").evidence["budget"]
+    assert b["seconds"]["contention"] == 5.0
+    assert b["cpu_limit_s"] == pytest.approx(NUMERIC_SLICES["identity"] * NUMERIC_FLOOR, rel=1e-3)
+    assert b["wall_limit_s"] == pytest.approx(WALL_FACTOR * b["cpu_limit_s"], rel=1e-3)   # stated; armed x 5
+
+
+def test_run_arms_the_stretched_wall_clock() -> None:
+    """A sleeper (no CPU used) is still ended by the wall backstop, at wall_s x stretch."""
+    value, use = deadline.run(lambda: time.sleep(30) or "finished", cpu_s=60.0, wall_s=0.1, stretch=3.0)
+    assert value is None and use.ended_by == "wall clock"
+    assert use.wall >= 0.3                       # a timer never fires early: the armed limit was 0.1 x 3
+    assert use.to_json()["wall_limit_s"] == 0.1 and use.to_json()["seconds"]["contention"] == 3.0
 
 
 def test_numeric_checks_out_of_budget_are_unknown_with_what_was_done() -> None:
@@ -124,7 +162,9 @@ def test_replays_record_their_limits() -> None:
     for c in replayed:
         b = c.evidence["replay_budget"]
         assert b["cpu_limit_s"] == total_bound(8.0)["replay_cpu"]
+        # the stated (idle) backstop; the one armed was stretched by the machine's contention
         assert b["wall_limit_s"] == total_bound(8.0)["replay_wall"]
+        assert b["seconds"]["contention"] >= 1.0
         assert b["ended_by"] is None and c.status == "PROVED"
 
 
