@@ -60,6 +60,16 @@ class ForkServerError(Exception):
 
 # ----------------------------------------------------------------------------- client side
 
+def _exited(pid: int) -> bool:
+    """True when ``pid`` is gone or a zombie (``/proc/PID/stat``; True where /proc is absent)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            state = fh.read().rsplit(b")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state in (b"Z", b"X")
+
+
 class ForkedProcess:
     """A forked supervisor as isval sees it: ``stdin``/``stdout`` (the worker's protocol
     pipes), ``pid`` (the supervisor, a session leader), ``poll``/``wait``/``send_signal``/
@@ -89,6 +99,10 @@ class ForkedProcess:
             ready, _, _ = select.select([self._status_fd], [], [], max(0.0, end - time.monotonic()))
             if ready and not os.read(self._status_fd, 64):
                 break
+        # EOF comes when the exiting supervisor releases its files, a moment before it becomes
+        # a zombie: wait for that too, so that once wait() returns nothing of the run is running
+        while not _exited(self.pid) and time.monotonic() < end:
+            time.sleep(0.001)
         os.close(self._status_fd)
         if len(data) == _STATUS.size:
             (st,) = _STATUS.unpack(data)
