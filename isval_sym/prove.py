@@ -137,9 +137,7 @@ class ProveContext:
         runs out, an UNKNOWN ``check`` naming the budget and what was done.  ``progress`` is the
         [done, total] list the check's progress callback fills."""
         cpu = self.numeric_slice(step)
-        stretch = deadline.contention()
-        wall = WALL_FACTOR * cpu * stretch
-        res, use = deadline.run(fn, cpu, WALL_FACTOR * cpu, stretch)
+        res, use = deadline.run(fn, cpu, WALL_FACTOR * cpu, deadline.contention())
         self.spent[step] = self.spent.get(step, 0.0) + use.cpu
         budget = dict(use.to_json(), step=str(step), timeout=self.opts.timeout,
                       slice=f"{NUMERIC_SLICES[step]:g} x max({self.opts.numeric_floor:g}, {NUMERIC_FACTOR:g} x "
@@ -152,7 +150,7 @@ class ProveContext:
             done = f"; done: {progress[0]} of {progress[1]} evaluations"
         return CheckResult(check=check, status=Status.UNKNOWN, method="qmc",
                            message=(f"{what} did not finish within its numeric budget ({use.ended_by}: "
-                                    f"{cpu:.3g} s CPU, {wall:.3g} s wall, of --timeout "
+                                    f"{cpu:.3g} s CPU, {use.wall_limit * use.stretch:.3g} s wall, of --timeout "
                                     f"{self.opts.timeout:g}){done}"),
                            evidence={"budget": budget, "points": progress[1] if progress else 0,
                                      "precision": "float64", "done": progress[0] if progress else 0},

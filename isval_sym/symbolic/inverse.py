@@ -63,8 +63,7 @@ def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict,
         if lin is None:
             continue
         Z = X * sp.sin(phi) - Y * sp.cos(phi)
-        if not (is_zero(sp.cancel(sp.together(Z))) or is_zero(sp.trigsimp(Z))
-                or (box is not None and _zero_on_box(sp.trigsimp(Z), box))):
+        if not _vanishes(Z, box):
             continue
         h = common_factor(sp.Matrix([X, Y]))
         rest = sp.trigsimp(sp.cancel((X * sp.cos(phi) + Y * sp.sin(phi)) / h))
@@ -78,6 +77,15 @@ def _atan2_angle(at: sp.Expr, inputs: tuple[sp.Symbol, ...], sub: dict,
                for f in (h, rest)):
             return (phi,) + lin
     return None
+
+
+def _vanishes(z: sp.Expr, box: Optional[Box]) -> bool:
+    """``z ≡ 0``: by ``cancel``, by ``trigsimp``, or (on a box) by that ``trigsimp`` form after
+    ``_zero_on_box`` resolves its |.| and sign (``trigsimp`` computed once for both)."""
+    if is_zero(sp.cancel(sp.together(z))):
+        return True
+    t = sp.trigsimp(z)
+    return is_zero(t) or (box is not None and _zero_on_box(t, box))
 
 
 def _zero_on_box(z: sp.Expr, box: Box) -> bool:
