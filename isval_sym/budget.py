@@ -82,6 +82,14 @@ def run_limited(fn: Callable[..., Any], *args: Any, timeout: float,
         _reap(proc)
 
 
+def cpu_backstop(cpu_s: float, wall_factor: float) -> float:
+    """The wall-clock backstop of a child given ``cpu_s`` CPU seconds (``run_limited``'s
+    ``cpu_limit``): ``wall_factor x cpu_s x deadline.contention()``, so other jobs slowing the
+    child never end it (its CPU limit does); only a child that stops using CPU is caught."""
+    from .deadline import contention
+    return wall_factor * cpu_s * contention()
+
+
 class Budget:
     """A total of ``total`` seconds of wall clock, counted from construction.
 

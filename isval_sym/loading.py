@@ -13,8 +13,7 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from .budget import run_limited
-from .deadline import contention
+from .budget import cpu_backstop, run_limited
 from .derive import Derivation, derive
 from .errors import SpecError
 from .model import Spec
@@ -60,7 +59,7 @@ def run_on_spec(path: str, job: Callable[[Spec], Any], timeout: float, what: str
     whatever sympy does for the job (e.g. printing code) share that limit; the result
     (picklable) comes back, a time-out or error as a one-line SpecError naming ``what``."""
     warm()
-    wall = WALL_FACTOR * timeout * contention()
+    wall = cpu_backstop(timeout, WALL_FACTOR)
     status, value = run_limited(_job_in_child, path, job, timeout=wall, cpu_limit=timeout)
     if status in ("timeout", "cpu"):
         limit = f"{timeout:g} s of CPU time" if status == "cpu" else f"{wall:.3g} s of wall clock"

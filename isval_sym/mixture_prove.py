@@ -27,8 +27,7 @@ import numpy as np
 import sympy as sp
 
 from . import certificate, coverage, qmc
-from .budget import run_limited
-from .deadline import contention
+from .budget import cpu_backstop, run_limited
 from .compiled import vectorise
 from .derive import Derivation, derive
 from .errors import SpecError
@@ -106,7 +105,7 @@ def zero_within(expr: sp.Expr, seconds: float) -> Optional[bool]:
     """:func:`_is_zero` in a child limited to ``seconds`` of CPU time (rounded up to whole
     seconds by the kernel) and killed after ``seconds`` x ``deadline.contention()`` of wall
     clock, so a busy machine does not change the answer (None when it did not finish)."""
-    status, value = run_limited(_is_zero, expr, timeout=seconds * contention(), cpu_limit=seconds)
+    status, value = run_limited(_is_zero, expr, timeout=cpu_backstop(seconds, 1.0), cpu_limit=seconds)
     return value if status == "ok" else None
 
 
