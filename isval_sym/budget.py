@@ -1,11 +1,17 @@
-"""Hard wall-clock limits for computations that may never return (sympy).
+"""Hard limits for computations that may never return (sympy).
 
-``run_limited(fn, *args, timeout=t)`` evaluates ``fn(*args)`` in a forked child
-process and waits at most ``t`` seconds; a child still running then is killed
-with SIGKILL and reaped, so the call returns within ``t`` plus a few tens of
-milliseconds whatever the child is doing (C loops included).  ``Budget`` is a
-total allowance of seconds from which each strategy takes a slice.  These are the
-outer safety net; the deterministic limits (expression size) live with the strategies.
+``run_limited(fn, *args, timeout=t, cpu_limit=c)`` evaluates ``fn(*args)`` in a forked
+child process.  The child is ended by the kernel after ``c`` seconds of its own CPU time
+(``ITIMER_PROF`` with SIGPROF's default action, which terminates it; RLIMIT_CPU one whole
+second later as a second net), and the parent waits at most ``t`` seconds of wall clock
+before killing it with SIGKILL, so the call returns within ``t`` plus a few tens of
+milliseconds whatever the child is doing (C loops included).
+
+``Budget`` is a total allowance of CPU seconds (this process's and its reaped children's,
+user + system) from which each strategy takes a slice.  CPU time barely depends on how
+busy the machine is, so a search given a budget tries the same strategies idle and under
+load; the wall clock (``cpu_backstop``, stretched by the machine's contention) is only the
+outer safety net.  The deterministic limits (expression size) live with the strategies.
 """
 from __future__ import annotations
 
@@ -22,12 +28,16 @@ _REAP_S = 0.1
 
 def _child(conn: Any, fn: Callable[..., Any], args: tuple[Any, ...], cpu_limit: Optional[float] = None) -> None:
     """Child body: send ("ok", value) or ("error", "ExcType: msg") down ``conn``.  With
-    ``cpu_limit``, the kernel ends the child after that many CPU seconds (RLIMIT_CPU, rounded
-    up to whole seconds: SIGXCPU, then SIGKILL one second later), with no core file."""
+    ``cpu_limit``, the kernel ends the child after that many CPU seconds: ``ITIMER_PROF``
+    delivers SIGPROF, whose default action terminates the process (no handler to be delayed
+    by a C loop); RLIMIT_CPU (whole seconds: SIGXCPU, then SIGKILL a second later) catches a
+    library that rearms the timer.  No core file either way."""
     if cpu_limit is not None:
-        soft = max(1, math.ceil(cpu_limit))
+        soft = max(1, math.ceil(cpu_limit)) + 1
         resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
         resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 1))
+        signal.signal(signal.SIGPROF, signal.SIG_DFL)
+        signal.setitimer(signal.ITIMER_PROF, max(float(cpu_limit), 1e-3))
     try:
         msg: tuple[str, Any] = ("ok", fn(*args))
     except BaseException as exc:  # noqa: BLE001 - everything is reported to the parent
@@ -48,38 +58,56 @@ def _reap(proc: Any) -> None:
         proc.join()
 
 
-_CPU_SIGNALS = (-signal.SIGXCPU, -signal.SIGKILL)
+_CPU_SIGNALS = (-signal.SIGPROF, -signal.SIGXCPU, -signal.SIGKILL)
+
+
+def _children_cpu() -> float:
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return kids.ru_utime + kids.ru_stime
+
+
+_UNMEASURED = [0.0]
+"""CPU seconds that children ended by their CPU limit were granted but rusage did not show
+(the kernel's timer and its rusage accounting differ by a few per cent): ``cpu_seconds``
+counts such a child as having used its whole limit, so slices never add up to more than a
+budget."""
 
 
 def run_limited(fn: Callable[..., Any], *args: Any, timeout: float,
                 cpu_limit: Optional[float] = None) -> tuple[str, Any]:
-    """Run ``fn(*args)`` in a forked child with a hard limit of ``timeout`` seconds.
+    """Run ``fn(*args)`` in a forked child with a hard limit of ``timeout`` seconds of wall
+    clock and, given ``cpu_limit``, that many seconds of its own CPU time.
 
     Returns ``("ok", value)``, ``("timeout", None)`` or ``("error", "ExcType: msg")``, and
     ``("cpu", None)`` when a child given ``cpu_limit`` CPU seconds was ended by that limit.
-    ``value`` must be picklable.
+    ``value`` must be picklable.  The child is reaped before this returns.
     """
     if timeout <= 0:
         return ("timeout", None)
+    c0 = _children_cpu()
     recv, send = _CTX.Pipe(duplex=False)
     proc = _CTX.Process(target=_child, args=(send, fn, args, cpu_limit), daemon=True)
     proc.start()
     send.close()
+    out: tuple[str, Any] = ("timeout", None)
     try:
         if recv.poll(timeout):
             try:
-                return recv.recv()
+                out = recv.recv()
             except (EOFError, OSError):
                 proc.join(_REAP_S)
                 if cpu_limit is not None and proc.exitcode in _CPU_SIGNALS:
-                    return ("cpu", None)
-                return ("error", f"ChildDied: exit code {proc.exitcode}")
-        return ("timeout", None)
+                    out = ("cpu", None)
+                else:
+                    out = ("error", f"ChildDied: exit code {proc.exitcode}")
+        return out
     finally:
         recv.close()
         if proc.is_alive():
             proc.kill()
         _reap(proc)
+        if out[0] == "cpu" and cpu_limit is not None:
+            _UNMEASURED[0] += max(0.0, float(cpu_limit) - (_children_cpu() - c0))
 
 
 def cpu_backstop(cpu_s: float, wall_factor: float) -> float:
@@ -90,28 +118,59 @@ def cpu_backstop(cpu_s: float, wall_factor: float) -> float:
     return wall_factor * cpu_s * contention()
 
 
-class Budget:
-    """A total of ``total`` seconds of wall clock, counted from construction.
+def cpu_seconds() -> float:
+    """CPU seconds (user + system) used so far by this process and its reaped children, a
+    child ended by its CPU limit counted as having used all of it (``_UNMEASURED``)."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    return me.ru_utime + me.ru_stime + _children_cpu() + _UNMEASURED[0]
 
-    ``scale`` multiplies every per-strategy cap asked of :meth:`slice` (a larger total
-    budget gives each strategy proportionally more time, not just more strategies).
+
+SEARCH_WALL_FACTOR = 3.0
+"""Wall-clock backstop of a search budget and of each strategy's child: this many times its
+CPU seconds, times the machine's contention (``cpu_backstop``)."""
+
+
+class Budget:
+    """A total of ``total`` CPU seconds, counted from construction: what this process and
+    the children it has reaped since (each strategy's killed child) used, user + system.
+
+    Every child of a strategy is reaped before ``run_limited`` returns, so after each
+    strategy ``elapsed`` includes all it used, and a slice handed out never exceeds what is
+    left.  A wall-clock backstop of ``SEARCH_WALL_FACTOR x total x contention`` (measured at
+    construction) bounds the whole budget, for children that stop using CPU.  ``scale``
+    multiplies every per-strategy cap asked of :meth:`slice` (a larger total budget gives
+    each strategy proportionally more time, not just more strategies).
     """
 
     def __init__(self, total: float = 8.0, scale: float = 1.0) -> None:
         self.total = float(total)
         self.scale = float(scale)
-        self._t0 = time.monotonic()
+        self._c0 = cpu_seconds()
+        self._w0 = time.monotonic()
+        self.wall_total = cpu_backstop(self.total, SEARCH_WALL_FACTOR)
 
     def elapsed(self) -> float:
-        return time.monotonic() - self._t0
+        """CPU seconds used since construction (this process and its reaped children)."""
+        return cpu_seconds() - self._c0
+
+    def wall_left(self) -> float:
+        """Seconds of the wall-clock backstop left (never negative)."""
+        return max(0.0, self.wall_total - (time.monotonic() - self._w0))
 
     def remaining(self) -> float:
-        """Seconds left (never negative)."""
+        """CPU seconds left (never negative); 0 once the wall backstop is spent."""
+        if self.wall_left() <= 0.0:
+            return 0.0
         return max(0.0, self.total - self.elapsed())
 
     def slice(self, max_s: float) -> float:
-        """A per-strategy limit: ``min(scale * max_s, remaining())``."""
+        """A per-strategy CPU limit: ``min(scale * max_s, remaining())``."""
         return max(0.0, min(self.scale * float(max_s), self.remaining()))
+
+    def backstop(self, cpu_s: float) -> float:
+        """The wall clock armed for a child given ``cpu_s`` CPU seconds of this budget:
+        ``cpu_backstop(cpu_s, SEARCH_WALL_FACTOR)``, at most what is left of the budget's own."""
+        return min(cpu_backstop(cpu_s, SEARCH_WALL_FACTOR), self.wall_left())
 
     def expired(self) -> bool:
         return self.remaining() <= 0.0

@@ -240,11 +240,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("prove", help="prove specs symbolically, then check them numerically")
     p.add_argument("paths", nargs="+", help="spec files or directories")
     p.add_argument("--timeout", type=float, default=8.0,
-                   help="budget per spec in seconds (default %(default)s): loading and derivation get "
-                   "as much, the symbolic steps as much in slices, the numeric checks 2x as much CPU time (at least 2 s) "
-                   "(3x that of wall clock) in slices; replaying a spec's proof certificates gets max(30, 2x) s "
-                   "of CPU time (3x that of wall clock, at least 10 s); loading is limited in CPU time too (3x of wall clock); "
-                   "wall-clock backstops stretch with the machine's load (up to 8x), CPU limits do not; a check out of budget is UNKNOWN "
+                   help="budget per spec in CPU seconds (default %(default)s): loading and derivation get "
+                   "as much (at least 8 s), the symbolic steps as much in slices, the numeric checks 2x as much "
+                   "(at least 2 s) in slices; replaying a spec's proof certificates gets max(30, 2x) s; each CPU "
+                   "limit has a wall-clock backstop of 3x (replays: at least 10 s) that stretches with the machine's "
+                   "load (up to 8x), so other jobs never decide a verdict; a check out of budget is UNKNOWN "
                    "(prove.total_bound states the whole bound)")
     p.add_argument("--points", type=int, default=4096,
                    help="QMC points for the identity check (default %(default)s)")

@@ -11,7 +11,9 @@ process boundary.  ``run(fn, cpu_s, wall_s)`` evaluates ``fn()`` with two interv
 Either raises :class:`OutOfTime` (a ``BaseException``, so no ``except Exception`` in a
 library swallows it) at the next Python bytecode; ``run`` returns ``(value, usage)`` or
 ``(None, usage)`` with ``usage.ended_by`` naming the limit.  Timers work in the main thread
-only; elsewhere ``fn`` runs unlimited and ``usage.limited`` is False.  Not reentrant.
+only; elsewhere ``fn`` runs unlimited and ``usage.limited`` is False.  Not reentrant, but
+an enclosing ``ITIMER_PROF`` (the CPU limit of a ``budget.run_limited`` child) is re-armed
+afterwards with what is left of it.
 
 A signal handler's exception can still be lost: Python prints and ignores an exception
 raised while it runs a finaliser (``__del__``, a weakref or garbage-collector callback), and
@@ -112,6 +114,7 @@ def run(fn: Callable[[], T], cpu_s: float, wall_s: float, stretch: float = 1.0) 
     if cpu_s <= 0 or wall_s <= 0:
         use.ended_by = "cpu time" if cpu_s <= 0 else "wall clock"
         return None, use
+    outer = signal.getitimer(signal.ITIMER_PROF)[0]   # an enclosing CPU limit (budget.run_limited's child)
     old_prof = signal.signal(signal.SIGPROF, _raise("cpu time"))
     old_alrm = signal.signal(signal.SIGALRM, _raise("wall clock"))
     value: Optional[T] = None
@@ -129,6 +132,8 @@ def run(fn: Callable[[], T], cpu_s: float, wall_s: float, stretch: float = 1.0) 
         signal.signal(signal.SIGPROF, old_prof)
         signal.signal(signal.SIGALRM, old_alrm)
         use.cpu, use.wall = time.process_time() - c0, time.monotonic() - w0
+        if outer > 0:   # re-arm the enclosing limit with what is left of it (at once if none)
+            signal.setitimer(signal.ITIMER_PROF, max(outer - use.cpu, 1e-3))
     if use.ended_by is None and (use.cpu > cpu_s or use.wall > wall_s):   # the signal was lost
         value, use.ended_by = None, "cpu time" if use.cpu > cpu_s else "wall clock"
     return value, use

@@ -34,7 +34,8 @@ from .errors import SpecError
 from .mixture import Mixture, branch_label, branch_spec, flat_spec
 from .model import Spec
 from .pipeline import Role, combine
-from .prove import ProveContext, ProveOptions, identity_and_sign, injectivity, normalisation, report_errors
+from .prove import (ProveContext, ProveOptions, count_premises, identity_and_sign, injectivity, normalisation,
+                    report_errors)
 from .results import CheckName, CheckResult, Localisation, SpecReport, Status
 
 _RANK = {Status.INFO: -1, Status.SKIPPED: -1, Status.PROVED: 0, Status.VERIFIED: 1, Status.UNKNOWN: 2, Status.ERROR: 3, Status.FAILED: 4}
@@ -267,6 +268,7 @@ def branch_checks(mix: Mixture, i: int, deriv: Derivation, opts: ProveOptions) -
     ctx = ProveContext(spec, deriv, opts, session)
     out = identity_and_sign(ctx)
     out += injectivity(ctx)
+    count_premises(out)
     session.finish(SpecReport(path=spec.path, name=spec.name, verdict=Status.UNKNOWN, assumptions=[],
                               checks=out))
     return _name_branch(mix, i, out), session

@@ -33,9 +33,12 @@ from .results import CheckName, CheckResult, Localisation, SpecReport, Status
 
 SLICES = {CheckName.IDENTITY: 0.39, CheckName.SIGN: 0.13, CheckName.NORMALISATION: 0.25,
           CheckName.INVERSE: 0.23}
-"""Fixed fractions of ``--timeout`` per symbolic step.  They sum to 1, so each step's budget
-is independent of how long the others took (reproducible verdicts); they are in proportion
-to the longest successful proof of each step over the bundled library."""
+"""Fractions of ``--timeout`` per symbolic step, in CPU seconds (``budget.Budget``), which do
+not depend on the machine's load (reproducible verdicts).  They sum to 1; the steps run in
+the order identity, sign, inverse, normalisation, and what a step leaves unused passes to the
+next (``ProveContext.carry``), so the whole search uses at most ``--timeout`` CPU seconds and
+a late step is not starved when the early ones finish quickly.  Each step's wall backstop is
+``budget.SEARCH_WALL_FACTOR`` x its CPU seconds x the contention."""
 
 NUMERIC_FACTOR = 2.0
 NUMERIC_FLOOR = 2.0
@@ -74,7 +77,9 @@ def total_bound(timeout: float, floor: float = NUMERIC_FLOOR, stretch: float = 1
     ``deadline.MAX_STRETCH``), which multiplies the loading limit and the two backstops:
 
     ``total = load + symbolic + replay_wall + numeric_wall`` where ``load`` is the wall backstop
-    of the loading child (``loading.load_and_derive``: its CPU limit x ``loading.WALL_FACTOR``), ``symbolic`` the search slices (wall clock),
+    of the loading child (``loading.load_and_derive``: its CPU limit x ``loading.WALL_FACTOR``),
+    ``symbolic`` the wall backstop of the search slices (their primary limit is ``--timeout``
+    CPU seconds in all, ``SLICES``; backstop ``budget.SEARCH_WALL_FACTOR`` x that),
     ``replay_wall`` the wall backstop of the certificate replay child (its primary limit is
     ``replay_cpu`` CPU seconds, load-independent) and ``numeric_wall`` the wall backstops of the
     numeric slices (primary limit ``numeric_cpu`` CPU seconds).  The replay and the search both
@@ -82,19 +87,21 @@ def total_bound(timeout: float, floor: float = NUMERIC_FLOOR, stretch: float = 1
     Process start-up is outside it."""
     from . import loading
     from .loading import LOAD_FLOOR_S
+    from .budget import SEARCH_WALL_FACTOR
     numeric = WALL_FACTOR * numeric_cpu(timeout, floor) * stretch
+    search = SEARCH_WALL_FACTOR * timeout * stretch
     load = loading.WALL_FACTOR * max(LOAD_SHARE * timeout, LOAD_FLOOR_S) * stretch
     replay = certificate.replay_wall(replay_cpu(timeout)) * stretch
-    return {"load": load, "symbolic": timeout, "replay_cpu": replay_cpu(timeout), "replay_wall": replay,
-            "numeric_wall": numeric, "numeric_cpu": numeric_cpu(timeout, floor),
-            "total": load + timeout + replay + numeric}
+    return {"load": load, "symbolic": search, "symbolic_cpu": float(timeout), "replay_cpu": replay_cpu(timeout),
+            "replay_wall": replay, "numeric_wall": numeric, "numeric_cpu": numeric_cpu(timeout, floor),
+            "total": load + search + replay + numeric}
 
 
 @dataclass(frozen=True)
 class ProveOptions:
     """Knobs of ``isval prove`` (defaults are the CLI's)."""
 
-    timeout: float = 8.0          # per-spec budget, seconds: symbolic slices (wall), numeric slices (CPU); total_bound()
+    timeout: float = 8.0          # per-spec budget, CPU seconds: symbolic slices, numeric slices; total_bound()
     points: int = 4096            # QMC points for the identity check
     normalisation_points: int = 2 ** 13   # RQMC points per replicate for normalisation
     coverage_points: int = 2 ** 12        # jittered u points per param vector for coverage
@@ -119,11 +126,19 @@ class ProveContext:
     prover: certificate.Session   # the symbolic provers: a matching certificate replayed, else the search
     seen: dict[str, CheckResult] = field(default_factory=dict)   # results so far, by check name
     spent: dict[str, float] = field(default_factory=dict)        # numeric CPU seconds used, by step
+    carry: float = 0.0     # symbolic CPU seconds the earlier steps left unused (SLICES)
 
     def budget(self, step: CheckName) -> Budget:
-        """This step's fixed slice of ``--timeout``; a larger ``--timeout`` also scales each
-        strategy's own cap."""
-        return Budget(SLICES[step] * self.opts.timeout, scale=max(1.0, self.opts.timeout / 8.0))
+        """This step's slice of ``--timeout`` plus what the earlier steps left (``carry``); a
+        larger ``--timeout`` also scales each strategy's own cap."""
+        return Budget(SLICES[step] * self.opts.timeout + self.carry, scale=max(1.0, self.opts.timeout / 8.0))
+
+    def symbolic(self, step: CheckName, prove: Callable[[Budget], Optional[CheckResult]]) -> Optional[CheckResult]:
+        """``prove(budget)`` for one symbolic step; what it leaves unused carries to the next."""
+        b = self.budget(step)
+        res = prove(b)
+        self.carry = b.remaining()
+        return res
 
 
     def numeric_slice(self, step: CheckName) -> float:
@@ -184,8 +199,8 @@ def squared_form_with_numeric_sign(sym: CheckResult, num: CheckResult) -> CheckR
 def identity_and_sign(ctx: ProveContext) -> list[CheckResult]:
     """Symbolic identity + sign (each in its own budget slice), confirmed (or decided) by QMC."""
     spec, deriv, opts = ctx.spec, ctx.deriv, ctx.opts
-    sym = _timed(lambda: ctx.prover.prove_identity(spec, deriv, ctx.budget(CheckName.IDENTITY)))
-    sign = _timed(lambda: ctx.prover.prove_sign(spec, deriv, ctx.budget(CheckName.SIGN)))
+    sym = _timed(lambda: ctx.symbolic(CheckName.IDENTITY, lambda b: ctx.prover.prove_identity(spec, deriv, b)))
+    sign = _timed(lambda: ctx.symbolic(CheckName.SIGN, lambda b: ctx.prover.prove_sign(spec, deriv, b)))
     seen = [0, 0]
 
     def rec(done: int, total: int) -> None:
@@ -241,7 +256,7 @@ def normalisation(ctx: ProveContext) -> CheckResult:
     the change of variables (1 over T's image) plus the stray mass (``image_normalisation``);
     else RQMC over the support.  A failure is localised over the support."""
     spec, opts = ctx.spec, ctx.opts
-    sym = _timed(lambda: ctx.prover.prove_normalisation(spec, ctx.budget(CheckName.NORMALISATION)))
+    sym = _timed(lambda: ctx.symbolic(CheckName.NORMALISATION, lambda b: ctx.prover.prove_normalisation(spec, b)))
     assert sym is not None
     if sym.status == Status.PROVED and not _premises_proved(ctx, sym):
         sym.status = Status.UNKNOWN   # a conditional proof whose premises do not all hold symbolically
@@ -353,7 +368,7 @@ def injectivity(ctx: ProveContext) -> list[CheckResult]:
     out: list[CheckResult] = []
     inv = None
     if spec.inverse is not None:
-        inv = _timed(lambda: ctx.prover.prove_inverse(spec, ctx.budget(CheckName.INVERSE)))
+        inv = _timed(lambda: ctx.symbolic(CheckName.INVERSE, lambda b: ctx.prover.prove_inverse(spec, b)))
         if inv is None or inv.status not in (Status.PROVED, Status.FAILED):
             num = _timed(lambda: ctx.bounded(
                 CheckName.INVERSE, CheckName.INVERSE, "the numeric inverse round trip",
@@ -369,6 +384,38 @@ def injectivity(ctx: ProveContext) -> list[CheckResult]:
             lambda: coverage.check_coverage(spec, points=opts.coverage_points, seed=opts.seed)))
         assert cov is not None
         out.append(cov)
+    return out
+
+
+def count_premises(results: list[CheckResult]) -> None:
+    """A proof that assumed other checks (``evidence["premises"]``: the inverse side of the
+    identity assumes T⁻¹∘T = id, the inverse check's) counts only when each of them is PROVED
+    among ``results``; else it becomes its numeric confirmation (VERIFIED when that held), with
+    the symbolic work and the unmet premises named.  Changes ``results`` in place."""
+    by = {r.check: r for r in results}
+    for res in results:
+        need = res.evidence.get("premises") or []
+        if res.status != Status.PROVED or not need:
+            continue
+        unmet = [f"{n} {by[CheckName(n)].status if CheckName(n) in by else 'not run'}" for n in need
+                 if CheckName(n) not in by or by[CheckName(n)].status != Status.PROVED]
+        if not unmet:
+            continue
+        conf = res.evidence.get("numeric_confirmation") or {}
+        res.evidence.update({k: v for k, v in conf.items()
+                             if k in ("points", "generator", "seed", "tolerance", "float_tolerance", "precision")})
+        res.evidence["symbolic_conditional"] = {"strategy": res.evidence.get("strategy"), "unmet_premises": unmet}
+        res.status = Status.VERIFIED if conf.get("status") == Status.VERIFIED else Status.UNKNOWN
+        res.method = f"{res.method}, conditional + qmc"
+        res.message = (f"proved symbolically only given {', '.join(need)} PROVED, and it is not "
+                       f"({', '.join(unmet)}): counted by its numeric confirmation ({conf.get('status', 'none')})")
+
+
+def _injectivity_and_premises(ctx: ProveContext) -> list[CheckResult]:
+    """``injectivity``, then the identity's premises counted against it (before the
+    normalisation, whose change-of-variables route needs the identity PROVED)."""
+    out = injectivity(ctx)
+    count_premises([*ctx.seen.values(), *out])
     return out
 
 
@@ -396,7 +443,7 @@ def prove_checks(opts: ProveOptions) -> list[Check[ProveContext]]:
     checks: list[Check[ProveContext]] = [
         Check(CheckName.IDENTITY, Role.REQUIRED, _recorded(identity_and_sign), roles={CheckName.SIGN: Role.REQUIRED}),
         # injectivity runs before normalisation (which may use the inverse); the report keeps ORDER
-        Check(CheckName.INVERSE, Role.INJECTIVITY, _recorded(injectivity),
+        Check(CheckName.INVERSE, Role.INJECTIVITY, _recorded(_injectivity_and_premises),
               roles={CheckName.COVERAGE: Role.INJECTIVITY}),
         Check(CheckName.NORMALISATION, Role.REQUIRED, normalisation),
     ]

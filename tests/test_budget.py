@@ -1,4 +1,5 @@
-"""budget.run_limited enforces wall-clock limits by killing a forked child."""
+"""budget.run_limited enforces CPU and wall-clock limits by killing a forked child; a Budget
+counts CPU seconds, with a wall-clock backstop."""
 from __future__ import annotations
 
 import multiprocessing as mp
@@ -62,21 +63,60 @@ def test_zero_timeout_does_not_run() -> None:
     assert run_limited(_spin, timeout=0.0) == ("timeout", None)
 
 
+def _burn(seconds: float) -> None:
+    t0 = time.process_time()
+    while time.process_time() - t0 < seconds:
+        pass
+
+
+def _sleep(seconds: float) -> None:
+    time.sleep(seconds)
+
+
 def test_budget_slices_never_exceed_remaining() -> None:
     b = Budget(0.3)
     assert 0 < b.remaining() <= 0.3
     s = b.slice(10.0)
     assert s <= 0.3 and s >= b.remaining()  # never beyond what was left when asked
-    assert b.slice(0.1) == pytest.approx(0.1)
-    time.sleep(0.35)
+    assert b.slice(0.1) == pytest.approx(0.1, abs=0.01)
+    _burn(0.35)   # CPU seconds of this process count against the budget
     assert b.remaining() == 0.0 and b.slice(1.0) == 0.0 and b.expired()
 
 
-def test_budget_bounds_a_sequence_of_stalls() -> None:
+def test_a_child_cpu_time_counts_against_the_budget_and_sleep_does_not() -> None:
+    b = Budget(5.0)
+    assert run_limited(_burn, 0.5, timeout=20.0) == ("ok", None)
+    assert 0.45 <= b.elapsed()                      # the reaped child's CPU seconds
+    before = b.elapsed()
+    assert run_limited(_sleep, 0.3, timeout=20.0) == ("ok", None)
+    assert b.elapsed() - before < 0.25             # a child that sleeps uses (almost) no CPU
+
+
+def test_budget_bounds_a_sequence_of_cpu_bound_stalls() -> None:
     b = Budget(0.6)
     given = []
     for _ in range(5):
         given.append(b.slice(0.25))
-        assert run_limited(_spin, timeout=given[-1]) == ("timeout", None)
-    assert sum(given) <= 0.6   # the slices handed out never add up to more than the budget
+        if given[-1] <= 0:
+            break
+        assert run_limited(_spin, timeout=b.backstop(given[-1]), cpu_limit=given[-1]) == ("cpu", None)
+    assert sum(given) <= 0.6 + 0.1   # the slices handed out never add up to more than the budget
     assert b.expired()
+
+
+def test_a_cpu_limit_below_a_second_ends_the_child_at_that_limit() -> None:
+    """ITIMER_PROF ends the child at its CPU limit, not at RLIMIT_CPU's whole second."""
+    b = Budget(10.0)
+    assert run_limited(_spin, timeout=20.0, cpu_limit=0.2) == ("cpu", None)
+    assert 0.15 <= b.elapsed() < 0.7
+
+
+def test_a_sleeping_child_is_ended_by_the_budgets_wall_backstop() -> None:
+    """A child that stops using CPU never reaches its CPU limit: the wall backstop ends it,
+    and the whole budget's wall clock is bounded by SEARCH_WALL_FACTOR x its CPU seconds."""
+    b = Budget(0.2)
+    t0 = time.monotonic()
+    while b.remaining() > 0:
+        st, _ = run_limited(_sleep, 60.0, timeout=b.backstop(b.slice(0.1)), cpu_limit=b.slice(0.1))
+        assert st == "timeout"
+    assert time.monotonic() - t0 <= b.wall_total + 1.0

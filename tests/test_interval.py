@@ -174,3 +174,52 @@ def test_min_max_resolution_and_no_monotonicity_across_jumps() -> None:
     # a jump at u = 1/2 with zero derivative on both sides: never "monotone", never proved >= 0
     step = sp.Piecewise((sp.Integer(1), u < HALF), (sp.Integer(-1), True))
     assert interval.nonneg_boxes(step, sp.true, BOX) is None
+
+
+def _squaring_with_identity_inverse() -> Spec:
+    """T(u) = u² with pdf 1 on [0, 1] (wrong: the density of u² is 1/(2√x)) and a declared
+    inverse S(x) = x that is wrong too, but consistent with the pdf in x-coordinates:
+    pdf(x)² = S'(x)²·p_in(S(x))² holds identically, and T(cube) ⊂ [0, 1]."""
+    from dataclasses import replace
+    xs = sp.Symbol("x", real=True)
+    return replace(_spec([u], [xs], [u ** 2], sp.Integer(1), [(xs, 0, 1)]), inverse=(xs,))
+
+
+def test_inverse_side_proof_is_conditional_on_the_inverse_check() -> None:
+    """The x-side alone does not prove the identity: S∘T = id is a premise.  With a wrong
+    inverse the inverse check fails, and the identity must not stay PROVED."""
+    from isval_sym.symbolic import inverse_side
+    from isval_sym.symbolic.core import Runner
+    from isval_sym.prove import count_premises
+    from isval_sym.results import CheckName, CheckResult
+    spec = _squaring_with_identity_inverse()
+    res = inverse_side.prove(spec, make_context(spec), Runner(Budget(20)), Budget(20))
+    assert res is not None and res.status == "PROVED" and res.evidence["premises"] == ["inverse"]
+    inv = symbolic.prove_inverse(spec, Budget(20))
+    assert inv.status == "FAILED"
+    res.evidence["numeric_confirmation"] = {"status": "FAILED", "points": 4096, "precision": "float64"}
+    count_premises([res, inv])
+    assert res.status == "UNKNOWN" and "inverse FAILED" in res.message
+    assert res.evidence["symbolic_conditional"]["unmet_premises"] == ["inverse FAILED"]
+    # with the premise PROVED the proof counts, and with the inverse check missing it does not
+    ok = inverse_side.prove(spec, make_context(spec), Runner(Budget(20)), Budget(20))
+    count_premises([ok, CheckResult(check=CheckName.INVERSE, status="PROVED", method="m", message="")])
+    assert ok.status == "PROVED"
+    alone = inverse_side.prove(spec, make_context(spec), Runner(Budget(20)), Budget(20))
+    alone.evidence["numeric_confirmation"] = {"status": "VERIFIED"}
+    count_premises([alone])
+    assert alone.status == "VERIFIED" and "inverse not run" in alone.message
+
+
+def test_prove_never_proves_the_squaring_map_with_a_wrong_inverse(tmp_path) -> None:
+    """End to end: whichever route the identity takes, the wrong sampler is FAILED."""
+    import yaml
+    from isval_sym.prove import ProveOptions, prove_path
+    p = tmp_path / "sq.yaml"
+    p.write_text(yaml.safe_dump({"name": "sq", "description": "u^2 with a wrong pdf and inverse",
+                                 "inputs": ["u"], "output": [{"x": "u**2"}], "measure": "lebesgue",
+                                 "pdf": "1", "inverse": {"u": "x"},
+                                 "support": {"domain": "box", "box": {"x": [0, 1]}}}, sort_keys=False))
+    rep = prove_path(str(p), ProveOptions(proofs="off"))
+    assert rep.verdict == "FAILED", rep
+    assert {c.check: c.status for c in rep.checks}["identity"] != "PROVED"

@@ -10,7 +10,6 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-import loadscale
 from isval_sym.errors import SpecError
 from isval_sym.mixture import Mixture, branch_spec, cumulative, flat_spec
 from isval_sym.prove import ProveOptions, prove_path
@@ -157,8 +156,8 @@ def _failing(report, check: str):
 def test_correct_one_sample_mixture_holds(tmp_path: Path) -> None:
     p = tmp_path / "one_d.yaml"
     p.write_text(ONE_D)
-    # asserts a fresh search succeeds: its budget follows the machine's load (loadscale)
-    rep = prove_path(str(p), dataclasses.replace(FAST, timeout=loadscale.timeout(FAST.timeout)))
+    # asserts a fresh search succeeds: its budget is CPU time, so load does not change it
+    rep = prove_path(str(p), FAST)
     assert rep.verdict == "VERIFIED", [(c.check, c.status, c.message) for c in rep.checks]
     ident = [c for c in rep.checks if c.check == "identity"]
     assert len(ident) == 2 and all(c.status == "PROVED" for c in ident)

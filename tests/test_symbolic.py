@@ -16,7 +16,6 @@ from isval_sym.derive import derive
 from isval_sym.model import Measure, Param, Spec, Support
 from isval_sym import symbolic
 
-import loadscale
 
 ROOT = Path(__file__).resolve().parents[1]
 u1, u2 = sp.symbols("u1 u2", positive=True)
@@ -73,7 +72,7 @@ def sphere_angles(measure: Measure) -> Spec:
 
 
 def identity(spec: Spec, total: float = 8.0):
-    return symbolic.prove_identity(spec, derive(spec), loadscale.budget(total))
+    return symbolic.prove_identity(spec, derive(spec), Budget(total))
 
 
 def _json(res) -> None:
@@ -161,11 +160,12 @@ def test_hard_true_identity_never_fails_and_respects_budget() -> None:
 
 
 def _assert_within_budget(tried: list[dict], total: float) -> None:
-    """The wall-clock limits the search granted its killed children sum to at most the budget,
-    and every strategy after the budget ran out is recorded as skipped (no wall-clock
+    """The CPU limits the search granted its killed children sum to at most the budget, and
+    every strategy after the budget ran out is recorded as skipped (no wall-clock
     measurement: timing belongs in benchmarks)."""
     granted = [float(t["ended_by"].split()[2]) for t in tried
-               if t.get("ended_by", "").startswith("wall clock ") and t["outcome"] == "timeout"]
+               if t.get("ended_by", "").startswith("cpu time ") and t["outcome"] == "timeout"
+               and "budget" not in t["ended_by"]]
     assert granted and sum(granted) <= total + 1e-9, tried
     after = tried[[t["outcome"] for t in tried].index("timeout") + 1:]
     assert all(t["outcome"] == "skipped" or t.get("seconds", 0) <= total for t in after), tried
@@ -174,10 +174,10 @@ def _assert_within_budget(tried: list[dict], total: float) -> None:
 # ---------------------------------------------------------------------------- sign
 
 def test_sign_proved_and_failed() -> None:
-    ok = symbolic.prove_sign(cosine_hemisphere(), derive(cosine_hemisphere()), loadscale.budget(8))
+    ok = symbolic.prove_sign(cosine_hemisphere(), derive(cosine_hemisphere()), Budget(8))
     assert ok.status == "PROVED", ok.message
     neg = polar_disk(pdf=-1 / PI)
-    bad = symbolic.prove_sign(neg, derive(neg), loadscale.budget(8))
+    bad = symbolic.prove_sign(neg, derive(neg), Budget(8))
     _json(bad)
     assert bad.status == "FAILED" and bad.where["quantity"] == "pdf"
     assert float(bad.where["value"]) == pytest.approx(-1 / math.pi)
@@ -185,7 +185,7 @@ def test_sign_proved_and_failed() -> None:
 
 def test_sign_of_partly_negative_pdf_fails_at_a_point() -> None:
     spec = polar_disk(pdf=x / PI)      # negative for x < 0, i.e. 1/4 < u2 < 3/4
-    res = symbolic.prove_sign(spec, derive(spec), loadscale.budget(8))
+    res = symbolic.prove_sign(spec, derive(spec), Budget(8))
     assert res.status == "FAILED"
     pt = dict(kv.split("=") for kv in res.where["point"].split(", "))
     u2v = float(sp.Rational(pt["u2"]))
@@ -195,7 +195,7 @@ def test_sign_of_partly_negative_pdf_fails_at_a_point() -> None:
 # ---------------------------------------------------------------------------- inverse
 
 def test_inverse_polar_disk_proved_per_cell() -> None:
-    res = symbolic.prove_inverse(polar_disk(), loadscale.budget(8))
+    res = symbolic.prove_inverse(polar_disk(), Budget(8))
     _json(res)
     assert res is not None and res.status == "PROVED", res.message
     conds = {b["condition"] for b in res.evidence["branches"]}
@@ -204,7 +204,7 @@ def test_inverse_polar_disk_proved_per_cell() -> None:
 
 def test_inverse_without_wrap_fails_at_a_point() -> None:
     spec = polar_disk(inverse=(x ** 2 + y ** 2, sp.atan2(y, x) / (2 * PI)))
-    res = symbolic.prove_inverse(spec, loadscale.budget(8))
+    res = symbolic.prove_inverse(spec, Budget(8))
     assert res.status == "FAILED"
     assert res.where["input"] == "u2"
 
@@ -214,34 +214,34 @@ def test_inverse_none_when_absent() -> None:
 
 
 def test_inverse_exponential() -> None:
-    res = symbolic.prove_inverse(exponential_1d(), loadscale.budget(8))
+    res = symbolic.prove_inverse(exponential_1d(), Budget(8))
     assert res.status == "PROVED"
 
 
 # ---------------------------------------------------------------------------- normalisation
 
 def test_normalisation_cosine_hemisphere_proved() -> None:
-    res = symbolic.prove_normalisation(cosine_hemisphere(), loadscale.budget(8))
+    res = symbolic.prove_normalisation(cosine_hemisphere(), Budget(8))
     _json(res)
     assert res.status == "PROVED", res.message
     assert res.evidence["integral"] == "1"
 
 
 def test_normalisation_abs_z_over_whole_sphere_is_two() -> None:
-    res = symbolic.prove_normalisation(cosine_hemisphere(pdf=sp.Abs(z) / PI, where=()), loadscale.budget(8))
+    res = symbolic.prove_normalisation(cosine_hemisphere(pdf=sp.Abs(z) / PI, where=()), Budget(8))
     assert res.status == "FAILED", res.message
     assert res.evidence["value"] == pytest.approx(2.0)
 
 
 def test_normalisation_disk_polar_and_density_measure() -> None:
-    assert symbolic.prove_normalisation(polar_disk(), loadscale.budget(8)).status == "PROVED"
-    assert symbolic.prove_normalisation(sphere_angles(Measure("density", sp.sin(theta))), loadscale.budget(8)).status == "PROVED"
-    bad = symbolic.prove_normalisation(sphere_angles(Measure("lebesgue")), loadscale.budget(8))
+    assert symbolic.prove_normalisation(polar_disk(), Budget(8)).status == "PROVED"
+    assert symbolic.prove_normalisation(sphere_angles(Measure("density", sp.sin(theta))), Budget(8)).status == "PROVED"
+    bad = symbolic.prove_normalisation(sphere_angles(Measure("lebesgue")), Budget(8))
     assert bad.status == "FAILED" and bad.evidence["value"] == pytest.approx(math.pi / 2)
 
 
 def test_normalisation_for_all_params() -> None:
-    assert symbolic.prove_normalisation(exponential_1d(), loadscale.budget(8)).status == "PROVED"
+    assert symbolic.prove_normalisation(exponential_1d(), Budget(8)).status == "PROVED"
 
 
 # ---------------------------------------------------------------------------- explain

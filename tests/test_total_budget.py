@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from isval_sym import certificate, deadline
-from isval_sym.budget import Budget, run_limited
+from isval_sym.budget import SEARCH_WALL_FACTOR, Budget, run_limited
 from isval_sym.derive import derive
 from isval_sym.prove import (NUMERIC_FACTOR, NUMERIC_FLOOR, NUMERIC_SLICES, REPLAY_FACTOR, REPLAY_FLOOR, WALL_FACTOR, ProveOptions,
                              prove_path, prove_spec, replay_cpu, total_bound)
@@ -71,10 +71,13 @@ def test_total_bound_is_stated_in_parts() -> None:
     assert total_bound(100.0)["replay_cpu"] == REPLAY_FACTOR * 100.0
     assert total_bound(0.0)["numeric_cpu"] == NUMERIC_FLOOR          # --timeout 0 still runs numerics
     assert sum(NUMERIC_SLICES.values()) == pytest.approx(1.0)
-    # on a busy machine the wall-clock parts (loading, the two backstops) stretch; the search does not
+    # the search is --timeout CPU seconds, with a wall backstop of SEARCH_WALL_FACTOR x that
+    assert b["symbolic_cpu"] == 8.0 and b["symbolic"] == SEARCH_WALL_FACTOR * 8.0
+    # on a busy machine every wall-clock backstop stretches; no CPU limit does
     b2 = total_bound(8.0, stretch=2.0)
-    assert (b2["load"], b2["replay_wall"], b2["numeric_wall"]) == (2 * b["load"], 2 * b["replay_wall"], 2 * b["numeric_wall"])
-    assert b2["symbolic"] == b["symbolic"] and b2["replay_cpu"] == b["replay_cpu"] and b2["numeric_cpu"] == b["numeric_cpu"]
+    assert (b2["load"], b2["symbolic"], b2["replay_wall"], b2["numeric_wall"]) == \
+        (2 * b["load"], 2 * b["symbolic"], 2 * b["replay_wall"], 2 * b["numeric_wall"])
+    assert (b2["symbolic_cpu"], b2["replay_cpu"], b2["numeric_cpu"]) == (b["symbolic_cpu"], b["replay_cpu"], b["numeric_cpu"])
 
 
 def test_contention_is_runnable_processes_per_core_clipped(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -108,6 +111,29 @@ def test_run_arms_the_stretched_wall_clock() -> None:
     assert value is None and use.ended_by == "wall clock"
     assert use.wall >= 0.3                       # a timer never fires early: the armed limit was 0.1 x 3
     assert use.to_json()["wall_limit_s"] == 0.1 and use.to_json()["seconds"]["contention"] == 3.0
+
+
+def _spin_cpu(seconds: float) -> None:
+    t0 = time.process_time()
+    while time.process_time() - t0 < seconds:
+        pass
+
+
+def test_unused_symbolic_cpu_carries_to_the_next_step_and_the_total_stays_the_timeout() -> None:
+    """SLICES in the order identity, sign, inverse, normalisation: a step gets its slice plus
+    what the steps before it left; a step that used its whole budget leaves nothing."""
+    from isval_sym.prove import SLICES, ProveContext
+    from isval_sym.results import CheckName
+    spec = load_spec(str(ROOT / "specs" / "cosine_hemisphere.yaml"))
+    ctx = ProveContext(spec, derive(spec), ProveOptions(timeout=2.0), certificate.Session(spec, "off"))
+    totals: list[float] = []
+    ctx.symbolic(CheckName.IDENTITY, lambda b: totals.append(b.total))             # uses nothing
+    ctx.symbolic(CheckName.SIGN, lambda b: totals.append(b.total) or _spin_cpu(b.total + 0.05))   # uses all
+    ctx.symbolic(CheckName.INVERSE, lambda b: totals.append(b.total))
+    assert totals[0] == pytest.approx(2.0 * SLICES[CheckName.IDENTITY])
+    assert totals[1] == pytest.approx(2.0 * (SLICES[CheckName.IDENTITY] + SLICES[CheckName.SIGN]), abs=0.05)
+    assert totals[2] == pytest.approx(2.0 * SLICES[CheckName.INVERSE])              # nothing carried
+    assert sum(SLICES.values()) == pytest.approx(1.0)
 
 
 def test_numeric_checks_out_of_budget_are_unknown_with_what_was_done() -> None:

@@ -12,8 +12,9 @@ only when a strategy returns the literal ``0`` (or the ratio the literal ``1``).
 Numbers at exact probe points (mpmath, 30 and 50 digits) only steer the search.
 
 Every sympy call runs in :func:`budget.run_limited` (a killed child process)
-under a slice of the caller's :class:`Budget` (:class:`Runner`), so each prover
-returns within the budget plus a small margin.  Piecewise expressions are folded
+under a CPU slice of the caller's :class:`Budget` (:class:`Runner`), so each prover
+uses at most its budget of CPU time, whatever the machine's load, and returns within
+its wall backstop.  Piecewise expressions are folded
 (:func:`piecewise_branches`) and proved per branch; a branch whose condition is
 provably false on the box (:func:`decide_rel`) is vacuous.
 """
@@ -32,7 +33,7 @@ from ..compiled import lambdify_exprs
 from ..model import Spec
 from ..results import CheckName, CheckResult, Status
 
-MIN_SLICE = 0.05              # seconds: a budget slice below this is not started
+MIN_SLICE = 0.05              # CPU seconds: a budget slice below this is not started
 _PROBE_DPS = 30
 
 
@@ -463,8 +464,9 @@ class Runner:
     """Runs named attempts under the budget and records them in ``tried``.
 
     Each record says which limit ended the attempt: ``ended_by`` is
-    "size limit (count_ops N > M)" (deterministic, not started), "wall clock S s"
-    (the safety net) or absent when the attempt returned.
+    "size limit (count_ops N > M)" (deterministic, not started), "cpu time S s" (the
+    attempt's CPU slice, load-independent), "wall clock W s (backstop of S s CPU)" (the
+    safety net: a child that stopped using CPU) or absent when the attempt returned.
     """
 
     def __init__(self, budget: Budget) -> None:
@@ -473,7 +475,9 @@ class Runner:
 
     def run(self, label: str, cap: float, fn: Callable[..., Any], *args: Any,
             size: Optional[tuple[str, Any]] = None) -> tuple[str, Any]:
-        """``run_limited(fn, *args)`` within min(cap, remaining budget): (status, value).
+        """``run_limited(fn, *args)`` with min(cap, remaining budget) CPU seconds and the
+        budget's wall backstop (``Budget.backstop``): (status, value),
+        status "ok", "timeout" (either limit), "skipped" or "error".
 
         ``size`` = (strategy, input): not started (``("skipped", None)``) when the input's
         ``count_ops`` exceeds ``OPS_LIMITS[strategy]``; the count is recorded either way.
@@ -488,7 +492,9 @@ class Runner:
         limit = self.budget.slice(cap)
         if limit < MIN_SLICE:
             self.tried.append({"strategy": label, "seconds": 0.0, "outcome": "skipped",
-                               "ended_by": f"wall clock (budget of {self.budget.total:g} s spent)"})
+                               "ended_by": (f"cpu time (budget of {self.budget.total:g} s spent)"
+                                            if self.budget.wall_left() > 0 else
+                                            f"wall clock (backstop of the {self.budget.total:g} s CPU budget spent)")})
             return ("timeout", None)
         t0 = time.monotonic()
         if INLINE:   # inside the replay child, whose CPU and wall limits bound this call
@@ -497,12 +503,16 @@ class Runner:
             except Exception as exc:  # noqa: BLE001 - reported like a child's error
                 status, val = "error", f"{type(exc).__name__}: {exc}"
         else:
-            status, val = run_limited(fn, *args, timeout=limit)
+            wall = self.budget.backstop(limit)
+            status, val = run_limited(fn, *args, timeout=wall, cpu_limit=limit)
         rec: dict[str, Any] = {"strategy": label, "seconds": round(time.monotonic() - t0, 3), "outcome": status}
         if n is not None:
             rec["count_ops"] = n
-        if status == "timeout":
-            rec["ended_by"] = f"wall clock {limit:.3g} s"
+        if status == "cpu":   # the CPU limit (load-independent) ended it: reported as a timeout
+            status = rec["outcome"] = "timeout"
+            rec["ended_by"] = f"cpu time {limit:.3g} s"
+        elif status == "timeout":
+            rec["ended_by"] = f"wall clock {wall:.3g} s (backstop of {limit:.3g} s CPU)"
         if status == "error":
             rec["outcome"] = "error: " + str(val)[:200]
         self.tried.append(rec)
@@ -520,7 +530,7 @@ def replay(label: str, limit: float, job: Callable[..., tuple[Optional[str], Any
            *args: Any) -> tuple[Runner, Optional[str], Any]:
     """Run a certificate replay ``job`` (returning (None, payload) when every recorded step
     reproduced, else (reason, _)): in-process when :data:`INLINE` (the per-spec replay child,
-    whose CPU and wall limits bound it), else in a killed child under ``limit`` s wall clock.
+    whose CPU and wall limits bound it), else in a killed child with ``limit`` CPU seconds.
     Returns (runner, reason, payload)."""
     run = Runner(Budget(limit))
     if INLINE:
@@ -533,7 +543,8 @@ def replay(label: str, limit: float, job: Callable[..., tuple[Optional[str], Any
     else:
         st, val = run.run(label, limit, job, *args)
     if st != "ok":
-        why, payload = (f"replay {st}: {val}" if st == "error" else f"ended by: wall clock {limit:g} s"), None
+        why, payload = (f"replay {st}: {val}" if st == "error"
+                        else f"ended by: {run.tried[-1].get('ended_by', f'cpu time {limit:g} s')}"), None
     else:
         why, payload = val
     run.note("reproduced" if why is None else "failed: " + why)

@@ -2,7 +2,9 @@
 
 Theorem used.  Let ``S = T⁻¹`` be the declared inverse.  If
 
-(a) ``S(T(u)) = u`` on the open cube (the inverse check, :mod:`.inverse`, proved symbolically),
+(a) ``S(T(u)) = u`` on the open cube (the inverse check, :mod:`.inverse`, proved symbolically:
+    a *premise* of this proof, ``evidence["premises"] = ["inverse"]``, which ``prove`` checks
+    against the spec's own inverse check; unless it is PROVED the identity is not counted),
 (b) ``T`` maps the cube into the support box: ``lo_i <= T_i(u) <= hi_i`` (interval arithmetic,
     :mod:`.interval`, on the closed cube and the param box), and
 (c) ``pdf(x)² = det(J_S(x))² · p_in(S(x))²`` identically in x on the box (symbolic, with
@@ -13,9 +15,10 @@ then by the chain rule ``J_S(T(u)) · J_T(u) = I`` and, at ``x = T(u)``,
 (the sign check completes it).  Inverse Jacobians are often algebraic where forward
 ones are not (``u1 = 1 - exp(-(x/lam)^k)`` versus ``x = lam (-log(1 - u1))^(1/k)``).
 Piecewise residuals are proved per branch (vacuous branches by :mod:`.branches`).
-Recorded in the certificate as the form ``inverse_side`` with the steps of (c) and the
-certificate steps of (a); a replay re-runs (b), re-executes (c)'s recorded steps and
-replays (a).
+Recorded in the certificate as the form ``inverse_side`` with the steps of (c); a replay
+re-runs (b) and re-executes (c)'s recorded steps, and (a) is the inverse check's own (its
+certificate replays with it).  A record written before (a) became a premise carries (a)'s
+steps under ``inverse``; those are replayed as before.
 """
 from __future__ import annotations
 
@@ -147,21 +150,37 @@ def replay_branches(r: sp.Expr, xctx: Context, steps: list) -> Optional[str]:
     return None
 
 
+PREMISES = ["inverse"]
+"""Checks an inverse-side proof needs PROVED (``evidence["premises"]``, checked by ``prove``)."""
+
+
+def inverse_clause(rec: dict[str, Any]) -> str:
+    """How (a) is established: proved here (an older record) or the inverse check's premise."""
+    return "T⁻¹∘T = id proved" if "inverse" in rec else "T⁻¹∘T = id by the inverse check (premise)"
+
+
+def premises(rec: dict[str, Any]) -> dict[str, Any]:
+    """The ``premises`` evidence of a result built from ``rec`` (none for an older record)."""
+    return {} if "inverse" in rec else {"premises": list(PREMISES)}
+
+
 def _result(spec: Spec, ctx: Context, run: Runner, positive: list[str], t0: float, method: str,
             extra: dict) -> CheckResult:
     assumptions = list(ctx.assumptions) + [f"{o} > 0 (support bound >= 0)" for o in positive]
+    rec = extra.get("inverse_side") or {}
     ev = {"strategy": "inverse side: pdf(x)² = det(J_T⁻¹(x))²·p_in(T⁻¹(x))² in x-coordinates, "
-                      "T(cube) ⊂ box by interval arithmetic, T⁻¹∘T = id proved",
+                      f"T(cube) ⊂ box by interval arithmetic, {inverse_clause(rec)}",
           "form": FORM, "assumptions": assumptions, "branches": [], "tried": run.tried,
-          "requires": "sign check: pdf(T(u)) >= 0, w >= 0, p_in >= 0", "simplified_ratio": "1", **extra}
+          "requires": "sign check: pdf(T(u)) >= 0, w >= 0, p_in >= 0", "simplified_ratio": "1",
+          **premises(rec), **extra}
     return CheckResult(check=CheckName.IDENTITY, status=Status.PROVED, method=method,
                        message="det(JᵀJ)·(w·pdf)² = p_in² proved on the inverse side (x-coordinates)",
                        evidence=ev, seconds=time.monotonic() - t0)
 
 
 def prove(spec: Spec, ctx: Context, run: Runner, budget: Budget) -> Optional[CheckResult]:
-    """The identity on the inverse side within ``run``'s budget, or None if not proved."""
-    from .inverse import inverse_steps, prove_inverse
+    """The identity on the inverse side within ``run``'s budget, or None if not proved; a
+    result needs the inverse check PROVED (``premises``)."""
     from . import inverse_sphere
     sphere = not applies(spec)
     if sphere and not inverse_sphere.applies(spec):
@@ -176,19 +195,11 @@ def prove(spec: Spec, ctx: Context, run: Runner, budget: Budget) -> Optional[Che
         if st == "ok":
             run.note(f"not proved: {val[0]}")
         return None
-    run.note("x-residual 0 on every branch")
-    if budget.remaining() < 0.5:
-        return None
-    inv = prove_inverse(spec, Budget(budget.remaining(), budget.scale))
-    run.tried.append({"strategy": "inverse side: T⁻¹∘T = id", "seconds": round(inv.seconds, 3) if inv else 0.0,
-                      "outcome": inv.status if inv else "no inverse"})
-    if inv is None or inv.status != Status.PROVED:
-        return None
+    run.note("x-residual 0 on every branch; T⁻¹∘T = id is the inverse check's (premise)")
     if sphere:
-        rec = dict(val[1], inverse=inverse_steps(inv))
-        return inverse_sphere.result(spec, ctx, run, t0, "symbolic (sympy)", rec)
+        return inverse_sphere.result(spec, ctx, run, t0, "symbolic (sympy)", dict(val[1]))
     positive, steps = val[1]
-    rec = {"positive": positive, "steps": steps, "inverse": inverse_steps(inv)}
+    rec = {"positive": positive, "steps": steps}
     return _result(spec, ctx, run, positive, t0, "symbolic (sympy)", {"inverse_side": rec})
 
 
@@ -213,7 +224,7 @@ def replay(spec: Spec, ctx: Context, record: dict[str, Any], limit: float) -> Ch
                               {"tried": []}, t0)
     job = inverse_sphere.replay_x_job if sphere else _replay_x_job
     run, why, _ = run_replay("certificate replay (inverse side)", limit, lambda: (job(spec, ctx, rec), None))
-    if why is None:
+    if why is None and "inverse" in rec:   # an older record: (a) proved with it
         inv = replay_inverse(spec, rec.get("inverse") or {}, limit)
         run.tried.append({"strategy": "replay T⁻¹∘T = id", "outcome": inv.status})
         if inv.status != Status.PROVED:

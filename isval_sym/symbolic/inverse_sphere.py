@@ -4,7 +4,8 @@ Theorem used.  Let ``S`` be the declared inverse, ``C`` the chart of :mod:`.sphe
 ``R = (-1, 1) × (-π, π)`` and ``G = S∘C``.  If
 
 (a) ``S(T(u)) = u`` on the open cube (the inverse check, :mod:`.inverse`, proved symbolically;
-    so T is injective),
+    so T is injective): a premise, ``evidence["premises"] = ["inverse"]``, which ``prove``
+    checks against the spec's own inverse check,
 (b) ``|T(u)|² = 1`` identically on the cube (symbolic), and
 (c) ``(w·pdf)(C(ζ, φ))² = det(J_G(ζ, φ))² · p_in(G(ζ, φ))²`` identically on R, per branch of
     G's Piecewise (atan2 of the chart point resolved by the rule of :mod:`.sphere_chart`;
@@ -20,8 +21,8 @@ G) vanishes; vanishing on an open set would put T's image of that set inside a c
 point, which no injective continuous map of an open set of R² does (invariance of domain).
 
 Recorded in the certificate as the form ``inverse_side`` with ``chart`` set, the variant that
-proved (b), the steps of (c) and the certificate steps of (a); a replay re-executes (b) and
-(c) by their recorded steps and replays (a).
+proved (b) and the steps of (c); a replay re-executes (b) and (c) by their recorded steps (an
+older record also carries (a)'s steps, which replay with it).
 """
 from __future__ import annotations
 
@@ -103,11 +104,12 @@ def result(spec: Spec, ctx: Context, run: Runner, t0: float, method: str, rec: d
     assumptions = list(ctx.assumptions) + [sphere_chart.describe()]
     if rec.get("unit") == "interval":
         assumptions += ctx.variant_assumptions("interval")
+    from .inverse_side import inverse_clause, premises
     ev = {"strategy": "inverse side on the sphere: (w·pdf)² = det(J_{T⁻¹∘C})²·p_in(T⁻¹∘C)² in the (ζ, φ) "
-                      "chart C, |T| = 1 proved, T⁻¹∘T = id proved",
+                      f"chart C, |T| = 1 proved, {inverse_clause(rec)}",
           "form": FORM, "assumptions": assumptions, "branches": [], "tried": run.tried,
           "requires": "sign check: pdf(T(u)) >= 0, w >= 0, p_in >= 0", "simplified_ratio": "1",
-          "inverse_side": rec}
+          **premises(rec), "inverse_side": rec}
     return CheckResult(check=CheckName.IDENTITY, status=Status.PROVED, method=method,
                        message="det(JᵀJ)·(w·pdf)² = p_in² proved on the inverse side (sphere chart)",
                        evidence=ev, seconds=time.monotonic() - t0)
