@@ -10,8 +10,9 @@ time; per run the verdict counts, wall and CPU time (children included, from
 ``resource.getrusage``), and beside them the previous figures
 (``benchmarks/results/literature_baseline.json``: the same specs proved by the code before
 the interval-arithmetic strategies, commit 8d8b916) and the last session's certificate verdicts
-(``benchmarks/results/literature_previous.json``).  The machine is shared, so wall-clock
-budgets are starved under load: the load average is recorded with each run.
+(``benchmarks/results/literature_previous.json``).  The symbolic budgets are CPU time, so the
+machine's load does not change what the search finds; the load average is recorded with
+each run all the same.
 Writes benchmarks/results/literature.json and literature.md.
 Run: ``python benchmarks/bench_literature.py [--timeout 8] [--skip-search]``.
 """
@@ -99,15 +100,22 @@ def markdown(res: dict) -> str:
         c = counts(last["replay"]["specs"])
         lines.append(f"- **last session** (`{last.get('note', 'the results file before this run')}`): "
                      f"{c.get('PROVED', 0)}/{len(last['replay']['specs'])} PROVED from certificates")
+    if (last.get("search") or {}).get("specs"):
+        c = counts(last["search"]["specs"])
+        lines.append(f"- **last session, search** (wall-clock symbolic slices then, load average "
+                     f"{last['search'].get('load_avg_1min_at_start')}): "
+                     f"{c.get('PROVED', 0)}/{len(last['search']['specs'])} PROVED")
     prev = {s["name"]: s["verdict"] for s in (base or {}).get("specs", [])}
-    prev_cert = {s["name"]: s["verdict"] for s in (last.get("replay") or {}).get("specs", [])}
+    before = {k: {s["name"]: s["verdict"] for s in (last.get(k) or {}).get("specs", [])} for k in ("replay", "search")}
     for key, title in (("replay", "replay run (the committed certificates, as a user's run)"),
                        ("search", "search run (no certificates)")):
         r = res.get(key)
         if not r:
             continue
+        prev_cert = before[key]
+        what = "certificates" if key == "replay" else "search"
         lines += ["", f"Per spec, {title}: status, then how each check was decided and its time:", "",
-                  "| spec | verdict | last session (certificates) | previous (8d8b916) | " + " | ".join(CHECKS) + " |",
+                  f"| spec | verdict | last session ({what}) | previous (8d8b916) | " + " | ".join(CHECKS) + " |",
                   "|---|---|---|---|" + "---|" * len(CHECKS)]
         for s in r["specs"]:
             cells = []
@@ -132,7 +140,9 @@ def main() -> int:
     if lastfile.exists():
         last = json.loads(lastfile.read_text())
         res["last_session"] = {"note": "benchmarks/results/literature_previous.json",
-                               "replay": {"specs": last.get("replay", {}).get("specs", [])}}
+                               "replay": {"specs": last.get("replay", {}).get("specs", [])},
+                               "search": {"specs": last.get("search", {}).get("specs", []),
+                                          "load_avg_1min_at_start": last.get("search", {}).get("load_avg_1min_at_start")}}
     if not ns.skip_search:
         res["search"] = run(["--no-proofs", "--timeout", f"{ns.timeout:g}"])
     res["replay"] = run(["--check-proofs"])

@@ -1,6 +1,6 @@
 """Shared test fixtures and the ``--fast`` selection.
 
-``library`` is one run of ``isval prove specs/ --json`` for the whole session (with
+``library`` is one run of ``isval prove specs/ --json --check-proofs`` for the whole session (with
 pytest-xdist, one run shared by every worker through a lock file; its JSON parsed
 strictly), read by every test that needs the bundled library's verdicts or its JSON.
 The slow items run first (longest first packs xdist's workers better).  ``pytest
@@ -44,7 +44,7 @@ def _no_constant(name: str) -> None:
 
 
 def _prove_library() -> dict[str, Any]:
-    res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", "specs", "--json", "--quiet"],
+    res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", "specs", "--json", "--quiet", "--check-proofs"],
                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
     assert res.returncode in (0, 1), res.stderr
     doc = json.loads(res.stdout, parse_constant=_no_constant)     # strict JSON: no bare NaN/Infinity
@@ -63,7 +63,8 @@ def session_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="session")
 def library(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    """``isval prove specs/ --json`` (specs/ and specs/broken/), run once per test session."""
+    """``isval prove specs/ --json --check-proofs`` (every bundled spec, each certificate
+    replayed: a missing, stale or failing one makes the exit status 1), once per session."""
     shared = session_dir(tmp_path_factory)
     cache = shared / "library.json"
     with open(shared / "library.lock", "w") as lock:

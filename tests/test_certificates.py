@@ -223,11 +223,23 @@ def _spin() -> None:
         pass
 
 
-def test_wall_clock_end_is_named() -> None:
+def _sleep() -> None:
+    import time
+    time.sleep(60)
+
+
+def test_cpu_limit_end_is_named() -> None:
     run = Runner(Budget(10.0))
     st, _ = run.run("spin", 0.2, _spin)
     assert st == "timeout"
-    assert run.tried[-1]["ended_by"] == "wall clock 0.2 s"
+    assert run.tried[-1]["ended_by"] == "cpu time 0.2 s"
+
+
+def test_wall_clock_end_of_a_child_that_stops_using_cpu_is_named() -> None:
+    run = Runner(Budget(10.0))
+    st, _ = run.run("sleep", 0.2, _sleep)
+    assert st == "timeout"
+    assert run.tried[-1]["ended_by"].startswith("wall clock ") and "backstop of 0.2 s CPU" in run.tried[-1]["ended_by"]
 
 
 @pytest.mark.slow
@@ -239,16 +251,37 @@ def test_check_proofs_exits_1_on_a_certificate_that_does_not_replay(tmp_path: Pa
     assert main(["prove", str(spec), "--check-proofs", "--quiet", "--jobs", "1", "--timeout", "0"]) == 1
 
 
-@pytest.mark.slow
+def _branch_suffix(label: str) -> str:
+    """The file-name form of a branch label (``mixture_prove.branch_certificate_path``)."""
+    return "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in label)
+
+
+def _checks_of(report: dict, cert: Path) -> dict[str, dict]:
+    """The checks of a library report that a certificate keys: the spec's own (no branch), or
+    those of the mixture branch named by ``<mixture>.<branch>.json``."""
+    want = cert.stem.split(".", 1)[1] if "." in cert.stem else None
+    out = {}
+    for c in report["checks"]:
+        branch = (c.get("evidence") or {}).get("branch")
+        label = branch[branch.index("(") + 1:-1] if branch else None
+        if (want is None and label is None) or (want is not None and label is not None
+                                                and _branch_suffix(label) == want):
+            out[c["check"]] = c
+    return out
+
+
 @pytest.mark.parametrize("cert", sorted((ROOT / "specs").glob("**/.proofs/*.json")), ids=lambda p: p.stem)
-def test_every_bundled_certificate_replays(cert: Path) -> None:
-    """Each committed certificate reproduces every check it records, with no search budget."""
+def test_every_bundled_certificate_replays(cert: Path, library_reports: dict) -> None:
+    """Each committed certificate reproduces every check it records, in the session's run of
+    ``isval prove specs/ --check-proofs`` (``conftest.library``: no search behind a replay)."""
     doc = certificate.load(str(cert))
     assert doc is not None
-    _, res = _replay_all(_spec_file(cert), cert)
+    report = library_reports[str(_spec_file(cert).relative_to(ROOT))]
+    checks = _checks_of(report, cert)
     for name in doc["checks"]:
-        assert res[name] is not None and res[name].status == "PROVED", (name, res[name] and res[name].message)
-        assert res[name].evidence["certificate"] == certificate.REPLAYED
+        assert name in checks, (name, sorted(checks))
+        ev = checks[name].get("evidence") or {}
+        assert ev.get("certificate") == certificate.REPLAYED, (name, checks[name].get("message"))
 
 
 def test_spec_hash_does_not_depend_on_what_the_process_built_before(tmp_path: Path) -> None:

@@ -203,6 +203,14 @@ def _wait_for(cond, what: str, proc=None, limit: float = 120.0, why=lambda: "") 
         time.sleep(0.05)
 
 
+def _default_stop_signals() -> None:
+    """In the child before exec: SIGINT and SIGTERM at their default dispositions.  A process
+    started with SIGINT ignored keeps ignoring it (a shell's background job, and so a test
+    run started from one); that is the convention isval follows, so the test sets it."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("lang,sig", [("c", signal.SIGTERM), ("c", signal.SIGINT),
                                       ("c", signal.SIGKILL), ("py", signal.SIGKILL)])
 def test_killing_isval_leaves_no_worker_and_no_temp_dir(lang, sig, tmp_path):
@@ -214,7 +222,8 @@ def test_killing_isval_leaves_no_worker_and_no_temp_dir(lang, sig, tmp_path):
         [sys.executable, "-m", "isval_sym", "check-impl", SPEC, f"--{lang}",
          str(HOSTILE / f"hostile.{lang}"), "--sample", "hang_sample", "--pdf", "hostile_pdf",
          "--points", "256", "--timeout", "300", "-q"],
-        cwd=str(tmp_path), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        cwd=str(tmp_path), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        preexec_fn=_default_stop_signals)
     try:
         _wait_for(lambda: len(records(pidfile)) >= 3, "the worker's escaping grandchild", proc)
         assert list(tmp.glob("isval_impl_*"))     # the run's temp dir is where we look
