@@ -117,8 +117,9 @@ def is_impl_report(doc: dict[str, Any]) -> bool:
 
 def write_html(reports: list[SpecReport], out_dir: str, *, version: str, command: str) -> str:
     """Write ``out_dir/index.html`` and its PNGs for ``reports``; returns the page's path."""
-    from .report import expectation_met, format_table
-    docs = [dict(r.to_json(), expectation_met=expectation_met(r)) for r in reports]
+    from .report import expectation_met, format_table, not_proved_because
+    docs = [dict(r.to_json(), expectation_met=expectation_met(r), not_proved_because=not_proved_because(r))
+            for r in reports]
     return write_html_docs(docs, out_dir, version=version, command=command,
                            texts=[format_table([r]) for r in reports], summary=format_table(reports).splitlines()[-1])
 

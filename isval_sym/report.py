@@ -71,6 +71,46 @@ def user_code_faults(report: SpecReport, target: str) -> list[str]:
     return lines
 
 
+NOT_RECORDED = "not proved when the certificate was written"   # certificate.NOT_RECORDED (evidence state)
+
+
+def _why(c: CheckResult) -> str:
+    """The short reason one check is not PROVED, from its evidence."""
+    ev = c.evidence or {}
+    cond = ev.get("symbolic_conditional")
+    if isinstance(cond, dict):
+        return f"proved symbolically only given {', '.join(cond.get('unmet_premises', []))} PROVED"
+    if ev.get("certificate") == NOT_RECORDED:
+        return "not proved symbolically when its certificate was written (isval prove --write-proofs searches again)"
+    sym = ev.get("symbolic")
+    if isinstance(sym, dict):
+        ends = [t.get("ended_by") for t in sym.get("tried", []) if isinstance(t, dict) and t.get("ended_by")]
+        if ends:
+            return f"symbolic search out of budget (last: {ends[-1]}); decided by {c.method}"
+        if sym.get("message"):
+            return f"{sym['message']}; decided by {c.method}"
+    return f"decided by {c.method}"
+
+
+def not_proved_because(report: SpecReport) -> list[str]:
+    """Why a sampler that holds is VERIFIED and not PROVED (``prove``): each check short of
+    PROVED with its reason, and a missing declared inverse (injectivity then rests on the
+    coverage check, which is numeric).  Empty for any other verdict or for check-impl."""
+    checks = report.checks
+    if report.verdict != Status.VERIFIED or not any(c.check == CheckName.IDENTITY for c in checks) \
+            or report.precision is not None:
+        return []
+    out = []
+    for c in checks:
+        if c.status not in (Status.PROVED, Status.INFO, Status.SKIPPED):
+            branch = (c.evidence or {}).get("branch")
+            out.append(f"{branch + ' ' if branch else ''}{c.check} {c.status}: {_why(c)}")
+    if not any(c.check == CheckName.INVERSE for c in checks):
+        out.append("no inverse declared: injectivity rests on the numeric coverage check "
+                   "(declare `inverse:` to prove it)")
+    return out
+
+
 def _fmt_evidence(c: CheckResult) -> str:
     ev = c.evidence or {}
     parts = []
@@ -121,6 +161,8 @@ def format_table(reports: list[SpecReport], *, explain: bool = False) -> str:
                 out.append(f"    {c.message}")
             if c.status == Status.FAILED and c.where:
                 out += c.where.lines("    ")
+        for why in not_proved_because(r):
+            out.append(f"  not PROVED: {printable(why)}")
         if explain and r.explain:
             for key, val in r.explain.items():
                 out.append(f"  {key}: {val}")
@@ -151,7 +193,8 @@ def strict_json(value: Any) -> Any:
 def to_json(reports: list[SpecReport], version: str) -> str:
     """Machine-readable report (stable key order, strict JSON: see ``strict_json``)."""
     doc = {"tool": "isval", "version": version,
-           "results": [dict(r.to_json(), expectation_met=expectation_met(r)) for r in reports],
+           "results": [dict(r.to_json(), expectation_met=expectation_met(r), not_proved_because=not_proved_because(r))
+                       for r in reports],
            "exit_code": exit_code(reports)}
     return json.dumps(strict_json(doc), indent=2, sort_keys=True, default=str, allow_nan=False)
 

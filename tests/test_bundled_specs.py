@@ -82,3 +82,24 @@ def test_output_is_deterministic(library: dict) -> None:
     first = {r["path"]: r for r in _strip_times(library["results"])}
     assert [r["path"] for r in again] == rels
     assert again == [first[p] for p in rels]
+
+
+def test_every_verified_sampler_says_why_it_is_not_proved(library_reports: dict) -> None:
+    """A VERIFIED verdict of prove names each check short of PROVED and a missing
+    inverse; PROVED and FAILED verdicts carry no such list."""
+    from isval_sym import certificate, report
+    assert report.NOT_RECORDED == certificate.NOT_RECORDED
+    for path, rep in library_reports.items():
+        why = rep["not_proved_because"]
+        if rep["verdict"] != "VERIFIED":
+            assert why == [], path
+            continue
+        assert why, path
+        short = {c["check"] for c in rep["checks"] if c["status"] not in ("PROVED", "INFO", "SKIPPED")}
+        assert all(any(f"{name} " in w for w in why) for name in short), (path, why)
+        if not any(c["check"] == "inverse" for c in rep["checks"]):
+            assert any("no inverse declared" in w for w in why), (path, why)
+    lambert = library_reports["specs/literature/concentric_lambert_sphere.yaml"]["not_proved_because"]
+    assert lambert[-1] == ("no inverse declared: injectivity rests on the numeric coverage check "
+                           "(declare `inverse:` to prove it)")
+    assert [w.split(":")[0] for w in lambert[:-1]] == ["coverage VERIFIED"]
