@@ -42,7 +42,7 @@ def _record(stem: str) -> tuple:
 @pytest.mark.parametrize("stem, check, marker", [
     ("normal_erfinv", "sign", "interval arithmetic"),       # erfinv: sign by arb branch-and-bound
     ("tent", "identity", "resolved"),                       # |x| resolved per branch cell
-    ("weibull", "identity", "inverse_side"),                # identity in x-coordinates
+    ("kumaraswamy", "identity", "inverse_side"),            # identity in x-coordinates (S∘T = id a premise)
     ("cauchy", "inverse", None),                            # atan(tan t) = t on the box
     ("gumbel", "normalisation", '"kind": "image"'),         # normalisation by the image
     ("tent", "inverse", "linear_cuts"),                     # cells cut at u1 = 1/2
@@ -66,7 +66,7 @@ def test_new_strategy_certificates_replay(stem: str, check: str, marker) -> None
 
 
 def test_tampered_inverse_side_certificate_does_not_replay() -> None:
-    spec, checks = _record("weibull")
+    spec, checks = _record("kumaraswamy")
     rec = json.loads(json.dumps(checks["identity"]))
     rec["inverse_side"]["steps"] = [["vacuous"]]          # claim the only branch is empty
     res = symbolic.replay_identity(spec, derive(spec), rec, 120)
