@@ -203,6 +203,20 @@ def _wait_for(cond, what: str, proc=None, limit: float = 120.0, why=lambda: "") 
         time.sleep(0.05)
 
 
+def _stop(proc: subprocess.Popen) -> None:
+    """Kill and reap ``proc`` if it still runs (a test that failed before it ended)."""
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
+def _wait_until_gone(pidfile, tmp) -> None:
+    """Until the run's recorded processes and its temp dirs under ``tmp`` are gone (60 s)."""
+    _wait_for(lambda: not survivors(pidfile) and not list(tmp.glob("isval_impl_*")),
+              "the run's processes and temp dirs to go", limit=60,
+              why=lambda: f"{survivors(pidfile)} {list(tmp.glob('isval_impl_*/*'))}")
+
+
 def _default_stop_signals() -> None:
     """In the child before exec: SIGINT and SIGTERM at their default dispositions.  A process
     started with SIGINT ignored keeps ignoring it (a shell's background job, and so a test
@@ -230,12 +244,8 @@ def test_killing_isval_leaves_no_worker_and_no_temp_dir(lang, sig, tmp_path):
         proc.send_signal(sig)
         proc.wait(timeout=120)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    _wait_for(lambda: not survivors(pidfile) and not list(tmp.glob("isval_impl_*")),
-              "the run's processes and temp dir to go", limit=60,
-              why=lambda: f"{survivors(pidfile)} {list(tmp.glob('isval_impl_*/*'))}")
+        _stop(proc)
+    _wait_until_gone(pidfile, tmp)
     assert survivors(pidfile) == [] and list(tmp.glob("isval_impl_*")) == []
 
 
@@ -298,10 +308,6 @@ def test_killing_a_batch_leaves_no_fork_server_no_worker_and_no_temp_dir(tmp_pat
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=120)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    _wait_for(lambda: not survivors(pidfile) and not list(tmp.glob("isval_impl_*")),
-              "the run's processes and temp dirs to go", limit=60,
-              why=lambda: f"{survivors(pidfile)} {list(tmp.glob('isval_impl_*/*'))}")
+        _stop(proc)
+    _wait_until_gone(pidfile, tmp)
     assert survivors(pidfile) == [] and _zygotes(pidfile) == [] and list(tmp.glob("isval_impl_*")) == []
