@@ -70,6 +70,20 @@ class Unprintable(ValueError):
     """An expression node the C (or NumPy) printer cannot express."""
 
 
+class NamedSymbols:
+    """Printer mixin: every free symbol prints as its generated name (``self.names``), never
+    as the user's own; a symbol without one cannot be printed."""
+
+    names: dict[sp.Symbol, str]
+
+    def _print_Symbol(self, expr: sp.Symbol) -> str:
+        if expr not in self.names:
+            raise Unprintable(f"unknown symbol {expr}")
+        return self.names[expr]
+
+    _print_Dummy = _print_Symbol
+
+
 def float_literal(value: float, precision: Precision) -> str:
     """A C literal for ``value``: rounded to the type, with its round-trip digits and
     literal suffix (``CTYPES``: 17 digits for double, 9 and ``f`` for float)."""
@@ -85,7 +99,7 @@ def float_literal(value: float, precision: Precision) -> str:
     return text + ct.literal_suffix
 
 
-class CPrinter(C99CodePrinter):
+class CPrinter(NamedSymbols, C99CodePrinter):
     """C99 printer for one precision; ``names`` maps each free symbol to its C name."""
 
     def __init__(self, precision: Precision, names: Mapping[sp.Symbol, str],
@@ -102,13 +116,6 @@ class CPrinter(C99CodePrinter):
     # -- atoms ---------------------------------------------------------
     def _lit(self, value: float) -> str:
         return float_literal(value, self.precision)
-
-    def _print_Symbol(self, expr: sp.Symbol) -> str:
-        if expr not in self.names:
-            raise Unprintable(f"unknown symbol {expr}")
-        return self.names[expr]
-
-    _print_Dummy = _print_Symbol
 
     def _print_Integer(self, expr: sp.Integer) -> str:
         if abs(int(expr)) > 2 ** 53:

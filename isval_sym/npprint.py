@@ -22,7 +22,7 @@ from typing import Mapping
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 
-from .cprint import Unprintable
+from .cprint import NamedSymbols, Unprintable
 
 
 def py_float(value: float) -> str:
@@ -35,20 +35,13 @@ def py_float(value: float) -> str:
     return text
 
 
-class NumpyPrinter(NumPyPrinter):
+class NumpyPrinter(NamedSymbols, NumPyPrinter):
     """Vectorised NumPy printer; ``names`` maps each free symbol to its Python name."""
 
     def __init__(self, names: Mapping[sp.Symbol, str]) -> None:
         super().__init__({"fully_qualified_modules": True, "strict": True})
         self.names = dict(names)
         self.helpers_used: set[str] = set()
-
-    def _print_Symbol(self, expr: sp.Symbol) -> str:
-        if expr not in self.names:
-            raise Unprintable(f"unknown symbol {expr}")
-        return self.names[expr]
-
-    _print_Dummy = _print_Symbol
 
     def _print_Integer(self, expr: sp.Integer) -> str:
         return str(int(expr))

@@ -164,18 +164,23 @@ def premises(rec: dict[str, Any]) -> dict[str, Any]:
     return {} if "inverse" in rec else {"premises": list(PREMISES)}
 
 
-def _result(spec: Spec, ctx: Context, run: Runner, positive: list[str], t0: float, method: str,
-            extra: dict) -> CheckResult:
-    assumptions = list(ctx.assumptions) + [f"{o} > 0 (support bound >= 0)" for o in positive]
-    rec = extra.get("inverse_side") or {}
-    ev = {"strategy": "inverse side: pdf(x)² = det(J_T⁻¹(x))²·p_in(T⁻¹(x))² in x-coordinates, "
-                      f"T(cube) ⊂ box by interval arithmetic, {inverse_clause(rec)}",
-          "form": FORM, "assumptions": assumptions, "branches": [], "tried": run.tried,
-          "requires": "sign check: pdf(T(u)) >= 0, w >= 0, p_in >= 0", "simplified_ratio": "1",
-          **premises(rec), **extra}
+def proved(run: Runner, t0: float, method: str, strategy: str, where: str, assumptions: list[str],
+           rec: dict[str, Any]) -> CheckResult:
+    """The PROVED identity of an inverse-side proof (box or sphere chart) recorded as ``rec``:
+    the squared form, so the sign check completes it, and its premises."""
+    ev = {"strategy": f"{strategy}, {inverse_clause(rec)}", "form": FORM, "assumptions": assumptions,
+          "branches": [], "tried": run.tried, "requires": "sign check: pdf(T(u)) >= 0, w >= 0, p_in >= 0",
+          "simplified_ratio": "1", **premises(rec), "inverse_side": rec}
     return CheckResult(check=CheckName.IDENTITY, status=Status.PROVED, method=method,
-                       message="det(JᵀJ)·(w·pdf)² = p_in² proved on the inverse side (x-coordinates)",
+                       message=f"det(JᵀJ)·(w·pdf)² = p_in² proved on the inverse side ({where})",
                        evidence=ev, seconds=time.monotonic() - t0)
+
+
+def _result(spec: Spec, ctx: Context, run: Runner, positive: list[str], t0: float, method: str,
+            rec: dict[str, Any]) -> CheckResult:
+    assumptions = list(ctx.assumptions) + [f"{o} > 0 (support bound >= 0)" for o in positive]
+    return proved(run, t0, method, "inverse side: pdf(x)² = det(J_T⁻¹(x))²·p_in(T⁻¹(x))² in x-coordinates, "
+                  "T(cube) ⊂ box by interval arithmetic", "x-coordinates", assumptions, rec)
 
 
 def prove(spec: Spec, ctx: Context, run: Runner, budget: Budget) -> Optional[CheckResult]:
@@ -199,8 +204,7 @@ def prove(spec: Spec, ctx: Context, run: Runner, budget: Budget) -> Optional[Che
     if sphere:
         return inverse_sphere.result(spec, ctx, run, t0, "symbolic (sympy)", dict(val[1]))
     positive, steps = val[1]
-    rec = {"positive": positive, "steps": steps}
-    return _result(spec, ctx, run, positive, t0, "symbolic (sympy)", {"inverse_side": rec})
+    return _result(spec, ctx, run, positive, t0, "symbolic (sympy)", {"positive": positive, "steps": steps})
 
 
 def steps(result: CheckResult) -> Optional[dict[str, Any]]:
@@ -233,5 +237,5 @@ def replay(spec: Spec, ctx: Context, record: dict[str, Any], limit: float) -> Ch
         return replay_failure(CheckName.IDENTITY, why, {"tried": run.tried}, t0)
     if sphere:
         return inverse_sphere.result(spec, ctx, run, t0, REPLAY_METHOD, rec)
-    return _result(spec, ctx, run, list(rec.get("positive", [])), t0, REPLAY_METHOD, {"inverse_side": rec})
+    return _result(spec, ctx, run, list(rec.get("positive", [])), t0, REPLAY_METHOD, rec)
 

@@ -26,17 +26,15 @@ older record also carries (a)'s steps, which replay with it).
 """
 from __future__ import annotations
 
-import time
 from typing import Any, Optional
 
 import sympy as sp
 
 from ..derive import det_explicit, jacobian
 from ..model import CheckResult, Spec
-from ..results import CheckName, Status
 from . import sphere_chart
 from .core import Context, Runner, canon, is_zero, piecewise_branches, sstr, variant_sub
-from .inverse_side import FORM, _branch_job, replay_branches
+from .inverse_side import _branch_job, proved, replay_branches
 
 _UNIT_VARIANTS = ("raw", "interval")
 
@@ -104,15 +102,8 @@ def result(spec: Spec, ctx: Context, run: Runner, t0: float, method: str, rec: d
     assumptions = list(ctx.assumptions) + [sphere_chart.describe()]
     if rec.get("unit") == "interval":
         assumptions += ctx.variant_assumptions("interval")
-    from .inverse_side import inverse_clause, premises
-    ev = {"strategy": "inverse side on the sphere: (w·pdf)² = det(J_{T⁻¹∘C})²·p_in(T⁻¹∘C)² in the (ζ, φ) "
-                      f"chart C, |T| = 1 proved, {inverse_clause(rec)}",
-          "form": FORM, "assumptions": assumptions, "branches": [], "tried": run.tried,
-          "requires": "sign check: pdf(T(u)) >= 0, w >= 0, p_in >= 0", "simplified_ratio": "1",
-          **premises(rec), "inverse_side": rec}
-    return CheckResult(check=CheckName.IDENTITY, status=Status.PROVED, method=method,
-                       message="det(JᵀJ)·(w·pdf)² = p_in² proved on the inverse side (sphere chart)",
-                       evidence=ev, seconds=time.monotonic() - t0)
+    return proved(run, t0, method, "inverse side on the sphere: (w·pdf)² = det(J_{T⁻¹∘C})²·p_in(T⁻¹∘C)² "
+                  "in the (ζ, φ) chart C, |T| = 1 proved", "sphere chart", assumptions, rec)
 
 
 
