@@ -45,7 +45,7 @@ from . import __version__, deadline, symbolic
 from .budget import Budget, run_limited
 from .derive import Derivation, derive
 from .model import CheckResult, Spec, SpecReport
-from .results import CheckName, Status
+from .results import NOT_RECORDED, CheckName, Status
 from .symbolic import core
 
 FORMAT = "isval-proof-certificate/1"
@@ -67,8 +67,7 @@ REPLAY_LIMIT_S = replay_wall(REPLAY_CPU_S)   # the wall backstop at the default 
 CHECKS = ("identity", "sign", "normalisation", "inverse")
 
 # evidence["certificate"] states
-REPLAYED, FAILED, MISSING, STALE = "replayed", "failed to replay", "missing", "stale"
-NOT_RECORDED = "not proved when the certificate was written"
+REPLAYED, FAILED, MISSING, STALE = "replayed", "failed to replay", "missing", "stale"   # and results.NOT_RECORDED
 
 
 _UNORDERED = (sp.Add, sp.Mul, sp.And, sp.Or, sp.Max, sp.Min)

@@ -289,12 +289,17 @@ def normalisation(ctx: ProveContext) -> CheckResult:
     return res
 
 
+def unmet_premises(need: list[str], by: dict[CheckName, CheckResult]) -> list[str]:
+    """The checks named in ``need`` that are not PROVED among ``by``, each as "name STATUS"
+    ("name not run" when absent): what keeps a conditional proof from counting."""
+    return [f"{n} {by[CheckName(n)].status}" if CheckName(n) in by else f"{n} not run"
+            for n in need if CheckName(n) not in by or by[CheckName(n)].status != Status.PROVED]
+
+
 def _premises_proved(ctx: ProveContext, res: CheckResult) -> bool:
     """Whether every check a conditional symbolic result ``requires`` (the normalisation by the
     image needs the identity, the sign and the inverse) is PROVED for this spec."""
-    need = res.evidence.get("requires") or []
-    return all(ctx.seen.get(CheckName(n)) is not None and ctx.seen[CheckName(n)].status == Status.PROVED
-               for n in need)
+    return not unmet_premises(res.evidence.get("requires") or [], ctx.seen)
 
 
 def _localise_mass(ctx: ProveContext, res: CheckResult) -> None:
@@ -397,8 +402,7 @@ def count_premises(results: list[CheckResult]) -> None:
         need = res.evidence.get("premises") or []
         if res.status != Status.PROVED or not need:
             continue
-        unmet = [f"{n} {by[CheckName(n)].status if CheckName(n) in by else 'not run'}" for n in need
-                 if CheckName(n) not in by or by[CheckName(n)].status != Status.PROVED]
+        unmet = unmet_premises(need, by)
         if not unmet:
             continue
         conf = res.evidence.get("numeric_confirmation") or {}

@@ -13,7 +13,7 @@ from typing import Any, Iterable, Optional, TextIO
 
 from .errors import printable
 from .model import CheckResult, SpecReport
-from .results import CheckName, Status
+from .results import NOT_RECORDED, CheckName, Status
 
 CHECK_ORDER = tuple(CheckName)
 _WORSE = (Status.INFO, Status.SKIPPED, Status.PROVED, Status.VERIFIED, Status.UNKNOWN, Status.ERROR, Status.FAILED)
@@ -71,7 +71,6 @@ def user_code_faults(report: SpecReport, target: str) -> list[str]:
     return lines
 
 
-NOT_RECORDED = "not proved when the certificate was written"   # certificate.NOT_RECORDED (evidence state)
 
 
 def _why(c: CheckResult) -> str:

@@ -20,6 +20,12 @@ from enum import StrEnum
 from typing import Any, Iterator, Optional
 
 
+NOT_RECORDED = "not proved when the certificate was written"
+"""``evidence["certificate"]`` of a check a valid certificate does not record (it was not
+PROVED when the certificate was written, so it is not searched again); set by
+``certificate.Session``, read by ``report.not_proved_because``."""
+
+
 class Status(StrEnum):
     """The outcome of one check, or the verdict of a whole report."""
 

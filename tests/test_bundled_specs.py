@@ -87,8 +87,6 @@ def test_output_is_deterministic(library: dict) -> None:
 def test_every_verified_sampler_says_why_it_is_not_proved(library_reports: dict) -> None:
     """A VERIFIED verdict of prove names each check short of PROVED and a missing
     inverse; PROVED and FAILED verdicts carry no such list."""
-    from isval_sym import certificate, report
-    assert report.NOT_RECORDED == certificate.NOT_RECORDED
     for path, rep in library_reports.items():
         why = rep["not_proved_because"]
         if rep["verdict"] != "VERIFIED":
