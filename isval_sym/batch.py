@@ -39,6 +39,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from typing import Callable, Optional, Sequence
 
+from . import qmc
 from .cache import ReferenceCache
 from .compiled import compiled
 from .errors import SpecError
@@ -162,6 +163,7 @@ class Batch:
         once, in one process.  Cache counts are added to ``self.cache``'s."""
         global _FORKED
         _FORKED = (self, list(entries))
+        qmc.load()         # imported once here, not once in each forked process
         try:
             ctx = multiprocessing.get_context("fork")
             with ProcessPoolExecutor(max_workers=min(self.jobs, len(groups)), mp_context=ctx,

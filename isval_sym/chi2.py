@@ -16,7 +16,7 @@ import math
 from typing import Any, Optional, Sequence
 
 import numpy as np
-from scipy import stats
+from scipy import special
 
 from . import domains, qmc
 from .compiled import compiled
@@ -116,7 +116,7 @@ def chi2_test(spec: Spec, sample_fn: Optional[SampleFn] = None, pdf_fn: Optional
     else:
         keep = E > 0
         stat = float(np.sum((O[keep] - E[keep]) ** 2 / E[keep]))
-        pval = float(stats.chi2.sf(stat, dof))
+        pval = float(special.chdtrc(dof, stat))   # = scipy.stats.chi2.sf(stat, dof)
     return {"samples": N, "cells": int(len(E)), "dof": int(dof), "statistic": stat, "p_value": pval,
             "outside": outside, "params": [float(v) for v in theta], "seed": seed,
             "cells_per_axis": k, "min_expected": min_expected, "support_points": int(support_points),

@@ -22,13 +22,12 @@ import time
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from . import domains, stray_mass
 from .compiled import compiled
 from .localise import name_constant
 from .model import CheckResult, Spec
-from .qmc import param_grid, replicate_seeds, sobol
+from .qmc import band_factor, param_grid, replicate_seeds, sobol
 from .results import CheckName, Status
 
 GENERATOR = "scrambled Sobol (scipy.stats.qmc), independent scrambles"
@@ -65,7 +64,7 @@ def check(spec: Spec, *, points: int = 2 ** 13, seed: int = 0, replicates: int =
         raise ValueError("image normalisation needs a declared inverse")
     t0 = time.perf_counter()
     seeds = replicate_seeds(seed, replicates)
-    k = float(stats.t.ppf(stats.norm.cdf(z), len(seeds) - 1)) if len(seeds) > 1 else math.inf
+    k = band_factor(z, len(seeds))
     pdf = compiled(spec).pdf
     rows, failing, noisy = [], [], []
     N = M = 0

@@ -31,13 +31,12 @@ import time
 from typing import Any, Callable, Optional
 
 import numpy as np
-from scipy import stats
 
 from . import domains, stray_mass
 from .compiled import compiled
 from .localise import name_constant
 from .model import CheckResult, Spec
-from .qmc import param_grid, replicate_seeds, sobol
+from .qmc import band_factor, param_grid, replicate_seeds, sobol
 from .results import CheckName, Status
 
 GENERATOR = "scrambled Sobol (scipy.stats.qmc), independent scrambles"
@@ -195,7 +194,7 @@ def check(spec: Spec, pdf: PdfFn, *, points: int = 2 ** 14, image_points: int = 
         spec, points=points, image_points=image_points, stray_points=stray_points, seed=seed,
         replicates=replicates, param_sets=param_sets, band=band)
     R, N, M = (int(v) for v in prep.sizes)
-    k = float(stats.t.ppf(stats.norm.cdf(z), R - 1)) if R > 1 else math.inf
+    k = band_factor(z, R)
     floor = max(1e-9, 64.0 * eps)
     f_img, f_st = _evaluate(prep, pdf)
     rows, failing, noisy = [], [], []

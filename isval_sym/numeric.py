@@ -32,7 +32,6 @@ from typing import Any, Callable, Optional, Sequence
 
 import mpmath
 import numpy as np
-from scipy import stats
 
 from .derive import Derivation
 from .compiled import compiled, lambdify_mp, vectorise
@@ -40,7 +39,7 @@ from . import domains
 from .domains import sample_support
 from .localise import constant_ratio, localise, name_constant
 from .model import CheckResult, Spec
-from .qmc import input_param_points, param_grid, replicate_seeds
+from .qmc import band_factor, input_param_points, param_grid, replicate_seeds
 from .results import CheckName, Status
 
 GENERATOR = "scrambled Sobol (scipy.stats.qmc)"
@@ -421,7 +420,7 @@ def check_normalisation(spec: Spec, *, pdf_fn: Optional[Callable[[np.ndarray, np
     pdf = pdf_fn or compiled(spec).pdf
     grid = param_grid(spec, param_sets, seed)
     seeds = replicate_seeds(seed, replicates)
-    k = float(stats.t.ppf(stats.norm.cdf(z), len(seeds) - 1)) if len(seeds) > 1 else math.inf
+    k = band_factor(z, len(seeds))
     rows, failing, noisy, bad_points = [], [], [], []
     N = 0
     rescue = _Rescue(spec) if pdf_fn is None else None   # the spec's own pdf has an exact form

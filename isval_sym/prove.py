@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
-from . import certificate, chi2, coverage, deadline, image_normalisation, numeric, symbolic
+from . import certificate, chi2, coverage, deadline, image_normalisation, numeric, qmc, symbolic
 from . import inverse as inverse_check
 from .budget import Budget
 from .derive import Derivation, derive
@@ -127,6 +127,9 @@ class ProveContext:
     seen: dict[str, CheckResult] = field(default_factory=dict)   # results so far, by check name
     spent: dict[str, float] = field(default_factory=dict)        # numeric CPU seconds used, by step
     carry: float = 0.0     # symbolic CPU seconds the earlier steps left unused (SLICES)
+
+    def __post_init__(self) -> None:
+        qmc.load()     # the Sobol generator's import, before any numeric slice starts
 
     def budget(self, step: CheckName) -> Budget:
         """This step's slice of ``--timeout`` plus what the earlier steps left (``carry``); a
