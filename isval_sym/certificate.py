@@ -266,14 +266,22 @@ class Session:
             return None
         return self._run("inverse", lambda: symbolic.prove_inverse(spec, budget))
 
-    def replayed(self, check: str) -> CheckResult:
-        """The replay of ``check``'s recorded steps: every recorded check of the spec replays
-        at the first request, in one child (:func:`replay_all`)."""
+    def prepare(self, deriv: Optional[Derivation] = None) -> None:
+        """Replay every recorded check now (once; ``deriv``: the spec's derivation, if known):
+        called before a step's search budget starts, so a replay's CPU is never charged to a
+        search (with ``--write-proofs`` a check whose replay fails is searched afresh, with its
+        whole slice)."""
+        self.deriv = self.deriv if self.deriv is not None else deriv
         if self._replayed is None:
             recorded = {k: v for k, v in self.recorded.items() if k in CHECKS and isinstance(v, dict)}
             if self.spec.inverse is None:
                 recorded.pop("inverse", None)
-            self._replayed = replay_all(self.spec, self.deriv, recorded, self.cpu_limit)
+            self._replayed = replay_all(self.spec, self.deriv, recorded, self.cpu_limit) if recorded else {}
+
+    def replayed(self, check: str) -> CheckResult:
+        """The replay of ``check``'s recorded steps: every recorded check of the spec replays
+        at the first request, in one child (:func:`replay_all`)."""
+        self.prepare()
         return self._replayed[check]
 
     def _run(self, check: str, search: Any) -> CheckResult:

@@ -137,7 +137,9 @@ class ProveContext:
         return Budget(SLICES[step] * self.opts.timeout + self.carry, scale=max(1.0, self.opts.timeout / 8.0))
 
     def symbolic(self, step: CheckName, prove: Callable[[Budget], Optional[CheckResult]]) -> Optional[CheckResult]:
-        """``prove(budget)`` for one symbolic step; what it leaves unused carries to the next."""
+        """``prove(budget)`` for one symbolic step; what it leaves unused carries to the next.
+        The certificate's replays run first, outside every step's budget."""
+        self.prover.prepare(self.deriv)
         b = self.budget(step)
         res = prove(b)
         self.carry = b.remaining()

@@ -175,6 +175,38 @@ def test_tampered_identity_step_is_not_proved(tmp_path: Path, tamper: str) -> No
     assert res.message.startswith("certificate failed to replay")
 
 
+def test_replays_run_before_the_search_budget_starts(tmp_path: Path, monkeypatch) -> None:
+    """With --write-proofs a check whose replay fails is searched afresh: the replay's CPU
+    (here made 1 s longer) is spent before the step's budget starts, so the search gets its
+    whole slice (it once got the slice minus every replay of the spec)."""
+    import time
+    from isval_sym.prove import SLICES, ProveContext
+    from isval_sym.results import CheckName
+    cert = _good_cert()
+    cert["checks"]["identity"]["branches"][0]["step"] = {"kind": "vacuous"}     # fails to replay
+    spec = load_spec(str(_install(tmp_path, GOOD, cert)))
+    deriv = derive(spec)
+    real = certificate.replay_all
+
+    def slow_replay(*args, **kwargs):
+        t = time.process_time()
+        while time.process_time() - t < 1.0:
+            pass
+        return real(*args, **kwargs)
+    left: list[float] = []
+
+    def search(spec, deriv, budget: Budget) -> CheckResult:     # what the session searches with
+        left.append(budget.remaining())
+        return CheckResult(check=CheckName.IDENTITY, status="UNKNOWN", method="symbolic")
+    monkeypatch.setattr(certificate, "replay_all", slow_replay)
+    monkeypatch.setattr(certificate.symbolic, "prove_identity", search)
+    opts = ProveOptions(timeout=8.0, proofs="write")
+    ctx = ProveContext(spec, deriv, opts, certificate.Session(spec, "write", 30.0, deriv))
+    res = ctx.symbolic(CheckName.IDENTITY, lambda b: ctx.prover.prove_identity(spec, deriv, b))
+    assert res.evidence["certificate"] == certificate.FAILED       # replayed, failed, searched
+    assert left[0] > SLICES[CheckName.IDENTITY] * opts.timeout - 0.5, left
+
+
 def test_tampered_sign_and_inverse_steps_are_not_proved(tmp_path: Path) -> None:
     cert = _good_cert()
     cert["checks"]["sign"]["parts"]["pdf"] = ["vacuous"]
