@@ -125,9 +125,10 @@ def cpu_seconds() -> float:
     return me.ru_utime + me.ru_stime + _children_cpu() + _UNMEASURED[0]
 
 
-SEARCH_WALL_FACTOR = 3.0
-"""Wall-clock backstop of a search budget and of each strategy's child: this many times its
-CPU seconds, times the machine's contention (``cpu_backstop``)."""
+WALL_FACTOR = 3.0
+"""Every CPU limit's wall-clock backstop is this many times its CPU seconds, times the
+machine's contention (``cpu_backstop``): a search budget and each strategy's child, a numeric
+slice (``prove``), a loading child (``loading``), a replay child (``certificate``)."""
 
 
 class Budget:
@@ -136,7 +137,7 @@ class Budget:
 
     Every child of a strategy is reaped before ``run_limited`` returns, so after each
     strategy ``elapsed`` includes all it used, and a slice handed out never exceeds what is
-    left.  A wall-clock backstop of ``SEARCH_WALL_FACTOR x total x contention`` (measured at
+    left.  A wall-clock backstop of ``WALL_FACTOR x total x contention`` (measured at
     construction) bounds the whole budget, for children that stop using CPU.  ``scale``
     multiplies every per-strategy cap asked of :meth:`slice` (a larger total budget gives
     each strategy proportionally more time, not just more strategies).
@@ -147,7 +148,7 @@ class Budget:
         self.scale = float(scale)
         self._c0 = cpu_seconds()
         self._w0 = time.monotonic()
-        self.wall_total = cpu_backstop(self.total, SEARCH_WALL_FACTOR)
+        self.wall_total = cpu_backstop(self.total, WALL_FACTOR)
 
     def elapsed(self) -> float:
         """CPU seconds used since construction (this process and its reaped children)."""
@@ -169,8 +170,8 @@ class Budget:
 
     def backstop(self, cpu_s: float) -> float:
         """The wall clock armed for a child given ``cpu_s`` CPU seconds of this budget:
-        ``cpu_backstop(cpu_s, SEARCH_WALL_FACTOR)``, at most what is left of the budget's own."""
-        return min(cpu_backstop(cpu_s, SEARCH_WALL_FACTOR), self.wall_left())
+        ``cpu_backstop(cpu_s, WALL_FACTOR)``, at most what is left of the budget's own."""
+        return min(cpu_backstop(cpu_s, WALL_FACTOR), self.wall_left())
 
     def expired(self) -> bool:
         return self.remaining() <= 0.0

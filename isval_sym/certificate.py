@@ -42,7 +42,7 @@ from typing import Any, Optional
 import sympy as sp
 
 from . import __version__, deadline, symbolic
-from .budget import Budget, run_limited
+from .budget import WALL_FACTOR, Budget, run_limited
 from .derive import Derivation, derive
 from .model import CheckResult, Spec, SpecReport
 from .results import NOT_RECORDED, CheckName, Status
@@ -52,9 +52,8 @@ FORMAT = "isval-proof-certificate/1"
 REPLAY_CPU_S = 30.0
 """CPU seconds of one spec's replay child at the default ``--timeout`` (``prove.replay_cpu``);
 the largest bundled replay needs about 5."""
-WALL_FACTOR = 3.0
 WALL_MIN_S = 10.0
-"""Wall-clock backstop of the replay child: max(WALL_FACTOR x its CPU seconds, WALL_MIN_S)
+"""Wall-clock backstop of the replay child: max(``budget.WALL_FACTOR`` x its CPU seconds, WALL_MIN_S)
 (a shared machine; ``replay_wall``)."""
 
 

@@ -13,14 +13,12 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
-from .budget import cpu_backstop, run_limited
+from .budget import WALL_FACTOR, cpu_backstop, run_limited
 from .derive import Derivation, derive
 from .errors import SpecError
 from .model import Spec
 
 LOAD_TIMEOUT_S = 30.0   # loading budget (CPU s) of the commands without --timeout for sympy (gen, check-impl)
-WALL_FACTOR = 3.0
-"""The wall-clock backstop of a loading child: WALL_FACTOR x its CPU seconds x contention."""
 
 
 def _job_in_child(path: str, job: Callable[[Spec], Any]) -> tuple[Any, ...]:

@@ -23,7 +23,7 @@ from typing import Callable, Optional
 
 from . import certificate, chi2, coverage, deadline, image_normalisation, numeric, qmc, symbolic
 from . import inverse as inverse_check
-from .budget import Budget
+from .budget import WALL_FACTOR, Budget
 from .derive import Derivation, derive
 from .errors import SpecError
 from .model import Spec
@@ -38,7 +38,7 @@ not depend on the machine's load (reproducible verdicts).  They sum to 1; the st
 the order identity, sign, inverse, normalisation, and what a step leaves unused passes to the
 next (``ProveContext.carry``), so the whole search uses at most ``--timeout`` CPU seconds and
 a late step is not starved when the early ones finish quickly.  Each step's wall backstop is
-``budget.SEARCH_WALL_FACTOR`` x its CPU seconds x the contention."""
+``budget.WALL_FACTOR`` x its CPU seconds x the contention."""
 
 NUMERIC_FACTOR = 2.0
 NUMERIC_FLOOR = 2.0
@@ -48,8 +48,7 @@ slices (``NUMERIC_SLICES``); the floor keeps ``--timeout 0`` (no symbolic search
 run (``ProveOptions.numeric_floor``)."""
 NUMERIC_SLICES = {CheckName.IDENTITY: 0.35, CheckName.SIGN: 0.10, CheckName.NORMALISATION: 0.25,
                   CheckName.INVERSE: 0.10, CheckName.COVERAGE: 0.20}
-WALL_FACTOR = 3.0
-"""Wall-clock backstop of a numeric slice: WALL_FACTOR x its CPU seconds x the machine's
+"""A numeric slice's wall-clock backstop is ``budget.WALL_FACTOR`` x its CPU seconds x the machine's
 contention when the slice starts (``deadline.contention``, 1 on an idle machine, at most
 ``deadline.MAX_STRETCH``), so a slice slowed by other jobs still ends by its CPU limit."""
 LOAD_SHARE = 1.0
@@ -58,7 +57,7 @@ REPLAY_FACTOR = 2.0
 REPLAY_FLOOR = certificate.REPLAY_CPU_S
 """A spec's certificate replays (all its recorded checks, one child) get
 max(REPLAY_FLOOR, REPLAY_FACTOR x ``--timeout``) CPU seconds, with a wall backstop of
-``certificate.WALL_FACTOR`` x that (``replay_cpu``, ``certificate.replay_wall``)."""
+``budget.WALL_FACTOR`` x that (``replay_cpu``, ``certificate.replay_wall``)."""
 
 
 def replay_cpu(timeout: float) -> float:
@@ -77,20 +76,18 @@ def total_bound(timeout: float, floor: float = NUMERIC_FLOOR, stretch: float = 1
     ``deadline.MAX_STRETCH``), which multiplies the loading limit and the two backstops:
 
     ``total = load + symbolic + replay_wall + numeric_wall`` where ``load`` is the wall backstop
-    of the loading child (``loading.load_and_derive``: its CPU limit x ``loading.WALL_FACTOR``),
+    of the loading child (``loading.load_and_derive``: its CPU limit x ``budget.WALL_FACTOR``),
     ``symbolic`` the wall backstop of the search slices (their primary limit is ``--timeout``
-    CPU seconds in all, ``SLICES``; backstop ``budget.SEARCH_WALL_FACTOR`` x that),
+    CPU seconds in all, ``SLICES``; backstop ``budget.WALL_FACTOR`` x that),
     ``replay_wall`` the wall backstop of the certificate replay child (its primary limit is
     ``replay_cpu`` CPU seconds, load-independent) and ``numeric_wall`` the wall backstops of the
     numeric slices (primary limit ``numeric_cpu`` CPU seconds).  The replay and the search both
     appear, since a certificate that fails to replay under ``--write-proofs`` is searched again.
     Process start-up is outside it."""
-    from . import loading
     from .loading import LOAD_FLOOR_S
-    from .budget import SEARCH_WALL_FACTOR
     numeric = WALL_FACTOR * numeric_cpu(timeout, floor) * stretch
-    search = SEARCH_WALL_FACTOR * timeout * stretch
-    load = loading.WALL_FACTOR * max(LOAD_SHARE * timeout, LOAD_FLOOR_S) * stretch
+    search = WALL_FACTOR * timeout * stretch
+    load = WALL_FACTOR * max(LOAD_SHARE * timeout, LOAD_FLOOR_S) * stretch
     replay = certificate.replay_wall(replay_cpu(timeout)) * stretch
     return {"load": load, "symbolic": search, "symbolic_cpu": float(timeout), "replay_cpu": replay_cpu(timeout),
             "replay_wall": replay, "numeric_wall": numeric, "numeric_cpu": numeric_cpu(timeout, floor),

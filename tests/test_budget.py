@@ -113,7 +113,7 @@ def test_a_cpu_limit_below_a_second_ends_the_child_at_that_limit() -> None:
 
 def test_a_sleeping_child_is_ended_by_the_budgets_wall_backstop() -> None:
     """A child that stops using CPU never reaches its CPU limit: the wall backstop ends it,
-    and the whole budget's wall clock is bounded by SEARCH_WALL_FACTOR x its CPU seconds."""
+    and the whole budget's wall clock is bounded by WALL_FACTOR x its CPU seconds."""
     b = Budget(0.2)
     t0 = time.monotonic()
     while b.remaining() > 0:

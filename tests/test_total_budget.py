@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 
 from isval_sym import certificate, deadline
-from isval_sym.budget import SEARCH_WALL_FACTOR, Budget, run_limited
+from isval_sym.budget import WALL_FACTOR, Budget, run_limited
 from isval_sym.derive import derive
-from isval_sym.prove import (NUMERIC_FACTOR, NUMERIC_FLOOR, NUMERIC_SLICES, REPLAY_FACTOR, REPLAY_FLOOR, WALL_FACTOR, ProveOptions,
+from isval_sym.prove import (NUMERIC_FACTOR, NUMERIC_FLOOR, NUMERIC_SLICES, REPLAY_FACTOR, REPLAY_FLOOR, ProveOptions,
                              prove_path, prove_spec, replay_cpu, total_bound)
 from isval_sym.model import SpecReport
 from isval_sym.results import Status
@@ -67,12 +67,12 @@ def test_total_bound_is_stated_in_parts() -> None:
     assert b["numeric_cpu"] == NUMERIC_FACTOR * 8.0
     # certificate replays are inside the bound: a CPU limit, and its wall backstop counted
     assert b["replay_cpu"] == replay_cpu(8.0) == max(REPLAY_FLOOR, REPLAY_FACTOR * 8.0)
-    assert b["replay_wall"] == certificate.replay_wall(b["replay_cpu"]) == certificate.WALL_FACTOR * b["replay_cpu"]
+    assert b["replay_wall"] == certificate.replay_wall(b["replay_cpu"]) == WALL_FACTOR * b["replay_cpu"]
     assert total_bound(100.0)["replay_cpu"] == REPLAY_FACTOR * 100.0
     assert total_bound(0.0)["numeric_cpu"] == NUMERIC_FLOOR          # --timeout 0 still runs numerics
     assert sum(NUMERIC_SLICES.values()) == pytest.approx(1.0)
-    # the search is --timeout CPU seconds, with a wall backstop of SEARCH_WALL_FACTOR x that
-    assert b["symbolic_cpu"] == 8.0 and b["symbolic"] == SEARCH_WALL_FACTOR * 8.0
+    # the search is --timeout CPU seconds, with a wall backstop of WALL_FACTOR x that
+    assert b["symbolic_cpu"] == 8.0 and b["symbolic"] == WALL_FACTOR * 8.0
     # on a busy machine every wall-clock backstop stretches; no CPU limit does
     b2 = total_bound(8.0, stretch=2.0)
     assert (b2["load"], b2["symbolic"], b2["replay_wall"], b2["numeric_wall"]) == \
