@@ -308,3 +308,42 @@ def test_bundled_broken_specs_never_proved_for_identity(library_reports: dict) -
                 where = res.get("where") or {}
                 ratio = res["evidence"].get("ratio") or (where.get("constant_ratio") or {}).get("ratio")
                 assert ratio == pytest.approx(spec.expect.ratio, rel=1e-6), spec.name
+
+
+# ---------------------------------------------------------------------------
+# canon's shortcut: powsimp(combine="exp") is skipped where it cannot change anything
+# ---------------------------------------------------------------------------
+from hypothesis import given, settings, strategies as st   # noqa: E402
+
+_SYMS = [sp.Symbol("a", positive=True), sp.Symbol("b", real=True), sp.Symbol("c")]
+_LEAVES = st.sampled_from(_SYMS + [sp.Integer(2), sp.Integer(-3), sp.Rational(1, 2), sp.pi])
+_EXPONENTS = st.sampled_from([sp.Rational(1, 2), sp.Rational(-1, 2), sp.Rational(3, 2), sp.Integer(2),
+                              sp.Integer(-1), sp.Rational(1, 3), sp.Integer(3)])
+
+
+def _exprs():
+    return st.recursive(_LEAVES, lambda kids: st.one_of(
+        st.builds(lambda p, q: p + q, kids, kids),
+        st.builds(lambda p, q: p * q, kids, kids),
+        st.builds(lambda p, q: p / q, kids, kids.filter(lambda e: e != 0)),
+        st.builds(lambda p, k: p ** k, kids, _EXPONENTS),
+        st.builds(sp.sqrt, kids), st.builds(sp.cos, kids), st.builds(sp.sin, kids),
+        st.builds(sp.log, kids), st.builds(sp.atan, kids)), max_leaves=12)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(_exprs())
+def test_powsimp_exp_is_identity_where_canon_skips_it(e) -> None:
+    """Where ``_powsimp_exp_is_identity`` says so (no exp, rational exponents only),
+    ``powsimp(combine="exp", deep=True)`` returns the expression unchanged, so canon may skip it."""
+    from isval_sym.symbolic.core import _powsimp_exp_is_identity
+    if _powsimp_exp_is_identity(e):
+        assert sp.powsimp(e, combine="exp", deep=True) == e
+
+
+def test_powsimp_exp_shortcut_declines_what_powsimp_changes() -> None:
+    from isval_sym.symbolic.core import _powsimp_exp_is_identity
+    a, b = _SYMS[0], _SYMS[1]
+    for e in (sp.exp(a) * sp.exp(b), a ** b * a ** _SYMS[2], 2 ** a * 2 ** b):
+        assert sp.powsimp(e, combine="exp", deep=True) != e
+        assert not _powsimp_exp_is_identity(e)

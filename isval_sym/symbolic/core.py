@@ -381,8 +381,18 @@ def _trig_reduce(e: sp.Expr) -> sp.Expr:
     return _drop_sign_powers(sp.expand(e))
 
 
+def _powsimp_exp_is_identity(e: sp.Expr) -> bool:
+    """True when ``powsimp(e, combine="exp", deep=True)`` cannot change ``e``: no exp and only
+    rational exponents, whose same-base products sympy's Mul already merged (a property test,
+    tests/test_symbolic.py, checks this); the test is linear, powsimp is not."""
+    return not any(isinstance(x, sp.exp) or (x.is_Pow and not x.exp.is_Rational)
+                   for x in sp.preorder_traversal(e))
+
+
 def _exp_merge(e: sp.Expr) -> sp.Expr:
     """exp(a)*exp(b) -> exp(a + b) with the exponent in trig-reduced cancel form."""
+    if _powsimp_exp_is_identity(e):
+        return e
     e = sp.powsimp(e, combine="exp", deep=True)
     return e.replace(lambda x: isinstance(x, sp.exp),
                      lambda x: sp.exp(sp.cancel(_trig_reduce(x.args[0]))))
