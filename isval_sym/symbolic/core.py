@@ -29,7 +29,7 @@ from typing import Any, Callable, Optional
 import sympy as sp
 
 from ..budget import Budget, run_limited
-from ..compiled import lambdify_exprs
+from ..compiled import dag_atoms, lambdify_exprs
 from ..model import Spec
 from ..results import CheckName, CheckResult, Status
 
@@ -384,9 +384,9 @@ def _trig_reduce(e: sp.Expr) -> sp.Expr:
 def _powsimp_exp_is_identity(e: sp.Expr) -> bool:
     """True when ``powsimp(e, combine="exp", deep=True)`` cannot change ``e``: no exp and only
     rational exponents, whose same-base products sympy's Mul already merged (a property test,
-    tests/test_symbolic.py, checks this); the test is linear, powsimp is not."""
-    return not any(isinstance(x, sp.exp) or (x.is_Pow and not x.exp.is_Rational)
-                   for x in sp.preorder_traversal(e))
+    tests/test_symbolic.py, checks this); the test visits each distinct subtree once
+    (``dag_atoms``: a let chain inlined into a Jacobian shares thousands), powsimp does not."""
+    return not any(isinstance(x, sp.exp) or not x.exp.is_Rational for x in dag_atoms(e, (sp.exp, sp.Pow)))
 
 
 def _exp_merge(e: sp.Expr) -> sp.Expr:
