@@ -111,6 +111,23 @@ class Dimensions:
 
 
 @dataclass(frozen=True)
+class Stage:
+    """A declared intermediate stage of a sampler: ``T = T_K ∘ … ∘ T_1``.
+
+    ``coords`` are the stage's coordinates ``y_k`` (inputs or let names of the spec, one per
+    input), ``box`` their closed ranges ``lo <= y <= hi`` (constants), ``pdf`` their claimed
+    density ``p_k(y_k)`` (Lebesgue, an expression in ``coords`` and params), and ``map`` the
+    stage map ``y_k = T_k(y_{k-1})`` written in the previous stage's coordinates (the spec's
+    inputs for the first stage) and params only, as the let chain defines it.
+    """
+
+    coords: tuple[sp.Symbol, ...]
+    box: tuple[tuple[sp.Expr, sp.Expr], ...]
+    pdf: sp.Expr
+    map: tuple[sp.Expr, ...]
+
+
+@dataclass(frozen=True)
 class Spec(Dimensions):
     """A sampler spec, parsed and validated.  All expressions are sympy objects.
 
@@ -118,6 +135,8 @@ class Spec(Dimensions):
     params only; ``transform_raw`` keeps the let symbols for readable output and
     code generation (``lets`` in declaration order).  ``pdf`` depends on outputs
     and params only.  ``inverse`` (optional) maps outputs+params back to inputs.
+    ``stages`` (optional) declares intermediate stages; then ``stage_output`` is the last
+    map, the outputs in the last stage's coordinates (``transform`` is their composition).
     """
 
     path: str
@@ -136,6 +155,8 @@ class Spec(Dimensions):
     support: Support
     inverse: Optional[tuple[sp.Expr, ...]] = None
     expect: Optional[Expect] = None
+    stages: tuple[Stage, ...] = ()
+    stage_output: tuple[sp.Expr, ...] = ()
 
     def assumptions(self) -> list[str]:
         """Human-readable assumptions every verdict on this spec rests on."""

@@ -22,7 +22,7 @@ from . import strict_yaml
 from .errors import SpecError
 from .exprparse import check_name, parse_expression
 from . import domains
-from .model import Expect, Measure, Param, Spec, Support
+from .model import Expect, Measure, Param, Spec, Stage, Support
 from .results import Status
 
 if TYPE_CHECKING:
@@ -32,10 +32,11 @@ MAX_FILE_BYTES = 256 * 1024
 MAX_DIM = 8
 
 TOP_KEYS = ("name", "description", "inputs", "input_pdf", "params", "let", "output",
-            "measure", "pdf", "support", "inverse", "expect")
+            "measure", "pdf", "support", "inverse", "stages", "expect")
 REQUIRED = ("name", "description", "inputs", "output", "measure", "pdf", "support")
 SUPPORT_KEYS = ("domain", "box", "where", "vertices")
 EXPECT_KEYS = ("verdict", "check", "diagnosis", "ratio")
+STAGE_KEYS = ("coords", "box", "pdf")
 VERDICTS = (Status.PROVED, Status.VERIFIED, Status.FAILED)
 CHECKS = ("identity", "sign", "normalisation", "coverage", "inverse", "weights", "mixture-pdf")
 
@@ -209,11 +210,13 @@ class _Loader:
         pdf = self.output_expr(doc["pdf"], out_names, "pdf")
         support = self.support(out_names, outputs, m, measure, n)
         inverse = self.inverse(inputs, out_names) if "inverse" in doc else None
+        stages, stage_output = self.stages(inputs, params, lets, raw) if "stages" in doc else ((), ())
         expect = self.expect() if "expect" in doc else None
         return Spec(path=self.path, source_sha256=self.sha, name=name, description=description.strip(),
                     inputs=inputs, input_pdf=input_pdf, params=params, lets=tuple(lets),
                     outputs=tuple(outputs), transform_raw=tuple(raw), transform=transform,
-                    measure=measure, pdf=pdf, support=support, inverse=inverse, expect=expect)
+                    measure=measure, pdf=pdf, support=support, inverse=inverse, expect=expect,
+                    stages=stages, stage_output=stage_output)
 
     def params(self) -> tuple[Param, ...]:
         raw = self.doc.get("params") or {}
@@ -356,6 +359,79 @@ class _Loader:
             raise self.fail("inverse", f"no expression for input {missing[0]!r}")
         return tuple(self.output_expr(raw[u], out_names, f"inverse.{u}") for u in names)
 
+    def stages(self, inputs: tuple[sp.Symbol, ...], params: tuple[Param, ...],
+               lets: list[tuple[sp.Symbol, sp.Expr]], raw_out: list[sp.Expr]) -> tuple[tuple[Stage, ...], tuple[sp.Expr, ...]]:
+        """``stages:``, a list of ``{coords, box, pdf}``: each stage's coordinates (inputs or
+        lets, one per input), their box and density.  Each stage map is the let chain cut at
+        the previous stage's coordinates; it must depend on those and the params only."""
+        items = self.doc["stages"]
+        if not isinstance(items, list) or not items:
+            raise self.fail("stages", "expected a non-empty list of {coords, box, pdf} maps")
+        if len(items) > MAX_DIM:
+            raise self.fail("stages", f"at most {MAX_DIM} stages")
+        known = {str(u): u for u in inputs} | {str(s): s for s, _ in lets}
+        pnames = {p.name: p.symbol for p in params}
+        values = dict(lets)
+        prev: tuple[sp.Symbol, ...] = inputs
+        out: list[Stage] = []
+        for k, item in enumerate(items):
+            field = f"stages[{k}]"
+            if not isinstance(item, dict):
+                raise self.fail(field, "expected a map with coords, box and pdf")
+            unknown = sorted(set(map(str, item)) - set(STAGE_KEYS))
+            if unknown:
+                raise self.fail(f"{field}.{unknown[0]}", f"unknown key (allowed: {', '.join(STAGE_KEYS)})")
+            for key in STAGE_KEYS:
+                if key not in item:
+                    raise self.fail(f"{field}.{key}", "required key is missing")
+            raw_c = item["coords"]
+            if not isinstance(raw_c, list) or len(raw_c) != len(inputs):
+                raise self.fail(f"{field}.coords", f"expected a list of {len(inputs)} names (one per input)")
+            coords = []
+            for j, c in enumerate(raw_c):
+                if not isinstance(c, str) or c not in known:
+                    raise self.fail(f"{field}.coords[{j}]", f"{c!r} is not an input or let name")
+                if known[c] in coords:
+                    raise self.fail(f"{field}.coords[{j}]", f"{c!r} is named twice")
+                coords.append(known[c])
+            smap = tuple(_cut_let_chain(c, values, set(prev)) for c in coords)
+            for c, e in zip(coords, smap):
+                stray = sorted(str(s) for s in e.free_symbols - set(prev) - set(pnames.values()))
+                if stray:
+                    raise self.fail(f"{field}.coords", f"{c} depends on {', '.join(stray)} other than through the "
+                                    f"previous stage's coordinates ({', '.join(map(str, prev))}) and the params")
+            box = self.stage_box(item["box"], coords, f"{field}.box")
+            pdf = self.expr(item["pdf"], {str(c): c for c in coords} | pnames, f"{field}.pdf")
+            out.append(Stage(coords=tuple(coords), box=box, pdf=pdf, map=smap))
+            prev = tuple(coords)
+        final = tuple(_cut_let_chain(e, values, set(prev)) for e in raw_out)
+        for k, e in enumerate(final):
+            stray = sorted(str(s) for s in e.free_symbols - set(prev) - set(pnames.values()))
+            if stray:
+                raise self.fail("output", f"output {k} depends on {', '.join(stray)} other than through the last "
+                                f"stage's coordinates ({', '.join(map(str, prev))}) and the params")
+        return tuple(out), final
+
+    def stage_box(self, raw: Any, coords: list[sp.Symbol], field: str) -> tuple[tuple[sp.Expr, sp.Expr], ...]:
+        """A constant closed range for every stage coordinate."""
+        if not isinstance(raw, dict):
+            raise self.fail(field, "expected a map coord: [lo, hi] for every coordinate of the stage")
+        for key in raw:
+            if key not in {str(c) for c in coords}:
+                raise self.fail(f"{field}.{key}", "not a coordinate of this stage")
+        out = []
+        for c in coords:
+            rng = raw.get(str(c))
+            if not isinstance(rng, list) or len(rng) != 2:
+                raise self.fail(f"{field}.{c}", _range_hint(rng))
+            lo, hi = (self.constant(v, f"{field}.{c}") for v in rng)
+            if lo.free_symbols or hi.free_symbols:
+                raise self.fail(f"{field}.{c}", "range bounds must be constants")
+            if not bool(lo < hi):
+                raise self.fail(f"{field}.{c}", f"empty range: lo={lo} is not below hi={hi}")
+            out.append((lo, hi))
+        return tuple(out)
+
     def expect(self) -> Expect:
         raw = self.doc["expect"]
         if not isinstance(raw, dict):
@@ -381,6 +457,17 @@ class _Loader:
                 raise self.fail("expect.ratio", "expected a constant")
             ratio = float(value)
         return Expect(verdict=verdict, check=check, diagnosis=diagnosis, ratio=ratio)
+
+
+def _cut_let_chain(e: sp.Expr, values: Mapping[sp.Symbol, sp.Expr], stop: set) -> sp.Expr:
+    """``e`` with every let substituted by its definition, except the symbols in ``stop``
+    (a stage map written in the previous stage's coordinates)."""
+    for _ in range(len(values) + 1):
+        nxt = e.xreplace({s: v for s, v in values.items() if s not in stop})
+        if nxt == e:
+            return e
+        e = nxt
+    return e
 
 
 def peek_document(path: str) -> Any:

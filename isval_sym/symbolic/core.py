@@ -289,6 +289,33 @@ def proved_positive(e: sp.Expr, sub: Optional[dict] = None) -> bool:
     return False
 
 
+def nonneg_where_real(e: sp.Expr) -> bool:
+    """Structural proof that ``e >= 0`` at every point where ``e`` is real: a product of factors
+    proved positive, even roots (``a**(k/2m)``: ``>= 0`` or not real) and even powers of reals."""
+    if proved_positive(e) or e.is_nonnegative:
+        return True
+    if e.is_Mul:
+        return all(nonneg_where_real(f) for f in e.args)
+    if e.is_Pow:
+        b, x = e.args
+        if x.is_Rational and x.q % 2 == 0:
+            return True
+        if x.is_integer and x.is_even and b.is_extended_real:
+            return True
+        return bool(x.is_extended_real) and nonneg_where_real(b)
+    return False
+
+
+def drop_real_max(e: sp.Expr) -> sp.Expr:
+    """``Max(0, a) -> a`` where ``a >= 0`` wherever real (:func:`nonneg_where_real`): the same
+    value at every point where the expression is real, the identity's domain (a residual
+    simplified with sqrt(a)² = a is likewise an identity where its terms are real)."""
+    def drop(m: sp.Max) -> sp.Expr:
+        rest = [a for a in m.args if a != 0]
+        return rest[0] if len(m.args) == 2 and len(rest) == 1 and nonneg_where_real(rest[0]) else m
+    return e.replace(lambda x: isinstance(x, sp.Max), drop) if e.has(sp.Max) else e
+
+
 def decide_rel(rel: sp.Basic, sub: dict[sp.Symbol, sp.Expr]) -> Optional[bool]:
     """Truth value of a condition on the whole (substituted) box, or None."""
     if rel is sp.true or rel is sp.false:

@@ -33,7 +33,7 @@ from . import branches, inverse_side
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from .core import (MIN_SLICE, REPLAY_METHOD, STRATEGIES, Context, Runner, apply_strategy, canon, common_factor,
-                   decide_rel, fold_job, is_zero, make_context, mid_params, num_at,
+                   decide_rel, drop_real_max, fold_job, is_zero, make_context, mid_params, num_at,
                    piecewise_branches, replay, replay_failure, sstr, variant_sub)
 
 _NONZERO_REL = 1e-12
@@ -114,7 +114,7 @@ def _stepwise_job(J: sp.Matrix, T: tuple, inputs: tuple, wp: sp.Expr, p_in: sp.E
             how = "det J"
         else:
             g = canon(det_explicit((Jc.T * Jc).applyfunc(canon)))
-    f = canon(wp.xreplace(sub))
+    f = drop_real_max(canon(wp.xreplace(sub)))
     pin = p_in.xreplace(sub)
     res = canon(g * f ** 2 - pin ** 2)
     if is_zero(res):
@@ -291,15 +291,22 @@ def _forms(spec: Spec, deriv: Derivation, ctx: Context) -> dict[str, tuple]:
 
 def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
     """Prove det(JᵀJ)(w·pdf)² − p_in² ≡ 0 (and, for m == n, |det J|·w·pdf − p_in ≡ 0)."""
+    from . import staged
     t0 = time.monotonic()
+    first: list = []
+    if staged.applies(spec):   # the declared stages first, within staged.SHARE of the budget;
+                               # the composed search below gets what they leave
+        got, first = staged.prove(spec, Budget(budget.remaining() * staged.SHARE, budget.scale))
+        if got is not None:
+            return got
     ctx = make_context(spec)
     outer, side = budget, inverse_side.applies_any(spec)
-    first: list = []
     if side and not inverse_side.applies(spec):
         # on the sphere the chart route is tried first, within 60 % (forward Jacobians of sphere
         # maps are the slow ones; its x-residual step is capped at SPHERE_X_CAP, so a chart
         # residual that does not simplify leaves the forward search most of the budget)
         run0 = Runner(Budget(outer.remaining() * inverse_side.FORWARD_SHARE, outer.scale))
+        run0.tried[:0] = first
         got = inverse_side.prove(spec, ctx, run0, run0.budget)
         if got is not None:
             return got
@@ -327,9 +334,12 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
 
 def identity_steps(result: CheckResult) -> Optional[dict[str, Any]]:
     """The replayable record of a PROVED identity: its form and each branch's condition and step."""
+    from . import staged
     ev = result.evidence or {}
     if ev.get("form") == inverse_side.FORM:
         return inverse_side.steps(result)
+    if ev.get("form") == staged.FORM:
+        return staged.steps(result)
     if result.status != Status.PROVED or any("step" not in br for br in ev.get("branches", [])):
         return None
     return {"form": ev["form"], "branches": [{"condition": br["condition"], "step": br["step"]}
@@ -417,7 +427,10 @@ def replay_identity(spec: Spec, deriv: Derivation, record: dict[str, Any], limit
     PROVED only if every branch of the recomputed residual is proved by its recorded
     step; otherwise UNKNOWN with the reason (the certificate failed to replay).
     """
+    from . import staged
     t0 = time.monotonic()
+    if record.get("form") == staged.FORM:
+        return staged.replay(spec, record, limit)
     ctx = make_context(spec)
     if record.get("form") == inverse_side.FORM:
         return inverse_side.replay(spec, ctx, record, limit)

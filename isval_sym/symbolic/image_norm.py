@@ -301,7 +301,7 @@ def _bounds(spec: Spec, ctx: Context) -> tuple[Optional[str], list[sp.Symbol]]:
     """(None, outputs proved >= 0) if T(cube) lies in the support box a.e. (each side by a
     ``where`` relation that entails it, else by interval arithmetic on the cube), else (why, [])."""
     if not spec.support.where:
-        return inverse_side._bounds_job(spec, ctx)
+        return inverse_side.bounds_job(spec, ctx)
     box = initial_box(ctx.inputs, ctx.ranges)
     tmap = _tmap(spec, ctx)
     pbox = {p: v for p, v in box.items() if p in ctx.params}

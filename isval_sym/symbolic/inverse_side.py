@@ -54,8 +54,9 @@ def applies_any(spec: Spec) -> bool:
     return applies(spec) or inverse_sphere.applies(spec)
 
 
-def _bounds_job(spec: Spec, ctx: Context) -> tuple[Optional[str], list[sp.Symbol]]:
-    """(None, outputs proved >= 0) if lo_i <= T_i(u) <= hi_i on the whole box, else (why, [])."""
+def bounds_job(spec: Spec, ctx: Context, strict: bool = False) -> tuple[Optional[str], list[sp.Symbol]]:
+    """(None, outputs proved >= 0) if lo_i <= T_i(u) <= hi_i on the whole box (``<`` both sides
+    if ``strict``: T maps into the open box), else (why, [])."""
     box = initial_box(ctx.inputs, ctx.ranges)
     tmap = dict(zip(spec.outputs, (t.xreplace(ctx.base) for t in spec.transform)))
     pbox = {p: v for p, v in box.items() if p in ctx.params}
@@ -66,8 +67,9 @@ def _bounds_job(spec: Spec, ctx: Context) -> tuple[Optional[str], list[sp.Symbol
             b = sp.sympify(bound).xreplace(ctx.base)
             if b in (sp.oo, -sp.oo):
                 continue
-            if nonneg_boxes(diff(b), sp.true, box) is None:
-                return (f"T maps into {o} in [{sstr(lo)}, {sstr(hi)}] not proved", [])
+            if nonneg_boxes(diff(b), sp.true, box, strict=strict) is None:
+                side = f"({sstr(lo)}, {sstr(hi)})" if strict else f"[{sstr(lo)}, {sstr(hi)}]"
+                return (f"T maps into {o} in {side} not proved", [])
         lo_e = sp.sympify(lo).xreplace(ctx.base)
         if lo_e not in (sp.oo, -sp.oo) and nonneg_boxes(lo_e, sp.true, pbox) is not None:
             nonneg.append(o)
@@ -112,7 +114,7 @@ def _branch_job(r: sp.Expr, cond: sp.Basic, xctx: Context) -> Optional[list]:
 
 def _x_job(spec: Spec, ctx: Context) -> tuple[Optional[str], Any]:
     """(None, (positive outputs, per-branch steps)) if (b) and (c) hold, else (why, None)."""
-    why, positive = _bounds_job(spec, ctx)
+    why, positive = bounds_job(spec, ctx)
     if why is not None:
         return (why, None)
     r = _x_residual(spec, ctx, positive)
@@ -127,7 +129,7 @@ def _x_job(spec: Spec, ctx: Context) -> tuple[Optional[str], Any]:
 
 
 def _replay_x_job(spec: Spec, ctx: Context, rec: dict) -> Optional[str]:
-    why, positive = _bounds_job(spec, ctx)
+    why, positive = bounds_job(spec, ctx)
     if why is not None:
         return why
     if sorted(o.name for o in positive) != sorted(rec.get("positive", [])):

@@ -22,6 +22,7 @@ from ..derive import Derivation
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from . import interval_sign
+from .interval import initial_box, nonneg_boxes
 from .core import (REPLAY_METHOD, Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at,
                    piecewise_branches, proved_positive, replay, replay_failure, variant_sub)
 
@@ -49,6 +50,10 @@ def _nonneg(e: sp.Basic) -> bool:
         return bool(x.is_extended_real) and _nonneg(b)
     if isinstance(e, (sp.Abs, sp.exp)):
         return bool(e.args[0].is_extended_real) or isinstance(e, sp.Abs)
+    if isinstance(e, sp.Max):       # at least its largest argument
+        return any(_nonneg(a) for a in e.args)
+    if isinstance(e, sp.Min):
+        return all(_nonneg(a) for a in e.args)
     return False
 
 
@@ -89,8 +94,27 @@ def _nonneg_by(e: sp.Expr, method: str, sub: dict[sp.Symbol, sp.Expr], inputs: t
     return False
 
 
+def _factors_job(e: sp.Expr, ctx: Context) -> Optional[str]:
+    """``e >= 0`` factor by factor: each factor structurally (:func:`_nonneg`) or, a factor free
+    of the inputs, by interval arithmetic on the param box (``1/(1 + cos(th))`` beside a
+    ``Max(0, ·)``); "factors", else None."""
+    if not e.is_Mul:
+        return None
+    ins = set(ctx.inputs)
+    pbox = initial_box((), {p: ctx.ranges[p] for p in ctx.params if p in ctx.ranges})
+    for f in e.args:
+        if _nonneg(f):
+            continue
+        if f.free_symbols & ins or not f.free_symbols <= set(pbox) or nonneg_boxes(f, sp.true, pbox) is None:
+            return None
+    return "factors"
+
+
 def _nonneg_by_any(e: sp.Expr, cond: sp.Basic, method: str, ctx: Context) -> bool:
-    """Replay one recorded method: interval arithmetic (:mod:`.interval_sign`) or a normalisation."""
+    """Replay one recorded method: interval arithmetic (:mod:`.interval_sign`), the factorwise
+    rule (:func:`_factors_job`) or a normalisation."""
+    if method == "factors":
+        return _factors_job(e, ctx) == method
     if interval_sign.is_method(method):
         return interval_sign.replay(e, cond, method, ctx, _nonneg_by)
     return _nonneg_by(e, method, ctx.interval, ctx.inputs)
@@ -148,6 +172,8 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
                     how.append("vacuous")
                     continue
             st, val = run.run(f"{tag}nonneg", 1.5, _nonneg_job, e, ctx.interval, ctx.inputs)
+            if not (st == "ok" and val):
+                st, val = run.run(f"{tag}nonneg factor by factor", 0.5, _factors_job, e, ctx)
             if not (st == "ok" and val):
                 st, val = run.run(f"{tag}interval arithmetic", 0.6, interval_sign.nonneg_job, e, cond, ctx,
                                   _nonneg_job)

@@ -1,0 +1,89 @@
+"""The stages of a staged spec as single-map specs, one per change of variables.
+
+A spec with ``stages:`` declares ``T = T_K ∘ … ∘ T_1`` with intermediate coordinates
+``y_1 … y_{K-1}`` (flat, one per input, each in a declared box ``B_k``) and densities
+``p_1 … p_{K-1}``; ``y_0 = u`` with ``p_0 = p_in`` on the cube, and the last map ``T_K``
+gives the outputs with ``p_K = pdf`` (the spec's measure).  Stage ``k`` becomes the
+ordinary spec :func:`stage_spec`:
+
+- inputs ``v`` on the unit cube, ``y_{k-1} = lo + (hi - lo)·v`` (the identity for the first
+  stage, whose inputs are the spec's own), input density ``vol(B_{k-1})·p_{k-1}(y_{k-1})``;
+- the map ``T_k(y_{k-1}(v))`` to the stage's coordinates (fresh output symbols, Lebesgue
+  measure, support the box ``B_k``) or, for the last stage, to the spec's outputs with the
+  spec's pdf, measure and support.
+
+Its identity ``det(J_vᵀJ_v)·p_k² = vol²·p_{k-1}²`` is the stage's own, since
+``J_v = J_{T_k}·diag(hi - lo)``.  :mod:`.symbolic.staged` composes them.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import sympy as sp
+
+from .model import Measure, Spec, Support
+
+
+def count(spec: Spec) -> int:
+    """The number of changes of variables of a staged spec (declared stages + the last map)."""
+    return len(spec.stages) + 1 if spec.stages else 0
+
+
+def _namer(spec: Spec):
+    """Names distinct from every name of the spec and from each other."""
+    taken = {s.name for s in spec.inputs} | {s.name for s in spec.outputs} | {p.name for p in spec.params}
+    taken |= {s.name for s, _ in spec.lets}
+
+    def fresh(stem: str) -> str:
+        name = stem
+        while name in taken:
+            name += "_"
+        taken.add(name)
+        return name
+    return fresh
+
+
+def stage_spec(spec: Spec, k: int) -> Spec:
+    """Stage ``k`` (0-based, ``k = len(spec.stages)`` the last map) as a single-map spec (module doc)."""
+    fresh = _namer(spec)
+    last = k == len(spec.stages)
+    if k == 0:
+        inputs, input_pdf, to_prev = tuple(spec.inputs), spec.input_pdf, {}
+    else:
+        prev = spec.stages[k - 1]
+        inputs, to_prev = [], {}
+        vol = sp.Integer(1)
+        for c, (lo, hi) in zip(prev.coords, prev.box):
+            unit = (lo, hi) == (0, 1)
+            # named after the coordinate when no rescale is needed: within this spec the
+            # coordinate itself never appears, only v does
+            v = sp.Symbol(c.name if unit else fresh(f"{c.name}_unit"), positive=True)
+            inputs.append(v)
+            to_prev[c] = v if unit else lo + (hi - lo) * v
+            vol *= hi - lo
+        inputs = tuple(inputs)
+        input_pdf = vol * prev.pdf.xreplace(to_prev)
+    smap = spec.stage_output if last else spec.stages[k].map
+    transform = tuple(e.xreplace(to_prev) for e in smap)
+    if last:
+        outputs, pdf, measure, support = spec.outputs, spec.pdf, spec.measure, spec.support
+    else:
+        st = spec.stages[k]
+        # a let coordinate is its own output symbol; an input passed through gets a fresh one
+        # (as does a coordinate that this stage's inputs are named after)
+        in_names = {v.name for v in inputs}
+        outputs = tuple(sp.Symbol(fresh(c.name + "_out"), real=True)
+                        if c in spec.inputs or c.name in in_names else c for c in st.coords)
+        pdf = st.pdf.xreplace(dict(zip(st.coords, outputs)))
+        measure = Measure(kind="lebesgue")
+        support = Support(domain="box", box=tuple((o, lo, hi) for o, (lo, hi) in zip(outputs, st.box)))
+    return replace(spec, name=f"{spec.name} stage {k + 1}", inputs=inputs, input_pdf=input_pdf, lets=(),
+                   outputs=outputs, transform_raw=transform, transform=transform, measure=measure, pdf=pdf,
+                   support=support, inverse=None, expect=None, stages=(), stage_output=())
+
+
+def describe(spec: Spec, k: int) -> str:
+    """``stage 2 (p1, p2 -> x, y, z)``: the stage and its coordinates, for messages."""
+    src = spec.inputs if k == 0 else spec.stages[k - 1].coords
+    dst = spec.outputs if k == len(spec.stages) else spec.stages[k].coords
+    return f"stage {k + 1} ({', '.join(map(str, src))} -> {', '.join(map(str, dst))})"
