@@ -102,7 +102,7 @@ def markdown(res: dict) -> str:
                      f"{c.get('PROVED', 0)}/{len(last['replay']['specs'])} PROVED from certificates")
     if (last.get("search") or {}).get("specs"):
         c = counts(last["search"]["specs"])
-        lines.append(f"- **last session, search** (wall-clock symbolic slices then, load average "
+        lines.append(f"- **last session, search** (load average "
                      f"{last['search'].get('load_avg_1min_at_start')}): "
                      f"{c.get('PROVED', 0)}/{len(last['search']['specs'])} PROVED")
     prev = {s["name"]: s["verdict"] for s in (base or {}).get("specs", [])}
