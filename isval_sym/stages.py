@@ -22,6 +22,7 @@ from dataclasses import replace
 import sympy as sp
 
 from .model import Measure, Spec, Support
+from .symbolic.core import fresh_namer
 
 
 def count(spec: Spec) -> int:
@@ -29,23 +30,9 @@ def count(spec: Spec) -> int:
     return len(spec.stages) + 1 if spec.stages else 0
 
 
-def _namer(spec: Spec):
-    """Names distinct from every name of the spec and from each other."""
-    taken = {s.name for s in spec.inputs} | {s.name for s in spec.outputs} | {p.name for p in spec.params}
-    taken |= {s.name for s, _ in spec.lets}
-
-    def fresh(stem: str) -> str:
-        name = stem
-        while name in taken:
-            name += "_"
-        taken.add(name)
-        return name
-    return fresh
-
-
 def stage_spec(spec: Spec, k: int) -> Spec:
     """Stage ``k`` (0-based, ``k = len(spec.stages)`` the last map) as a single-map spec (module doc)."""
-    fresh = _namer(spec)
+    fresh = fresh_namer(spec)    # names apart from every name of the spec and from each other
     last = k == len(spec.stages)
     if k == 0:
         inputs, input_pdf, to_prev = tuple(spec.inputs), spec.input_pdf, {}

@@ -98,7 +98,7 @@ def _spec_names(spec: Spec) -> set[str]:
     return names
 
 
-def _fresh_namer(spec: Spec) -> Callable[[str], str]:
+def fresh_namer(spec: Spec) -> Callable[[str], str]:
     """``stem`` made distinct from every spec name and every name given before: the stem
     itself (``t_u1``) unless a user symbol is called so, else ``t_u1_``, ``t_u1__``, ...
     (a user symbol named like an internal one would otherwise be the same sympy Symbol:
@@ -118,7 +118,7 @@ def make_context(spec: Spec, n_probes: int = 8) -> Context:
     """The :class:`Context` of ``spec``: interior symbols, interval substitutions and
     ``n_probes`` exact rational probe points (shifted Halton) inside the open box."""
     inputs = tuple(spec.inputs)
-    fresh_name = _fresh_namer(spec)
+    fresh_name = fresh_namer(spec)
     base: dict[sp.Symbol, sp.Symbol] = {}
     params, ranges = [], {}
     interval: dict[sp.Symbol, sp.Expr] = {}

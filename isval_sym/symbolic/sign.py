@@ -94,19 +94,32 @@ def _nonneg_by(e: sp.Expr, method: str, sub: dict[sp.Symbol, sp.Expr], inputs: t
     return False
 
 
+FACTOR_BOXES = 200    # branch-and-bound boxes per input-free factor (:func:`_factors_job`)
+
+
+def _factor_candidates(e: sp.Expr, ctx: Context) -> Optional[list[sp.Expr]]:
+    """The factors of ``e`` that are not structurally nonnegative, when each of them is free of
+    the inputs (only then can :func:`_factors_job` prove ``e >= 0``); else None.  Structural
+    checks only, so cheap enough to decide in the parent whether the job is worth a child."""
+    if not e.is_Mul:
+        return None
+    ins = set(ctx.inputs)
+    rest = [f for f in e.args if not _nonneg(f)]
+    if not rest or any(f.free_symbols & ins or not f.free_symbols <= set(ctx.ranges) for f in rest):
+        return None
+    return rest
+
+
 def _factors_job(e: sp.Expr, ctx: Context) -> Optional[str]:
     """``e >= 0`` factor by factor: each factor structurally (:func:`_nonneg`) or, a factor free
     of the inputs, by interval arithmetic on the param box (``1/(1 + cos(th))`` beside a
     ``Max(0, ·)``); "factors", else None."""
-    if not e.is_Mul:
+    rest = _factor_candidates(e, ctx)
+    if rest is None:
         return None
-    ins = set(ctx.inputs)
     pbox = initial_box((), {p: ctx.ranges[p] for p in ctx.params if p in ctx.ranges})
-    for f in e.args:
-        if _nonneg(f):
-            continue
-        if f.free_symbols & ins or not f.free_symbols <= set(pbox) or nonneg_boxes(f, sp.true, pbox) is None:
-            return None
+    if any(nonneg_boxes(f, sp.true, pbox, FACTOR_BOXES) is None for f in rest):
+        return None
     return "factors"
 
 
@@ -171,9 +184,11 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
                 if st == "ok" and val is False:
                     how.append("vacuous")
                     continue
-            st, val = run.run(f"{tag}nonneg", 1.5, _nonneg_job, e, ctx.interval, ctx.inputs)
-            if not (st == "ok" and val):
+            st, val = ("skipped", None)
+            if _factor_candidates(e, ctx) is not None:   # cheap, so before the normalisations
                 st, val = run.run(f"{tag}nonneg factor by factor", 0.5, _factors_job, e, ctx)
+            if not (st == "ok" and val):
+                st, val = run.run(f"{tag}nonneg", 1.5, _nonneg_job, e, ctx.interval, ctx.inputs)
             if not (st == "ok" and val):
                 st, val = run.run(f"{tag}interval arithmetic", 0.6, interval_sign.nonneg_job, e, cond, ctx,
                                   _nonneg_job)

@@ -18,7 +18,7 @@ from typing import Optional
 import sympy as sp
 
 from ..model import Spec
-from .core import Context, _fresh_namer, sstr
+from .core import Context, fresh_namer, sstr
 from .interval import Box, initial_box
 
 CHART = "sphere_zeta_phi"
@@ -33,7 +33,7 @@ def applies(spec: Spec) -> bool:
 
 def symbols(spec: Spec) -> tuple[sp.Symbol, sp.Symbol]:
     """The chart coordinates ζ, φ, named apart from every name of the spec."""
-    fresh = _fresh_namer(spec)
+    fresh = fresh_namer(spec)
     return sp.Symbol(fresh("zeta_chart"), real=True), sp.Symbol(fresh("phi_chart"), real=True)
 
 
