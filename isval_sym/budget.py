@@ -4,8 +4,13 @@
 child process.  The child is ended by the kernel after ``c`` seconds of its own CPU time
 (``ITIMER_PROF`` with SIGPROF's default action, which terminates it; RLIMIT_CPU one whole
 second later as a second net), and the parent waits at most ``t`` seconds of wall clock
-before killing it with SIGKILL, so the call returns within ``t`` plus a few tens of
-milliseconds whatever the child is doing (C loops included).
+before killing it with SIGKILL.  The wall clock only catches a child that stops using CPU:
+a child given a CPU limit that is still using CPU when ``t`` runs out (another job took its
+core) is given more wall clock, in windows of ``PROGRESS_WINDOW_S``, while each window shows
+CPU progress, up to ``EXTEND_FACTOR x t`` in all.  So the call returns within
+``EXTEND_FACTOR x t`` (``t`` for a child that stalls, or without a CPU limit) plus a few tens
+of milliseconds whatever the child is doing (C loops included), and the limit that ends a busy
+child is its CPU limit, not the machine's load.
 
 ``Budget`` is a total allowance of CPU seconds (this process's and its reaped children's,
 user + system) from which each strategy takes a slice.  CPU time barely depends on how
@@ -17,6 +22,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing as mp
+import os
 import resource
 import signal
 import time
@@ -60,6 +66,47 @@ def _reap(proc: Any) -> None:
 
 _CPU_SIGNALS = (-signal.SIGPROF, -signal.SIGXCPU, -signal.SIGKILL)
 
+EXTEND_FACTOR = 3.0
+"""A child with a CPU limit that keeps using CPU is waited for up to this many times its wall
+timeout (``run_limited``)."""
+
+PROGRESS_WINDOW_S = 0.25
+"""Past its wall timeout, a child is waited for window by window while each window shows at
+least one clock tick of CPU use (``/proc/PID/stat``)."""
+
+_TICK = float(os.sysconf("SC_CLK_TCK")) if hasattr(os, "sysconf") else 100.0
+
+
+def _proc_cpu(pid: int) -> Optional[float]:
+    """CPU seconds (user + system) process ``pid`` has used (``/proc/PID/stat`` fields 14 and
+    15), or None where that is not readable (not Linux, or the process is gone)."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / _TICK
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def _wait(recv: Any, proc: Any, timeout: float, extend: bool) -> bool:
+    """Wait for a message on ``recv``: ``timeout`` seconds, then (``extend``) window by window
+    while the child's CPU time grows, up to ``EXTEND_FACTOR x timeout`` in all.  True when a
+    message (or EOF) arrived."""
+    if recv.poll(timeout):
+        return True
+    if not extend:
+        return False
+    end = time.monotonic() + (EXTEND_FACTOR - 1.0) * timeout
+    last = _proc_cpu(proc.pid)
+    while last is not None and time.monotonic() < end:
+        if recv.poll(min(PROGRESS_WINDOW_S, max(0.0, end - time.monotonic()))):
+            return True
+        now = _proc_cpu(proc.pid)
+        if now is None or now <= last:
+            return False
+        last = now
+    return False
+
 
 def _children_cpu() -> float:
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -76,7 +123,8 @@ budget."""
 def run_limited(fn: Callable[..., Any], *args: Any, timeout: float,
                 cpu_limit: Optional[float] = None) -> tuple[str, Any]:
     """Run ``fn(*args)`` in a forked child with a hard limit of ``timeout`` seconds of wall
-    clock and, given ``cpu_limit``, that many seconds of its own CPU time.
+    clock and, given ``cpu_limit``, that many seconds of its own CPU time; a child with a CPU
+    limit still using CPU at ``timeout`` gets up to ``EXTEND_FACTOR x timeout`` (``_wait``).
 
     Returns ``("ok", value)``, ``("timeout", None)`` or ``("error", "ExcType: msg")``, and
     ``("cpu", None)`` when a child given ``cpu_limit`` CPU seconds was ended by that limit.
@@ -91,7 +139,7 @@ def run_limited(fn: Callable[..., Any], *args: Any, timeout: float,
     send.close()
     out: tuple[str, Any] = ("timeout", None)
     try:
-        if recv.poll(timeout):
+        if _wait(recv, proc, timeout, extend=cpu_limit is not None):
             try:
                 out = recv.recv()
             except (EOFError, OSError):

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from isval_sym import certificate, deadline
-from isval_sym.budget import WALL_FACTOR, Budget, run_limited
+from isval_sym.budget import EXTEND_FACTOR, WALL_FACTOR, Budget, run_limited
 from isval_sym.derive import derive
 from isval_sym.prove import (NUMERIC_FACTOR, NUMERIC_FLOOR, NUMERIC_SLICES, REPLAY_FACTOR, REPLAY_FLOOR, ProveOptions,
                              prove_path, prove_spec, replay_cpu, total_bound)
@@ -64,6 +64,8 @@ def test_deadline_zero_budget_runs_nothing() -> None:
 def test_total_bound_is_stated_in_parts() -> None:
     b = total_bound(8.0)
     assert b["total"] == b["load"] + b["symbolic"] + b["replay_wall"] + b["numeric_wall"]
+    # a child still using CPU at its backstop may be waited for EXTEND_FACTOR x; numerics not
+    assert b["hard_total"] == EXTEND_FACTOR * (b["load"] + b["symbolic"] + b["replay_wall"]) + b["numeric_wall"]
     assert b["numeric_cpu"] == NUMERIC_FACTOR * 8.0
     # certificate replays are inside the bound: a CPU limit, and its wall backstop counted
     assert b["replay_cpu"] == replay_cpu(8.0) == max(REPLAY_FLOOR, REPLAY_FACTOR * 8.0)
