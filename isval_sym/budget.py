@@ -6,9 +6,9 @@ child process.  The child is ended by the kernel after ``c`` seconds of its own 
 second later as a second net), and the parent waits at most ``t`` seconds of wall clock
 before killing it with SIGKILL.  The wall clock only catches a child that stops using CPU:
 a child given a CPU limit that is still using CPU when ``t`` runs out (another job took its
-core) is given more wall clock, in windows of ``PROGRESS_WINDOW_S``, while each window shows
-CPU progress, up to ``EXTEND_FACTOR x t`` in all.  So the call returns within
-``EXTEND_FACTOR x t`` (``t`` for a child that stalls, or without a CPU limit) plus a few tens
+core) is given more wall clock, in windows of ``deadline.PROGRESS_WINDOW_S``, while each window shows
+CPU progress, up to ``deadline.EXTEND_FACTOR x t`` in all.  So the call returns within
+``deadline.EXTEND_FACTOR x t`` (``t`` for a child that stalls, or without a CPU limit) plus a few tens
 of milliseconds whatever the child is doing (C loops included), and the limit that ends a busy
 child is its CPU limit, not the machine's load.
 
@@ -27,6 +27,8 @@ import resource
 import signal
 import time
 from typing import Any, Callable, Optional
+
+from . import deadline
 
 _CTX = mp.get_context("fork")
 _REAP_S = 0.1
@@ -66,14 +68,6 @@ def _reap(proc: Any) -> None:
 
 _CPU_SIGNALS = (-signal.SIGPROF, -signal.SIGXCPU, -signal.SIGKILL)
 
-EXTEND_FACTOR = 3.0
-"""A child with a CPU limit that keeps using CPU is waited for up to this many times its wall
-timeout (``run_limited``)."""
-
-PROGRESS_WINDOW_S = 0.25
-"""Past its wall timeout, a child is waited for window by window while each window shows at
-least one clock tick of CPU use (``/proc/PID/stat``)."""
-
 _TICK = float(os.sysconf("SC_CLK_TCK")) if hasattr(os, "sysconf") else 100.0
 
 
@@ -90,19 +84,20 @@ def _proc_cpu(pid: int) -> Optional[float]:
 
 def _wait(recv: Any, proc: Any, timeout: float, extend: bool) -> bool:
     """Wait for a message on ``recv``: ``timeout`` seconds, then (``extend``) window by window
-    while the child's CPU time grows, up to ``EXTEND_FACTOR x timeout`` in all.  True when a
+    while the child's CPU time grows (by at least one clock tick of ``/proc/PID/stat``), up to
+    ``deadline.EXTEND_FACTOR x timeout`` in all.  True when a
     message (or EOF) arrived."""
     if recv.poll(timeout):
         return True
     if not extend:
         return False
-    end = time.monotonic() + (EXTEND_FACTOR - 1.0) * timeout
+    end = time.monotonic() + (deadline.EXTEND_FACTOR - 1.0) * timeout
     last = _proc_cpu(proc.pid)
     while last is not None and time.monotonic() < end:
-        if recv.poll(min(PROGRESS_WINDOW_S, max(0.0, end - time.monotonic()))):
+        if recv.poll(min(deadline.PROGRESS_WINDOW_S, max(0.0, end - time.monotonic()))):
             return True
         now = _proc_cpu(proc.pid)
-        if now is None or now <= last:
+        if now is None or now - last < deadline.PROGRESS_TICK_S / 2:   # not one tick
             return False
         last = now
     return False
@@ -124,7 +119,7 @@ def run_limited(fn: Callable[..., Any], *args: Any, timeout: float,
                 cpu_limit: Optional[float] = None) -> tuple[str, Any]:
     """Run ``fn(*args)`` in a forked child with a hard limit of ``timeout`` seconds of wall
     clock and, given ``cpu_limit``, that many seconds of its own CPU time; a child with a CPU
-    limit still using CPU at ``timeout`` gets up to ``EXTEND_FACTOR x timeout`` (``_wait``).
+    limit still using CPU at ``timeout`` gets up to ``deadline.EXTEND_FACTOR x timeout`` (``_wait``).
 
     Returns ``("ok", value)``, ``("timeout", None)`` or ``("error", "ExcType: msg")``, and
     ``("cpu", None)`` when a child given ``cpu_limit`` CPU seconds was ended by that limit.
@@ -162,8 +157,7 @@ def cpu_backstop(cpu_s: float, wall_factor: float) -> float:
     """The wall-clock backstop of a child given ``cpu_s`` CPU seconds (``run_limited``'s
     ``cpu_limit``): ``wall_factor x cpu_s x deadline.contention()``, so other jobs slowing the
     child never end it (its CPU limit does); only a child that stops using CPU is caught."""
-    from .deadline import contention
-    return wall_factor * cpu_s * contention()
+    return wall_factor * cpu_s * deadline.contention()
 
 
 def cpu_seconds() -> float:

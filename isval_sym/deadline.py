@@ -7,6 +7,10 @@ process boundary.  ``run(fn, cpu_s, wall_s)`` evaluates ``fn()`` with two interv
 - ``ITIMER_PROF`` after ``cpu_s`` seconds of this process's CPU time (user + system): the
   primary limit, nearly independent of how loaded the machine is, so verdicts reproduce;
 - ``ITIMER_REAL`` after ``wall_s`` seconds of wall clock: the backstop that bounds the run.
+  It only ends work that stopped using CPU: when it fires while this process's CPU time is
+  still growing (the machine got busier after ``contention`` was measured), it is re-armed
+  for ``PROGRESS_WINDOW_S``, window by window while each shows CPU progress, up to
+  ``EXTEND_FACTOR x wall_s`` in all (the same rule as ``budget.run_limited``'s children).
 
 Either raises :class:`OutOfTime` (a ``BaseException``, so no ``except Exception`` in a
 library swallows it) at the next Python bytecode; ``run`` returns ``(value, usage)`` or
@@ -32,6 +36,19 @@ from typing import Any, Callable, Optional, TypeVar
 
 T = TypeVar("T")
 
+
+EXTEND_FACTOR = 3.0
+"""Work still using CPU at its wall-clock backstop is given up to this many times that
+backstop in all (``run`` here, ``budget.run_limited`` for a child)."""
+
+PROGRESS_WINDOW_S = 0.25
+"""Past its backstop, work is given more wall clock window by window while each window shows
+CPU progress of at least ``PROGRESS_TICK_S``."""
+
+PROGRESS_TICK_S = 0.01
+"""The CPU time a window must show to count as progress: one clock tick (Linux's
+``/proc/PID/stat`` counts in 10 ms ticks); the signal handling of a sleeping process uses far
+less, a process given an eighth of a core (``MAX_STRETCH``) 30 ms per window."""
 
 MAX_STRETCH = 8.0
 """The most a wall-clock backstop is stretched by contention (``contention``)."""
@@ -100,6 +117,22 @@ def _raise(kind: str) -> Callable[[int, Any], None]:
     return handler
 
 
+def _alarm(wall_s: float) -> Callable[[int, Any], None]:
+    """The SIGALRM handler of :func:`run`: re-arm for ``PROGRESS_WINDOW_S`` while this
+    process's CPU time grows and the total stays within ``EXTEND_FACTOR x wall_s``, else
+    raise ``OutOfTime("wall clock")``."""
+    state = {"cpu": time.process_time(), "end": time.monotonic() + (EXTEND_FACTOR - 1.0) * wall_s}
+
+    def handler(signum: int, frame: Any) -> None:
+        now, left = time.process_time(), state["end"] - time.monotonic()
+        if now - state["cpu"] >= PROGRESS_TICK_S and left > 0:
+            state["cpu"] = now
+            signal.setitimer(signal.ITIMER_REAL, min(PROGRESS_WINDOW_S, left))
+            return
+        raise OutOfTime("wall clock")
+    return handler
+
+
 def run(fn: Callable[[], T], cpu_s: float, wall_s: float, stretch: float = 1.0) -> tuple[Optional[T], Usage]:
     """``fn()`` under the two limits (module doc); the wall clock armed is ``wall_s x stretch``
     (pass ``contention()`` so that a slice slowed by other jobs still ends by its CPU limit)."""
@@ -116,7 +149,7 @@ def run(fn: Callable[[], T], cpu_s: float, wall_s: float, stretch: float = 1.0) 
         return None, use
     outer = signal.getitimer(signal.ITIMER_PROF)[0]   # an enclosing CPU limit (budget.run_limited's child)
     old_prof = signal.signal(signal.SIGPROF, _raise("cpu time"))
-    old_alrm = signal.signal(signal.SIGALRM, _raise("wall clock"))
+    old_alrm = signal.signal(signal.SIGALRM, _alarm(wall_s))
     value: Optional[T] = None
     try:
         signal.setitimer(signal.ITIMER_PROF, cpu_s)
@@ -134,6 +167,6 @@ def run(fn: Callable[[], T], cpu_s: float, wall_s: float, stretch: float = 1.0) 
         use.cpu, use.wall = time.process_time() - c0, time.monotonic() - w0
         if outer > 0:   # re-arm the enclosing limit with what is left of it (at once if none)
             signal.setitimer(signal.ITIMER_PROF, max(outer - use.cpu, 1e-3))
-    if use.ended_by is None and (use.cpu > cpu_s or use.wall > wall_s):   # the signal was lost
+    if use.ended_by is None and (use.cpu > cpu_s or use.wall > EXTEND_FACTOR * wall_s):   # the signal was lost
         value, use.ended_by = None, "cpu time" if use.cpu > cpu_s else "wall clock"
     return value, use

@@ -23,7 +23,7 @@ from typing import Callable, Optional
 
 from . import certificate, chi2, coverage, deadline, image_normalisation, numeric, qmc, symbolic
 from . import inverse as inverse_check
-from .budget import EXTEND_FACTOR, WALL_FACTOR, Budget
+from .budget import WALL_FACTOR, Budget
 from .derive import Derivation, derive
 from .errors import SpecError
 from .model import Spec
@@ -85,10 +85,10 @@ def total_bound(timeout: float, floor: float = NUMERIC_FLOOR, stretch: float = 1
     appear, since a certificate that fails to replay under ``--write-proofs`` is searched again.
     Process start-up is outside it.
 
-    ``hard_total`` covers a machine whose contention rises after it was measured: a child
-    still using CPU at its wall backstop is waited for up to ``budget.EXTEND_FACTOR`` x that
-    (``budget.run_limited``), so the three child parts may stretch that much; the numeric
-    slices run in this process and do not."""
+    ``hard_total`` covers a machine whose contention rises after it was measured: work still
+    using CPU at its wall backstop is given up to ``deadline.EXTEND_FACTOR`` x that (a child in
+    ``budget.run_limited``, a numeric slice in ``deadline.run``), so every part may stretch
+    that much."""
     from .loading import LOAD_FLOOR_S
     numeric = WALL_FACTOR * numeric_cpu(timeout, floor) * stretch
     search = WALL_FACTOR * timeout * stretch
@@ -97,7 +97,7 @@ def total_bound(timeout: float, floor: float = NUMERIC_FLOOR, stretch: float = 1
     return {"load": load, "symbolic": search, "symbolic_cpu": float(timeout), "replay_cpu": replay_cpu(timeout),
             "replay_wall": replay, "numeric_wall": numeric, "numeric_cpu": numeric_cpu(timeout, floor),
             "total": load + search + replay + numeric,
-            "hard_total": EXTEND_FACTOR * (load + search + replay) + numeric}
+            "hard_total": deadline.EXTEND_FACTOR * (load + search + replay + numeric)}
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ import time
 import pytest
 import sympy as sp
 
-from isval_sym import budget
+from isval_sym import deadline
 from isval_sym.budget import Budget, run_limited
 
 
@@ -98,7 +98,7 @@ def test_a_child_still_using_cpu_at_its_wall_timeout_is_ended_by_its_cpu_limit(
     """0.25 CPU seconds cannot fit in 0.2 s of wall clock: only the extension for a child that
     keeps using CPU lets the CPU limit, not the wall clock, end it (EXTEND_FACTOR raised so the
     extension outlasts any load)."""
-    monkeypatch.setattr(budget, "EXTEND_FACTOR", 40.0)
+    monkeypatch.setattr(deadline, "EXTEND_FACTOR", 40.0)
     assert run_limited(_spin, timeout=0.2, cpu_limit=0.25) == ("cpu", None)
     assert mp.active_children() == []
 
@@ -106,13 +106,13 @@ def test_a_child_still_using_cpu_at_its_wall_timeout_is_ended_by_its_cpu_limit(
 def test_a_sleeping_child_gets_no_extension(monkeypatch: pytest.MonkeyPatch) -> None:
     """A child that uses no CPU past its timeout is ended there: had it been waited for, it
     would have woken after 3 s and returned ("ok", None)."""
-    monkeypatch.setattr(budget, "EXTEND_FACTOR", 40.0)
+    monkeypatch.setattr(deadline, "EXTEND_FACTOR", 40.0)
     assert run_limited(_sleep, 3.0, timeout=0.2, cpu_limit=5.0) == ("timeout", None)
 
 
 def test_without_a_cpu_limit_the_wall_timeout_is_final(monkeypatch: pytest.MonkeyPatch) -> None:
     """No CPU limit, no extension: a busy child needing 1 s is ended at 0.2 s."""
-    monkeypatch.setattr(budget, "EXTEND_FACTOR", 40.0)
+    monkeypatch.setattr(deadline, "EXTEND_FACTOR", 40.0)
     assert run_limited(_burn, 1.0, timeout=0.2) == ("timeout", None)
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from isval_sym import certificate, deadline
-from isval_sym.budget import EXTEND_FACTOR, WALL_FACTOR, Budget, run_limited
+from isval_sym.budget import WALL_FACTOR, Budget, run_limited
 from isval_sym.derive import derive
 from isval_sym.prove import (NUMERIC_FACTOR, NUMERIC_FLOOR, NUMERIC_SLICES, REPLAY_FACTOR, REPLAY_FLOOR, ProveOptions,
                              prove_path, prove_spec, replay_cpu, total_bound)
@@ -50,6 +50,27 @@ def test_deadline_discards_a_value_computed_past_a_lost_signal() -> None:
     assert value is None and use.ended_by == "cpu time" and use.cpu >= 0.3
 
 
+def _burn_cpu(seconds: float) -> str:
+    t0 = time.process_time()
+    while time.process_time() - t0 < seconds:
+        pass
+    return "finished"
+
+
+def test_deadline_gives_work_still_using_cpu_more_wall_clock(monkeypatch: pytest.MonkeyPatch) -> None:
+    """0.15 CPU seconds cannot fit in 0.1 s of wall clock: the work finishes only because the
+    backstop is re-armed while it keeps using CPU (EXTEND_FACTOR raised past any load)."""
+    monkeypatch.setattr(deadline, "EXTEND_FACTOR", 40.0)
+    value, use = deadline.run(lambda: _burn_cpu(0.15), cpu_s=30.0, wall_s=0.1)
+    assert (value, use.ended_by) == ("finished", None) and use.wall > 0.1
+
+
+def test_deadline_gives_a_sleeper_no_extension(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(deadline, "EXTEND_FACTOR", 40.0)
+    value, use = deadline.run(lambda: time.sleep(2.0) or "finished", cpu_s=30.0, wall_s=0.1)
+    assert (value, use.ended_by) == (None, "wall clock")
+
+
 def test_deadline_wall_clock_backstop_stops_a_sleeper() -> None:
     value, use = deadline.run(lambda: time.sleep(30), cpu_s=30.0, wall_s=0.05)
     assert value is None and use.ended_by == "wall clock"
@@ -64,8 +85,8 @@ def test_deadline_zero_budget_runs_nothing() -> None:
 def test_total_bound_is_stated_in_parts() -> None:
     b = total_bound(8.0)
     assert b["total"] == b["load"] + b["symbolic"] + b["replay_wall"] + b["numeric_wall"]
-    # a child still using CPU at its backstop may be waited for EXTEND_FACTOR x; numerics not
-    assert b["hard_total"] == EXTEND_FACTOR * (b["load"] + b["symbolic"] + b["replay_wall"]) + b["numeric_wall"]
+    # work still using CPU at its backstop may be given EXTEND_FACTOR x that
+    assert b["hard_total"] == pytest.approx(deadline.EXTEND_FACTOR * b["total"])
     assert b["numeric_cpu"] == NUMERIC_FACTOR * 8.0
     # certificate replays are inside the bound: a CPU limit, and its wall backstop counted
     assert b["replay_cpu"] == replay_cpu(8.0) == max(REPLAY_FLOOR, REPLAY_FACTOR * 8.0)
