@@ -5,6 +5,11 @@ pytest-xdist, one run shared by every worker through a lock file; its JSON parse
 strictly), read by every test that needs the bundled library's verdicts or its JSON.
 The slow items run first (longest first packs xdist's workers better).  ``pytest
 --fast`` skips the tests marked ``slow``; the full suite (CI, README) runs them.
+
+The session writes bytecode caches even where ``PYTHONDONTWRITEBYTECODE`` is set (the xdist
+workers and the few hundred interpreters the tests start inherit this environment): without
+them every one of those interpreters compiles this package, and pytest re-rewrites the
+assertions of every plugin it loads, from source (about 0.3 s and 1.7 s per interpreter).
 """
 from __future__ import annotations
 
@@ -19,6 +24,9 @@ from typing import Any
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)   # for the interpreters started from here on
+sys.dont_write_bytecode = False
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

@@ -25,7 +25,9 @@ QUADRANT_PY = ROOT / "tests" / "impls" / "folds" / "quadrant_sign.py"
 
 
 def pytest_run(cwd: Path, *args: str, timeout: float = 900) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *args], cwd=cwd,
+    # hypothesis's own plugin is not under test here (and costs each run an import)
+    return subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-p", "no:hypothesispytest",
+                           *args], cwd=cwd,
                           capture_output=True, text=True, timeout=timeout)
 
 
