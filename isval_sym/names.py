@@ -17,7 +17,7 @@ from __future__ import annotations
 import functools
 import keyword
 from importlib import resources
-from typing import Any, Collection, Iterable, Mapping, Optional, Sequence
+from typing import Any, Collection, Iterable, Mapping, Sequence
 
 import sympy as sp
 
