@@ -4,13 +4,13 @@
 child process.  The child is ended by the kernel after ``c`` seconds of its own CPU time
 (``ITIMER_PROF`` with SIGPROF's default action, which terminates it; RLIMIT_CPU one whole
 second later as a second net), and the parent waits at most ``t`` seconds of wall clock
-before killing it with SIGKILL.  The wall clock only catches a child that stops using CPU:
-a child given a CPU limit that is still using CPU when ``t`` runs out (another job took its
-core) is given more wall clock, in windows of ``deadline.PROGRESS_WINDOW_S``, while each window shows
-CPU progress, up to ``deadline.EXTEND_FACTOR x t`` in all.  So the call returns within
-``deadline.EXTEND_FACTOR x t`` (``t`` for a child that stalls, or without a CPU limit) plus a few tens
-of milliseconds whatever the child is doing (C loops included), and the limit that ends a busy
-child is its CPU limit, not the machine's load.
+before killing it with SIGKILL.  The wall clock only catches a child that stops using
+CPU: a child given a CPU limit that is still using CPU when ``t`` runs out (another job
+took its core) is given more wall clock, in windows of ``deadline.PROGRESS_WINDOW_S``,
+while each window shows CPU progress, up to ``deadline.EXTEND_FACTOR x t`` in all.  So the
+call returns within ``deadline.EXTEND_FACTOR x t`` (``t`` for a child that stalls, or
+without a CPU limit) plus a few tens of milliseconds whatever the child is doing (C loops
+included), and the limit that ends a busy child is its CPU limit, not the machine's load.
 
 ``Budget`` is a total allowance of CPU seconds (this process's and its reaped children's,
 user + system) from which each strategy takes a slice.  CPU time barely depends on how
@@ -85,8 +85,7 @@ def _proc_cpu(pid: int) -> Optional[float]:
 def _wait(recv: Any, proc: Any, timeout: float, extend: bool) -> bool:
     """Wait for a message on ``recv``: ``timeout`` seconds, then (``extend``) window by window
     while the child's CPU time grows (by at least one clock tick of ``/proc/PID/stat``), up to
-    ``deadline.EXTEND_FACTOR x timeout`` in all.  True when a
-    message (or EOF) arrived."""
+    ``deadline.EXTEND_FACTOR x timeout`` in all.  True when a message (or EOF) arrived."""
     if recv.poll(timeout):
         return True
     if not extend:

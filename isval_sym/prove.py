@@ -94,10 +94,10 @@ def total_bound(timeout: float, floor: float = NUMERIC_FLOOR, stretch: float = 1
     search = WALL_FACTOR * timeout * stretch
     load = WALL_FACTOR * max(LOAD_SHARE * timeout, LOAD_FLOOR_S) * stretch
     replay = certificate.replay_wall(replay_cpu(timeout)) * stretch
+    total = load + search + replay + numeric
     return {"load": load, "symbolic": search, "symbolic_cpu": float(timeout), "replay_cpu": replay_cpu(timeout),
             "replay_wall": replay, "numeric_wall": numeric, "numeric_cpu": numeric_cpu(timeout, floor),
-            "total": load + search + replay + numeric,
-            "hard_total": deadline.EXTEND_FACTOR * (load + search + replay + numeric)}
+            "total": total, "hard_total": deadline.EXTEND_FACTOR * total}
 
 
 @dataclass(frozen=True)
