@@ -15,8 +15,11 @@ included), and the limit that ends a busy child is its CPU limit, not the machin
 ``Budget`` is a total allowance of CPU seconds (this process's and its reaped children's,
 user + system) from which each strategy takes a slice.  CPU time barely depends on how
 busy the machine is, so a search given a budget tries the same strategies idle and under
-load; the wall clock (``cpu_backstop``, stretched by the machine's contention) is only the
-outer safety net.  The deterministic limits (expression size) live with the strategies.
+load.  A child that stalls is ended by its own wall backstop (``cpu_backstop``, stretched
+by the machine's contention) and is charged its whole slice, so stalls spend the budget
+too; the wall clock passing while children compute (the machine got busier) never does.
+The budget's own wall clock is only the outer net, ``EXTEND_FACTOR`` times the stretched
+backstop of its total.  The deterministic limits (expression size) live with the strategies.
 """
 from __future__ import annotations
 
@@ -108,10 +111,11 @@ def _children_cpu() -> float:
 
 
 _UNMEASURED = [0.0]
-"""CPU seconds that children ended by their CPU limit were granted but rusage did not show
-(the kernel's timer and its rusage accounting differ by a few per cent): ``cpu_seconds``
-counts such a child as having used its whole limit, so slices never add up to more than a
-budget."""
+"""CPU seconds that children ended by a limit were granted but rusage did not show:
+``cpu_seconds`` counts a child ended by its CPU limit (the kernel's timer and its rusage
+accounting differ by a few per cent) or by its wall clock (it stopped using CPU) as having
+used its whole CPU limit.  So slices never add up to more than a budget, and a child that
+stalls spends its slice of the budget as surely as one that computes."""
 
 
 def run_limited(fn: Callable[..., Any], *args: Any, timeout: float,
@@ -148,7 +152,7 @@ def run_limited(fn: Callable[..., Any], *args: Any, timeout: float,
         if proc.is_alive():
             proc.kill()
         _reap(proc)
-        if out[0] == "cpu" and cpu_limit is not None:
+        if out[0] in ("cpu", "timeout") and cpu_limit is not None:
             _UNMEASURED[0] += max(0.0, float(cpu_limit) - (_children_cpu() - c0))
 
 
@@ -174,14 +178,19 @@ slice (``prove``), a loading child (``loading``), a replay child (``certificate`
 
 class Budget:
     """A total of ``total`` CPU seconds, counted from construction: what this process and
-    the children it has reaped since (each strategy's killed child) used, user + system.
+    the children it has reaped since (each strategy's killed child) used, user + system,
+    a child ended by a limit counted as having used its whole slice (``_UNMEASURED``).
 
     Every child of a strategy is reaped before ``run_limited`` returns, so after each
     strategy ``elapsed`` includes all it used, and a slice handed out never exceeds what is
-    left.  A wall-clock backstop of ``WALL_FACTOR x total x contention`` (measured at
-    construction) bounds the whole budget, for children that stop using CPU.  ``scale``
-    multiplies every per-strategy cap asked of :meth:`slice` (a larger total budget gives
-    each strategy proportionally more time, not just more strategies).
+    left.  Each child's wall clock is ``cpu_backstop`` of its slice (stretched while it keeps
+    computing, ``run_limited``); a child that stalls is ended there and spends its slice, so
+    the budget's wall clock is bounded by ``WALL_FACTOR x total x contention`` (plus the
+    extensions of children that compute).  ``wall_total``, ``deadline.EXTEND_FACTOR`` times
+    that (contention measured at construction), is the outer net for everything else: past
+    it, nothing more is handed out.  ``scale`` multiplies every per-strategy cap asked of
+    :meth:`slice` (a larger total budget gives each strategy proportionally more time, not
+    just more strategies).
     """
 
     def __init__(self, total: float = 8.0, scale: float = 1.0) -> None:
@@ -189,18 +198,18 @@ class Budget:
         self.scale = float(scale)
         self._c0 = cpu_seconds()
         self._w0 = time.monotonic()
-        self.wall_total = cpu_backstop(self.total, WALL_FACTOR)
+        self.wall_total = deadline.EXTEND_FACTOR * cpu_backstop(self.total, WALL_FACTOR)
 
     def elapsed(self) -> float:
         """CPU seconds used since construction (this process and its reaped children)."""
         return cpu_seconds() - self._c0
 
     def wall_left(self) -> float:
-        """Seconds of the wall-clock backstop left (never negative)."""
+        """Seconds of the outer wall-clock net (``wall_total``) left (never negative)."""
         return max(0.0, self.wall_total - (time.monotonic() - self._w0))
 
     def remaining(self) -> float:
-        """CPU seconds left (never negative); 0 once the wall backstop is spent."""
+        """CPU seconds left (never negative); 0 once the outer wall-clock net is spent."""
         if self.wall_left() <= 0.0:
             return 0.0
         return max(0.0, self.total - self.elapsed())
@@ -211,7 +220,7 @@ class Budget:
 
     def backstop(self, cpu_s: float) -> float:
         """The wall clock armed for a child given ``cpu_s`` CPU seconds of this budget:
-        ``cpu_backstop(cpu_s, WALL_FACTOR)``, at most what is left of the budget's own."""
+        ``cpu_backstop(cpu_s, WALL_FACTOR)``, at most what is left of the outer net."""
         return min(cpu_backstop(cpu_s, WALL_FACTOR), self.wall_left())
 
     def expired(self) -> bool:

@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 from isval_sym import deadline
-from isval_sym.budget import Budget, run_limited
+from isval_sym.budget import WALL_FACTOR, Budget, run_limited
 
 
 def _spin() -> None:
@@ -135,12 +135,28 @@ def test_a_cpu_limit_below_a_second_ends_the_child_at_that_limit() -> None:
     assert 0.15 <= b.elapsed() < 0.7
 
 
-def test_a_sleeping_child_is_ended_by_the_budgets_wall_backstop() -> None:
-    """A child that stops using CPU never reaches its CPU limit: the wall backstop ends it,
-    and the whole budget's wall clock is bounded by WALL_FACTOR x its CPU seconds."""
+def test_a_sleeping_child_is_ended_by_its_wall_backstop_and_spends_its_slice() -> None:
+    """A child that stops using CPU never reaches its CPU limit: its wall backstop ends it, and
+    it is charged its whole slice, so a budget of 0.2 s in slices of 0.1 s is spent by two such
+    children (a third only if rusage rounding left a sliver), each within its own backstop."""
     b = Budget(0.2)
-    t0 = time.monotonic()
+    rounds = 0
     while b.remaining() > 0:
-        st, _ = run_limited(_sleep, 60.0, timeout=b.backstop(b.slice(0.1)), cpu_limit=b.slice(0.1))
-        assert st == "timeout"
-    assert time.monotonic() - t0 <= b.wall_total + 1.0
+        cpu = b.slice(0.1)
+        wall = b.backstop(cpu)
+        t0 = time.monotonic()
+        assert run_limited(_sleep, 60.0, timeout=wall, cpu_limit=cpu) == ("timeout", None)
+        assert time.monotonic() - t0 <= wall + 1.0    # no extension: it used no CPU
+        rounds += 1
+        assert rounds <= 3
+    assert b.expired() and b.wall_left() > 0    # spent by the charges, not by the wall clock
+
+
+def test_wall_clock_passing_while_nothing_stalls_does_not_spend_the_budget() -> None:
+    """The wall clock running on (here: this process sleeping past WALL_FACTOR x the budget, as
+    when other jobs take the cores) leaves the CPU allowance intact: a later slice is as large,
+    and its child is still ended by its CPU limit."""
+    b = Budget(0.3)
+    time.sleep(WALL_FACTOR * 0.3 * 1.2)
+    assert b.slice(0.25) == pytest.approx(0.25, abs=0.02)
+    assert run_limited(_spin, timeout=b.backstop(0.25), cpu_limit=0.25) == ("cpu", None)

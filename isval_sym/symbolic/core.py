@@ -531,7 +531,7 @@ class Runner:
             self.tried.append({"strategy": label, "seconds": 0.0, "outcome": "skipped",
                                "ended_by": (f"cpu time (budget of {self.budget.total:g} s spent)"
                                             if self.budget.wall_left() > 0 else
-                                            f"wall clock (backstop of the {self.budget.total:g} s CPU budget spent)")})
+                                            f"wall clock (outer net of the {self.budget.total:g} s CPU budget spent)")})
             return ("timeout", None)
         t0 = time.monotonic()
         if INLINE:   # inside the replay child, whose CPU and wall limits bound this call
