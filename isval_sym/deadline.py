@@ -111,26 +111,44 @@ class Usage:
                 "seconds": {"cpu": g(self.cpu), "wall": g(self.wall), "contention": g(self.stretch)}}
 
 
-def _raise(kind: str) -> Callable[[int, Any], None]:
-    def handler(signum: int, frame: Any) -> None:
+def _handlers(wall_s: float) -> tuple[dict[str, Any], Callable[[int, Any], None], Callable[[int, Any], None]]:
+    """The shared state and the SIGPROF and SIGALRM handlers of :func:`run`.
+
+    SIGPROF raises ``OutOfTime("cpu time")``.  SIGALRM re-arms the wall clock for
+    ``PROGRESS_WINDOW_S`` while this process's CPU time grows and the total stays within
+    ``EXTEND_FACTOR x wall_s``, else raises ``OutOfTime("wall clock")``.  Either does nothing
+    once ``state["live"]`` is False: the first raise clears it, and so does ``run`` as soon as
+    ``fn`` is done.  So at most one ``OutOfTime`` is ever raised (inside ``fn`` or as ``run``
+    starts its teardown, where it is caught), and a late handler neither raises outside ``run``
+    nor re-arms a timer after it was disarmed (whose signal, its handler restored to the
+    default, would end the process)."""
+    state: dict[str, Any] = {"live": True, "cpu": time.process_time(),
+                             "end": time.monotonic() + (EXTEND_FACTOR - 1.0) * wall_s}
+
+    def out_of(kind: str) -> None:
+        state["live"] = False
         raise OutOfTime(kind)
-    return handler
 
+    def on_prof(signum: int, frame: Any) -> None:
+        if state["live"]:
+            out_of("cpu time")
 
-def _alarm(wall_s: float) -> Callable[[int, Any], None]:
-    """The SIGALRM handler of :func:`run`: re-arm for ``PROGRESS_WINDOW_S`` while this
-    process's CPU time grows and the total stays within ``EXTEND_FACTOR x wall_s``, else
-    raise ``OutOfTime("wall clock")``."""
-    state = {"cpu": time.process_time(), "end": time.monotonic() + (EXTEND_FACTOR - 1.0) * wall_s}
-
-    def handler(signum: int, frame: Any) -> None:
+    def on_alarm(signum: int, frame: Any) -> None:
+        if not state["live"]:
+            return
         now, left = time.process_time(), state["end"] - time.monotonic()
         if now - state["cpu"] >= PROGRESS_TICK_S and left > 0:
             state["cpu"] = now
             signal.setitimer(signal.ITIMER_REAL, min(PROGRESS_WINDOW_S, left))
             return
-        raise OutOfTime("wall clock")
-    return handler
+        out_of("wall clock")
+    return state, on_prof, on_alarm
+
+
+def _disarm(state: dict[str, Any]) -> None:
+    state["live"] = False
+    signal.setitimer(signal.ITIMER_PROF, 0)
+    signal.setitimer(signal.ITIMER_REAL, 0)
 
 
 def run(fn: Callable[[], T], cpu_s: float, wall_s: float, stretch: float = 1.0) -> tuple[Optional[T], Usage]:
@@ -148,8 +166,9 @@ def run(fn: Callable[[], T], cpu_s: float, wall_s: float, stretch: float = 1.0) 
         use.ended_by = "cpu time" if cpu_s <= 0 else "wall clock"
         return None, use
     outer = signal.getitimer(signal.ITIMER_PROF)[0]   # an enclosing CPU limit (budget.run_limited's child)
-    old_prof = signal.signal(signal.SIGPROF, _raise("cpu time"))
-    old_alrm = signal.signal(signal.SIGALRM, _alarm(wall_s))
+    state, on_prof, on_alarm = _handlers(wall_s)
+    old_prof = signal.signal(signal.SIGPROF, on_prof)
+    old_alrm = signal.signal(signal.SIGALRM, on_alarm)
     value: Optional[T] = None
     try:
         signal.setitimer(signal.ITIMER_PROF, cpu_s)
@@ -157,11 +176,11 @@ def run(fn: Callable[[], T], cpu_s: float, wall_s: float, stretch: float = 1.0) 
         try:
             value = fn()
         finally:
-            signal.setitimer(signal.ITIMER_PROF, 0)
-            signal.setitimer(signal.ITIMER_REAL, 0)
+            _disarm(state)
     except OutOfTime as exc:
         value, use.ended_by = None, exc.kind
     finally:
+        _disarm(state)   # again: an OutOfTime raised as the first teardown began skipped it
         signal.signal(signal.SIGPROF, old_prof)
         signal.signal(signal.SIGALRM, old_alrm)
         use.cpu, use.wall = time.process_time() - c0, time.monotonic() - w0

@@ -4,6 +4,7 @@ check that cannot finish in its slice is UNKNOWN, saying what was done."""
 from __future__ import annotations
 
 import os
+import signal
 import time
 from pathlib import Path
 
@@ -74,6 +75,22 @@ def test_deadline_gives_a_sleeper_no_extension(monkeypatch: pytest.MonkeyPatch) 
 def test_deadline_wall_clock_backstop_stops_a_sleeper() -> None:
     value, use = deadline.run(lambda: time.sleep(30), cpu_s=30.0, wall_s=0.05)
     assert value is None and use.ended_by == "wall clock"
+
+
+def test_deadline_leaves_no_timer_armed_whenever_its_limits_fire() -> None:
+    """Limits of microseconds fire anywhere in ``run``, its teardown included: no timer may be
+    left armed afterwards (its signal, the handler restored to the default, would end the
+    process: an xdist worker crashed so), and no OutOfTime escapes.  Before the teardown
+    ignored late handlers, about one run in five left a timer armed here."""
+    def work() -> int:
+        return sum(range(200))
+    ends = set()
+    for i in range(3000):
+        value, use = deadline.run(work, 1e-5 * (1 + i % 7), 1e-5 * (1 + i % 5))
+        ends.add(use.ended_by)
+        armed = (signal.getitimer(signal.ITIMER_REAL)[0], signal.getitimer(signal.ITIMER_PROF)[0])
+        assert armed == (0.0, 0.0), (i, use.ended_by)
+    assert {None, "wall clock"} <= ends      # both ways of ending were exercised
 
 
 def test_deadline_zero_budget_runs_nothing() -> None:
