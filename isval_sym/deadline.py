@@ -99,16 +99,19 @@ class Usage:
     ended_by: Optional[str] = None      # None, "cpu time" or "wall clock"
     limited: bool = True
     stretch: float = 1.0                # the wall clock armed was wall_limit x stretch (contention)
+    extended: float = 0.0               # wall seconds granted past the armed backstop (CPU progress)
 
     def to_json(self) -> dict[str, Any]:
         def g(v: float) -> float:
             return float(f"{v:.4g}")
         # the measured times and the machine's contention go under "seconds" (like every timing
         # of a report): the rest is deterministic, so two runs' JSON agree once timings are
-        # stripped; "wall_limit_s" is the stated (idle) backstop, armed x seconds.contention
+        # stripped; "wall_limit_s" is the stated (idle) backstop, armed x seconds.contention, and
+        # seconds.extended the wall clock granted past it while the work kept using CPU
         return {"cpu_limit_s": g(self.cpu_limit), "wall_limit_s": g(self.wall_limit),
                 "ended_by": self.ended_by, "enforced": self.limited,
-                "seconds": {"cpu": g(self.cpu), "wall": g(self.wall), "contention": g(self.stretch)}}
+                "seconds": {"cpu": g(self.cpu), "wall": g(self.wall), "contention": g(self.stretch),
+                            "extended": g(self.extended)}}
 
 
 def _handlers(wall_s: float) -> tuple[dict[str, Any], Callable[[int, Any], None], Callable[[int, Any], None]]:
@@ -122,7 +125,7 @@ def _handlers(wall_s: float) -> tuple[dict[str, Any], Callable[[int, Any], None]
     starts its teardown, where it is caught), and a late handler neither raises outside ``run``
     nor re-arms a timer after it was disarmed (whose signal, its handler restored to the
     default, would end the process)."""
-    state: dict[str, Any] = {"live": True, "cpu": time.process_time(),
+    state: dict[str, Any] = {"live": True, "cpu": time.process_time(), "fired": None,
                              "end": time.monotonic() + (EXTEND_FACTOR - 1.0) * wall_s}
 
     def out_of(kind: str) -> None:
@@ -139,6 +142,8 @@ def _handlers(wall_s: float) -> tuple[dict[str, Any], Callable[[int, Any], None]
         now, left = time.process_time(), state["end"] - time.monotonic()
         if now - state["cpu"] >= PROGRESS_TICK_S and left > 0:
             state["cpu"] = now
+            if state["fired"] is None:
+                state["fired"] = time.monotonic()   # the armed backstop: extensions start here
             signal.setitimer(signal.ITIMER_REAL, min(PROGRESS_WINDOW_S, left))
             return
         out_of("wall clock")
@@ -184,6 +189,8 @@ def run(fn: Callable[[], T], cpu_s: float, wall_s: float, stretch: float = 1.0) 
         signal.signal(signal.SIGPROF, old_prof)
         signal.signal(signal.SIGALRM, old_alrm)
         use.cpu, use.wall = time.process_time() - c0, time.monotonic() - w0
+        if state["fired"] is not None:
+            use.extended = time.monotonic() - state["fired"]
         if outer > 0:   # re-arm the enclosing limit with what is left of it (at once if none)
             signal.setitimer(signal.ITIMER_PROF, max(outer - use.cpu, 1e-3))
     if use.ended_by is None and (use.cpu > cpu_s or use.wall > EXTEND_FACTOR * wall_s):   # the signal was lost

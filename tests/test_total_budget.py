@@ -64,12 +64,13 @@ def test_deadline_gives_work_still_using_cpu_more_wall_clock(monkeypatch: pytest
     monkeypatch.setattr(deadline, "EXTEND_FACTOR", 40.0)
     value, use = deadline.run(lambda: _burn_cpu(0.15), cpu_s=30.0, wall_s=0.1)
     assert (value, use.ended_by) == ("finished", None) and use.wall > 0.1
+    assert 0 < use.extended <= use.wall - 0.1 + 0.05 and use.to_json()["seconds"]["extended"] > 0   # named
 
 
 def test_deadline_gives_a_sleeper_no_extension(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(deadline, "EXTEND_FACTOR", 40.0)
     value, use = deadline.run(lambda: time.sleep(2.0) or "finished", cpu_s=30.0, wall_s=0.1)
-    assert (value, use.ended_by) == (None, "wall clock")
+    assert (value, use.ended_by) == (None, "wall clock") and use.extended == 0.0
 
 
 def test_deadline_wall_clock_backstop_stops_a_sleeper() -> None:
