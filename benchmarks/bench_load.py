@@ -131,8 +131,10 @@ def main() -> int:
                      f"{r['proved_correct']}/{summary['correct_specs']} | "
                      f"{r['library_proved']}/{summary['library_specs']} | {d} |")
     lines += ["", f"`isval prove specs/*.yaml` (the library, {summary['library_specs']} specs, no burners): "
-              f"{summary['library_wall_seconds']} s wall, {summary['library_cpu_seconds']} s CPU (target <= 15 s "
-              "wall with certificates on an idle 2-core machine). `isval prove specs/` (every bundled spec, "
+              f"{summary['library_wall_seconds']} s wall, {summary['library_cpu_seconds']} s CPU ("
+              + ("target <= 15 s wall with certificates on an idle 2-core machine" if not ns.no_proofs else
+                 "the bare search, certificates ignored: the 15 s target is for the run with them")
+              + "). `isval prove specs/` (every bundled spec, "
               f"literature, mixtures and broken ones included): {summary['all_specs_wall_seconds']} s wall, "
               f"{summary['all_specs_cpu_seconds']} s CPU.", ""]
     (OUT / f"{name}.md").write_text("\n".join(lines))
