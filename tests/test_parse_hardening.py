@@ -285,8 +285,11 @@ def _nested_radical_triangle(depth: int) -> str:
         """).replace("VERTS", verts)
 
 
-@pytest.mark.parametrize("name, text", [("chain", _let_chain(40)), ("radicals", _nested_radical_triangle(12))])
+@pytest.mark.parametrize("name, text", [("chain", _let_chain(40)), ("radicals", _nested_radical_triangle(18))])
 def test_a_spec_too_costly_to_load_is_ended_by_the_budget(tmp_path: Path, name: str, text: str) -> None:
+    """Each spec costs far more than the 8 s of CPU time loading gets (the chain over 40 s;
+    the radicals 16 s at depth 18: at depth 12 they cost 6.5 to 8.2 s, and loaded within
+    budget in one CI run).  The child is ended at 8 s either way, so the margin is free."""
     (tmp_path / f"{name}.yaml").write_text(text)
     from isval_sym.loading import LOAD_FLOOR_S
     proc = _isval("prove", "--timeout", "2", f"{name}.yaml", cwd=tmp_path)
