@@ -154,12 +154,6 @@ def test_run_arms_the_stretched_wall_clock() -> None:
     assert use.to_json()["wall_limit_s"] == 0.1 and use.to_json()["seconds"]["contention"] == 3.0
 
 
-def _spin_cpu(seconds: float) -> None:
-    t0 = time.process_time()
-    while time.process_time() - t0 < seconds:
-        pass
-
-
 def test_unused_symbolic_cpu_carries_to_the_next_step_and_the_total_stays_the_timeout() -> None:
     """SLICES in the order identity, sign, inverse, normalisation: a step gets its slice plus
     what the steps before it left; a step that used its whole budget leaves nothing."""
@@ -169,7 +163,7 @@ def test_unused_symbolic_cpu_carries_to_the_next_step_and_the_total_stays_the_ti
     ctx = ProveContext(spec, derive(spec), ProveOptions(timeout=2.0), certificate.Session(spec, "off"))
     totals: list[float] = []
     ctx.symbolic(CheckName.IDENTITY, lambda b: totals.append(b.total))             # uses nothing
-    ctx.symbolic(CheckName.SIGN, lambda b: totals.append(b.total) or _spin_cpu(b.total + 0.05))   # uses all
+    ctx.symbolic(CheckName.SIGN, lambda b: totals.append(b.total) or _burn_cpu(b.total + 0.05))   # uses all
     ctx.symbolic(CheckName.INVERSE, lambda b: totals.append(b.total))
     assert totals[0] == pytest.approx(2.0 * SLICES[CheckName.IDENTITY])
     assert totals[1] == pytest.approx(2.0 * (SLICES[CheckName.IDENTITY] + SLICES[CheckName.SIGN]), abs=0.05)
