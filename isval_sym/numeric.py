@@ -11,6 +11,14 @@ UNRESOLVED).  A point whose q is non-finite even in mpmath is an isolated
 singularity (not a failure) when the identity holds at high precision at four
 points 1e-6 away in two random directions; otherwise it fails.
 
+Where the input density vanishes, q = 0/0 and the identity is its residual form
+``sqrt(det JᵀJ) w pdf = p_in = 0``: a point with p_in = 0 and ``sqrt(det JᵀJ) w pdf = 0``
+both exactly in float64 carries no input mass and holds (class NO_MASS, not a
+candidate); the first ``mp_points`` of them in Sobol order are re-evaluated at 2D digits,
+where p_in ≠ 0 sends the point to the ratio rule above and p_in = 0 with a nonzero left
+side fails it.  p_in = 0 with a nonzero left side in float64 is a non-finite q: the
+rule above, which fails it.
+
 Float candidates beyond ``mp_cap`` are not all re-evaluated: the verdict is then
 decided on a power-of-two prefix of the Sobol points (every outcome there
 known), over which failures are localised with unbiased failing fractions.
@@ -45,9 +53,9 @@ from .results import CheckName, Status
 GENERATOR = "scrambled Sobol (scipy.stats.qmc)"
 
 # point classes of ``identity_at``
-OK, FAIL, ROUNDOFF, SINGULAR, UNRESOLVED, UNCHECKED = 0, 1, 2, 3, 4, 5
+OK, FAIL, ROUNDOFF, SINGULAR, UNRESOLVED, UNCHECKED, NO_MASS = 0, 1, 2, 3, 4, 5, 6
 CLASS_NAMES = {OK: "ok", FAIL: "fail", ROUNDOFF: "roundoff", SINGULAR: "singular",
-               UNRESOLVED: "unresolved", UNCHECKED: "unchecked"}
+               UNRESOLVED: "unresolved", UNCHECKED: "unchecked", NO_MASS: "no_input_mass"}
 
 _CHUNK = 1024
 _NEIGHBOUR_STEP = 1e-6
@@ -165,15 +173,24 @@ def identity_at(spec: Spec, deriv: Derivation, u: np.ndarray, P: np.ndarray, *,
         q[a:a + _CHUNK] = f(cols[a:a + _CHUNK])
         if progress:
             progress(min(a + _CHUNK, N), N)
-    finite = np.isfinite(q)
-    dev = np.where(finite, np.abs(q - 1.0), np.inf)
+    no_mass = _no_input_mass(deriv, syms, cols, q)
+    finite = np.isfinite(q) | no_mass
+    dev = np.where(np.isfinite(q), np.abs(q - 1.0), np.where(no_mass, 0.0, np.inf))
     idx, L = _select_mp(dev, finite, rtol, mp_points, mp_cap)
-    status = np.where(finite & (dev <= rtol), OK, UNCHECKED).astype(int)
+    status = np.where(no_mass, NO_MASS, np.where(finite & (dev <= rtol), OK, UNCHECKED)).astype(int)
     best = q.copy()
     checked = np.zeros(N, dtype=bool)
     fmp = lambdify_mp(deriv.ratio, syms)
     tol = mpmath.mpf(10) ** (-(D - 20))
     rng = np.random.default_rng(seed)
+    idx = [i for i in idx if not no_mass[i]]
+    if no_mass.any():
+        fpin, flhs = lambdify_mp(deriv.p_in, syms), lambdify_mp(deriv.residual, syms)
+    for i in np.flatnonzero(no_mass)[:mp_points]:
+        checked[i] = True
+        status[i] = _confirm_no_mass(fpin, flhs, cols[i], 2 * D)
+        if status[i] == UNCHECKED:    # p_in is not 0 at high precision: the ratio rule
+            idx.append(int(i))
     for j, i in enumerate(idx):
         cls, val = _classify_mp(fmp, cols[i], D, tol)
         if cls == SINGULAR:
@@ -188,6 +205,31 @@ def identity_at(spec: Spec, deriv: Derivation, u: np.ndarray, P: np.ndarray, *,
             progress(N + j + 1, N + len(idx))
     return IdentityPoints(float_ratio=q, ratio=best, status=status, mp_checked=checked,
                           mp_tolerance=float(tol), decided=L)
+
+
+def _no_input_mass(deriv: Derivation, syms: tuple, cols: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Points where q is not finite because p_in = 0 and sqrt(det JᵀJ)·w·pdf = 0, both exactly in float64."""
+    bad = ~np.isfinite(q)
+    if not bad.any() or deriv.p_in.is_number:
+        return np.zeros(len(q), dtype=bool)
+    pin = np.broadcast_to(np.asarray(vectorise(deriv.p_in, syms)(cols[bad]), float), (int(bad.sum()),))
+    out = np.zeros(len(q), dtype=bool)
+    zero = np.flatnonzero(bad)[pin == 0]
+    if len(zero):
+        lhs = np.broadcast_to(np.asarray(vectorise(deriv.residual, syms)(cols[zero]), float), (len(zero),))
+        out[zero[lhs == 0]] = True
+    return out
+
+
+def _confirm_no_mass(fpin: Callable[..., Any], flhs: Callable[..., Any], vals: np.ndarray, dps: int) -> int:
+    """NO_MASS if p_in (``fpin``) and sqrt(det JᵀJ)·w·pdf − p_in (``flhs``) are both 0 with ``dps``
+    digits at the exact binary ``vals``; FAIL if p_in is 0 there and the left side is not;
+    UNCHECKED (for the ratio rule) if p_in is not 0."""
+    pin = _mp_value(fpin, vals, dps)
+    if pin is None or pin != 0:
+        return UNCHECKED
+    lhs = _mp_value(flhs, vals, dps)
+    return NO_MASS if lhs == 0 else FAIL
 
 
 def _neighbours(fmp: Callable[..., Any], vals: np.ndarray, n: int, D: int,
@@ -229,7 +271,8 @@ def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: i
     fail = st == FAIL
     finite_f = np.isfinite(res.float_ratio)
     pin = vectorise(deriv.p_in, tuple(spec.inputs) + spec.param_symbols)(np.hstack([u, P]))
-    residual = (q - 1.0) * pin
+    with np.errstate(invalid="ignore"):    # q = ±inf where p_in = 0: not a residual, dropped below
+        residual = (q - 1.0) * pin
     fin = np.isfinite(residual)
     counts = {CLASS_NAMES[c]: int((st == c).sum()) for c in CLASS_NAMES}
     nonfin_idx = np.flatnonzero(~finite_f)
@@ -251,6 +294,11 @@ def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: i
         "failing": counts["fail"],
         "decided_prefix": res.decided,
     }
+    if counts["no_input_mass"]:
+        evidence["no_input_mass"] = counts["no_input_mass"]
+        evidence["no_input_mass_rule"] = (
+            "p_in = 0 and sqrt(det JᵀJ)·w·pdf = 0 exactly in float64 (the residual form holds, no input "
+            f"mass); the first {mp_points} such points re-evaluated with mpmath at {2 * D} digits")
     if len(nonfin_idx):
         evidence["nonfinite_examples"] = [
             dict(_point(spec, u, P, int(i)), outcome=CLASS_NAMES[int(st[i])]) for i in nonfin_idx[:5]]
@@ -292,6 +340,8 @@ def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: i
         msg = f"ratio = 1 at all {N} points (float64 within {rtol:g}, mpmath-confirmed otherwise)"
         if counts["singular"]:
             msg += f"; {counts['singular']} isolated singular point(s)"
+        if counts["no_input_mass"]:
+            msg += f"; {counts['no_input_mass']} point(s) where p_in = 0 and |det J|·w·pdf = 0 (no input mass)"
     return CheckResult(check=CheckName.IDENTITY, status=status, method="qmc", message=msg,
                        evidence=evidence, where=result_where, seconds=time.perf_counter() - t0)
 

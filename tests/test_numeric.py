@@ -9,7 +9,7 @@ import sympy as sp
 from isval_sym.derive import derive
 from isval_sym.model import Param
 from isval_sym.spec import load_spec
-from isval_sym.numeric import (FAIL, OK, ROUNDOFF, SINGULAR, check_identity, check_normalisation,
+from isval_sym.numeric import (FAIL, NO_MASS, OK, ROUNDOFF, SINGULAR, check_identity, check_normalisation,
                                identity_at)
 from isval_sym.compiled import compiled
 
@@ -118,6 +118,38 @@ def test_nonfinite_on_a_region_fails():
     r = identity(spec, points=1024)
     assert r.status == "FAILED" and r.evidence["nonfinite"] > 0
     assert r.where["bbox"]["u1"][1] < 0.25
+
+
+def _reflected_ramp(pdf):
+    """T(u) = 1 - u with input density 8·Max(0, u - 1/2) (0 on half the cube); pdf in x."""
+    from dataclasses import replace
+    spec = mk((U1,), (X,), (1 - U1,), pdf, measure="lebesgue", domain="box", box=unit_box(X))
+    return replace(spec, input_pdf=8 * sp.Max(0, U1 - HALF))
+
+
+def test_vanishing_input_density_with_vanishing_pdf_holds():
+    """Where p_in = 0 the ratio is 0/0 and the identity is its residual form: the correct pdf
+    4·Max(0, 1 - 2x) (sympy does not cancel the two Max) holds at every point, half of them
+    with no input mass (it was FAILED at all of those)."""
+    spec = _reflected_ramp(4 * sp.Max(0, 1 - 2 * X))
+    res = identity_at(spec, derive(spec), np.array([[0.25], [0.75]]), np.zeros((2, 0)))
+    assert res.status.tolist() == [NO_MASS, OK] and res.mp_checked[0]
+    r = identity(spec, points=1024)
+    assert r.status == "VERIFIED", r.message
+    assert r.evidence["no_input_mass"] == r.evidence["nonfinite"] > 400
+    assert "no input mass" in r.message and "mpmath" in r.evidence["no_input_mass_rule"]
+
+
+@pytest.mark.parametrize("pdf, where", [(4 * sp.Max(0, 1 - 2 * X) + 1, "everywhere"),
+                                        (3 * sp.Max(0, 1 - 2 * X), "where p_in > 0")])
+def test_vanishing_input_density_still_fails_a_wrong_pdf(pdf, where):
+    """A pdf with mass where the sampler puts none (p_in = 0, left side 1) fails there; a wrong
+    constant fails where p_in > 0 and the zero-mass half stays vacuous."""
+    spec = _reflected_ramp(pdf)
+    r = identity(spec, points=1024)
+    assert r.status == "FAILED"
+    lo, hi = r.where["bbox"]["u1"]
+    assert (lo < 0.01 and hi > 0.99) if where == "everywhere" else (lo >= 0.5 and r.evidence["no_input_mass"] > 400)
 
 
 def test_float_roundoff_is_not_a_failure():
