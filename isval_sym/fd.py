@@ -55,7 +55,8 @@ original shared brief are marked **[change]**):
   The bound is added once, not multiplied by 8 (it is a bound, not an estimate).
 - Classification, first match wins:
   NONFINITE (x at the point or any stencil/probe point, pdf, w, jac or err non-finite);
-  PDF_ZERO (pdf(x) == 0); DISCONTINUITY (any axis: (i) three-level test
+  NO_MASS (pdf(x) == 0 where p_in(u) == 0: the residual form 0 = 0 holds, and no sample
+  comes from u); PDF_ZERO (pdf(x) == 0 where p_in(u) != 0); DISCONTINUITY (any axis: (i) three-level test
   ``|d23 − 4 d12| > 0.5 (|d23| + 4|d12| + ν)`` with ``d12 = D(t) − D(t/2)``,
   ``d23 = D(2t) − D(t)``, ``ν = 1e3·eps·s/t`` — smooth functions give d23 ≈ 4 d12;
   (ii) **[change]** interior axes: ``|F − K| > 0.05 |A| + ν`` (a kink between the
@@ -67,7 +68,8 @@ original shared brief are marked **[change]**):
   whose one-sided columns come from different branches (each column self-consistent,
   their mix wrong: the concentric disk's diagonal near a corner gave ratio 0.002);
   norms are Euclidean over the m outputs); **[change]** UNRESOLVED if
-  ``tol > 0.05·|p_in|`` (on tol, not err: a PASS certifies the identity to 5%);
+  ``tol > 0.05·|p_in|`` (on tol, not err: a PASS certifies the identity to 5%), except
+  that where p_in = 0 a left side ``|r| > tol`` is FAIL (mass where the input has none);
   FAIL if ``|r| > tol``; else PASS.
 - **[change]** Two stages at t = h (the classes above are the full method).  Stage 1
   evaluates only u, u ± t/2 and u ± t on central axes (σ(t/2, t, 2t) on edge axes;
@@ -107,7 +109,8 @@ original shared brief are marked **[change]**):
   diagonals cover ~12% of [0,1)^2 in float32 and a correct sampler would be
   inconclusive.
 - Verdict (``summarise``): FAILED if any FAIL, PDF_ZERO or NONFINITE point;
-  else VERIFIED if PASS ≥ 90% of the points; else UNKNOWN (inconclusive).
+  else VERIFIED if PASS ≥ 90% of the points with input mass (all but NO_MASS); else
+  UNKNOWN (inconclusive).
 - Points (``check_fd``): scrambled Sobol (``scipy.stats.qmc.Sobol``, scramble=True,
   seeded) over u × params, params mapped linearly to [lo, hi] (``qmc.input_param_points``).
 """
@@ -126,9 +129,9 @@ from .model import CheckResult, Spec
 from .qmc import input_param_points
 from .results import CheckName, Status
 
-PASS, FAIL, DISCONTINUITY, NONFINITE, PDF_ZERO, UNRESOLVED = 0, 1, 2, 3, 4, 5
+PASS, FAIL, DISCONTINUITY, NONFINITE, PDF_ZERO, UNRESOLVED, NO_MASS = 0, 1, 2, 3, 4, 5, 6
 STATUS_NAMES = {PASS: "PASS", FAIL: "FAIL", DISCONTINUITY: "DISCONTINUITY",
-                NONFINITE: "NONFINITE", PDF_ZERO: "PDF_ZERO", UNRESOLVED: "UNRESOLVED"}
+                NONFINITE: "NONFINITE", PDF_ZERO: "PDF_ZERO", UNRESOLVED: "UNRESOLVED", NO_MASS: "NO_MASS"}
 BAD = (FAIL, PDF_ZERO, NONFINITE)
 
 EPS = {"float64": float(np.finfo(np.float64).eps), "float32": float(np.finfo(np.float32).eps)}
@@ -444,10 +447,11 @@ def _classify(x0: np.ndarray, S: np.ndarray, G: np.ndarray, side: np.ndarray, pd
         disc |= en > RHO_DIAG * (np.linalg.norm(e2, axis=1) + 4 * np.linalg.norm(e1, axis=1)) + nu[:, 0] * t
     status = np.full(N, PASS, dtype=np.int8)
     nonfin = ~finite_st | ~np.isfinite(pdf) | ~np.isfinite(w) | ~np.isfinite(jA) | ~np.isfinite(err)
-    unres = ~(tol <= UNRESOLVED_REL * np.abs(p_in))
     fail = ~(np.abs(residual) <= tol)
+    unres = ~(tol <= UNRESOLVED_REL * np.abs(p_in)) & ~((p_in == 0) & fail)
     for code, mask in ((FAIL, fail), (UNRESOLVED, unres), (DISCONTINUITY, disc),
-                       (PDF_ZERO, pdf == 0), (NONFINITE, nonfin)):
+                       (PDF_ZERO, (pdf == 0) & (p_in != 0)), (NO_MASS, (pdf == 0) & (p_in == 0)),
+                       (NONFINITE, nonfin)):
         status[mask] = code
     return {"jac": jA, "residual": residual, "ratio": ratio, "err": err, "tol": tol, "status": status}
 
@@ -572,7 +576,7 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
     """Verdict and localisation of an :class:`FDResult` (check "identity").
 
     FAILED if any FAIL, PDF_ZERO or NONFINITE point; VERIFIED if PASS ≥ 90% of the
-    points; else UNKNOWN.  ``where`` localises FAIL ∪ PDF_ZERO ∪ NONFINITE (values
+    points with input mass (NO_MASS points, p_in = pdf = 0, hold and are not counted); else UNKNOWN.  ``where`` localises FAIL ∪ PDF_ZERO ∪ NONFINITE (values
     x, ratio, residual, status at the worst points) plus ``constant_ratio`` of the
     resolved points.  ``seed``/``generator`` (or the same keys in
     ``result.evidence``) name the point set in the evidence.
@@ -582,9 +586,10 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
     counts = result.counts()
     bad = np.isin(st, BAD)
     n_pass = counts["PASS"]
+    with_mass = N - counts["NO_MASS"]
     if bad.any():
         status = Status.FAILED
-    elif N and n_pass >= RESOLVED_MIN * N:
+    elif with_mass and n_pass >= RESOLVED_MIN * with_mass:
         status = Status.VERIFIED
     else:
         status = Status.UNKNOWN
@@ -612,10 +617,12 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
             msg += "; bbox " + ", ".join(f"{k} in [{v[0]:g}, {v[1]:g}]" for k, v in bbox.items())
     elif status == Status.VERIFIED:
         msg = f"identity holds at {n_pass}/{N} points ({counts['DISCONTINUITY']} straddle a discontinuity, " \
-              f"{counts['UNRESOLVED']} unresolved)"
+              f"{counts['UNRESOLVED']} unresolved" + \
+              (f", {counts['NO_MASS']} where p_in = 0 and pdf = 0 (no input mass))" if counts["NO_MASS"] else ")")
     else:
-        msg = f"inconclusive: only {n_pass}/{N} points resolved ({counts['DISCONTINUITY']} discontinuity, " \
-              f"{counts['UNRESOLVED']} unresolved; need {RESOLVED_MIN:.0%})"
+        msg = f"inconclusive: only {n_pass}/{with_mass} points" + (" with input mass" if counts["NO_MASS"] else "") + \
+              f" resolved ({counts['DISCONTINUITY']} discontinuity, {counts['UNRESOLVED']} unresolved; " \
+              f"need {RESOLVED_MIN:.0%})"
     return CheckResult(check=CheckName.IDENTITY, status=status, method=METHOD, message=msg,
                        evidence=evidence, where=where)
 

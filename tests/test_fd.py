@@ -150,7 +150,7 @@ CORRECT = {
 # ----------------------------------------------------------------------------- tests
 
 def test_status_codes_and_steps():
-    assert (fd.PASS, fd.FAIL, fd.DISCONTINUITY, fd.NONFINITE, fd.PDF_ZERO, fd.UNRESOLVED) == (0, 1, 2, 3, 4, 5)
+    assert (fd.PASS, fd.FAIL, fd.DISCONTINUITY, fd.NONFINITE, fd.PDF_ZERO, fd.UNRESOLVED, fd.NO_MASS) == tuple(range(7))
     assert fd.STATUS_NAMES[fd.PDF_ZERO] == "PDF_ZERO"
     assert fd.base_step("float64") == 2.0 ** -11
     assert fd.base_step("float32") == 2.0 ** -6
@@ -238,6 +238,40 @@ def test_pdf_zero_at_samples(prec):
     zero = res.status == fd.PDF_ZERO
     assert np.all(res.x[zero, 2] < 0.3) and np.all(res.u[zero, 0] > 0.9)
     assert out.where["bbox"]["u1"][0] >= 0.9 and out.evidence["counts"]["PDF_ZERO"] == c["PDF_ZERO"]
+
+
+def _reflected_ramp(dt, extra=0.0):
+    """x = 1 - u with input density p_in(u) = 8·Max(0, u - 1/2) (0 on half the cube) and pdf
+    4·Max(0, 1 - 2x), plus ``extra`` for x > 1/2 (``extra`` > 0: mass where the input has none)."""
+    def sample(u, P):
+        return (dt(1) - _c(u[:, :1], dt)).astype(np.float64)
+    def pdf(x, P):
+        x0 = _c(x[:, 0], dt)
+        return (dt(4) * np.maximum(dt(0), dt(1) - dt(2) * x0) + np.where(x0 > dt(0.5), dt(extra), dt(0))).astype(np.float64)
+    def p_in(u, P):
+        return 8 * np.maximum(0.0, u[:, 0] - 0.5)
+    return sample, pdf, p_in
+
+
+@pytest.mark.parametrize("prec", PRECS)
+@pytest.mark.parametrize("extra", [0.0, 1.0])
+def test_vanishing_input_density(prec, extra):
+    """Where p_in = 0 and pdf = 0 the residual form 0 = 0 holds: NO_MASS, not PDF_ZERO (the
+    correct pair was FAILED at every such point) and not in the 90 % PASS count.  With pdf > 0
+    there (mass the sampler never puts) the points FAIL instead of staying UNRESOLVED."""
+    sf, pf, pin = _reflected_ramp(PRECS[prec], extra)
+    u = qmc.Sobol(1, scramble=True, seed=1).random(2 ** 12)
+    res = fd.fd_identity(sf, pf, u, np.zeros((len(u), 0)), m=1, precision=prec, p_in_fn=pin)
+    out = fd.summarise(res, u_names=["u1"])
+    c, empty = res.counts(), u[:, 0] < 0.5 - 4 * fd.base_step(prec)
+    if extra == 0.0:
+        assert out.status == "VERIFIED", out.message
+        assert np.all(res.status[empty] == fd.NO_MASS) and c["PDF_ZERO"] == c["FAIL"] == 0
+        assert f"{c['NO_MASS']} where p_in = 0 and pdf = 0" in out.message
+    else:
+        assert out.status == "FAILED"
+        assert np.all(res.status[empty] == fd.FAIL) and c["NO_MASS"] == 0
+        assert out.where["bbox"]["u1"][1] <= 0.5 + 4 * fd.base_step(prec)
 
 
 @pytest.mark.parametrize("prec", PRECS)

@@ -91,7 +91,7 @@ def test_sanitizers_run_clean(tmp_path):
                           env=dict(os.environ, ASAN_OPTIONS="detect_leaks=1"))
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "runtime error" not in proc.stderr and "Sanitizer" not in proc.stderr
-    assert len(_results(proc.stdout)) == 33
+    assert len(_results(proc.stdout)) == 35
 
 
 # --------------------------------------------------------------------------- verdicts
@@ -107,6 +107,19 @@ def test_correct_samplers_pass_with_zero_failures(samplers, name):
     assert r["points"] == 16384 and r["max_pass_score"] < 1.0
     assert r["counts"]["PASS"] >= 0.9 * r["points"]
     assert r["edges"]["failing"] == 0 and r["edges"]["warnings"]["count"] == 0, r["edges"]
+
+
+def test_vanishing_input_density_is_no_mass_not_a_failure(samplers):
+    """p_in = 8 max(0, u - 1/2): where p_in = 0 and pdf = 0 the points are NO_MASS (they were
+    PDF_ZERO, a false failure of a correct pair) and the 90 % is of the points with input mass;
+    a pdf with mass there FAILs (it was UNRESOLVED).  Python's fd has the same classes."""
+    ok, bad = samplers["ramp_input"], samplers["bug_ramp_mass"]
+    assert ok["verdict"] == "PASS", ok["message"]
+    assert ok["failing"] == 0 and 0.45 < ok["counts"]["NO_MASS"] / ok["points"] < 0.55
+    assert ok["counts"]["PASS"] >= 0.9 * (ok["points"] - ok["counts"]["NO_MASS"])
+    assert bad["verdict"] == "FAIL" and bad["counts"]["NO_MASS"] == 0
+    assert 0.45 < bad["counts"]["FAIL"] / bad["points"] < 0.55
+    assert fd.STATUS_NAMES[fd.NO_MASS] == "NO_MASS" and fd.NO_MASS == 6
 
 
 def test_stage1_shortcut_counts(samplers):

@@ -73,7 +73,9 @@
  *  - Classes, first match wins (codes shared with Python):
  *      NONFINITE=3     x at the point or any stencil/probe point, pdf, w, p_in, jac or
  *                      err = est + |w*pdf|*noise non-finite (a failure);
- *      PDF_ZERO=4      pdf(T(u)) == 0 at a sample (a failure);
+ *      NO_MASS=6       pdf(T(u)) == 0 where p_in(u) == 0 (the residual form 0 = 0 holds:
+ *                      no sample comes from u);
+ *      PDF_ZERO=4      pdf(T(u)) == 0 at a sample, p_in(u) != 0 (a failure);
  *      DISCONTINUITY=2 nu = 1e3*eps*s/t, Euclidean norms over the m outputs
  *                      (ISVAL_DISC_* say which test fired); along some axis k:
  *                      LEVELS   ||D(2t) - 5D(t) + 4D(t/2)|| >
@@ -85,7 +87,8 @@
  *                      or, for n >= 2, along the diagonal d (d_k = sg_k on edge axes,
  *                      +1 on central ones), with e_j = T(u + j t d) - T(u) - j t A d:
  *                      DIAG     ||e_2 - 4 e_1|| > 0.2*(||e_2|| + 4||e_1||) + nu*t;
- *      UNRESOLVED=5    not (tol <= 0.05*|p_in|) (FD cannot resolve the point);
+ *      UNRESOLVED=5    not (tol <= 0.05*|p_in|) (FD cannot resolve the point), unless
+ *                      p_in == 0 and |r| > tol (mass where the input has none: FAIL);
  *      FAIL=1          not (|r| <= tol);
  *      PASS=0          otherwise.
  *  - Two stages at t = h (the classes above are the full method).  Stage 1 evaluates
@@ -154,7 +157,8 @@
  *    fd_step; rtol = 8*sqrt(eps) and underflow_floor = 64*tiny/eps are listed for
  *    parity: the harness compares no two computations of one value).
  *  - Verdict: FAIL if any FAIL, PDF_ZERO or NONFINITE point or any failing edge probe;
- *    else PASS if PASS points >= 90% of all points; else INCONCLUSIVE.  ERROR for a
+ *    else PASS if PASS points >= 90% of the points with input mass (all but NO_MASS);
+ *    else INCONCLUSIVE.  ERROR for a
  *    bad config.  Edge warnings never change the verdict (they are in the message).
  *  - Localisation: failing (FAIL+PDF_ZERO+NONFINITE) counts per coarse cell of u
  *    (joint cells, bins^n, for n <= 3; per-axis marginal bins for n > 3) and per
@@ -204,7 +208,8 @@
 #define ISVAL_NONFINITE 3
 #define ISVAL_PDF_ZERO 4
 #define ISVAL_UNRESOLVED 5
-#define ISVAL_NUM_STATUS 6
+#define ISVAL_NO_MASS 6
+#define ISVAL_NUM_STATUS 7
 
 /* Overall verdicts. */
 #define ISVAL_VERDICT_PASS 0
@@ -370,7 +375,7 @@ typedef struct isval_result {
 static inline const char *isval_status_name(int s)
 {
     static const char *const names[ISVAL_NUM_STATUS] = {
-        "PASS", "FAIL", "DISCONTINUITY", "NONFINITE", "PDF_ZERO", "UNRESOLVED"};
+        "PASS", "FAIL", "DISCONTINUITY", "NONFINITE", "PDF_ZERO", "UNRESOLVED", "NO_MASS"};
     return (s >= 0 && s < ISVAL_NUM_STATUS) ? names[s] : "?";
 }
 
@@ -1000,7 +1005,7 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
     pt->residual = r;
     pt->tol = tol;
     if (!isval_i_finite(jA) || !isval_i_finite(err)) return pt->status = ISVAL_NONFINITE;
-    if (pdf == 0.0) return pt->status = ISVAL_PDF_ZERO;
+    if (pdf == 0.0) return pt->status = pin == 0.0 ? ISVAL_NO_MASS : ISVAL_PDF_ZERO;
     pt->score = fabs(r) / tol;
 
     /* discontinuity tests */
@@ -1045,7 +1050,7 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
             return pt->status = ISVAL_DISCONTINUITY;
         }
     }
-    if (!(tol <= 0.05 * fabs(pin))) return pt->status = ISVAL_UNRESOLVED;
+    if (!(tol <= 0.05 * fabs(pin)) && !(pin == 0.0 && !(fabs(r) <= tol))) return pt->status = ISVAL_UNRESOLVED;
     if (!(fabs(r) <= tol)) return pt->status = ISVAL_FAIL;
     return pt->status = ISVAL_PASS;
 }
@@ -1645,17 +1650,20 @@ static inline int isval_check(const isval_config *c, isval_result *res)
     } else if (res->edge_failing > 0) {
         res->verdict = ISVAL_VERDICT_FAIL;
         snprintf(res->message, sizeof res->message, "%s", edge_msg);
-    } else if ((double)res->counts[ISVAL_PASS] >= 0.9 * (double)c->points) {
+    } else if (c->points > res->counts[ISVAL_NO_MASS] &&
+               (double)res->counts[ISVAL_PASS] >= 0.9 * (double)(c->points - res->counts[ISVAL_NO_MASS])) {
         res->verdict = ISVAL_VERDICT_PASS;
         snprintf(res->message, sizeof res->message,
-                 "identity holds at %ld of %ld points (>= 90%%; the rest straddle a "
-                 "discontinuity or are unresolved)%s%s",
-                 res->counts[ISVAL_PASS], c->points, edge_msg[0] ? "; " : "", edge_msg);
+                 "identity holds at %ld of %ld points (>= 90%% of the %ld with input mass; the "
+                 "rest straddle a discontinuity or are unresolved)%s%s",
+                 res->counts[ISVAL_PASS], c->points, c->points - res->counts[ISVAL_NO_MASS],
+                 edge_msg[0] ? "; " : "", edge_msg);
     } else {
         res->verdict = ISVAL_VERDICT_INCONCLUSIVE;
         snprintf(res->message, sizeof res->message,
-                 "no failures, but only %ld of %ld points resolved (< 90%%)%s%s",
-                 res->counts[ISVAL_PASS], c->points, edge_msg[0] ? "; " : "", edge_msg);
+                 "no failures, but only %ld of the %ld points with input mass resolved (< 90%%)%s%s",
+                 res->counts[ISVAL_PASS], c->points - res->counts[ISVAL_NO_MASS],
+                 edge_msg[0] ? "; " : "", edge_msg);
     }
     return res->verdict;
 }

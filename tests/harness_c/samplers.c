@@ -47,6 +47,12 @@ static double sin_theta(const double *x, const double *p) { (void)p; return sin(
 static void square(const double *u, const double *p, double *x) { (void)p; x[0] = u[0] * u[0]; }
 static double one_pdf(const double *x, const double *p) { (void)x; (void)p; return 1.0; }
 static double lin_pin(const double *u, const double *p) { (void)p; return 2.0 * u[0]; }
+/* x = 1 - u with an input density 0 on half the cube, p_in = 8 max(0, u - 1/2): pdf 4 max(0, 1 - 2x) */
+static void reflect(const double *u, const double *p, double *x) { (void)p; x[0] = 1.0 - u[0]; }
+static double ramp_pin(const double *u, const double *p) { (void)p; return 8.0 * fmax(0.0, u[0] - 0.5); }
+static double ramp_pdf(const double *x, const double *p) { (void)p; return 4.0 * fmax(0.0, 1.0 - 2.0 * x[0]); }
+/* bug: mass 1 on x > 1/2, where the input has none */
+static double ramp_pdf_mass(const double *x, const double *p) { return ramp_pdf(x, p) + (x[0] > 0.5 ? 1.0 : 0.0); }
 
 /* uniform cone, param cos_max in [0.1, 0.9] */
 static void cone(const double *u, const double *p, double *x)
@@ -198,6 +204,10 @@ int main(int argc, char **argv)
     isval_config_init(&c, 1, 1);
     c.name = "linear_input"; c.sample = square; c.pdf = one_pdf; c.p_in = lin_pin;
     run(&c);
+    isval_config_init(&c, 1, 1);
+    c.name = "ramp_input"; c.sample = reflect; c.pdf = ramp_pdf; c.p_in = ramp_pin;
+    run(&c);
+    c.name = "bug_ramp_mass"; c.pdf = ramp_pdf_mass; run(&c);
 
     isval_config_init(&c, 2, 3);
     c.n_params = 1; c.param_lo = cone_lo; c.param_hi = cone_hi; c.p_names = cone_names;
