@@ -161,14 +161,21 @@ def test_hard_true_identity_never_fails_and_respects_budget() -> None:
 
 def _assert_within_budget(tried: list[dict], total: float) -> None:
     """The CPU limits the search granted its killed children sum to at most the budget, and
-    every strategy after the budget ran out is recorded as skipped (no wall-clock
-    measurement: timing belongs in benchmarks)."""
+    every attempt after the first was granted at most what the killed ones before it left
+    (a killed child is charged its whole slice).  CPU accounting only, no wall-clock
+    measurement: timing belongs in benchmarks."""
     granted = [float(t["ended_by"].split()[2]) for t in tried
                if t.get("ended_by", "").startswith("cpu time ") and t["outcome"] == "timeout"
                and "budget" not in t["ended_by"]]
     assert granted and sum(granted) <= total + 1e-9, tried
-    after = tried[[t["outcome"] for t in tried].index("timeout") + 1:]
-    assert all(t["outcome"] == "skipped" or t.get("seconds", 0) <= total for t in after), tried
+    killed = 0.0
+    for t in tried:
+        if "cpu_limit_s" in t:
+            assert t["cpu_limit_s"] <= total - killed + 1e-3 * total, tried
+            if t["outcome"] == "timeout":
+                killed += t["cpu_limit_s"]
+        else:
+            assert t["outcome"] == "skipped" and t["seconds"] == 0.0, t
 
 
 # ---------------------------------------------------------------------------- sign

@@ -500,7 +500,8 @@ its own."""
 class Runner:
     """Runs named attempts under the budget and records them in ``tried``.
 
-    Each record says which limit ended the attempt: ``ended_by`` is
+    Each record of an attempt that ran holds the CPU seconds it was granted (``cpu_limit_s``,
+    min(cap, what the budget had left)) and says which limit ended it: ``ended_by`` is
     "size limit (count_ops N > M)" (deterministic, not started), "cpu time S s" (the
     attempt's CPU slice, load-independent), "wall clock W s (backstop of S s CPU)" (the
     safety net: a child that stopped using CPU) or absent when the attempt returned.
@@ -542,7 +543,8 @@ class Runner:
         else:
             wall = self.budget.backstop(limit)
             status, val = run_limited(fn, *args, timeout=wall, cpu_limit=limit)
-        rec: dict[str, Any] = {"strategy": label, "seconds": round(time.monotonic() - t0, 3), "outcome": status}
+        rec: dict[str, Any] = {"strategy": label, "seconds": round(time.monotonic() - t0, 3), "outcome": status,
+                               "cpu_limit_s": float(f"{limit:.4g}")}
         if n is not None:
             rec["count_ops"] = n
         if status == "cpu":   # the CPU limit (load-independent) ended it: reported as a timeout
