@@ -12,11 +12,13 @@ singularity (not a failure) when the identity holds at high precision at four
 points 1e-6 away in two random directions; otherwise it fails.
 
 Where the input density vanishes, q = 0/0 and the identity is its residual form
-``sqrt(det JᵀJ) w pdf = p_in = 0``: a point with p_in = 0 and ``sqrt(det JᵀJ) w pdf = 0``
-both exactly in float64 carries no input mass and holds (class NO_MASS, not a
-candidate); the first ``mp_points`` of them in Sobol order are re-evaluated at 2D digits,
-where p_in ≠ 0 sends the point to the ratio rule above and p_in = 0 with a nonzero left
-side fails it.  p_in = 0 with a nonzero left side in float64 is a non-finite q: the
+``sqrt(det JᵀJ) w pdf = p_in = 0``: a point with p_in = 0 and
+``|sqrt(det JᵀJ) w pdf| <= rtol·s`` in float64 (s = max(1, largest |p_in| at the points))
+carries no input mass and holds (class NO_MASS, not a candidate); the first
+``mp_points`` of them in Sobol order are re-evaluated at 2D digits, where
+``|p_in| > 10**-(D-20)·s`` sends the point to the ratio rule above and a left side
+above that bound fails it.  A candidate whose q is not finite in mpmath gets the same 2D-digit test
+before the singularity rule (float64 may round a left side of exactly 0 off 0).  p_in = 0 with a nonzero left side in float64 is a non-finite q: the
 rule above, which fails it.
 
 Float candidates beyond ``mp_cap`` are not all re-evaluated: the verdict is then
@@ -173,7 +175,7 @@ def identity_at(spec: Spec, deriv: Derivation, u: np.ndarray, P: np.ndarray, *,
         q[a:a + _CHUNK] = f(cols[a:a + _CHUNK])
         if progress:
             progress(min(a + _CHUNK, N), N)
-    no_mass = _no_input_mass(deriv, syms, cols, q)
+    no_mass, scale = _no_input_mass(deriv, syms, cols, q, rtol)
     finite = np.isfinite(q) | no_mass
     dev = np.where(np.isfinite(q), np.abs(q - 1.0), np.where(no_mass, 0.0, np.inf))
     idx, L = _select_mp(dev, finite, rtol, mp_points, mp_cap)
@@ -184,15 +186,22 @@ def identity_at(spec: Spec, deriv: Derivation, u: np.ndarray, P: np.ndarray, *,
     tol = mpmath.mpf(10) ** (-(D - 20))
     rng = np.random.default_rng(seed)
     idx = [i for i in idx if not no_mass[i]]
-    if no_mass.any():
-        fpin, flhs = lambdify_mp(deriv.p_in, syms), lambdify_mp(deriv.residual, syms)
+    mass_fns: list = []    # mpmath p_in and left side, printed at the first point that needs them
+
+    def mass_class(vals: np.ndarray) -> int:
+        if not mass_fns:
+            mass_fns.extend([lambdify_mp(deriv.p_in, syms), lambdify_mp(deriv.residual, syms)])
+        return _confirm_no_mass(mass_fns[0], mass_fns[1], vals, 2 * D, tol * scale)
     for i in np.flatnonzero(no_mass)[:mp_points]:
         checked[i] = True
-        status[i] = _confirm_no_mass(fpin, flhs, cols[i], 2 * D)
+        status[i] = mass_class(cols[i])
         if status[i] == UNCHECKED:    # p_in is not 0 at high precision: the ratio rule
             idx.append(int(i))
     for j, i in enumerate(idx):
         cls, val = _classify_mp(fmp, cols[i], D, tol)
+        if cls == SINGULAR and not deriv.p_in.is_number:
+            cls = mass_class(cols[i])     # 0/0 where float64 rounded the left side off 0
+            cls = SINGULAR if cls == UNCHECKED else cls
         if cls == SINGULAR:
             cls = _neighbours(fmp, cols[i], spec.n, D, tol, rng)
         elif cls == OK and not (finite[i] and dev[i] <= rtol):
@@ -207,29 +216,36 @@ def identity_at(spec: Spec, deriv: Derivation, u: np.ndarray, P: np.ndarray, *,
                           mp_tolerance=float(tol), decided=L)
 
 
-def _no_input_mass(deriv: Derivation, syms: tuple, cols: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Points where q is not finite because p_in = 0 and sqrt(det JᵀJ)·w·pdf = 0, both exactly in float64."""
+def _no_input_mass(deriv: Derivation, syms: tuple, cols: np.ndarray, q: np.ndarray,
+                   rtol: float) -> tuple[np.ndarray, float]:
+    """(points where q is not finite because p_in = 0 and |sqrt(det JᵀJ)·w·pdf| <= rtol·scale in
+    float64, scale) with scale = max(1, the largest finite |p_in| at the points)."""
     bad = ~np.isfinite(q)
-    if not bad.any() or deriv.p_in.is_number:
-        return np.zeros(len(q), dtype=bool)
-    pin = np.broadcast_to(np.asarray(vectorise(deriv.p_in, syms)(cols[bad]), float), (int(bad.sum()),))
     out = np.zeros(len(q), dtype=bool)
-    zero = np.flatnonzero(bad)[pin == 0]
+    if not bad.any() or deriv.p_in.is_number:
+        return out, 1.0
+    with np.errstate(all="ignore"):
+        pin = np.broadcast_to(np.asarray(vectorise(deriv.p_in, syms)(cols), float), (len(q),))
+    fin = np.isfinite(pin)
+    scale = max(1.0, float(np.max(np.abs(pin[fin]))) if fin.any() else 1.0)
+    zero = np.flatnonzero(bad & (pin == 0))
     if len(zero):
-        lhs = np.broadcast_to(np.asarray(vectorise(deriv.residual, syms)(cols[zero]), float), (len(zero),))
-        out[zero[lhs == 0]] = True
-    return out
+        with np.errstate(all="ignore"):
+            lhs = np.broadcast_to(np.asarray(vectorise(deriv.residual, syms)(cols[zero]), float), (len(zero),))
+        out[zero[np.abs(lhs) <= rtol * scale]] = True
+    return out, scale
 
 
-def _confirm_no_mass(fpin: Callable[..., Any], flhs: Callable[..., Any], vals: np.ndarray, dps: int) -> int:
-    """NO_MASS if p_in (``fpin``) and sqrt(det JᵀJ)·w·pdf − p_in (``flhs``) are both 0 with ``dps``
-    digits at the exact binary ``vals``; FAIL if p_in is 0 there and the left side is not;
-    UNCHECKED (for the ratio rule) if p_in is not 0."""
+def _confirm_no_mass(fpin: Callable[..., Any], flhs: Callable[..., Any], vals: np.ndarray, dps: int,
+                     atol: mpmath.mpf) -> int:
+    """With ``dps`` digits at the exact binary ``vals``: NO_MASS if |p_in| (``fpin``) and
+    |sqrt(det JᵀJ)·w·pdf − p_in| (``flhs``) are both <= ``atol``; FAIL if p_in is and the left side
+    is not; UNCHECKED (for the ratio rule) if |p_in| > atol."""
     pin = _mp_value(fpin, vals, dps)
-    if pin is None or pin != 0:
+    if pin is None or abs(pin) > atol:
         return UNCHECKED
     lhs = _mp_value(flhs, vals, dps)
-    return NO_MASS if lhs == 0 else FAIL
+    return NO_MASS if lhs is not None and abs(lhs) <= atol else FAIL
 
 
 def _neighbours(fmp: Callable[..., Any], vals: np.ndarray, n: int, D: int,
@@ -297,8 +313,9 @@ def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: i
     if counts["no_input_mass"]:
         evidence["no_input_mass"] = counts["no_input_mass"]
         evidence["no_input_mass_rule"] = (
-            "p_in = 0 and sqrt(det JᵀJ)·w·pdf = 0 exactly in float64 (the residual form holds, no input "
-            f"mass); the first {mp_points} such points re-evaluated with mpmath at {2 * D} digits")
+            f"p_in = 0 and |sqrt(det JᵀJ)·w·pdf| <= {rtol:g}·max(1, max|p_in|) in float64 (the residual form "
+            f"holds, no input mass); the first {mp_points} such points re-evaluated with mpmath at {2 * D} "
+            f"digits, within {res.mp_tolerance:.0e}·max(1, max|p_in|)")
     if len(nonfin_idx):
         evidence["nonfinite_examples"] = [
             dict(_point(spec, u, P, int(i)), outcome=CLASS_NAMES[int(st[i])]) for i in nonfin_idx[:5]]

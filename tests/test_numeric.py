@@ -127,11 +127,14 @@ def _reflected_ramp(pdf):
     return replace(spec, input_pdf=8 * sp.Max(0, U1 - HALF))
 
 
-def test_vanishing_input_density_with_vanishing_pdf_holds():
+@pytest.mark.parametrize("zero", [sp.Integer(0), (sp.cos(X) ** 2 + sp.sin(X) ** 2 - 1) ** 2],
+                         ids=["exact", "rounded"])
+def test_vanishing_input_density_with_vanishing_pdf_holds(zero):
     """Where p_in = 0 the ratio is 0/0 and the identity is its residual form: the correct pdf
     4·Max(0, 1 - 2x) (sympy does not cancel the two Max) holds at every point, half of them
-    with no input mass (it was FAILED at all of those)."""
-    spec = _reflected_ramp(4 * sp.Max(0, 1 - 2 * X))
+    with no input mass (it was FAILED at all of those); also with a term that is 0 but rounds
+    to about 1e-32 in float64 and 1e-100 in mpmath."""
+    spec = _reflected_ramp(4 * sp.Max(0, 1 - 2 * X) + zero)
     res = identity_at(spec, derive(spec), np.array([[0.25], [0.75]]), np.zeros((2, 0)))
     assert res.status.tolist() == [NO_MASS, OK] and res.mp_checked[0]
     r = identity(spec, points=1024)
