@@ -55,8 +55,8 @@ original shared brief are marked **[change]**):
   The bound is added once, not multiplied by 8 (it is a bound, not an estimate).
 - Classification, first match wins:
   NONFINITE (x at the point or any stencil/probe point, pdf, w, jac or err non-finite);
-  NO_MASS (pdf(x) == 0 where p_in(u) == 0: the residual form 0 = 0 holds, and no sample
-  comes from u); PDF_ZERO (pdf(x) == 0 where p_in(u) != 0); DISCONTINUITY (any axis: (i) three-level test
+  NO_MASS (p_in(u) == 0 and ``|r| <= tol``: the residual form holds, and no sample comes
+  from u); PDF_ZERO (pdf(x) == 0 where p_in(u) != 0); DISCONTINUITY (any axis: (i) three-level test
   ``|d23 − 4 d12| > 0.5 (|d23| + 4|d12| + ν)`` with ``d12 = D(t) − D(t/2)``,
   ``d23 = D(2t) − D(t)``, ``ν = 1e3·eps·s/t`` — smooth functions give d23 ≈ 4 d12;
   (ii) **[change]** interior axes: ``|F − K| > 0.05 |A| + ν`` (a kink between the
@@ -68,9 +68,8 @@ original shared brief are marked **[change]**):
   whose one-sided columns come from different branches (each column self-consistent,
   their mix wrong: the concentric disk's diagonal near a corner gave ratio 0.002);
   norms are Euclidean over the m outputs); **[change]** UNRESOLVED if
-  ``tol > 0.05·|p_in|`` (on tol, not err: a PASS certifies the identity to 5%), except
-  that where p_in = 0 a left side ``|r| > tol`` is FAIL (mass where the input has none);
-  FAIL if ``|r| > tol``; else PASS.
+  ``tol > 0.05·|p_in|`` and p_in ≠ 0 (on tol, not err: a PASS certifies the identity to
+  5%); FAIL if ``|r| > tol`` (where p_in = 0: mass the input never puts there); else PASS.
 - **[change]** Two stages at t = h (the classes above are the full method).  Stage 1
   evaluates only u, u ± t/2 and u ± t on central axes (σ(t/2, t, 2t) on edge axes;
   1 + 4n points when all axes are central, 9 for n = 2), enough for A and E+.  The
@@ -448,9 +447,9 @@ def _classify(x0: np.ndarray, S: np.ndarray, G: np.ndarray, side: np.ndarray, pd
     status = np.full(N, PASS, dtype=np.int8)
     nonfin = ~finite_st | ~np.isfinite(pdf) | ~np.isfinite(w) | ~np.isfinite(jA) | ~np.isfinite(err)
     fail = ~(np.abs(residual) <= tol)
-    unres = ~(tol <= UNRESOLVED_REL * np.abs(p_in)) & ~((p_in == 0) & fail)
+    unres = ~(tol <= UNRESOLVED_REL * np.abs(p_in)) & (p_in != 0)
     for code, mask in ((FAIL, fail), (UNRESOLVED, unres), (DISCONTINUITY, disc),
-                       (PDF_ZERO, (pdf == 0) & (p_in != 0)), (NO_MASS, (pdf == 0) & (p_in == 0)),
+                       (PDF_ZERO, (pdf == 0) & (p_in != 0)), (NO_MASS, (p_in == 0) & ~fail),
                        (NONFINITE, nonfin)):
         status[mask] = code
     return {"jac": jA, "residual": residual, "ratio": ratio, "err": err, "tol": tol, "status": status}
@@ -576,7 +575,7 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
     """Verdict and localisation of an :class:`FDResult` (check "identity").
 
     FAILED if any FAIL, PDF_ZERO or NONFINITE point; VERIFIED if PASS ≥ 90% of the
-    points with input mass (NO_MASS points, p_in = pdf = 0, hold and are not counted); else UNKNOWN.  ``where`` localises FAIL ∪ PDF_ZERO ∪ NONFINITE (values
+    points with input mass (NO_MASS points, p_in = 0 and |r| <= tol, hold and are not counted); else UNKNOWN.  ``where`` localises FAIL ∪ PDF_ZERO ∪ NONFINITE (values
     x, ratio, residual, status at the worst points) plus ``constant_ratio`` of the
     resolved points.  ``seed``/``generator`` (or the same keys in
     ``result.evidence``) name the point set in the evidence.
@@ -618,7 +617,7 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
     elif status == Status.VERIFIED:
         msg = f"identity holds at {n_pass}/{N} points ({counts['DISCONTINUITY']} straddle a discontinuity, " \
               f"{counts['UNRESOLVED']} unresolved" + \
-              (f", {counts['NO_MASS']} where p_in = 0 and pdf = 0 (no input mass))" if counts["NO_MASS"] else ")")
+              (f", {counts['NO_MASS']} where p_in = 0 and |det J|·w·pdf = 0 (no input mass))" if counts["NO_MASS"] else ")")
     else:
         msg = f"inconclusive: only {n_pass}/{with_mass} points" + (" with input mass" if counts["NO_MASS"] else "") + \
               f" resolved ({counts['DISCONTINUITY']} discontinuity, {counts['UNRESOLVED']} unresolved; " \

@@ -254,20 +254,21 @@ def _reflected_ramp(dt, extra=0.0):
 
 
 @pytest.mark.parametrize("prec", PRECS)
-@pytest.mark.parametrize("extra", [0.0, 1.0])
+@pytest.mark.parametrize("extra", [0.0, 1e-30, 1.0])
 def test_vanishing_input_density(prec, extra):
-    """Where p_in = 0 and pdf = 0 the residual form 0 = 0 holds: NO_MASS, not PDF_ZERO (the
-    correct pair was FAILED at every such point) and not in the 90 % PASS count.  With pdf > 0
-    there (mass the sampler never puts) the points FAIL instead of staying UNRESOLVED."""
+    """Where p_in = 0 and the left side is 0 within tol (a pdf of 0, or of 1e-30) the residual
+    form holds: NO_MASS, not PDF_ZERO (the correct pair was FAILED at every such point) nor
+    UNRESOLVED, and not in the 90 % PASS count.  With pdf = 1 there (mass the sampler never
+    puts) the points FAIL instead of staying UNRESOLVED."""
     sf, pf, pin = _reflected_ramp(PRECS[prec], extra)
     u = qmc.Sobol(1, scramble=True, seed=1).random(2 ** 12)
     res = fd.fd_identity(sf, pf, u, np.zeros((len(u), 0)), m=1, precision=prec, p_in_fn=pin)
     out = fd.summarise(res, u_names=["u1"])
     c, empty = res.counts(), u[:, 0] < 0.5 - 4 * fd.base_step(prec)
-    if extra == 0.0:
+    if extra < 1.0:
         assert out.status == "VERIFIED", out.message
         assert np.all(res.status[empty] == fd.NO_MASS) and c["PDF_ZERO"] == c["FAIL"] == 0
-        assert f"{c['NO_MASS']} where p_in = 0 and pdf = 0" in out.message
+        assert f"{c['NO_MASS']} where p_in = 0 and |det J|·w·pdf = 0" in out.message
     else:
         assert out.status == "FAILED"
         assert np.all(res.status[empty] == fd.FAIL) and c["NO_MASS"] == 0

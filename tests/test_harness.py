@@ -110,7 +110,7 @@ def test_correct_samplers_pass_with_zero_failures(samplers, name):
 
 
 def test_vanishing_input_density_is_no_mass_not_a_failure(samplers):
-    """p_in = 8 max(0, u - 1/2): where p_in = 0 and pdf = 0 the points are NO_MASS (they were
+    """p_in = 8 max(0, u - 1/2): where p_in = 0 and the left side is 0 the points are NO_MASS (they were
     PDF_ZERO, a false failure of a correct pair) and the 90 % is of the points with input mass;
     a pdf with mass there FAILs (it was UNRESOLVED).  Python's fd has the same classes."""
     ok, bad = samplers["ramp_input"], samplers["bug_ramp_mass"]

@@ -73,8 +73,8 @@
  *  - Classes, first match wins (codes shared with Python):
  *      NONFINITE=3     x at the point or any stencil/probe point, pdf, w, p_in, jac or
  *                      err = est + |w*pdf|*noise non-finite (a failure);
- *      NO_MASS=6       pdf(T(u)) == 0 where p_in(u) == 0 (the residual form 0 = 0 holds:
- *                      no sample comes from u);
+ *      NO_MASS=6       p_in(u) == 0 and |r| <= tol (the residual form holds: no sample
+ *                      comes from u);
  *      PDF_ZERO=4      pdf(T(u)) == 0 at a sample, p_in(u) != 0 (a failure);
  *      DISCONTINUITY=2 nu = 1e3*eps*s/t, Euclidean norms over the m outputs
  *                      (ISVAL_DISC_* say which test fired); along some axis k:
@@ -87,8 +87,8 @@
  *                      or, for n >= 2, along the diagonal d (d_k = sg_k on edge axes,
  *                      +1 on central ones), with e_j = T(u + j t d) - T(u) - j t A d:
  *                      DIAG     ||e_2 - 4 e_1|| > 0.2*(||e_2|| + 4||e_1||) + nu*t;
- *      UNRESOLVED=5    not (tol <= 0.05*|p_in|) (FD cannot resolve the point), unless
- *                      p_in == 0 and |r| > tol (mass where the input has none: FAIL);
+ *      UNRESOLVED=5    p_in != 0 and not (tol <= 0.05*|p_in|) (FD cannot resolve the
+ *                      point; where p_in == 0, |r| > tol is mass the input never puts: FAIL);
  *      FAIL=1          not (|r| <= tol);
  *      PASS=0          otherwise.
  *  - Two stages at t = h (the classes above are the full method).  Stage 1 evaluates
@@ -1005,7 +1005,8 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
     pt->residual = r;
     pt->tol = tol;
     if (!isval_i_finite(jA) || !isval_i_finite(err)) return pt->status = ISVAL_NONFINITE;
-    if (pdf == 0.0) return pt->status = pin == 0.0 ? ISVAL_NO_MASS : ISVAL_PDF_ZERO;
+    if (pin == 0.0 && fabs(r) <= tol) return pt->status = ISVAL_NO_MASS;
+    if (pdf == 0.0 && pin != 0.0) return pt->status = ISVAL_PDF_ZERO;
     pt->score = fabs(r) / tol;
 
     /* discontinuity tests */
@@ -1050,7 +1051,7 @@ static inline int isval_i_point(const isval_i_ctx *k, const double *u, double t,
             return pt->status = ISVAL_DISCONTINUITY;
         }
     }
-    if (!(tol <= 0.05 * fabs(pin)) && !(pin == 0.0 && !(fabs(r) <= tol))) return pt->status = ISVAL_UNRESOLVED;
+    if (pin != 0.0 && !(tol <= 0.05 * fabs(pin))) return pt->status = ISVAL_UNRESOLVED;
     if (!(fabs(r) <= tol)) return pt->status = ISVAL_FAIL;
     return pt->status = ISVAL_PASS;
 }
