@@ -650,6 +650,14 @@ def open_implementation(spec: Spec, *, c: Optional[str], py: Optional[str], symb
                    memory_limit=memory_limit)
 
 
+def precision_source(*, c: Optional[str], use_float: bool, precision: Optional[str]) -> str:
+    """Where the precision model comes from (the report prints it beside the model), given what
+    ``resolve_precision`` returned."""
+    if c:
+        return "C float ABI" if use_float else "C double ABI"
+    return "given" if precision in PRECISIONS else "auto: dtype of the arrays the implementation returns"
+
+
 def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] = None,
                sample: Optional[str] = None, pdf: Optional[str] = None,
                inverse: Optional[str] = None, use_float: bool = False,
@@ -714,8 +722,7 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
         use_float, precision = resolve_precision(c=c, py=py, use_float=use_float, precision=precision)
     except ValueError as err:
         return error(str(err))
-    precision_source = ("C float ABI" if use_float else "C double ABI") if c else \
-        ("given" if precision in PRECISIONS else "auto: dtype of the arrays the implementation returns")
+    source = precision_source(c=c, use_float=use_float, precision=precision)
     symbols = symbol_names(spec, c=c, sample=sample, pdf=pdf, inverse=inverse)
     try:
         iso = open_implementation(spec, c=c, py=py, symbols=symbols, use_float=use_float, cflags=cflags,
@@ -745,7 +752,7 @@ def check_impl(spec: Spec | str, *, c: Optional[str] = None, py: Optional[str] =
     finally:
         iso.close()
     target = c or py
-    model = dict(ctx.tol.model(), summary=ctx.tol.summary(), source=precision_source)
+    model = dict(ctx.tol.model(), summary=ctx.tol.summary(), source=source)
     return SpecReport(path=spec.path, name=f"{spec.name} [{os.path.basename(str(target))}]",
                       verdict=combine(results, roles_of(checks)), assumptions=spec.assumptions(),
                       checks=results,

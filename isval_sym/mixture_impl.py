@@ -24,8 +24,8 @@ import numpy as np
 
 from . import fd as fd_mod
 from .compiled import vectorise
-from .impl import (Context, guarded, impl_checks, open_implementation, probe_precision, resolve_precision,
-                   symbol_names)
+from .impl import (Context, guarded, impl_checks, open_implementation, precision_source, probe_precision,
+                   resolve_precision, symbol_names)
 from .isolate import MEMORY_LIMIT_MB, ImplLoadError
 from .model import Spec
 from .precision import Tolerance
@@ -128,9 +128,9 @@ def _diagnose_pdf(mix: Mixture, ctx: Context, res: CheckResult) -> CheckResult:
 def _open(flat: Spec, *, c: Optional[str], py: Optional[str], sample: Optional[str], pdf: Optional[str],
           use_float: bool, cflags: Sequence[str], points: int, seed: int, user_timeout: float,
           memory_limit: float, lib: Optional[str], precision: Optional[str] = None
-          ) -> "tuple[Context, Any] | str":
-    """The isolated implementation and the check context on the whole sampler (as ``impl.check_impl``),
-    or the one-line error."""
+          ) -> "tuple[Context, Any, str] | str":
+    """The check context on the whole sampler, the isolated implementation and where the
+    precision model comes from (as ``impl.check_impl``), or the one-line error."""
     try:
         use_float, precision = resolve_precision(c=c, py=py, use_float=use_float, precision=precision)
     except ValueError as err:
@@ -146,10 +146,11 @@ def _open(flat: Spec, *, c: Optional[str], py: Optional[str], sample: Optional[s
     except ImplLoadError as err:
         iso.close()
         return str(err)
+    source = precision_source(c=c, use_float=use_float, precision=precision)
     if precision in (None, "auto"):
         precision = probe_precision(flat, iso, seed)
     ctx = Context(flat, iso, Tolerance(precision), points, seed)
-    return ctx, iso
+    return ctx, iso, source
 
 
 def check_mixture_impl(mix: Mixture, *, c: Optional[str] = None, py: Optional[str] = None,
@@ -176,7 +177,7 @@ def check_mixture_impl(mix: Mixture, *, c: Optional[str] = None, py: Optional[st
                   memory_limit=MEMORY_LIMIT_MB if memory_limit is None else memory_limit, lib=lib)
     if isinstance(setup, str):
         return error(setup)
-    ctx, iso = setup
+    ctx, iso, source = setup
     try:
         branch_units = [(i, guarded(CheckName.SELF_CONSISTENCY, "fd",
                                     lambda ctx, i=i: check_branch_self_consistency(mix, i, ctx, fd_points, seed)))
@@ -210,6 +211,6 @@ def check_mixture_impl(mix: Mixture, *, c: Optional[str] = None, py: Optional[st
     return SpecReport(path=mix.path, name=f"{mix.name} [{os.path.basename(str(target))}]",
                       verdict=worst(groups), assumptions=mix.assumptions(), checks=results,
                       seconds=time.perf_counter() - t0, expect=None,
-                      precision=dict(ctx.tol.model(), summary=ctx.tol.summary()))
+                      precision=dict(ctx.tol.model(), summary=ctx.tol.summary(), source=source))
 
 

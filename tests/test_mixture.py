@@ -238,6 +238,9 @@ def test_correct_mixture_implementations_pass(spec: str, impl: str, flt: bool) -
     rep = _check(spec, **{kind: str(IMPLS / impl)}, use_float=flt)
     assert rep.verdict == "VERIFIED", [(c.check, c.status, c.message) for c in rep.checks]
     assert rep.precision["precision"] == ("float32" if flt or impl.endswith("_f32.py") else "float64")
+    # named as check-impl names it for a single-map spec (it printed "(None)")
+    assert rep.precision["source"] == (("C float ABI" if flt else "C double ABI") if kind == "c" else
+                                       "auto: dtype of the arrays the implementation returns")
 
 
 MUTANTS = {"mis_single_lobe_pdf": "pdf-vs-reference", "mis_selection_probability_forgotten": "pdf-vs-reference",
