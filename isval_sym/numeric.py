@@ -17,9 +17,9 @@ Where the input density vanishes, q = 0/0 and the identity is its residual form
 carries no input mass and holds (class NO_MASS, not a candidate); the first
 ``mp_points`` of them in Sobol order are re-evaluated at 2D digits, where
 ``|p_in| > 10**-(D-20)·s`` sends the point to the ratio rule above and a left side
-above that bound fails it.  A candidate whose q is not finite in mpmath gets the same 2D-digit test
-before the singularity rule (float64 may round a left side of exactly 0 off 0).  p_in = 0 with a nonzero left side in float64 is a non-finite q: the
-rule above, which fails it.
+above that bound fails it.  A candidate whose q is not finite in mpmath gets the same
+2D-digit test before the singularity rule (float64 may round a left side of exactly 0 off
+0), so p_in = 0 with a nonzero left side fails.
 
 Float candidates beyond ``mp_cap`` are not all re-evaluated: the verdict is then
 decided on a power-of-two prefix of the Sobol points (every outcome there
@@ -354,11 +354,13 @@ def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: i
                f"{counts['unchecked']} float candidates not re-evaluated")
     else:
         status, result_where = Status.VERIFIED, None
-        msg = f"ratio = 1 at all {N} points (float64 within {rtol:g}, mpmath-confirmed otherwise)"
+        empty = counts["no_input_mass"]
+        msg = (f"ratio = 1 at all {N - empty} points" + (" with input mass" if empty else "")
+               + f" (float64 within {rtol:g}, mpmath-confirmed otherwise)")
         if counts["singular"]:
             msg += f"; {counts['singular']} isolated singular point(s)"
-        if counts["no_input_mass"]:
-            msg += f"; {counts['no_input_mass']} point(s) where p_in = 0 and |det J|·w·pdf = 0 (no input mass)"
+        if empty:
+            msg += f"; {empty} point(s) where p_in = 0 and |det J|·w·pdf = 0 (no input mass)"
     return CheckResult(check=CheckName.IDENTITY, status=status, method="qmc", message=msg,
                        evidence=evidence, where=result_where, seconds=time.perf_counter() - t0)
 
