@@ -575,7 +575,8 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
     """Verdict and localisation of an :class:`FDResult` (check "identity").
 
     FAILED if any FAIL, PDF_ZERO or NONFINITE point; VERIFIED if PASS ≥ 90% of the
-    points with input mass (NO_MASS points, p_in = 0 and |r| <= tol, hold and are not counted); else UNKNOWN.  ``where`` localises FAIL ∪ PDF_ZERO ∪ NONFINITE (values
+    points with input mass (NO_MASS points, p_in = 0 and |r| <= tol, hold and are not
+    counted); else UNKNOWN.  ``where`` localises FAIL ∪ PDF_ZERO ∪ NONFINITE (values
     x, ratio, residual, status at the worst points) plus ``constant_ratio`` of the
     resolved points.  ``seed``/``generator`` (or the same keys in
     ``result.evidence``) name the point set in the evidence.

@@ -121,8 +121,9 @@ class IdentityPoints:
     where re-evaluated); ``status`` one of OK, FAIL, ROUNDOFF (float deviated or
     was non-finite, mpmath says the identity holds), SINGULAR (isolated
     non-finite point), UNRESOLVED, UNCHECKED (a float candidate beyond the
-    mpmath cap); ``mp_checked`` which points mpmath evaluated; every point of
-    the prefix ``[:decided]`` has a known outcome (no UNCHECKED there).
+    mpmath cap), NO_MASS (p_in = 0 and the left side 0: module doc); ``mp_checked``
+    which points mpmath evaluated; every point of the prefix ``[:decided]`` has a
+    known outcome (no UNCHECKED there); ``p_in`` the float64 input density.
     """
 
     float_ratio: np.ndarray
@@ -131,6 +132,7 @@ class IdentityPoints:
     mp_checked: np.ndarray
     mp_tolerance: float
     decided: int
+    p_in: np.ndarray
 
 
 def _select_mp(dev: np.ndarray, finite: np.ndarray, rtol: float, mp_points: int,
@@ -175,7 +177,9 @@ def identity_at(spec: Spec, deriv: Derivation, u: np.ndarray, P: np.ndarray, *,
         q[a:a + _CHUNK] = f(cols[a:a + _CHUNK])
         if progress:
             progress(min(a + _CHUNK, N), N)
-    no_mass, scale = _no_input_mass(deriv, syms, cols, q, rtol)
+    with np.errstate(all="ignore"):
+        pin = np.broadcast_to(np.asarray(vectorise(deriv.p_in, syms)(cols), float), (N,))
+    no_mass, scale = _no_input_mass(deriv, syms, cols, q, pin, rtol)
     finite = np.isfinite(q) | no_mass
     dev = np.where(np.isfinite(q), np.abs(q - 1.0), np.where(no_mass, 0.0, np.inf))
     idx, L = _select_mp(dev, finite, rtol, mp_points, mp_cap)
@@ -213,19 +217,17 @@ def identity_at(spec: Spec, deriv: Derivation, u: np.ndarray, P: np.ndarray, *,
         if progress:
             progress(N + j + 1, N + len(idx))
     return IdentityPoints(float_ratio=q, ratio=best, status=status, mp_checked=checked,
-                          mp_tolerance=float(tol), decided=L)
+                          mp_tolerance=float(tol), decided=L, p_in=pin)
 
 
-def _no_input_mass(deriv: Derivation, syms: tuple, cols: np.ndarray, q: np.ndarray,
+def _no_input_mass(deriv: Derivation, syms: tuple, cols: np.ndarray, q: np.ndarray, pin: np.ndarray,
                    rtol: float) -> tuple[np.ndarray, float]:
-    """(points where q is not finite because p_in = 0 and |sqrt(det JᵀJ)·w·pdf| <= rtol·scale in
-    float64, scale) with scale = max(1, the largest finite |p_in| at the points)."""
+    """(points where q is not finite because p_in (``pin``) = 0 and |sqrt(det JᵀJ)·w·pdf| <=
+    rtol·scale in float64, scale) with scale = max(1, the largest finite |p_in| at the points)."""
     bad = ~np.isfinite(q)
     out = np.zeros(len(q), dtype=bool)
     if not bad.any() or deriv.p_in.is_number:
         return out, 1.0
-    with np.errstate(all="ignore"):
-        pin = np.broadcast_to(np.asarray(vectorise(deriv.p_in, syms)(cols), float), (len(q),))
     fin = np.isfinite(pin)
     scale = max(1.0, float(np.max(np.abs(pin[fin]))) if fin.any() else 1.0)
     zero = np.flatnonzero(bad & (pin == 0))
@@ -286,9 +288,8 @@ def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: i
     st, q = res.status, res.ratio
     fail = st == FAIL
     finite_f = np.isfinite(res.float_ratio)
-    pin = vectorise(deriv.p_in, tuple(spec.inputs) + spec.param_symbols)(np.hstack([u, P]))
     with np.errstate(invalid="ignore"):    # q = ±inf where p_in = 0: not a residual, dropped below
-        residual = (q - 1.0) * pin
+        residual = (q - 1.0) * res.p_in
     fin = np.isfinite(residual)
     counts = {CLASS_NAMES[c]: int((st == c).sum()) for c in CLASS_NAMES}
     nonfin_idx = np.flatnonzero(~finite_f)
