@@ -170,9 +170,14 @@ def _replay_one(check: str, spec: Spec, deriv: Optional[Derivation], rec: dict[s
 def _replay_all_job(spec: Spec, deriv: Optional[Derivation], recorded: dict[str, dict[str, Any]],
                     cpu_s: float, wall_s: float) -> tuple[dict[str, CheckResult], Optional[str], float]:
     """In the replay child: every recorded check in turn, in this process, under one CPU limit.
-    Returns (the results finished, the limit that ended the rest or None, CPU seconds used)."""
+    Returns (the results finished, the limit that ended the rest or None, CPU seconds used).
+
+    A check counts only if it finished within ``cpu_s`` of CPU time: the limit's signal arrives
+    at a timer tick and a bytecode boundary, some milliseconds late under load, and a check
+    finished in that gap must not depend on it."""
     core.INLINE = True
     done: dict[str, CheckResult] = {}
+    c0 = time.process_time()
 
     def work() -> None:
         d = deriv
@@ -180,7 +185,10 @@ def _replay_all_job(spec: Spec, deriv: Optional[Derivation], recorded: dict[str,
             d = derive(spec)
         for check in CHECKS:
             if check in recorded:
-                done[check] = _replay_one(check, spec, d, recorded[check], wall_s)
+                res = _replay_one(check, spec, d, recorded[check], wall_s)
+                if time.process_time() - c0 > cpu_s:
+                    raise deadline.OutOfTime("cpu time")
+                done[check] = res
     _, use = deadline.run(work, cpu_s, wall_s)
     return done, use.ended_by, use.cpu
 

@@ -242,6 +242,19 @@ def test_replay_over_its_cpu_limit_is_unknown_and_loud() -> None:
         assert res.evidence["replay_budget"]["cpu_limit_s"] == 1e-3
 
 
+def test_a_check_finished_past_the_replay_cpu_limit_does_not_count(monkeypatch) -> None:
+    """The limit's signal can arrive some milliseconds late (a timer tick, a bytecode boundary,
+    a loaded machine: one CI run got a PROVED from a 1 ms replay child).  Simulated here by a
+    deadline that never fires: a check that finished past ``cpu_s`` of CPU time is not kept."""
+    from isval_sym.symbolic import core
+    spec, deriv, recorded = _certified()
+    real = deadline.run
+    monkeypatch.setattr(core, "INLINE", core.INLINE)      # the job sets it, in this process here
+    monkeypatch.setattr(deadline, "run", lambda fn, cpu_s, wall_s, stretch=1.0: real(fn, 600.0, 600.0))
+    done, ended, used = certificate._replay_all_job(spec, deriv, recorded, 1e-3, 60.0)
+    assert (done, ended) == ({}, "cpu time") and used > 1e-3
+
+
 def test_session_over_its_cpu_limit_never_proves() -> None:
     spec, deriv, _ = _certified()
     s = certificate.Session(spec, "use", cpu_limit=1e-3, deriv=deriv)
