@@ -316,6 +316,45 @@ def drop_real_max(e: sp.Expr) -> sp.Expr:
     return e.replace(lambda x: isinstance(x, sp.Max), drop) if e.has(sp.Max) else e
 
 
+def pull_max_factors(e: sp.Expr) -> sp.Expr:
+    """``Max(0, c·y) -> c·Max(0, y)`` for each factor ``c`` of the argument that is ``>= 0``
+    wherever real (:func:`nonneg_where_real`), with ``y`` expanded: the same value at every
+    real point, since ``Max(0, c·y) = c·Max(0, y)`` for ``c >= 0`` (the factors as written and
+    then those of the rest in :func:`canon` form, or those of the whole argument in canon form,
+    whichever leaves the smaller ``y``; canon is exact wherever real).  Two Max terms whose
+    arguments differ by such factors (``Max(0, a/|G|)`` and ``Max(0, a/h)``) become the same
+    term times their factors, so a residual can cancel them."""
+    def pull(m: sp.Max) -> sp.Expr:
+        if len(m.args) != 2 or sp.S.Zero not in m.args:
+            return m
+        a = m.args[0] if m.args[1] == 0 else m.args[1]
+        pos, rest = split(sp.together(a))     # factors as written first (the map's own |G|) ...
+        more, rest = split(canon(sp.Mul(*rest)))
+        pos2, rest2 = split(canon(a))         # ... or of the whole argument in canon form
+        pos, rest = min(((pos + more, rest), (pos2, rest2)), key=lambda pr: sp.count_ops(sp.Mul(*pr[1])))
+        if not pos:
+            return m
+        return sp.Mul(*pos) * sp.Max(0, sp.expand(sp.Mul(*rest)))
+
+    def split(a: sp.Expr) -> tuple[list[sp.Expr], list[sp.Expr]]:
+        pos, rest = [], []
+        for f in sp.Mul.make_args(sp.factor_terms(a)):
+            (pos if nonneg_where_real(f) else rest).append(f)
+        return pos, rest
+    return e.replace(lambda x: isinstance(x, sp.Max), pull) if e.has(sp.Max) else e
+
+
+def tan_as_ratio(e: sp.Expr, inputs: tuple = ()) -> sp.Expr:
+    """``tan(a) -> sin(a)/cos(a)`` for each ``a`` free of ``inputs`` (the same value wherever
+    tan is defined): a param's ``tan(th)`` beside its ``sin(th)``, ``cos(th)``, while a map's
+    own ``tan(π(u - 1/2))`` keeps the form its derivative has."""
+    if not e.has(sp.tan):
+        return e
+    ins = set(inputs)
+    return e.replace(lambda x: isinstance(x, sp.tan) and not (x.free_symbols & ins),
+                     lambda x: sp.sin(x.args[0]) / sp.cos(x.args[0]))
+
+
 def decide_rel(rel: sp.Basic, sub: dict[sp.Symbol, sp.Expr]) -> Optional[bool]:
     """Truth value of a condition on the whole (substituted) box, or None."""
     if rel is sp.true or rel is sp.false:

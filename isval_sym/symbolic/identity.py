@@ -34,7 +34,7 @@ from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from .core import (MIN_SLICE, REPLAY_METHOD, STRATEGIES, Context, Runner, apply_strategy, canon, common_factor,
                    decide_rel, drop_real_max, fold_job, is_zero, make_context, mid_params, num_at,
-                   piecewise_branches, replay, replay_failure, sstr, variant_sub)
+                   piecewise_branches, pull_max_factors, replay, replay_failure, sstr, tan_as_ratio, variant_sub)
 
 _NONZERO_REL = 1e-12
 
@@ -95,7 +95,11 @@ def _stepwise_job(J: sp.Matrix, T: tuple, inputs: tuple, wp: sp.Expr, p_in: sp.E
 
     For a map onto the unit sphere (|T| = 1 proved first) ∂₁T × ∂₂T ∥ T, so
     det(JᵀJ) = det[T, ∂₁T, ∂₂T]²; writing T = h·v (h the factor common to all entries)
-    multilinearity gives det[T, ∂T] = h³ det[v, ∂v].  Returns (verdict, residual, ratio, how).
+    multilinearity gives det[T, ∂T] = h³ det[v, ∂v].  ``Max(0, c·y)`` terms are written
+    ``c·Max(0, y)`` (:func:`.core.pull_max_factors`) and a param's tan as sin/cos, so a pdf and
+    an input density that clamp the same quantity at different positive scales cancel.
+    Returns (verdict, residual, ratio, how); the ratio is None for a residual with |.|, sign,
+    Max or Min left in it.
     """
     g, how = None, "gram matrix"
     Tm = sp.Matrix(T)
@@ -114,11 +118,14 @@ def _stepwise_job(J: sp.Matrix, T: tuple, inputs: tuple, wp: sp.Expr, p_in: sp.E
             how = "det J"
         else:
             g = canon(det_explicit((Jc.T * Jc).applyfunc(canon)))
-    f = drop_real_max(canon(wp.xreplace(sub)))
-    pin = p_in.xreplace(sub)
+    ins = tuple(s for u in inputs for s in sorted(sp.sympify(sub.get(u, u)).free_symbols, key=str))
+    f = drop_real_max(canon(pull_max_factors(tan_as_ratio(wp.xreplace(sub), ins))))
+    pin = pull_max_factors(p_in.xreplace(sub))
     res = canon(g * f ** 2 - pin ** 2)
     if is_zero(res):
         return ("zero", res, sp.Integer(1), how)
+    if branches.applies(res):   # left for resolution (:func:`_prove_branch`); its ratio would
+        return ("nonzero", res, None, how)      # need the same, so the plan's ratio search runs
     return ("nonzero", res, canon(g * f ** 2 / pin ** 2), how)
 
 
@@ -136,10 +143,12 @@ def _resolved(r: sp.Expr, cond: sp.Basic, ctx: Context, run: Runner, tag: str,
 
 
 def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Context,
-                  run: Runner, plan: tuple, tag: str, stepwise: Optional[tuple] = None) -> dict[str, Any]:
+                  run: Runner, plan: tuple, tag: str, stepwise: Optional[tuple] = None,
+                  stepwise_first: bool = False) -> dict[str, Any]:
     """Prove branch residual ``r`` (= A − B) ≡ 0; else diagnose a constant ratio.
 
-    ``stepwise`` = (J, T, w·pdf∘T, p_in, sphere) enables the stepwise strategy.
+    ``stepwise`` = (J, T, w·pdf∘T, p_in, sphere) enables the stepwise strategy;
+    ``stepwise_first`` tries it before resolving the |.|, Max, Min of ``r`` (a stage's map).
     """
     out: dict[str, Any] = {"condition": "True" if cond is sp.true else sstr(cond),
                            "status": Status.UNKNOWN, "strategy": None}
@@ -157,11 +166,49 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
                 out.update(status=Status.PROVED, strategy=f"vacuous: condition false (interval arithmetic, {val} boxes)",
                            step={"kind": "vacuous_interval"})
                 return out
-    # |.|, Max, Min defeat the plan's strategies: resolve them first; sign(a) (whose even powers
-    # the plan reduces) only after the plan
+    # |.|, Max, Min defeat the plan's strategies: resolve them first (after the stepwise strategy,
+    # which handles Max and resolves what it leaves, when it applies); sign(a) (whose even
+    # powers the plan reduces) only after the plan
     early = r.has(sp.Abs, sp.Max, sp.Min)
-    if early:
+    if early and not (stepwise and stepwise_first):
         done = _resolved(r, cond, ctx, run, tag, out)
+        if done is not None:
+            return done
+    null_sets = _sign_assumptions(r)
+    best: Optional[sp.Expr] = None
+    ratios: list[tuple[str, str, sp.Expr]] = []
+
+    def proved(label: str, variant: str, **step: str) -> dict[str, Any]:
+        out.update(status=Status.PROVED, strategy=label, assumptions=ctx.variant_assumptions(variant) + null_sets,
+                   step=dict(step, variant=variant))
+        return out
+
+    def try_stepwise(variant: str) -> Optional[dict[str, Any]]:
+        nonlocal best
+        label = f"{tag}{variant}+stepwise"
+        st, val = run.run(label, 3.0, _stepwise_job, *stepwise, variant_sub(variant, ctx.interval, ctx.inputs))
+        if st != "ok":
+            return None
+        verdict, res, ratio, how = val
+        if verdict == "zero":
+            run.note(f"zero ({how})")
+            return proved(f"{label} ({how})", variant, kind="stepwise", how=how)
+        run.note("nonzero: " + sstr(res)[:120])
+        if branches.applies(res):    # what is left may be |cos th| or a Max decided on the box
+            st, got = run.run(f"{label}, then resolve |.|, sign, Max, Min (interval arithmetic)", 1.5,
+                              branches.resolved_job, res, cond, ctx)
+            if st == "ok" and got is not None:
+                run.note("zero after resolution")
+                return proved(f"{label} ({how}), then {_step_label(got)}", variant, kind="stepwise_resolved",
+                              how=how, resolved=got)
+        best = res if best is None or sp.count_ops(res) < sp.count_ops(best) else best
+        if ratio is not None:
+            ratios.append((label, variant, ratio, {"kind": "stepwise_ratio"}))
+        return None
+
+    first = ("raw",) if stepwise and stepwise_first else ()   # a stage: before the probe, too
+    for variant in first:
+        done = try_stepwise(variant)
         if done is not None:
             return done
     st, val = run.run(f"{tag}probe", 1.5, _probe_job, r, B, cond, ctx.probes)
@@ -172,29 +219,18 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
             reachable = True
         if nonzero:
             run.note(f"nonzero at {len(where)} probe point(s)")
-    null_sets = _sign_assumptions(r)
-    best: Optional[sp.Expr] = None
-    ratios: list[tuple[str, str, sp.Expr]] = []
-
-    def proved(label: str, variant: str, **step: str) -> dict[str, Any]:
-        out.update(status=Status.PROVED, strategy=label, assumptions=ctx.variant_assumptions(variant) + null_sets,
-                   step=dict(step, variant=variant))
-        return out
-
     for variant in (("raw", "interval") if stepwise else ()):
         if nonzero and variant != "raw":
             break
-        label = f"{tag}{variant}+stepwise"
-        st, val = run.run(label, 3.0, _stepwise_job, *stepwise, variant_sub(variant, ctx.interval, ctx.inputs))
-        if st != "ok":
+        if variant in first:
             continue
-        verdict, res, ratio, how = val
-        if verdict == "zero":
-            run.note(f"zero ({how})")
-            return proved(f"{label} ({how})", variant, kind="stepwise", how=how)
-        run.note("nonzero: " + sstr(res)[:120])
-        best = res if best is None or sp.count_ops(res) < sp.count_ops(best) else best
-        ratios.append((label, variant, ratio, {"kind": "stepwise_ratio"}))
+        done = try_stepwise(variant)
+        if done is not None:
+            return done
+    if early and stepwise and stepwise_first:
+        done = _resolved(r, cond, ctx, run, tag, out)
+        if done is not None:
+            return done
     if not nonzero:
         for variant, strat, cap in plan:
             label = f"{tag}{variant}+{strat}"
@@ -252,7 +288,7 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
 
 
 def _prove_form(A: sp.Expr, B: sp.Expr, power: int, ctx: Context, run: Runner,
-                plan: tuple, stepwise: Optional[tuple] = None) -> dict[str, Any]:
+                plan: tuple, stepwise: Optional[tuple] = None, stepwise_first: bool = False) -> dict[str, Any]:
     form = "squared" if power == 2 else "direct"
     tag0 = "" if power == 2 else "direct:"
     r = A - B
@@ -265,7 +301,7 @@ def _prove_form(A: sp.Expr, B: sp.Expr, power: int, ctx: Context, run: Runner,
     for i, (rb, cond) in enumerate(branches):
         tag = tag0 + (f"branch{i}:" if len(branches) > 1 else "")
         results.append(_prove_branch(rb, B, cond, power, ctx, run, plan, tag,
-                                     stepwise if len(branches) == 1 else None))
+                                     stepwise if len(branches) == 1 else None, stepwise_first))
     stats = [b["status"] for b in results]
     status = Status.PROVED if all(s == Status.PROVED for s in stats) else \
         (Status.FAILED if Status.FAILED in stats else Status.UNKNOWN)
@@ -289,8 +325,11 @@ def _forms(spec: Spec, deriv: Derivation, ctx: Context) -> dict[str, tuple]:
     return out
 
 
-def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
-    """Prove det(JᵀJ)(w·pdf)² − p_in² ≡ 0 (and, for m == n, |det J|·w·pdf − p_in ≡ 0)."""
+def prove_identity(spec: Spec, deriv: Derivation, budget: Budget, stepwise_first: bool = False) -> CheckResult:
+    """Prove det(JᵀJ)(w·pdf)² − p_in² ≡ 0 (and, for m == n, |det J|·w·pdf − p_in ≡ 0).
+
+    ``stepwise_first``: the stepwise strategy before the resolution of |.|, Max, Min (the
+    search order for one stage of a staged spec, :mod:`.staged`)."""
     from . import staged
     t0 = time.monotonic()
     first: list = []
@@ -317,10 +356,10 @@ def prove_identity(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult
     run.tried[:0] = first
     forms = _forms(spec, deriv, ctx)
     A, B, power, plan, stepwise = forms["squared"]
-    res = _prove_form(A, B, power, ctx, run, plan, stepwise)
+    res = _prove_form(A, B, power, ctx, run, plan, stepwise, stepwise_first)
     if res["status"] != Status.PROVED and "direct" in forms and budget.remaining() > MIN_SLICE:
         A, B, power, plan, stepwise = forms["direct"]
-        direct = _prove_form(A, B, power, ctx, run, plan, stepwise)
+        direct = _prove_form(A, B, power, ctx, run, plan, stepwise, stepwise_first)
         if direct["status"] == Status.PROVED or (direct["status"] == Status.FAILED and res["status"] == Status.UNKNOWN):
             res = direct
     if side and res["status"] == Status.UNKNOWN:
@@ -356,14 +395,20 @@ def _replay_step(step: dict, rb: sp.Expr, B: sp.Expr, cond: sp.Basic, ctx: Conte
         return None if decide_rel(cond, ctx.interval) is False else "condition is not false on the box"
     if variant not in ("raw", "interval", "interval_all"):
         return f"unknown variant {variant!r}"
-    if kind in ("stepwise", "stepwise_ratio"):
+    if kind in ("stepwise", "stepwise_ratio", "stepwise_resolved"):
         if stepwise is None or variant == "interval_all":
             return "stepwise strategy does not apply to this residual"
-        verdict, _, ratio, how = _stepwise_job(*stepwise, variant_sub(variant, ctx.interval, ctx.inputs))
+        verdict, res, ratio, how = _stepwise_job(*stepwise, variant_sub(variant, ctx.interval, ctx.inputs))
+        if kind in ("stepwise", "stepwise_resolved") and how != step.get("how"):
+            return f"stepwise route {how!r} differs from the recorded one"
+        if kind == "stepwise_resolved":
+            if verdict == "zero":
+                return None
+            rec = step.get("resolved")
+            return branches.replay_step(rec, res, cond, ctx) if isinstance(rec, dict) and \
+                rec.get("kind") == "resolved" else "no recorded resolution of the stepwise residual"
         if kind == "stepwise":
-            if verdict != "zero":
-                return "stepwise residual is not 0"
-            return None if how == step.get("how") else f"stepwise route {how!r} differs from the recorded one"
+            return None if verdict == "zero" else "stepwise residual is not 0"
         return None if ratio == 1 else f"stepwise ratio is {sstr(ratio)[:120]}, not 1"
     strat = step.get("strategy")
     if strat not in STRATEGIES:
@@ -417,6 +462,8 @@ def _step_label(step: dict) -> str:
         return "per sub-cell of |.|, sign, Max, Min (empty ones by interval arithmetic)"
     if step.get("kind") == "resolved":
         return f"{step['variant']}+{step['strategy']} after resolving |.|, sign, Max, Min (interval arithmetic)"
+    if step.get("kind") == "stepwise_resolved":
+        return f"{step['variant']}+stepwise, then {_step_label(step['resolved'])}"
     what = {"stepwise": "stepwise", "stepwise_ratio": "stepwise ratio"}.get(step["kind"], step.get("strategy"))
     return f"{step['variant']}+{what}" + (" (ratio)" if step["kind"] == "ratio" else "")
 
