@@ -161,8 +161,43 @@ def _grid(ctx: Context, per_axis: int = 5, cap: int = 400) -> list[dict[sp.Symbo
     return pts[::step] + list(ctx.probes)
 
 
+OUTPUT_METHODS = ("x:structural", "x:factors")
+
+
+def _x_job(e: sp.Expr, ctx: Context) -> Optional[str]:
+    """``e >= 0`` for a quantity in *output* coordinates (the pdf or the measure density as
+    written, params on their ranges), structurally or factor by factor (:func:`_factors_job`:
+    a factor that depends on an output must be structurally nonnegative).  The rules hold at
+    every real point of the output space, so in particular at every ``x = T(u)``: the sign
+    without the composed map.  One of :data:`OUTPUT_METHODS`, else None."""
+    if e.has(sp.Piecewise):
+        return None
+    if _nonneg(e):
+        return "x:structural"
+    return "x:factors" if _factors_job(e, ctx) == "factors" else None
+
+
+def _output_parts(spec: Spec, ctx: Context) -> dict[str, sp.Expr]:
+    """The pdf and the measure density in output coordinates (see :func:`_x_job`)."""
+    out = {"pdf": spec.pdf.xreplace(ctx.base)}
+    if spec.measure.kind == "density" and spec.measure.density is not None:
+        out["weight"] = spec.measure.density.xreplace(ctx.base)
+    return out
+
+
+def _in_outputs(name: str, spec: Spec, ctx: Context, run: Runner) -> Optional[str]:
+    xq = _output_parts(spec, ctx).get(name)
+    if xq is None or (not _nonneg(xq) and _factor_candidates(xq, ctx) is None):
+        return None
+    st, val = run.run(f"{name}:nonneg in output coordinates", 0.5, _x_job, xq, ctx)
+    return val if st == "ok" and val else None
+
+
 def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
-    """Prove pdf(T(u)) >= 0, w(T(u)) >= 0 and p_in(u) >= 0 on the input box."""
+    """Prove pdf(T(u)) >= 0, w(T(u)) >= 0 and p_in(u) >= 0 on the input box.
+
+    On a staged spec the pdf and the measure density are tried in output coordinates first
+    (:func:`_x_job`): its composed map is what its stages avoid."""
     t0 = time.monotonic()
     ctx = make_context(spec)
     run = Runner(budget)
@@ -171,6 +206,10 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
     status = Status.PROVED
     where = None
     for name, q in parts.items():
+        got = _in_outputs(name, spec, ctx, run) if spec.stages else None
+        if got is not None:
+            details[name] = {"status": Status.PROVED, "by": [got]}
+            continue
         st, brs = run.run(f"{name}:piecewise_fold", 2.0, fold_job, q) if q.has(sp.Piecewise) \
             else ("ok", [(q, sp.true)])
         if st != "ok":
@@ -236,13 +275,18 @@ def sign_steps(result: CheckResult) -> Optional[dict[str, Any]]:
     return {"parts": {k: list(v["by"]) for k, v in result.evidence["parts"].items()}}
 
 
-def _replay_job(parts: dict[str, sp.Expr], ctx: Context, record: dict[str, Any]) -> tuple[Optional[str], None]:
+def _replay_job(parts: dict[str, sp.Expr], xparts: dict[str, sp.Expr], ctx: Context,
+                record: dict[str, Any]) -> tuple[Optional[str], None]:
     """None if every recorded method reproduces its branch's proof of >= 0, else why not."""
     rec = record.get("parts") or {}
     if sorted(rec) != sorted(parts):
         return (f"the certificate covers {sorted(rec)}, the check needs {sorted(parts)}", None)
     for name, q in parts.items():
         how = list(rec[name])
+        if len(how) == 1 and how[0] in OUTPUT_METHODS:
+            if name not in xparts or _x_job(xparts[name], ctx) != how[0]:
+                return (f"{name}: {how[0]} does not prove it nonnegative", None)
+            continue
         brs = piecewise_branches(q)
         if len(brs) != len(how) and len(how) == 1:
             brs = [(q, sp.true)]   # the search proved the unfolded quantity
@@ -261,7 +305,8 @@ def replay_sign(spec: Spec, deriv: Derivation, record: dict[str, Any], limit: fl
     """Re-execute a certificate's recorded sign methods (no search) under ``limit`` seconds."""
     t0 = time.monotonic()
     ctx = make_context(spec)
-    run, why, _ = replay("certificate replay", limit, _replay_job, _parts(deriv, ctx), ctx, record)
+    run, why, _ = replay("certificate replay", limit, _replay_job, _parts(deriv, ctx), _output_parts(spec, ctx), ctx,
+                         record)
     ev: dict[str, Any] = {"strategy": "structural sign rules after sound normalisation",
                           "assumptions": ctx.assumptions + ctx.interval_assumptions, "tried": run.tried}
     if why is not None:
