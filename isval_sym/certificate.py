@@ -113,8 +113,10 @@ def spec_hash(spec: Spec) -> str:
         "inverse": [sr(e) for e in spec.inverse] if spec.inverse is not None else None,
     }
     if spec.stages:   # only then, so the key of a spec without stages is as before
+        # a stage on the sphere adds its domain (so the key of a flat stage is as before)
         doc["stages"] = [[[sr(c) for c in st.coords], sr(st.box), sr(st.pdf), [sr(e) for e in st.map]]
-                         for st in spec.stages] + [[sr(e) for e in spec.stage_output]]
+                         + ([st.domain] if st.on_sphere else []) for st in spec.stages]
+        doc["stages"].append([sr(e) for e in spec.stage_output])
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 

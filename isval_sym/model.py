@@ -114,17 +114,24 @@ class Dimensions:
 class Stage:
     """A declared intermediate stage of a sampler: ``T = T_K ∘ … ∘ T_1``.
 
-    ``coords`` are the stage's coordinates ``y_k`` (inputs or let names of the spec, one per
-    input), ``box`` their closed ranges ``lo <= y <= hi`` (constants), ``pdf`` their claimed
-    density ``p_k(y_k)`` (Lebesgue, an expression in ``coords`` and params), and ``map`` the
-    stage map ``y_k = T_k(y_{k-1})`` written in the previous stage's coordinates (the spec's
-    inputs for the first stage) and params only, as the let chain defines it.
+    ``coords`` are the stage's coordinates ``y_k`` (inputs or let names of the spec), ``pdf``
+    their claimed density ``p_k(y_k)`` (an expression in ``coords`` and params), and ``map``
+    the stage map ``y_k = T_k(y_{k-1})`` written in the previous stage's coordinates (the
+    spec's inputs for the first stage) and params only, as the let chain defines it.
+    ``domain`` is ``"box"``: one coordinate per input, ``box`` their closed ranges
+    ``lo <= y <= hi`` (constants), ``pdf`` Lebesgue; or ``"sphere"``: two inputs, three
+    coordinates on the unit sphere (``box`` empty), ``pdf`` per solid angle.
     """
 
     coords: tuple[sp.Symbol, ...]
     box: tuple[tuple[sp.Expr, sp.Expr], ...]
     pdf: sp.Expr
     map: tuple[sp.Expr, ...]
+    domain: str = "box"
+
+    @property
+    def on_sphere(self) -> bool:
+        return self.domain == "sphere"
 
 
 @dataclass(frozen=True)

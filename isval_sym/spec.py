@@ -36,7 +36,8 @@ TOP_KEYS = ("name", "description", "inputs", "input_pdf", "params", "let", "outp
 REQUIRED = ("name", "description", "inputs", "output", "measure", "pdf", "support")
 SUPPORT_KEYS = ("domain", "box", "where", "vertices")
 EXPECT_KEYS = ("verdict", "check", "diagnosis", "ratio")
-STAGE_KEYS = ("coords", "box", "pdf")
+STAGE_KEYS = ("coords", "domain", "box", "pdf")
+STAGE_DOMAINS = ("box", "sphere")
 VERDICTS = (Status.PROVED, Status.VERIFIED, Status.FAILED)
 CHECKS = ("identity", "sign", "normalisation", "coverage", "inverse", "weights", "mixture-pdf")
 
@@ -361,9 +362,11 @@ class _Loader:
 
     def stages(self, inputs: tuple[sp.Symbol, ...], params: tuple[Param, ...],
                lets: list[tuple[sp.Symbol, sp.Expr]], raw_out: list[sp.Expr]) -> tuple[tuple[Stage, ...], tuple[sp.Expr, ...]]:
-        """``stages:``, a list of ``{coords, box, pdf}``: each stage's coordinates (inputs or
-        lets, one per input), their box and density.  Each stage map is the let chain cut at
-        the previous stage's coordinates; it must depend on those and the params only."""
+        """``stages:``, a list of ``{coords, box, pdf}`` or ``{coords, domain: sphere, pdf}``:
+        each stage's coordinates (inputs or lets: one per input in a box, or, for two inputs,
+        three on the unit sphere), their box and density (Lebesgue, or solid angle on the
+        sphere).  Each stage map is the let chain cut at the previous stage's coordinates; it
+        must depend on those and the params only."""
         items = self.doc["stages"]
         if not isinstance(items, list) or not items:
             raise self.fail("stages", "expected a non-empty list of {coords, box, pdf} maps")
@@ -381,12 +384,23 @@ class _Loader:
             unknown = sorted(set(map(str, item)) - set(STAGE_KEYS))
             if unknown:
                 raise self.fail(f"{field}.{unknown[0]}", f"unknown key (allowed: {', '.join(STAGE_KEYS)})")
-            for key in STAGE_KEYS:
+            domain = item.get("domain", "box")
+            if domain not in STAGE_DOMAINS:
+                raise self.fail(f"{field}.domain", f"expected one of {', '.join(STAGE_DOMAINS)}")
+            sphere = domain == "sphere"
+            if sphere and "box" in item:
+                raise self.fail(f"{field}.box", "a stage on the sphere has no box")
+            for key in ("coords", "pdf") + (() if sphere else ("box",)):
                 if key not in item:
-                    raise self.fail(f"{field}.{key}", "required key is missing")
+                    raise self.fail(f"{field}.{key}", "required key is missing" +
+                                    (" (or domain: sphere, for a stage on the unit sphere)" if key == "box" else ""))
+            if sphere and len(inputs) != 2:
+                raise self.fail(f"{field}.domain", f"a stage on the unit sphere needs 2 inputs, not {len(inputs)}")
+            size = 3 if sphere else len(inputs)
             raw_c = item["coords"]
-            if not isinstance(raw_c, list) or len(raw_c) != len(inputs):
-                raise self.fail(f"{field}.coords", f"expected a list of {len(inputs)} names (one per input)")
+            if not isinstance(raw_c, list) or len(raw_c) != size:
+                raise self.fail(f"{field}.coords", f"expected a list of {size} names " +
+                                ("(x, y, z of the unit sphere)" if sphere else "(one per input)"))
             coords = []
             for j, c in enumerate(raw_c):
                 if not isinstance(c, str) or c not in known:
@@ -400,9 +414,9 @@ class _Loader:
                 if stray:
                     raise self.fail(f"{field}.coords", f"{c} depends on {', '.join(stray)} other than through the "
                                     f"previous stage's coordinates ({', '.join(map(str, prev))}) and the params")
-            box = self.stage_box(item["box"], coords, f"{field}.box")
+            box = () if sphere else self.stage_box(item["box"], coords, f"{field}.box")
             pdf = self.expr(item["pdf"], {str(c): c for c in coords} | pnames, f"{field}.pdf")
-            out.append(Stage(coords=tuple(coords), box=box, pdf=pdf, map=smap))
+            out.append(Stage(coords=tuple(coords), box=box, pdf=pdf, map=smap, domain=domain))
             prev = tuple(coords)
         final = tuple(_cut_let_chain(e, values, set(prev)) for e in raw_out)
         for k, e in enumerate(final):

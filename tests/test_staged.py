@@ -21,7 +21,7 @@ from isval_sym.prove import SLICES, ProveOptions, prove_spec
 from isval_sym.results import CheckName, Status
 from isval_sym.spec import load_spec, load_spec_text
 from isval_sym.symbolic import sign as sign_mod
-from isval_sym.symbolic.core import drop_real_max, make_context, nonneg_where_real
+from isval_sym.symbolic.core import drop_real_max, make_context, nonneg_where_real, pull_max_factors
 
 ROOT = Path(__file__).resolve().parents[1]
 SHOWCASE = ROOT / "specs" / "literature" / "visible_hemisphere_heitz.yaml"
@@ -218,3 +218,157 @@ def test_sign_factor_by_factor_and_its_refusal() -> None:
     # cos(th) - 1/2 < 0 for th near 1.4: refused, as is a factor with an input in it
     assert sign_mod._factors_job(sp.Max(0, x) * (sp.cos(th) - sp.Rational(1, 2)), ctx) is None
     assert sign_mod._factors_job(sp.Max(0, x) * (spec.inputs[0] - sp.Rational(1, 2)), ctx) is None
+
+
+# -- stages on the unit sphere (Heitz's whole listing) ------------------------------------------
+VNDF = ROOT / "specs" / "literature" / "vndf_ggx_heitz.yaml"
+VNDF_TEXT = VNDF.read_text()
+NH_PDF = "pdf: 2*Max(0, ax*sin(th)*nhx + cos(th)*nhz)/(pi*(sqrt((ax*sin(th))**2 + cos(th)**2) + cos(th)))"
+
+
+def _vndf(old: str = "", new: str = ""):
+    assert old in VNDF_TEXT, old
+    return load_spec_text(VNDF_TEXT.replace(old, new), "vndf.yaml")
+
+
+def _vndf_identity(old: str = "", new: str = ""):
+    spec = _vndf(old, new)
+    return symbolic.prove_identity(spec, derive(spec), Budget(SLICES[CheckName.IDENTITY] * ProveOptions().timeout))
+
+
+def test_a_sphere_stage_is_a_surface_output_then_a_chart_input() -> None:
+    spec = _vndf()
+    disk, hemi = spec.stages
+    assert not disk.on_sphere and hemi.on_sphere and hemi.box == () and len(hemi.coords) == 3
+    onto = stages.stage_spec(spec, 1)
+    assert onto.measure.kind == "surface" and onto.support.domain == "sphere" and onto.m == 3 and onto.n == 2
+    last = stages.stage_spec(spec, 2)
+    assert [v.name for v in last.inputs] == ["nhx_zeta", "nhx_phi"]
+    v1, v2 = last.inputs
+    chart = dict(zip(hemi.coords, (sp.sqrt(1 - (2 * v1 - 1) ** 2) * sp.cos(2 * sp.pi * v2),
+                                   sp.sqrt(1 - (2 * v1 - 1) ** 2) * sp.sin(2 * sp.pi * v2), 2 * v1 - 1)))
+    assert sp.simplify(last.input_pdf - 4 * sp.pi * hemi.pdf.xreplace(chart)) == 0   # dζ dφ = 4π dv
+    assert "nhy = 0, nhx >= 0" in stages.seam(spec, 2) and stages.seam(spec, 1) == ""
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ("    domain: sphere\n", "    domain: torus\n", "stages[1].domain"),
+    ("    domain: sphere\n", "    domain: sphere\n    box: {nhx: [-1, 1]}\n", "stages[1].box"),
+    ("coords: [nhx, nhy, nhz]", "coords: [nhx, nhy]", "stages[1].coords"),
+    ("coords: [nhx, nhy, nhz]\n    domain: sphere\n", "coords: [nhx, nhy, nhz]\n", "stages[1].box"),
+])
+def test_bad_sphere_stages_are_errors_naming_the_field(old: str, new: str, field: str) -> None:
+    with pytest.raises(SpecError) as err:
+        _vndf(old, new)
+    assert f": {field}:" in str(err.value)
+
+
+def test_a_sphere_stage_needs_two_inputs() -> None:
+    text = (ROOT / "specs" / "uniform_ball.yaml").read_text()
+    assert "inputs: [u1, u2, u3]" in text and "stages:" not in text
+    let = text[text.index("let:"):].splitlines()[1].split(":")[0].strip(" -")
+    with pytest.raises(SpecError) as err:
+        load_spec_text(text.replace("expect:", f"stages:\n  - coords: [u1, u2, {let}]\n    domain: sphere\n"
+                                    "    pdf: 1\nexpect:"), "ball.yaml")
+    assert ": stages[0].domain:" in str(err.value) and "2 inputs" in str(err.value)
+
+
+def test_heitz_listing_is_proved_stage_by_stage_through_the_sphere() -> None:
+    rep = prove_spec(_vndf(), OFF)
+    by = {c.check: c for c in rep.checks}
+    ident = by["identity"]
+    assert ident.status == Status.PROVED and ident.evidence["form"] == "staged"
+    assert [s["stage"] for s in ident.evidence["stages"]] == [
+        "stage 1 (u1, u2 -> p1, p2)", "stage 2 (p1, p2 -> nhx, nhy, nhz)", "stage 3 (nhx, nhy, nhz -> x, y, z)"]
+    assert "stage 2 maps onto the unit sphere" in ident.message
+    assert "seam nhy = 0, nhx >= 0" in ident.message and "almost every u with p_in(u) > 0" in ident.message
+    # the listing's guard where(lensq > 0, ...) is settled by the declared ranges, and said so
+    assert any("stage 2: where(" in a and "is True" in a for a in ident.evidence["assumptions"])
+    assert by["sign"].status == Status.PROVED and by["sign"].evidence["parts"]["pdf"]["by"] == ["x:factors"]
+    assert ident.evidence["numeric_confirmation"]["status"] == Status.VERIFIED
+
+
+def test_a_wrong_density_on_the_sphere_is_not_proved() -> None:
+    # the hemisphere's density 3/2 too large: stage 2 and stage 3 are each off by that constant
+    res = _vndf_identity(NH_PDF, NH_PDF.replace("pdf: 2*", "pdf: 3*"))
+    assert res.evidence.get("form") != "staged"
+    note = [t["outcome"] for t in res.evidence["tried"] if t["strategy"].endswith(": identity")]
+    assert note and "not proved" in note[0]
+
+
+def test_a_stage_off_the_sphere_is_not_proved() -> None:
+    res = _vndf_identity("  - pz: sqrt(1 - p1**2 - p2**2)", "  - pz: 2*sqrt(1 - p1**2 - p2**2)")
+    assert res.evidence.get("form") != "staged"
+    onto = [t for t in res.evidence["tried"] if "maps onto the unit sphere" in t["strategy"]]
+    assert onto and "not proved" in onto[0]["outcome"]
+
+
+def test_a_wrong_unstretch_pdf_is_never_proved() -> None:
+    # D with the exponent 3 for 2: the stages up to the hemisphere are right, the sampler is not
+    spec = _vndf("y**2/ay**2 + z**2)**2*cos(th)", "y**2/ay**2 + z**2)**3*cos(th)")
+    rep = prove_spec(spec, OFF)
+    by = {c.check: c for c in rep.checks}
+    assert rep.verdict == Status.FAILED and by["identity"].status == Status.FAILED
+
+
+def test_the_vndf_certificate_replays_and_a_tampered_resolution_fails() -> None:
+    spec = load_spec(str(VNDF))
+    rec = certificate.load(str(VNDF.parent / ".proofs" / "vndf_ggx_heitz.json"))["checks"]["identity"]
+    assert rec["form"] == "staged" and len(rec["staged"]) == 3
+    assert symbolic.replay_identity(spec, derive(spec), rec, 60).status == Status.PROVED
+    step = rec["staged"][2]["branches"][0]["step"]
+    assert step["kind"] == "stepwise_resolved"
+    bad = json.loads(json.dumps(rec))
+    bad["staged"][2]["branches"][0]["step"]["resolved"] = {"kind": "resolved", "variant": "raw", "strategy": "nosuch"}
+    res = symbolic.replay_identity(spec, derive(spec), bad, 60)
+    assert res.status == Status.UNKNOWN and "stage 3" in res.message
+
+
+def test_pull_max_factors_moves_only_factors_nonnegative_wherever_real() -> None:
+    a, b = sp.symbols("a b", real=True)
+    q = sp.Symbol("q", positive=True)
+    g = sp.sqrt(a ** 2 + b ** 2 + 1)
+    assert pull_max_factors(sp.Max(0, a / g)) == sp.Max(0, a) / g
+    assert pull_max_factors(sp.Max(0, -q * a)) == q * sp.Max(0, -a)          # -1 stays inside
+    for keep in (sp.Max(0, a * b), sp.Max(0, a - q), sp.Max(1, q * a)):
+        assert pull_max_factors(keep) == keep
+    # two clamps of the same quantity at different positive scales become one term
+    e = pull_max_factors(sp.Max(0, 3 * a / g)) - 3 * pull_max_factors(sp.Max(0, a * q)) / (q * g)
+    assert sp.simplify(e) == 0 and len(e.atoms(sp.Max)) <= 1
+
+
+def test_sign_in_output_coordinates_and_its_refusal() -> None:
+    spec = _vndf()
+    ctx = make_context(spec)
+    x, y, z = spec.outputs
+    th = spec.params[2].symbol.xreplace(ctx.base)
+    assert sign_mod._x_job(sp.Max(0, x) / sp.cos(th) * (x ** 2 + y ** 2) ** -2, ctx) == "x:factors"
+    assert sign_mod._x_job(sp.Max(0, z) * sp.exp(x), ctx) == "x:structural"
+    for bad in (sp.Max(0, x) * z, sp.Max(0, x) * (sp.cos(th) - sp.Rational(1, 2)),
+                sp.Piecewise((1, z > 0), (0, True))):
+        assert sign_mod._x_job(bad, ctx) is None
+
+
+def test_the_output_coordinate_sign_replays_only_as_recorded() -> None:
+    spec = load_spec(str(VNDF))
+    rec = certificate.load(str(VNDF.parent / ".proofs" / "vndf_ggx_heitz.json"))["checks"]["sign"]
+    assert rec["parts"]["pdf"] == ["x:factors"]
+    assert sign_mod.replay_sign(spec, derive(spec), rec, 60).status == Status.PROVED
+    wrong = dict(rec, parts=dict(rec["parts"], pdf=["x:structural"]))     # 1/cos(th) needs the param box
+    res = sign_mod.replay_sign(spec, derive(spec), wrong, 60)
+    assert res.status == Status.UNKNOWN and "x:structural" in res.message
+
+
+def test_settle_replaces_only_guards_the_box_decides() -> None:
+    from dataclasses import replace
+    from isval_sym.symbolic.staged import settle
+    spec = _vndf()
+    sub = stages.stage_spec(spec, 1)
+    got, facts = settle(sub)
+    assert not any(t.has(sp.Piecewise) for t in got.transform) and facts
+    v = sub.inputs[0]
+    ax = spec.params[0].symbol
+    for cond in (v > sp.Rational(1, 2), ax > sp.Rational(1, 2)):      # changes on the box: left alone
+        mixed = tuple(sp.Piecewise((t, cond), (2 * t, True)) for t in got.transform)
+        same, none = settle(replace(sub, transform=mixed, transform_raw=mixed))
+        assert same.transform == mixed and none == []

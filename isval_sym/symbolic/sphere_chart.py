@@ -37,11 +37,15 @@ def symbols(spec: Spec) -> tuple[sp.Symbol, sp.Symbol]:
     return sp.Symbol(fresh("zeta_chart"), real=True), sp.Symbol(fresh("phi_chart"), real=True)
 
 
+def unit(zeta: sp.Expr, phi: sp.Expr) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+    """``C(ζ, φ)``, the point of the unit sphere (module doc)."""
+    s = sp.sqrt(1 - zeta ** 2)
+    return (s * sp.cos(phi), s * sp.sin(phi), zeta)
+
+
 def point(spec: Spec, zeta: sp.Symbol, phi: sp.Symbol) -> dict[sp.Symbol, sp.Expr]:
     """The outputs as functions of the chart: x = C(ζ, φ)."""
-    s = sp.sqrt(1 - zeta ** 2)
-    x, y, z = spec.outputs
-    return {x: s * sp.cos(phi), y: s * sp.sin(phi), z: zeta}
+    return dict(zip(spec.outputs, unit(zeta, phi)))
 
 
 def box(ctx: Context, zeta: sp.Symbol, phi: sp.Symbol) -> Box:

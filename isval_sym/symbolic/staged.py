@@ -2,23 +2,30 @@
 
 Theorem used.  Let ``T = T_K ∘ … ∘ T_1`` (by construction: each stage map is the let chain cut
 at the previous stage's coordinates, :mod:`isval_sym.spec`), ``y_0 = u``, ``y_k = T_k(y_{k-1})``,
-``p_0 = p_in``, ``p_K = w·pdf``, and let the intermediate coordinates be flat (``J_k`` square
-for ``k < K``).  If for every stage ``k`` (the single-map spec of :func:`isval_sym.stages.stage_spec`)
+``p_0 = p_in``, ``p_K = w·pdf``.  Each intermediate ``y_k`` is flat (a box, ``J_k`` square)
+or on the unit sphere (two inputs, a density per solid angle).  Write ``a_k(y)`` for stage
+k's factor: ``|det J_k|`` from a box into a box, ``sqrt(det(J_kᵀJ_k))`` from a box onto the
+sphere (or into R^m for the last map), the area factor of ``T_k`` on the sphere from the sphere.
+If for every stage ``k`` (the single-map spec of :func:`isval_sym.stages.stage_spec`)
 
 (a) ``T_k`` maps the box of ``y_{k-1}`` (the cube for ``k = 1``) into the open box of ``y_k``
     (``k < K``; interval arithmetic, :func:`.inverse_side.bounds_job`, strict, wherever the
-    map is real), and
-(b) ``det(J_kᵀJ_k)(y)·p_k(T_k(y))² = p_{k-1}(y)²`` identically on the open box of ``y_{k-1}``
-    (the ordinary identity search of :mod:`.identity` on the stage's spec),
+    map is real), or, for ``y_k`` on the sphere, ``|T_k|² ≡ 1`` wherever real (symbolic), and
+(b) ``a_k(y)²·p_k(T_k(y))² = p_{k-1}(y)²`` identically on the open box of ``y_{k-1}``, or on
+    the sphere minus the closed null set ``N_k`` that the chart of :mod:`isval_sym.stages`
+    leaves out (the ordinary identity search of :mod:`.identity` on the stage's spec),
 
-then by (a) every ``y_{k-1}`` reached from the cube lies where (b) holds, the chain rule gives
-``det(J_TᵀJ_T) = det(J_KᵀJ_K)·Π_{k<K} det(J_k)²``, and by induction on k
-``Π_{j<=k} det(J_jᵀJ_j)·p_k(y_k)² = p_in(u)²``: at ``k = K`` the squared identity of
-:mod:`.identity` (the sign check completes it).  No division is needed, so a stage density
-that vanishes does not break the chain.  Each stage's proof is small where the composed
-Jacobian is not.  A stage that is not proved leaves the ordinary search; a stage's disproof on
-its box is not a failure of the sampler (a stage density need only be right on the image), so
-this route only ever proves.
+then by (a) every ``y_{k-1}`` reached from the cube lies where (b) holds (off ``N_k``), the
+chain rule gives ``a_T = Π_k a_k`` (area factors of maps between 2-manifolds multiply), and by
+induction on k ``Π_{j<=k} a_j²·p_k(y_k)² = p_in(u)²``: at ``k = K`` the squared identity of
+:mod:`.identity` (the sign check completes it).  The seams: where ``p_in(u) > 0`` the
+induction makes ``Π_{j<k} a_j(u) ≠ 0``, so ``u -> y_{k-1}`` is a local diffeomorphism
+there and the ``u`` it sends into the null set ``N_k`` form a null set: on a spec with a
+stage on the sphere the identity is proved for almost every ``u`` with input mass, and the
+assumptions say so.  No division is needed, so a stage density that vanishes does not break
+the chain.  Each stage's proof is small where the composed Jacobian is not.  A stage that is
+not proved leaves the ordinary search; a stage's disproof on its box is not a failure of the
+sampler (a stage density need only be right on the image), so this route only ever proves.
 
 Recorded as the form ``staged`` with each stage's own identity record; a replay re-runs (a)
 and replays (b) stage by stage.
@@ -36,7 +43,9 @@ from ..derive import derive
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from .. import stages
-from .core import REPLAY_METHOD, Runner, make_context, replay as run_replay, replay_failure
+from .core import (REPLAY_METHOD, Runner, Undecided, canon, is_zero, make_context, replay as run_replay,
+                   replay_failure, resolve_piecewise, sstr)
+from .interval import decide_boxes, initial_box
 from .inverse_side import bounds_job
 
 FORM = "staged"
@@ -67,6 +76,45 @@ def _into_box(sub: Spec) -> tuple[Optional[str], None]:
     return (why, None)
 
 
+def settle(sub: Spec) -> tuple[Spec, list[str]]:
+    """``sub`` with each Piecewise (a ``where``) of its map whose condition interval arithmetic
+    decides on the whole input box, params on their ranges, replaced by the branch that applies
+    there (the same map on the box: a listing's guard such as ``lensq > 0`` that the declared
+    ranges settle), and the conditions decided; ``sub`` unchanged if one is undecided."""
+    if not any(t.has(sp.Piecewise) for t in sub.transform):
+        return sub, []
+    ctx = make_context(sub)
+    box = initial_box(ctx.inputs, ctx.ranges)
+    facts: list[str] = []
+
+    def decide(cond: sp.Basic) -> Optional[bool]:
+        if cond is sp.true or cond is sp.false:
+            return bool(cond)
+        got = decide_boxes(cond.xreplace(ctx.base), box)
+        if got is not None and sstr(cond) not in facts:
+            facts.append(f"{sstr(cond)} is {got[0]}")
+        return None if got is None else got[0]
+    try:
+        tr = tuple(resolve_piecewise(t, {}, decide) for t in sub.transform)
+    except Undecided:
+        return sub, []
+    return replace(sub, transform=tr, transform_raw=tr), facts
+
+
+def _onto_sphere(sub: Spec) -> tuple[Optional[str], None]:
+    """(a) for a stage onto the sphere: (None, None) if ``|T_k|² - 1`` is 0 (:func:`.core.canon`,
+    valid wherever the map is real), else (why, None)."""
+    left = canon(sum(t ** 2 for t in sub.transform) - 1)
+    return (None, None) if is_zero(left) else (f"|T|² - 1 is {sstr(left)[:120]}, not 0", None)
+
+
+def _containment(spec: Spec, k: int) -> tuple[str, Any]:
+    """The label and job of stage ``k``'s (a)."""
+    if spec.stages[k].on_sphere:
+        return "maps onto the unit sphere (|T|² = 1)", _onto_sphere
+    return "maps into its box (interval arithmetic)", _into_box
+
+
 def prove(spec: Spec, budget: Budget) -> tuple[Optional[CheckResult], list[dict[str, Any]]]:
     """The staged proof within ``budget`` (each stage an equal share of what is left):
     (PROVED result, tried) or (None, tried) with the stage that stopped it named."""
@@ -78,11 +126,11 @@ def prove(spec: Spec, budget: Budget) -> tuple[Optional[CheckResult], list[dict[
     assumptions: list[str] = []
     for k in range(n):
         label = stages.describe(spec, k)
-        sub = stages.stage_spec(spec, k)
+        sub, facts = settle(stages.stage_spec(spec, k))
         run = Runner(Budget(budget.remaining() / (n - k), budget.scale))
         if k < n - 1:
-            st, val = run.run(f"{label}: maps into its box (interval arithmetic)", BOX_CAP * budget.scale,
-                              _into_box, sub)
+            what, job = _containment(spec, k)
+            st, val = run.run(f"{label}: {what}", BOX_CAP * budget.scale, job, sub)
             if st != "ok" or val[0] is not None:
                 if st == "ok":
                     run.note(f"not proved: {val[0]}")
@@ -91,7 +139,9 @@ def prove(spec: Spec, budget: Budget) -> tuple[Optional[CheckResult], list[dict[
         tried += run.tried
         if st != "ok":
             return None, tried
-        res = prove_identity(sub, deriv, Budget(budget.remaining() / (n - k), budget.scale))
+        # a stage's map is one elementary step: the stepwise strategy (its own Gram determinant)
+        # before resolving the clamps of the residual
+        res = prove_identity(sub, deriv, Budget(budget.remaining() / (n - k), budget.scale), stepwise_first=True)
         tried += [dict(t, strategy=f"{label}: {t.get('strategy')}") for t in res.evidence.get("tried", [])]
         record = identity_steps(res)
         if res.status != Status.PROVED or record is None or res.evidence.get("premises"):
@@ -99,24 +149,33 @@ def prove(spec: Spec, budget: Budget) -> tuple[Optional[CheckResult], list[dict[
                           "outcome": f"not proved ({res.status}): {res.message[:200]}"})
             return None, tried
         done.append({"stage": label, "strategy": res.evidence.get("strategy"), "record": record})
-        assumptions += [a for a in _stage_assumptions(spec, k, sub, res) if a not in assumptions]
+        assumptions += [a for a in _stage_assumptions(spec, k, sub, res, facts) if a not in assumptions]
     return _result(spec, done, assumptions, tried, "symbolic (sympy)", t0), tried
 
 
-def _stage_assumptions(spec: Spec, k: int, sub: Spec, res: CheckResult) -> list[str]:
+def _stage_assumptions(spec: Spec, k: int, sub: Spec, res: CheckResult, facts: list[str]) -> list[str]:
     """A stage's assumptions beyond the spec's own, each named by its stage: the box its
-    identity holds on (in the previous stage's coordinates) and what its proof added."""
+    identity holds on (in the previous stage's coordinates), the guards :func:`settle`
+    decided and what its proof added."""
     own = set(spec.assumptions()) | set(sub.assumptions())
     label = f"stage {k + 1}"
-    out = []
+    out = [f"{label}: where({f}) on the box (interval arithmetic)" for f in facts]
     if k > 0:
         prev = spec.stages[k - 1]
-        box = ", ".join(f"{lo} < {c} < {hi}" for c, (lo, hi) in zip(prev.coords, prev.box))
-        out.append(f"{label}: identity on {box}")
+        if prev.on_sphere:
+            out.append(f"{label}: identity on the unit sphere ({', '.join(map(str, prev.coords))}) except "
+                       f"{stages.seam(spec, k)}, a null set; so for almost every u with p_in(u) > 0")
+        else:
+            box = ", ".join(f"{lo} < {c} < {hi}" for c, (lo, hi) in zip(prev.coords, prev.box))
+            out.append(f"{label}: identity on {box}")
     out += [f"{label}: {a}" for a in res.evidence.get("assumptions", []) if a not in own]
     if k < len(spec.stages):
-        box = ", ".join(f"{lo} < {c} < {hi}" for c, (lo, hi) in zip(spec.stages[k].coords, spec.stages[k].box))
-        out.append(f"{label} maps into {box} (interval arithmetic, strictly inside)")
+        st = spec.stages[k]
+        if st.on_sphere:
+            out.append(f"{label} maps onto the unit sphere (|({', '.join(map(str, st.coords))})|² = 1, symbolic)")
+        else:
+            box = ", ".join(f"{lo} < {c} < {hi}" for c, (lo, hi) in zip(st.coords, st.box))
+            out.append(f"{label} maps into {box} (interval arithmetic, strictly inside)")
     return out
 
 
@@ -128,10 +187,12 @@ def _result(spec: Spec, done: list[dict[str, Any]], assumptions: list[str], trie
           "requires": "sign check: pdf(T(u)) >= 0, w >= 0, p_in >= 0", "simplified_ratio": "1",
           "stages": [{"stage": d["stage"], "strategy": d["strategy"]} for d in done],
           FORM: [d["record"] for d in done]}
-    boxes = "; ".join(a for a in assumptions if " maps into " in a)
+    boxes = "; ".join(a for a in assumptions if " maps into " in a or " maps onto " in a)
+    where = "the box or sphere" if any(st.on_sphere for st in spec.stages) else "the box"
+    tail = "".join(f"; {a}" for a in assumptions if " identity on the unit sphere " in a)
     return CheckResult(check=CheckName.IDENTITY, status=Status.PROVED, method=method,
                        message=(f"det(JᵀJ)·(w·pdf)² = p_in² proved by composing {n} stages, each stage's identity "
-                                f"on the box of its input coordinates ({boxes})"),
+                                f"on {where} of its input coordinates ({boxes}){tail}"),
                        evidence=ev, seconds=time.monotonic() - t0)
 
 
@@ -157,9 +218,10 @@ def replay(spec: Spec, record: dict[str, Any], limit: float) -> CheckResult:
     assumptions: list[str] = []
     for k, rec in enumerate(recs):
         label = stages.describe(spec, k)
-        sub = stages.stage_spec(spec, k)
+        sub, facts = settle(stages.stage_spec(spec, k))
         if k < n - 1:
-            run, why, _ = run_replay(f"{label}: maps into its box", limit, _into_box, sub)
+            what, job = _containment(spec, k)
+            run, why, _ = run_replay(f"{label}: {what}", limit, job, sub)
             tried += run.tried
             if why is not None:
                 return replay_failure(CheckName.IDENTITY, f"{label}: {why}", {"tried": tried}, t0)
@@ -168,5 +230,5 @@ def replay(spec: Spec, record: dict[str, Any], limit: float) -> CheckResult:
         if res.status != Status.PROVED:
             return replay_failure(CheckName.IDENTITY, f"{label}: {res.message}", {"tried": tried}, t0)
         done.append({"stage": label, "strategy": res.evidence.get("strategy"), "record": rec})
-        assumptions += [a for a in _stage_assumptions(spec, k, sub, res) if a not in assumptions]
+        assumptions += [a for a in _stage_assumptions(spec, k, sub, res, facts) if a not in assumptions]
     return _result(spec, done, assumptions, tried, REPLAY_METHOD, t0)

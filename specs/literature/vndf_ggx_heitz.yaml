@@ -10,7 +10,11 @@ description: >-
   The listing's two max(0, .) clamps in the map (no-ops on the exact map: 1 - t1^2 - t2^2 >= 0
   on the disk, Nh.z >= 0 on the hemisphere; they guard float round-off) are left out here
   because `isval gen` cannot print the branches they put into the Jacobian; the one in the
-  pdf is kept.
+  pdf is kept. Declared in three stages, each its own change of variables: the warped disk
+  sample (p1, p2) with density 1/(pi s); the projection onto the hemisphere around Vh, whose
+  points Nh have the visible-normal density of the stretched (alpha = 1) configuration,
+  2 max(0, Vh.Nh)/(pi (1 + Vh.z)) per solid angle; and the unstretch Ne = normalize(A Nh),
+  A = diag(ax, ay, 1), whose area factor on the sphere is ax ay/|A Nh|^3.
 inputs: [u1, u2]
 params:
   ax: [0.1, 1]
@@ -50,4 +54,11 @@ pdf: 2/(1 + sqrt(1 + ax**2*tan(th)**2))*Max(0, sin(th)*x + cos(th)*z)/(pi*ax*ay*
 support:
   domain: sphere
   where: ["z > 0"]
+stages:
+  - coords: [p1, p2]
+    box: {p1: [-2, 2], p2: [-2, 2]}
+    pdf: 2/(pi*(1 + cos(th)/sqrt((ax*sin(th))**2 + cos(th)**2)))
+  - coords: [nhx, nhy, nhz]
+    domain: sphere
+    pdf: 2*Max(0, ax*sin(th)*nhx + cos(th)*nhz)/(pi*(sqrt((ax*sin(th))**2 + cos(th)**2) + cos(th)))
 expect: {verdict: VERIFIED}

@@ -11,7 +11,7 @@ x = sample(u); ``jacobian`` is sqrt(det(J^T J)) with J = dx/du.
 The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 """
 # spec file: vndf_ggx_heitz.yaml
-# spec sha256: ab7a0d1af93a8bcb011e08e1c89769173ee66286a96fc2b74b9f5669331a84bb
+# spec sha256: f4863fd017e92a2b643a0e407d880f109aaff1f32953c8fdae34ef0e871a77c6
 # Visible-normal sampling of anisotropic GGX written as Heitz's listing (Heitz 2018,
 # "Sampling the GGX distribution of visible normals", JCGT 7(4), listing 1), for the
 # view Ve = (sin th, 0, cos th): Vh = normalize(ax Ve.x, ay Ve.y, Ve.z), T1 = (-Vh.y,
@@ -22,7 +22,12 @@ The spec declares no inverse (``HAS_INVERSE = False``, no ``inverse`` function).
 # 2/(1 + sqrt(1 + ax^2 tan^2 th)). The listing's two max(0, .) clamps in the map (no-ops
 # on the exact map: 1 - t1^2 - t2^2 >= 0 on the disk, Nh.z >= 0 on the hemisphere; they
 # guard float round-off) are left out here because `isval gen` cannot print the branches
-# they put into the Jacobian; the one in the pdf is kept.
+# they put into the Jacobian; the one in the pdf is kept. Declared in three stages, each
+# its own change of variables: the warped disk sample (p1, p2) with density 1/(pi s);
+# the projection onto the hemisphere around Vh, whose points Nh have the visible-normal
+# density of the stretched (alpha = 1) configuration, 2 max(0, Vh.Nh)/(pi (1 + Vh.z))
+# per solid angle; and the unstretch Ne = normalize(A Nh), A = diag(ax, ay, 1), whose
+# area factor on the sphere is ax ay/|A Nh|^3.
 #
 # dimensions: n = 2 inputs (u1, u2) in [0,1)^n, m = 3 outputs (x, y, z)
 # input pdf: 1
@@ -74,7 +79,7 @@ N_OUT = 3
 N_PARAMS = 3
 PARAMS = [("ax", 0.10000000000000001, 1.0), ("ay", 0.10000000000000001, 1.0), ("th", 0.10000000000000001, 1.3999999999999999)]
 MEASURE = "surface"
-SPEC_SHA256 = "ab7a0d1af93a8bcb011e08e1c89769173ee66286a96fc2b74b9f5669331a84bb"
+SPEC_SHA256 = "f4863fd017e92a2b643a0e407d880f109aaff1f32953c8fdae34ef0e871a77c6"
 HAS_INVERSE = False
 
 
