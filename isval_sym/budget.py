@@ -53,12 +53,23 @@ def _child(conn: Any, fn: Callable[..., Any], args: tuple[Any, ...], cpu_limit: 
         msg: tuple[str, Any] = ("ok", fn(*args))
     except BaseException as exc:  # noqa: BLE001 - everything is reported to the parent
         msg = ("error", f"{type(exc).__name__}: {exc}")
+    if cpu_limit is not None and _own_cpu() > cpu_limit:
+        # finished past its limit before the signal arrived (it comes at a timer tick, later
+        # on a busy machine): the same outcome as the signal, so whether a result counts
+        # depends on the CPU it took, not on when the kernel delivered SIGPROF
+        msg = ("cpu", None)
     try:
         conn.send(msg)
     except Exception as exc:  # unpicklable value
         conn.send(("error", f"{type(exc).__name__}: result not picklable: {exc}"))
     finally:
         conn.close()
+
+
+def _own_cpu() -> float:
+    """CPU seconds (user + system) this process has used (a forked child counts from 0)."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    return me.ru_utime + me.ru_stime
 
 
 def _reap(proc: Any) -> None:
@@ -140,6 +151,8 @@ def run_limited(fn: Callable[..., Any], *args: Any, timeout: float,
         if _wait(recv, proc, timeout, extend=cpu_limit is not None):
             try:
                 out = recv.recv()
+                if out[0] == "cpu" and cpu_limit is None:      # (only a limited child sends it)
+                    out = ("error", "ChildDied: unexpected cpu message")
             except (EOFError, OSError):
                 proc.join(_REAP_S)
                 if cpu_limit is not None and proc.exitcode in _CPU_SIGNALS:

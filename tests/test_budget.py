@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import signal
 import time
 
 import pytest
@@ -126,6 +127,21 @@ def test_budget_bounds_a_sequence_of_cpu_bound_stalls() -> None:
         assert run_limited(_spin, timeout=b.backstop(given[-1]), cpu_limit=given[-1]) == ("cpu", None)
     assert sum(given) <= 0.6 + 0.1   # the slices handed out never add up to more than the budget
     assert b.expired()
+
+
+def _late(seconds: float) -> str:
+    """A job whose limit's signal never comes (the timer disarmed): it finishes past its limit."""
+    signal.setitimer(signal.ITIMER_PROF, 0)
+    _burn(seconds)
+    return "done"
+
+
+def test_a_result_finished_past_the_cpu_limit_does_not_count() -> None:
+    """The signal comes at a timer tick, later on a busy machine; a job that finishes in that
+    gap is ended by its limit all the same, so what counts depends on CPU, not on delivery."""
+    assert run_limited(_late, 0.4, timeout=20.0, cpu_limit=0.2) == ("cpu", None)
+    assert run_limited(_late, 0.05, timeout=20.0, cpu_limit=0.5) == ("ok", "done")
+    assert run_limited(_late, 0.3, timeout=20.0) == ("ok", "done")        # no limit: no check
 
 
 def test_a_cpu_limit_below_a_second_ends_the_child_at_that_limit() -> None:
