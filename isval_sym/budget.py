@@ -11,6 +11,8 @@ while each window shows CPU progress, up to ``deadline.EXTEND_FACTOR x t`` in al
 call returns within ``deadline.EXTEND_FACTOR x t`` (``t`` for a child that stalls, or
 without a CPU limit) plus a few tens of milliseconds whatever the child is doing (C loops
 included), and the limit that ends a busy child is its CPU limit, not the machine's load.
+A child that finishes past its CPU limit before the kernel's signal arrives reports the
+limit too (``("cpu", None)``), so a result counts only if it took at most its CPU seconds.
 
 ``Budget`` is a total allowance of CPU seconds (this process's and its reaped children's,
 user + system) from which each strategy takes a slice.  CPU time barely depends on how
