@@ -372,3 +372,14 @@ def test_settle_replaces_only_guards_the_box_decides() -> None:
         mixed = tuple(sp.Piecewise((t, cond), (2 * t, True)) for t in got.transform)
         same, none = settle(replace(sub, transform=mixed, transform_raw=mixed))
         assert same.transform == mixed and none == []
+
+
+def test_tan_as_ratio_rewrites_only_tan_free_of_the_inputs() -> None:
+    from isval_sym.symbolic.core import tan_as_ratio
+    u = sp.Symbol("u", positive=True)
+    th = sp.Symbol("th", positive=True)
+    e = sp.tan(th) ** 2 + sp.tan(sp.pi * (u - sp.Rational(1, 2)))
+    got = tan_as_ratio(e, (u,))
+    assert got == sp.sin(th) ** 2 / sp.cos(th) ** 2 + sp.tan(sp.pi * (u - sp.Rational(1, 2)))
+    assert tan_as_ratio(e) == sp.sin(th) ** 2 / sp.cos(th) ** 2 + sp.sin(sp.pi * (u - sp.Rational(1, 2))) \
+        / sp.cos(sp.pi * (u - sp.Rational(1, 2)))
