@@ -37,6 +37,10 @@ from .symbolic.core import fresh_namer
 
 CHART_AREA = 4 * sp.pi     # dζ dφ = 4π dv₁ dv₂ (module doc)
 
+Reading = tuple[tuple[sp.Symbol, ...], dict[sp.Symbol, sp.Expr], sp.Expr]
+"""How a stage reads the previous one: its inputs v on the cube, the previous coordinates as
+functions of v, and the measure of the previous domain per unit of v."""
+
 
 def count(spec: Spec) -> int:
     """The number of changes of variables of a staged spec (declared stages + the last map)."""
@@ -75,7 +79,7 @@ def stage_spec(spec: Spec, k: int) -> Spec:
                    support=support, inverse=None, expect=None, stages=(), stage_output=())
 
 
-def _rescale(prev: Stage, fresh: Callable[[str], str]) -> tuple[tuple[sp.Symbol, ...], dict[sp.Symbol, sp.Expr], sp.Expr]:
+def _rescale(prev: Stage, fresh: Callable[[str], str]) -> Reading:
     """Inputs v on the cube with ``y = lo + (hi - lo)·v`` on the previous stage's box, and its volume."""
     inputs, to_prev = [], {}
     vol = sp.Integer(1)
@@ -90,7 +94,7 @@ def _rescale(prev: Stage, fresh: Callable[[str], str]) -> tuple[tuple[sp.Symbol,
     return tuple(inputs), to_prev, vol
 
 
-def _chart(prev: Stage, fresh: Callable[[str], str]) -> tuple[tuple[sp.Symbol, ...], dict[sp.Symbol, sp.Expr], sp.Expr]:
+def _chart(prev: Stage, fresh: Callable[[str], str]) -> Reading:
     """Inputs v on the cube with ``y = C(2v₁ - 1, 2πv₂)`` on the previous stage's sphere
     (module doc), and the chart's area ``4π``."""
     first = prev.coords[0].name
