@@ -153,8 +153,6 @@ def run_limited(fn: Callable[..., Any], *args: Any, timeout: float,
         if _wait(recv, proc, timeout, extend=cpu_limit is not None):
             try:
                 out = recv.recv()
-                if out[0] == "cpu" and cpu_limit is None:      # (only a limited child sends it)
-                    out = ("error", "ChildDied: unexpected cpu message")
             except (EOFError, OSError):
                 proc.join(_REAP_S)
                 if cpu_limit is not None and proc.exitcode in _CPU_SIGNALS:
