@@ -330,8 +330,10 @@ def pull_max_factors(e: sp.Expr) -> sp.Expr:
         a = m.args[0] if m.args[1] == 0 else m.args[1]
         pos, rest = split(sp.together(a))     # factors as written first (the map's own |G|) ...
         more, rest = split(canon(sp.Mul(*rest)))
-        pos2, rest2 = split(canon(a))         # ... or of the whole argument in canon form
-        pos, rest = min(((pos + more, rest), (pos2, rest2)), key=lambda pr: sp.count_ops(sp.Mul(*pr[1])))
+        pos += more
+        if sp.count_ops(sp.Mul(*rest)):       # ... or of the whole argument in canon form
+            pos2, rest2 = split(canon(a))
+            pos, rest = min(((pos, rest), (pos2, rest2)), key=lambda pr: sp.count_ops(sp.Mul(*pr[1])))
         if not pos:
             return m
         return sp.Mul(*pos) * sp.Max(0, sp.expand(sp.Mul(*rest)))
