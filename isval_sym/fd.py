@@ -618,7 +618,7 @@ def summarise(result: FDResult, *, u_names: Sequence[str], p_names: Sequence[str
     elif status == Status.VERIFIED:
         msg = f"identity holds at {n_pass}/{N} points ({counts['DISCONTINUITY']} straddle a discontinuity, " \
               f"{counts['UNRESOLVED']} unresolved" + \
-              (f", {counts['NO_MASS']} where p_in = 0 and |det J|·w·pdf = 0 (no input mass))" if counts["NO_MASS"] else ")")
+              (f", {counts['NO_MASS']} where p_in = 0 and |det J|·w·pdf = 0 within the point's tol (no input mass))" if counts["NO_MASS"] else ")")
     else:
         msg = f"inconclusive: only {n_pass}/{with_mass} points" + (" with input mass" if counts["NO_MASS"] else "") + \
               f" resolved ({counts['DISCONTINUITY']} discontinuity, {counts['UNRESOLVED']} unresolved; " \

@@ -361,7 +361,8 @@ def check_identity(spec: Spec, deriv: Derivation, *, points: int = 4096, seed: i
         if counts["singular"]:
             msg += f"; {counts['singular']} isolated singular point(s)"
         if empty:
-            msg += f"; {empty} point(s) where p_in = 0 and |det J|·w·pdf = 0 (no input mass)"
+            msg += (f"; {empty} point(s) where p_in = 0 and |det J|·w·pdf = 0 within {rtol:g}·max(1, max|p_in|) "
+                    "(no input mass)")
     return CheckResult(check=CheckName.IDENTITY, status=status, method="qmc", message=msg,
                        evidence=evidence, where=result_where, seconds=time.perf_counter() - t0)
 
