@@ -274,7 +274,10 @@ def test_a_sphere_stage_needs_two_inputs() -> None:
 
 
 def test_heitz_listing_is_proved_stage_by_stage_through_the_sphere() -> None:
-    rep = prove_spec(_vndf(), OFF)
+    # twice the default budget: the default search needs ~2.7 of the identity's 3.1 CPU s on
+    # this host from the CLI, and its children take about twice the CPU when forked from a
+    # pytest worker (measured; cause not found), so at the default budget this is at the edge
+    rep = prove_spec(_vndf(), ProveOptions(proofs="off", timeout=16.0))
     by = {c.check: c for c in rep.checks}
     ident = by["identity"]
     assert ident.status == Status.PROVED and ident.evidence["form"] == "staged"
