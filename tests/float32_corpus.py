@@ -4,8 +4,9 @@
 (``sample_f32``/``pdf_f32``, auto precision from the returned dtype) and its generated C
 header's float functions (``tests/impls/float32/ref_f.c``, C float ABI).  ``mutants()``:
 hand-written float32 bugs with the check that must catch each.  ``run(items, seed)``
-checks them in one process (C compiled once per item, two at a time), with reduced point
-counts: the tests and ``benchmarks/bench_float32.py`` share it.
+checks them in one process (C compiled once per item, two at a time; each spec and its
+references made once), with reduced point counts: the tests and ``benchmarks/bench_float32.py``
+share it.
 """
 from __future__ import annotations
 
@@ -75,25 +76,38 @@ def mutants() -> list[Item]:
             for f, (spec, check) in MUTANTS.items()]
 
 
-def run(items: list[Item], seed: int = 0, jobs: int = 2, libs: Optional[dict] = None, **options):
-    """check_impl reports of ``items`` at ``seed`` (C libraries compiled once, kept in ``libs``)."""
+def run(items: list[Item], seed: int = 0, jobs: int = 2, libs: Optional[dict] = None,
+        batch=None, **options):
+    """check_impl reports of ``items`` at ``seed`` (C libraries compiled once, kept in ``libs``).
+
+    Through batch mode's seams (``batch.Batch``, whose verdicts are the one-at-a-time ones,
+    test_batch): each spec is loaded once, its references are made once per (points, seed,
+    precision) and shared by its numpy and C twins, and the workers are forked from one fork
+    server.  ``batch``: a ``Batch`` to share across calls (a test module's)."""
+    from isval_sym.batch import Batch
     from isval_sym.impl import check_impl
     from isval_sym.isolate import compile_c, make_workdir
 
     libs = {} if libs is None else libs
+    batch = Batch() if batch is None else batch
     for it in items:
         if it.c and it.name not in libs:
             wd = make_workdir()
             sym = {"sample": it.sample, "pdf": it.pdf, "inverse": None}
             libs[it.name] = (compile_c(it.c, sym, it.precision == "float32", wd, list(it.cflags))[0], wd)
     opts = dict(POINTS, **options)
+    specs = {it.spec: batch.spec(it.spec) for it in items}
 
     def one(it: Item):
-        return check_impl(it.spec, c=it.c, py=it.py, sample=it.sample, pdf=it.pdf,
+        spec = specs[it.spec]
+        return check_impl(spec, c=it.c, py=it.py, sample=it.sample, pdf=it.pdf,
                           precision=it.precision, cflags=list(it.cflags), seed=seed,
-                          lib=libs[it.name][0] if it.c else None, **opts)
+                          lib=libs[it.name][0] if it.c else None,
+                          ref=lambda prec: batch.reference(spec, opts["points"], seed, prec),
+                          norm_ref=lambda prec, n: batch.normalisation_reference(spec, n, seed, prec),
+                          **opts)
 
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
+    with batch.workers(), ThreadPoolExecutor(max_workers=jobs) as pool:
         return list(pool.map(one, items))
 
 

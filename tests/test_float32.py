@@ -37,6 +37,13 @@ def libs():
     corpus.cleanup(built)
 
 
+@pytest.fixture(scope="module")
+def batch():
+    """The module's specs and references, each made once (``corpus.run``)."""
+    from isval_sym.batch import Batch
+    return Batch()
+
+
 def _by(rep) -> dict[str, str]:
     return {c.check: c.status for c in rep.checks}
 
@@ -79,10 +86,10 @@ FAST = ["cosine_hemisphere", "box_muller", "ggx_isotropic"]
 
 
 @pytest.mark.parametrize("spec", FAST)
-def test_float32_twins_verified_fast(libs, spec: str) -> None:
+def test_float32_twins_verified_fast(libs, batch, spec: str) -> None:
     """A few specs, numpy and C: VERIFIED check by check, precision read from the dtype."""
     items = [i for i in corpus.correct() if i.name.split("[")[0] == spec]
-    reps = corpus.run(items, seed=0, libs=libs)
+    reps = corpus.run(items, seed=0, libs=libs, batch=batch)
     for it, rep in zip(items, reps):
         assert corpus.false_alarms(it, rep) == [], (it.name, rep.error, [c.message for c in rep.checks])
         assert rep.precision["precision"] == "float32"
@@ -108,25 +115,25 @@ def test_float32_corpus_is_every_spec_twice() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("shard", range(SHARDS))
-def test_float32_corpus_every_spec_verified(libs, shard: int) -> None:
+def test_float32_corpus_every_spec_verified(libs, batch, shard: int) -> None:
     """Seed 0, the corpus' point counts, every item but the FAST specs' (checked, with more
     asserted, by test_float32_twins_verified_fast); in shards so xdist spreads them."""
     items = [it for it in corpus.correct() if it.name.split("[")[0] not in FAST][shard::SHARDS]
-    reps = corpus.run(items, seed=0, libs=libs)
+    reps = corpus.run(items, seed=0, libs=libs, batch=batch)
     alarms = {it.name: corpus.false_alarms(it, rep) for it, rep in zip(items, reps)}
     assert {k: v for k, v in alarms.items() if v} == {}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", SEEDS)
-def test_float32_corpus_no_false_alarm_at_other_seeds(libs, seed: int) -> None:
+def test_float32_corpus_no_false_alarm_at_other_seeds(libs, batch, seed: int) -> None:
     """0 false alarms at seeds 1 and 7 (cheap point counts; the bounds are per run); the
     8-seed rates at the corpus' point counts are benchmarks/bench_float32.py's.  One item
     per seed, so xdist spreads them."""
     items = corpus.correct()
     # normalisation keeps the corpus' 2^13 points: at 2^11 the float32 rejudging of the
     # RQMC estimate (numeric.check_normalisation) leaves the spherical cap UNKNOWN at seed 7
-    reps = corpus.run(items, seed=seed, libs=libs, points=2 ** 11, fd_points=2 ** 11,
+    reps = corpus.run(items, seed=seed, libs=libs, batch=batch, points=2 ** 11, fd_points=2 ** 11,
                       coverage_points=2 ** 12)
     alarms = {it.name: corpus.false_alarms(it, r) for it, r in zip(items, reps)}
     assert {k: v for k, v in alarms.items() if v} == {}
