@@ -21,7 +21,7 @@ from isval_sym.derive import derive
 from isval_sym.model import CheckResult, SpecReport
 from isval_sym.prove import ProveOptions, prove_spec
 from isval_sym.spec import load_spec
-from isval_sym.symbolic.core import OPS_LIMITS, Runner
+from isval_sym.symbolic.core import OPS_LIMITS, Runner, apply_strategy_gated, gated
 
 ROOT = Path(__file__).resolve().parents[1]
 GOOD = ROOT / "specs" / "uniform_cone.yaml"
@@ -235,19 +235,34 @@ def test_size_limit_skips_deterministically_and_says_so() -> None:
     big = sum(sp.sin(k * x) ** 2 for k in range(1, 400))
     assert sp.count_ops(big) > OPS_LIMITS["simplify"]
     run = Runner(Budget(10.0))
-    st, val = run.run("simplify", 5.0, sp.simplify, big, size=("simplify", big))
+    st, val = run.run("simplify", 5.0, gated, "simplify", big, {}, sp.simplify, big)
     assert (st, val) == ("skipped", None)
-    assert run.tried[-1]["ended_by"].startswith(f"size limit (count_ops {sp.count_ops(big)} > ")
-    assert run.tried[-1]["seconds"] == 0.0
+    assert run.tried[-1]["ended_by"] == f"size limit (count_ops {sp.count_ops(big)} > {OPS_LIMITS['simplify']})"
+    assert run.tried[-1]["outcome"] == "skipped" and run.tried[-1]["count_ops"] == sp.count_ops(big)
 
 
 def test_small_input_runs_and_records_its_size() -> None:
     x = sp.Symbol("x")
     e = sp.sin(x) ** 2 + sp.cos(x) ** 2
     run = Runner(Budget(30.0))
-    st, val = run.run("simplify", 30.0, sp.simplify, e, size=("simplify", e))
+    st, val = run.run("simplify", 30.0, gated, "simplify", e, {}, sp.simplify, e)
     assert (st, val) == ("ok", 1)
     assert run.tried[-1]["count_ops"] == sp.count_ops(e) and "ended_by" not in run.tried[-1]
+    st, (val, size) = run.run("trigsimp", 30.0, apply_strategy_gated, e, "raw", "trigsimp", {}, ())
+    assert (st, val, size) == ("ok", 1, 0) and run.tried[-1]["count_ops"] == sp.count_ops(e)
+
+
+def test_the_size_is_measured_in_the_child_and_not_once_the_budget_is_spent() -> None:
+    """The substitution and count_ops of a large residual take seconds: they run in the
+    attempt's child, under its CPU limit, and not at all once the budget is spent (they
+    once ran in the searching process, before the budget was looked at)."""
+    x = sp.Symbol("x")
+    big = sum(sp.sin(k * x) ** 2 for k in range(1, 400))
+    run = Runner(Budget(0.0))
+    st, val = run.run("simplify", 5.0, gated, "simplify", big, {}, sp.simplify, big)
+    assert (st, val) == ("timeout", None)
+    assert "0 s CPU budget spent" in run.tried[-1]["ended_by"] or "budget of 0 s spent" in run.tried[-1]["ended_by"]
+    assert "count_ops" not in run.tried[-1] and run.tried[-1]["seconds"] == 0.0
 
 
 def _spin() -> None:

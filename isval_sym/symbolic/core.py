@@ -532,6 +532,44 @@ def ops(e: Any) -> int:
     return int(sp.count_ops(e)) if isinstance(e, sp.Basic) else 0
 
 
+@dataclass(frozen=True)
+class Gated:
+    """What a size-gated job (``gated``, ``apply_strategy_gated``) returns from its child: the
+    count_ops of its input, the ``OPS_LIMITS`` entry it was held to, and the job's value
+    (None when the count was over the limit: the job was not started)."""
+
+    count_ops: int
+    limit: int
+    value: Any = None
+
+    @property
+    def over(self) -> bool:
+        return self.count_ops > self.limit
+
+
+def gated(strategy: str, measured: sp.Expr, sub: dict, fn: Callable[..., Any], *args: Any) -> Gated:
+    """In a strategy's child: ``fn(*args)`` unless ``measured.xreplace(sub)`` has more than
+    ``OPS_LIMITS[strategy]`` operations.  Measuring there (not in the searching process) puts
+    the substitution and the count under the attempt's CPU limit: on a large residual they
+    alone take seconds."""
+    n, limit = ops(measured.xreplace(sub) if sub else measured), OPS_LIMITS[strategy]
+    return Gated(n, limit) if n > limit else Gated(n, limit, fn(*args))
+
+
+def apply_strategy_gated(expr: sp.Expr, variant: str, strategy: str, sub: dict[sp.Symbol, sp.Expr],
+                         inputs: tuple = ()) -> Gated:
+    """``apply_strategy`` behind the size gate of ``OPS_LIMITS[strategy]`` (``gated``), the
+    substitution made once; ``value`` is (result, its count_ops)."""
+    vs = variant_sub(variant, sub, inputs) if inputs else (sub if variant != "raw" else {})
+    e = expr.xreplace(vs) if vs else expr
+    n = ops(e)
+    limit = OPS_LIMITS.get(strategy, n)
+    if n > limit:
+        return Gated(n, limit)
+    val = STRATEGIES[strategy](e)
+    return Gated(n, limit, (val, ops(val)))
+
+
 INLINE = False
 """True in the one child that replays all of a spec's certificate (``certificate.replay_all``):
 each replay job then runs in that process, under the child's CPU limit, instead of a child of
@@ -552,22 +590,15 @@ class Runner:
         self.budget = budget
         self.tried: list[dict[str, Any]] = []
 
-    def run(self, label: str, cap: float, fn: Callable[..., Any], *args: Any,
-            size: Optional[tuple[str, Any]] = None) -> tuple[str, Any]:
+    def run(self, label: str, cap: float, fn: Callable[..., Any], *args: Any) -> tuple[str, Any]:
         """``run_limited(fn, *args)`` with min(cap, remaining budget) CPU seconds and the
         budget's wall backstop (``Budget.backstop``): (status, value),
         status "ok", "timeout" (either limit), "skipped" or "error".
 
-        ``size`` = (strategy, input): not started (``("skipped", None)``) when the input's
-        ``count_ops`` exceeds ``OPS_LIMITS[strategy]``; the count is recorded either way.
+        A size-gated job (one returning ``Gated``: ``gated``, ``apply_strategy_gated``) whose
+        input's ``count_ops`` exceeds ``OPS_LIMITS`` is ("skipped", None); the count is
+        recorded either way, and the value is unwrapped.
         """
-        n = None
-        if size is not None and size[0] in OPS_LIMITS:
-            n, cap_ops = ops(size[1]), OPS_LIMITS[size[0]]
-            if n > cap_ops:
-                self.tried.append({"strategy": label, "seconds": 0.0, "outcome": "skipped", "count_ops": n,
-                                   "ended_by": f"size limit (count_ops {n} > {cap_ops})"})
-                return ("skipped", None)
         limit = self.budget.slice(cap)
         if limit < MIN_SLICE:
             self.tried.append({"strategy": label, "seconds": 0.0, "outcome": "skipped",
@@ -586,8 +617,13 @@ class Runner:
             status, val = run_limited(fn, *args, timeout=wall, cpu_limit=limit)
         rec: dict[str, Any] = {"strategy": label, "seconds": round(time.monotonic() - t0, 3), "outcome": status,
                                "cpu_limit_s": float(f"{limit:.4g}")}
-        if n is not None:
-            rec["count_ops"] = n
+        if status == "ok" and isinstance(val, Gated):
+            rec["count_ops"] = val.count_ops
+            if val.over:
+                rec.update(outcome="skipped", ended_by=f"size limit (count_ops {val.count_ops} > {val.limit})")
+                self.tried.append(rec)
+                return ("skipped", None)
+            val = val.value
         if status == "cpu":   # the CPU limit (load-independent) ended it: reported as a timeout
             status = rec["outcome"] = "timeout"
             rec["ended_by"] = f"cpu time {limit:.3g} s"

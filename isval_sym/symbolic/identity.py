@@ -32,7 +32,7 @@ from .. import domains
 from . import branches, inverse_side
 from ..model import CheckResult, Spec
 from ..results import CheckName, Status
-from .core import (MIN_SLICE, REPLAY_METHOD, STRATEGIES, Context, Runner, apply_strategy, canon, common_factor,
+from .core import (MIN_SLICE, REPLAY_METHOD, STRATEGIES, Context, Runner, apply_strategy, apply_strategy_gated, canon, common_factor,
                    decide_rel, drop_real_max, fold_job, is_zero, make_context, mid_params, num_at,
                    piecewise_branches, pull_max_factors, replay, replay_failure, sstr, tan_as_ratio, variant_sub)
 
@@ -176,6 +176,7 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
             return done
     null_sets = _sign_assumptions(r)
     best: Optional[sp.Expr] = None
+    best_ops = 0
     ratios: list[tuple[str, str, sp.Expr]] = []
 
     def proved(label: str, variant: str, **step: str) -> dict[str, Any]:
@@ -184,7 +185,7 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
         return out
 
     def try_stepwise(variant: str) -> Optional[dict[str, Any]]:
-        nonlocal best
+        nonlocal best, best_ops
         label = f"{tag}{variant}+stepwise"
         st, val = run.run(label, 3.0, _stepwise_job, *stepwise, variant_sub(variant, ctx.interval, ctx.inputs))
         if st != "ok":
@@ -201,7 +202,8 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
                 run.note("zero after resolution")
                 return proved(f"{label} ({how}), then {_step_label(got)}", variant, kind="stepwise_resolved",
                               how=how, resolved=got)
-        best = res if best is None or sp.count_ops(res) < sp.count_ops(best) else best
+        if best is None or sp.count_ops(res) < best_ops:
+            best, best_ops = res, sp.count_ops(res)
         if ratio is not None:
             ratios.append((label, variant, ratio, {"kind": "stepwise_ratio"}))
         return None
@@ -234,18 +236,18 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
     if not nonzero:
         for variant, strat, cap in plan:
             label = f"{tag}{variant}+{strat}"
-            st, val = run.run(label, cap, apply_strategy, r, variant, strat, ctx.interval, ctx.inputs,
-                              size=(strat, r.xreplace(variant_sub(variant, ctx.interval, ctx.inputs))))
+            st, got = run.run(label, cap, apply_strategy_gated, r, variant, strat, ctx.interval, ctx.inputs)
             if run.budget.remaining() < MIN_SLICE and st == "timeout":
                 break
             if st != "ok":
                 continue
+            val, size = got
             if is_zero(val):
                 run.note("zero")
                 return proved(label, variant, kind="zero", strategy=strat)
             run.note("nonzero: " + sstr(val)[:120])
-            if best is None or sp.count_ops(val) < sp.count_ops(best):
-                best = val
+            if best is None or size < best_ops:
+                best, best_ops = val, size
             if val.is_number:
                 break
     if not nonzero and not early and branches.applies(r):
@@ -258,10 +260,10 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
     if not candidates:
         for variant, strat, cap in _RATIO_PLAN[:3] if stepwise else _RATIO_PLAN:
             label = f"{tag}ratio:{variant}+{strat}"
-            st, val = run.run(label, cap, apply_strategy, q, variant, strat, ctx.interval, ctx.inputs,
-                              size=(strat, q.xreplace(variant_sub(variant, ctx.interval, ctx.inputs))))
+            st, got = run.run(label, cap, apply_strategy_gated, q, variant, strat, ctx.interval, ctx.inputs)
             if st != "ok":
                 continue
+            val = got[0]
             if _free_of_inputs(val, ctx):
                 candidates.append((label, variant, val, {"kind": "ratio", "strategy": strat}))
                 break

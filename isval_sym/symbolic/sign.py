@@ -23,7 +23,7 @@ from ..model import CheckResult, Spec
 from ..results import CheckName, Status
 from . import interval_sign
 from .interval import initial_box, nonneg_boxes
-from .core import (REPLAY_METHOD, Context, Runner, decide_rel, factor_sums, fold_job, make_context, num_at,
+from .core import (REPLAY_METHOD, Context, Runner, decide_rel, factor_sums, fold_job, gated, make_context, num_at,
                    piecewise_branches, proved_positive, replay, replay_failure, variant_sub)
 
 
@@ -232,8 +232,8 @@ def prove_sign(spec: Spec, deriv: Derivation, budget: Budget) -> CheckResult:
                 st, val = run.run(f"{tag}interval arithmetic", 0.6, interval_sign.nonneg_job, e, cond, ctx,
                                   _nonneg_job)
             if not (st == "ok" and val):
-                st, val = run.run(f"{tag}nonneg simplify", 2.0, _nonneg_simplify_job, e, ctx.interval, ctx.inputs,
-                                  size=("simplify", e.xreplace(ctx.interval)))
+                st, val = run.run(f"{tag}nonneg simplify", 2.0, gated, "simplify", e, ctx.interval,
+                                  _nonneg_simplify_job, e, ctx.interval, ctx.inputs)
             if st == "ok" and val:
                 run.note(f"nonnegative ({val})")
                 how.append(val)
