@@ -70,6 +70,10 @@ def cmd_prove(ns: argparse.Namespace) -> int:
             reports[k] = _prove_one((p, opts))
             _progress(k + 1, len(paths), reports[k], bar)  # type: ignore[arg-type]
     else:
+        from . import qmc
+        from .loading import warm
+        warm()          # the imports each pool worker (and each of its children) would make,
+        qmc.load()      # once here: a fork inherits them
         ctx = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
             futures = {pool.submit(_prove_one, (p, opts)): k for k, p in enumerate(paths)}

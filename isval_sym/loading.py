@@ -30,7 +30,9 @@ def _job_in_child(path: str, job: Callable[[Spec], Any]) -> tuple[Any, ...]:
 
 
 _WARM = ("yaml", "isval_sym.spec", "isval_sym.exprparse", "isval_sym.mixture_load",
-         "sympy.integrals", "sympy.codegen", "sympy.sets", "sympy.combinatorics", "sympy.tensor",
+         "sympy.integrals", "sympy.integrals.manualintegrate", "sympy.integrals.risch",
+         "sympy.physics.units",      # sp.simplify imports it on every call (0.3 s in a fresh child)
+         "sympy.codegen", "sympy.sets", "sympy.combinatorics", "sympy.tensor",
          "sympy.assumptions", "isval_sym.symbolic.interval")
 _warmed = False
 
