@@ -133,6 +133,8 @@ class ProveContext:
 
     def __post_init__(self) -> None:
         qmc.load()     # the Sobol generator's import, before any numeric slice starts
+        from .loading import warm
+        warm()         # what every strategy child would import: the same cost in each, whatever ran before
 
     def budget(self, step: CheckName) -> Budget:
         """This step's slice of ``--timeout`` plus what the earlier steps left (``carry``); a
