@@ -7,10 +7,11 @@ second later as a second net), and the parent waits at most ``t`` seconds of wal
 before killing it with SIGKILL.  The wall clock only catches a child that stops using
 CPU: a child given a CPU limit that is still using CPU when ``t`` runs out (another job
 took its core) is given more wall clock, in windows of ``deadline.PROGRESS_WINDOW_S``,
-while each window shows CPU progress, up to ``deadline.EXTEND_FACTOR x t`` in all.  So the
-call returns within ``deadline.EXTEND_FACTOR x t`` (``t`` for a child that stalls, or
-without a CPU limit) plus a few tens of milliseconds whatever the child is doing (C loops
-included), and the limit that ends a busy child is its CPU limit, not the machine's load.
+while each window shows CPU progress (or the child is runnable, waiting for a core), up to
+``deadline.EXTEND_FACTOR x t`` in all (at least ``t + START_S``).  So the call returns within
+``max(deadline.EXTEND_FACTOR x t, t + START_S)`` (``t`` for a child that stalls, or without
+a CPU limit) plus a few tens of milliseconds whatever the child is doing (C loops included),
+and the limit that ends a busy child is its CPU limit, not the machine's load.
 A child that finishes past its CPU limit before the kernel's signal arrives reports the
 limit too (``("cpu", None)``), so a result counts only if it took at most its CPU seconds.
 
@@ -87,32 +88,42 @@ _CPU_SIGNALS = (-signal.SIGPROF, -signal.SIGXCPU, -signal.SIGKILL)
 _TICK = float(os.sysconf("SC_CLK_TCK")) if hasattr(os, "sysconf") else 100.0
 
 
-def _proc_cpu(pid: int) -> Optional[float]:
-    """CPU seconds (user + system) process ``pid`` has used (``/proc/PID/stat`` fields 14 and
-    15), or None where that is not readable (not Linux, or the process is gone)."""
+def _proc_stat(pid: int) -> tuple[Optional[float], str]:
+    """(CPU seconds (user + system) process ``pid`` has used, its scheduler state) from
+    ``/proc/PID/stat`` (fields 14, 15 and 3), or (None, "") where that is not readable (not
+    Linux, or the process is gone)."""
     try:
         with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as fh:
             fields = fh.read().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / _TICK
+        return (int(fields[11]) + int(fields[12])) / _TICK, fields[0]
     except (OSError, IndexError, ValueError):
-        return None
+        return None, ""
+
+
+START_S = 0.5
+"""A child with a CPU limit that still computes at its wall backstop gets at least this much
+more wall clock (``_wait``): a fork of a large process on a busy machine can take longer than
+the backstop of a small CPU limit (3 x 5 ms) before it runs at all."""
 
 
 def _wait(recv: Any, proc: Any, timeout: float, extend: bool) -> bool:
     """Wait for a message on ``recv``: ``timeout`` seconds, then (``extend``) window by window
-    while the child's CPU time grows (by at least one clock tick of ``/proc/PID/stat``), up to
-    ``deadline.EXTEND_FACTOR x timeout`` in all.  True when a message (or EOF) arrived."""
+    while the child computes, up to ``deadline.EXTEND_FACTOR x timeout`` in all (at least
+    ``timeout + START_S``).  A child
+    computes when its CPU time grew by at least one clock tick of ``/proc/PID/stat`` in the
+    window, or it is runnable (state R: it wants a core other jobs hold; a child with a
+    CPU limit under one tick shows no tick of progress).  True when a message (or EOF) arrived."""
     if recv.poll(timeout):
         return True
     if not extend:
         return False
-    end = time.monotonic() + (deadline.EXTEND_FACTOR - 1.0) * timeout
-    last = _proc_cpu(proc.pid)
+    end = time.monotonic() + max((deadline.EXTEND_FACTOR - 1.0) * timeout, START_S)
+    last, _ = _proc_stat(proc.pid)
     while last is not None and time.monotonic() < end:
         if recv.poll(min(deadline.PROGRESS_WINDOW_S, max(0.0, end - time.monotonic()))):
             return True
-        now = _proc_cpu(proc.pid)
-        if now is None or now - last < deadline.PROGRESS_TICK_S / 2:   # not one tick
+        now, state = _proc_stat(proc.pid)
+        if now is None or (now - last < deadline.PROGRESS_TICK_S / 2 and state != "R"):   # stalled
             return False
         last = now
     return False

@@ -129,6 +129,13 @@ def test_budget_bounds_a_sequence_of_cpu_bound_stalls() -> None:
     assert b.expired()
 
 
+def test_a_small_cpu_limit_is_not_cut_short_by_the_child_starting_late() -> None:
+    """A backstop of a few milliseconds (3 x a small CPU limit) can pass before a forked child
+    runs at all; the child still ends by its CPU limit (once a flake of the test above)."""
+    for _ in range(3):
+        assert run_limited(_spin, timeout=0.001, cpu_limit=0.004) == ("cpu", None)
+
+
 def _late(seconds: float) -> str:
     """A job whose limit's signal never comes (the timer disarmed): it finishes past its limit."""
     signal.setitimer(signal.ITIMER_PROF, 0)
