@@ -47,6 +47,7 @@ import sympy as sp
 
 from . import domains
 from .cprint import LIBM, CPrinter, Unprintable, float_literal
+from .dag import dag_has, dag_replace
 from .derive import derive
 from .errors import SpecError
 from .model import Spec
@@ -142,18 +143,18 @@ def _ae_derivative(d: sp.Derivative) -> sp.Expr:
 
 def almost_everywhere(expr: sp.Expr) -> sp.Expr:
     """Replace ``DiracDelta`` and derivatives of step functions by their a.e. values."""
-    expr = expr.replace(lambda e: isinstance(e, sp.DiracDelta), lambda e: sp.S.Zero)
-    expr = expr.replace(lambda e: isinstance(e, sp.Derivative), _ae_derivative)
+    expr = dag_replace(expr, lambda e: isinstance(e, sp.DiracDelta), lambda e: sp.S.Zero)
+    expr = dag_replace(expr, lambda e: isinstance(e, sp.Derivative), _ae_derivative)
     # the chain rule leaves Subs(d/dxi f(xi), xi, g): substitute once the derivative is gone
-    return expr.replace(lambda e: isinstance(e, sp.Subs) and not e.expr.has(sp.Derivative),
-                        lambda e: e.doit())
+    return dag_replace(expr, lambda e: isinstance(e, sp.Subs) and not dag_has(e.expr, sp.Derivative),
+                       lambda e: e.doit())
 
 
 def real_form(expr: sp.Expr) -> sp.Expr:
     """``re(e) -> e``, ``im(e) -> 0``, ``conjugate(e) -> e``: the generated code evaluates
     in real arithmetic (sympy inserts these when it cannot tell e.g. erfinv is real)."""
-    expr = expr.replace(lambda e: isinstance(e, (sp.re, sp.conjugate)), lambda e: e.args[0])
-    return expr.replace(lambda e: isinstance(e, sp.im), lambda e: sp.S.Zero)
+    expr = dag_replace(expr, lambda e: isinstance(e, (sp.re, sp.conjugate)), lambda e: e.args[0])
+    return dag_replace(expr, lambda e: isinstance(e, sp.im), lambda e: sp.S.Zero)
 
 
 def unsupported(expr: sp.Basic) -> str | None:

@@ -24,7 +24,8 @@ import numpy as np
 import sympy as sp
 
 from .model import Spec
-from .names import dag_xreplace, safe_lambdify
+from .dag import dag_atoms, dag_xreplace
+from .names import safe_lambdify
 
 Backend = Literal["numpy", "mpmath"]
 _MODULES = {"numpy": ["scipy", "numpy"], "mpmath": "mpmath"}
@@ -88,24 +89,6 @@ def _big_rationals_as_floats(exprs: Any) -> Any:
     big = {r: sp.Float(r, 30) for r in dag_atoms(exprs, sp.Rational)
            if abs(r.p) > _INT64 or abs(r.q) > _INT64}
     return dag_xreplace(exprs, big) if big else exprs
-
-
-def dag_atoms(expr: sp.Basic, types: Any) -> set:
-    """``expr.atoms(*types)`` visiting each distinct subtree once (``atoms`` walks a subtree
-    shared n times n times; a let chain inlined into a Jacobian shares thousands)."""
-    seen: set = set()
-    out: set = set()
-    stack = [expr]
-    while stack:
-        node = stack.pop()
-        if node in seen:
-            continue
-        seen.add(node)
-        if isinstance(node, types):
-            out.add(node)
-        if isinstance(node, sp.Basic):
-            stack.extend(node.args)
-    return out
 
 
 def vectorise(expr: sp.Basic, symbols: Sequence[sp.Symbol],

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from .dag import dag_replace
 from .model import Spec
 
 
@@ -67,8 +68,8 @@ _STEPS = (sp.floor, sp.ceiling, sp.sign, sp.frac, sp.Heaviside)
 
 def _piecewise_smooth(expr: sp.Expr) -> sp.Expr:
     """``expr`` with Mod, Min and Max written through floor and Piecewise (same values)."""
-    expr = expr.replace(sp.Mod, lambda a, b: a - b * sp.floor(a / b))
-    return expr.replace(lambda e: isinstance(e, (sp.Min, sp.Max)), lambda e: e.rewrite(sp.Piecewise))
+    expr = dag_replace(expr, lambda e: isinstance(e, sp.Mod), lambda e: e.args[0] - e.args[1] * sp.floor(e.args[0] / e.args[1]))
+    return dag_replace(expr, lambda e: isinstance(e, (sp.Min, sp.Max)), lambda e: e.rewrite(sp.Piecewise))
 
 
 def _drop_point_masses(expr: sp.Expr) -> sp.Expr:
@@ -76,11 +77,11 @@ def _drop_point_masses(expr: sp.Expr) -> sp.Expr:
 
     The chain rule leaves such a derivative inside ``Subs``; a ``Subs`` of a constant is that constant.
     """
-    expr = expr.replace(lambda e: isinstance(e, sp.DiracDelta)
-                        or (isinstance(e, sp.Derivative) and isinstance(e.expr, _STEPS)),
-                        lambda e: sp.Integer(0))
-    return expr.replace(lambda e: isinstance(e, sp.Subs) and not (e.expr.free_symbols & set(e.variables)),
-                        lambda e: e.expr)
+    expr = dag_replace(expr, lambda e: isinstance(e, sp.DiracDelta)
+                       or (isinstance(e, sp.Derivative) and isinstance(e.expr, _STEPS)),
+                       lambda e: sp.Integer(0))
+    return dag_replace(expr, lambda e: isinstance(e, sp.Subs) and not (e.expr.free_symbols & set(e.variables)),
+                       lambda e: e.expr)
 
 
 def jacobian(exprs: sp.Matrix, inputs: sp.Matrix) -> sp.Matrix:

@@ -21,6 +21,8 @@ from typing import Any, Collection, Iterable, Mapping, Sequence
 
 import sympy as sp
 
+from .dag import dag_xreplace
+
 #: Keywords of C89..C23 (with GNU's ``typeof``/``asm``), C++ (to C++23, alternative
 #: tokens included).
 C_KEYWORDS = frozenset("""
@@ -128,34 +130,6 @@ def mangle(name: str, reserved: Collection[str], taken: Collection[str] = (),
     while not ok(n):
         n += "_"
     return n
-
-
-def dag_xreplace(expr: sp.Basic, mapping: Mapping[sp.Basic, sp.Basic]) -> sp.Basic:
-    """``expr.xreplace(mapping)`` visiting each shared node once: the same tree (a node in
-    ``mapping`` is replaced, else rebuilt from its replaced args when one of them changed, else
-    kept as it is), but a subtree object shared n times (a let chain inlined into a Jacobian)
-    costs one visit, not n.  Nodes are remembered by identity (all stay alive inside ``expr``),
-    so an unchanged subtree comes back as the very same object, as with ``xreplace``."""
-    memo: dict[int, sp.Basic] = {}
-    stack: list[tuple[Any, bool]] = [(expr, False)]
-    while stack:
-        node, ready = stack.pop()
-        key = id(node)
-        if key in memo:
-            continue
-        if node in mapping:
-            memo[key] = mapping[node]
-            continue
-        if not isinstance(node, sp.Basic) or not node.args:
-            memo[key] = node
-            continue
-        if not ready:
-            stack.append((node, True))
-            stack.extend((a, False) for a in node.args if id(a) not in memo)
-            continue
-        args = [memo[id(a)] for a in node.args]
-        memo[key] = node.func(*args) if any(a is not b for a, b in zip(args, node.args)) else node
-    return memo[id(expr)]
 
 
 def _rename(obj: Any, mapping: Mapping[sp.Basic, sp.Basic]) -> Any:

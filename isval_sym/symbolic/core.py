@@ -29,7 +29,8 @@ from typing import Any, Callable, Optional
 import sympy as sp
 
 from ..budget import Budget, run_limited
-from ..compiled import dag_atoms, lambdify_exprs
+from ..compiled import lambdify_exprs
+from ..dag import dag_atoms
 from ..model import Spec
 from ..results import CheckName, CheckResult, Status
 
