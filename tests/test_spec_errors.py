@@ -126,3 +126,22 @@ def test_unreadable_and_binary_files(tmp_path: Path) -> None:
     with pytest.raises(SpecError, match="big.yaml: file: larger than"):
         load_spec(str(big))
     assert os.path.exists(big)
+
+
+def test_a_loaded_spec_is_kept_by_text_and_path_and_an_error_never_is(tmp_path: Path) -> None:
+    """load_spec_text keeps what it loaded (immutable): the same text at the same path is the
+    same object; another path or another text is loaded afresh; a text that does not load
+    raises every time; a multi-lobe spec (it reads its branch files) is never kept."""
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "specs" / "uniform_disk_polar.yaml").read_text()
+    a = load_spec_text(text, "a.yaml")
+    assert load_spec_text(text, "a.yaml") is a
+    b = load_spec_text(text, "b.yaml")
+    assert b is not a and b.path == "b.yaml" and b.transform == a.transform
+    assert load_spec_text(text.replace("Uniform", "uniform"), "a.yaml") is not a
+    bad = text.replace("pdf:", "pdf: (", 1)
+    for _ in range(2):
+        with pytest.raises(SpecError):
+            load_spec_text(bad, "a.yaml")
+    mix = root / "specs" / "mixtures" / "diffuse_ggx.yaml"
+    assert load_spec(str(mix)) is not load_spec(str(mix))
