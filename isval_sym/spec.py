@@ -14,7 +14,6 @@ from __future__ import annotations
 import hashlib
 import os
 import stat
-import threading
 from collections import OrderedDict
 from typing import TYPE_CHECKING, Any, Mapping, Optional
 
@@ -499,23 +498,20 @@ def peek_document(path: str) -> Any:
 
 _LOADED: "OrderedDict[tuple[str, str], Spec]" = OrderedDict()
 _LOADED_MAX = 128
-_LOADED_LOCK = threading.Lock()
 
 
 def load_spec_text(text: str, path: str = "<string>", sha256: Optional[str] = None) -> "Spec | Mixture":
     """Parse spec ``text`` (reported as ``path`` in errors).
 
     A single-map spec is a function of (text, path) alone and immutable (frozen dataclasses,
-    sympy objects), so the last ``_LOADED_MAX`` loaded are kept and the same text at the
+    sympy objects), so the last ``_LOADED_MAX`` loaded are kept (first in, first out) and the same text at the
     same path is not parsed again (a process checking many implementations of one spec, the
     pytest plugin, the tests).  A multi-lobe spec reads its branch files, so it is always
     loaded afresh; a spec that does not load is never kept."""
     key = (path, text)
-    with _LOADED_LOCK:
-        got = _LOADED.get(key)
-        if got is not None:
-            _LOADED.move_to_end(key)
-            return got
+    got = _LOADED.get(key)
+    if got is not None:
+        return got
     doc = _read_yaml(text, path)
     if not isinstance(doc, dict):
         raise SpecError(path, "yaml", "the document must be a map of spec fields")
@@ -524,8 +520,10 @@ def load_spec_text(text: str, path: str = "<string>", sha256: Optional[str] = No
     if mixture_load.is_mixture_doc(doc):     # select: / preimages: (a multi-lobe sampler)
         return mixture_load.load_mixture(_Loader(doc, path, sha), doc, path)
     spec = _Loader(doc, path, sha).load()
-    with _LOADED_LOCK:
-        _LOADED[key] = spec
-        while len(_LOADED) > _LOADED_MAX:
+    _LOADED[key] = spec
+    while len(_LOADED) > _LOADED_MAX:    # the oldest first (no lock: a fork never inherits one held)
+        try:
             _LOADED.popitem(last=False)
+        except KeyError:                 # another thread emptied it
+            break
     return spec
