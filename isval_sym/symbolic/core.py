@@ -517,8 +517,14 @@ def variant_sub(variant: str, sub: dict[sp.Symbol, sp.Expr], inputs: tuple) -> d
 def apply_strategy(expr: sp.Expr, variant: str, strategy: str, sub: dict[sp.Symbol, sp.Expr],
                    inputs: tuple = ()) -> sp.Expr:
     """``STRATEGIES[strategy]`` applied to ``expr`` after the variant's substitution."""
+    return STRATEGIES[strategy](_substituted(expr, variant, sub, inputs))
+
+
+def _substituted(expr: sp.Expr, variant: str, sub: dict[sp.Symbol, sp.Expr], inputs: tuple) -> sp.Expr:
+    """``expr`` after the part of ``sub`` the variant uses (``variant_sub``; all of it for a
+    non-raw variant when ``inputs`` is not given)."""
     vs = variant_sub(variant, sub, inputs) if inputs else (sub if variant != "raw" else {})
-    return STRATEGIES[strategy](expr.xreplace(vs) if vs else expr)
+    return expr.xreplace(vs) if vs else expr
 
 
 # Deterministic budget: a strategy is not started on an input larger than this many
@@ -561,14 +567,9 @@ def apply_strategy_gated(expr: sp.Expr, variant: str, strategy: str, sub: dict[s
                          inputs: tuple = ()) -> Gated:
     """``apply_strategy`` behind the size gate of ``OPS_LIMITS[strategy]`` (``gated``), the
     substitution made once; ``value`` is (result, its count_ops)."""
-    vs = variant_sub(variant, sub, inputs) if inputs else (sub if variant != "raw" else {})
-    e = expr.xreplace(vs) if vs else expr
-    n = ops(e)
-    limit = OPS_LIMITS.get(strategy, n)
-    if n > limit:
-        return Gated(n, limit)
-    val = STRATEGIES[strategy](e)
-    return Gated(n, limit, (val, ops(val)))
+    e = _substituted(expr, variant, sub, inputs)
+    got = gated(strategy, e, {}, STRATEGIES[strategy], e)
+    return got if got.over else Gated(got.count_ops, got.limit, (got.value, ops(got.value)))
 
 
 INLINE = False
