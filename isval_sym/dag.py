@@ -8,26 +8,28 @@ subtrees.
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 import sympy as sp
 
 
-def dag_atoms(expr: Any, types: Any) -> set:
-    """``expr.atoms(*types)`` visiting each distinct subtree once."""
+def _distinct(expr: Any) -> Iterator[Any]:
+    """Every distinct subtree of ``expr`` (``expr`` included), each once."""
     seen: set = set()
-    out: set = set()
     stack = [expr]
     while stack:
         node = stack.pop()
         if node in seen:
             continue
         seen.add(node)
-        if isinstance(node, types):
-            out.add(node)
+        yield node
         if isinstance(node, sp.Basic):
             stack.extend(node.args)
-    return out
+
+
+def dag_atoms(expr: Any, types: Any) -> set:
+    """``expr.atoms(*types)`` visiting each distinct subtree once."""
+    return {node for node in _distinct(expr) if isinstance(node, types)}
 
 
 def dag_xreplace(expr: sp.Basic, mapping: Mapping[sp.Basic, sp.Basic]) -> sp.Basic:
@@ -59,8 +61,9 @@ def dag_xreplace(expr: sp.Basic, mapping: Mapping[sp.Basic, sp.Basic]) -> sp.Bas
 
 
 def dag_has(expr: sp.Basic, *types: type) -> bool:
-    """``expr.has(*types)`` for classes ``types``, visiting each distinct subtree once."""
-    return bool(dag_atoms(expr, types))
+    """``expr.has(*types)`` for classes ``types``, visiting each distinct subtree at most once
+    (it stops at the first match)."""
+    return any(isinstance(node, types) for node in _distinct(expr))
 
 
 def dag_replace(expr: sp.Basic, query: Callable[[sp.Basic], bool],

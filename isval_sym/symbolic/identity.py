@@ -202,8 +202,9 @@ def _prove_branch(r: sp.Expr, B: sp.Expr, cond: sp.Basic, power: int, ctx: Conte
                 run.note("zero after resolution")
                 return proved(f"{label} ({how}), then {_step_label(got)}", variant, kind="stepwise_resolved",
                               how=how, resolved=got)
-        if best is None or sp.count_ops(res) < best_ops:
-            best, best_ops = res, sp.count_ops(res)
+        size = sp.count_ops(res)
+        if best is None or size < best_ops:
+            best, best_ops = res, size
         if ratio is not None:
             ratios.append((label, variant, ratio, {"kind": "stepwise_ratio"}))
         return None
