@@ -1,8 +1,9 @@
 """The command line as a user meets it: exit codes, JSON, budgets, gen --check, check-impl.
 
-Most commands run in one interpreter (``cli_each.isval_each``: ``cli.main(argv)`` per
-command, as ``python -m isval_sym`` runs it), so the module pays one sympy import, not one
-per command; check-impl's exit codes 0/1/2 and gen --check's exit 1 run as real processes.
+Most commands run in forks of one warmed interpreter (``cli_each``: ``cli.main(argv)``
+per command, as ``python -m isval_sym`` runs it), so the module pays one sympy import, not
+one per command; check-impl's exit codes 0/1/2 run as real processes (the program's own
+``sys.exit``).
 The JSON of ``prove`` on bundled specs is read from the session's shared ``library`` run
 (``isval prove specs --json``, parsed strictly: no bare NaN/Infinity anywhere).
 """
@@ -17,12 +18,18 @@ from pathlib import Path
 
 import pytest
 
+import cli_each
 from cli_each import isval_each
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def isval(*args: str, timeout: float = 300, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return cli_each.isval(*args, cwd=cwd, timeout=timeout)
+
+
+def isval_process(*args: str, timeout: float = 300, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    """``python -m isval_sym`` started as a program."""
     return subprocess.run([sys.executable, "-m", "isval_sym", *args], cwd=cwd, capture_output=True,
                           text=True, timeout=timeout)
 
@@ -126,7 +133,7 @@ def test_explain_shows_jacobian_and_product(runs) -> None:
 
 def test_gen_check_detects_stale_output(tmp_path: Path) -> None:
     """gen and gen --check with their defaults (specs/ -> generated/ in the working
-    directory): 0 when in sync, 1 naming the stale file (a real process: the exit status).
+    directory): 0 when in sync, 1 naming the stale file.
     The repository's own generated/ tree is compared with what its specs generate once per
     session, by test_codegen's test_repo_generated_in_sync."""
     (tmp_path / "specs").mkdir()
@@ -150,19 +157,19 @@ def test_check_impl_cli_exit_codes(tmp_path: Path) -> None:
     # false-alarm bound, and the 1 % pdf error is still FAILED by self-consistency
     few = ["--points", "4096", "--fd-points", "4096", "--normalisation-points", "8192",
            "--coverage-points", "8192"]
-    ok = isval("check-impl", "specs/cosine_hemisphere.yaml", "--c", "tests/impls/cosine_hemisphere.c",
+    ok = isval_process("check-impl", "specs/cosine_hemisphere.yaml", "--c", "tests/impls/cosine_hemisphere.c",
                *few, "--json")
     assert ok.returncode == 0, ok.stdout[-2000:] + ok.stderr
     assert json.loads(ok.stdout)["results"][0]["verdict"] == "VERIFIED"
-    bad = isval("check-impl", "specs/uniform_sphere.yaml", "--c", "tests/impls/mutants/uniform_sphere_pdf101.c",
+    bad = isval_process("check-impl", "specs/uniform_sphere.yaml", "--c", "tests/impls/mutants/uniform_sphere_pdf101.c",
                 *few)
     assert bad.returncode == 1
     assert "self-consistency: FAILED" in bad.stdout
-    err = isval("check-impl", "specs/cosine_hemisphere.yaml", "--c", "tests/impls/mutants/compile_error.c")
+    err = isval_process("check-impl", "specs/cosine_hemisphere.yaml", "--c", "tests/impls/mutants/compile_error.c")
     assert err.returncode == 2
     assert "Traceback" not in err.stderr and "compile_error.c:5" in err.stderr
     assert len(err.stderr.strip().splitlines()) == 1, err.stderr
-    usage = isval("check-impl", "specs/cosine_hemisphere.yaml")
+    usage = isval_process("check-impl", "specs/cosine_hemisphere.yaml")
     assert usage.returncode == 2 and "--c" in usage.stderr
 
 

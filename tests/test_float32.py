@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+
+import cli_each
 
 import float32_corpus as corpus
 from isval_sym import check_impl
@@ -187,9 +187,8 @@ def test_nan_at_an_exact_edge_fails_naming_u() -> None:
 
 def test_nan_sample_exits_1_as_the_json_says(tmp_path) -> None:
     it = next(i for i in corpus.mutants() if "nan_at_edge" in i.py)
-    res = subprocess.run([sys.executable, "-m", "isval_sym", "check-impl", it.spec, "--py", it.py,
-                          "--json", "--quiet", "--points", "2048", "--fd-points", "2048"],
-                         capture_output=True, text=True, timeout=300)
+    res = cli_each.isval("check-impl", it.spec, "--py", it.py, "--json", "--quiet", "--points", "2048",
+                         "--fd-points", "2048", timeout=300)
     doc = json.loads(res.stdout)
     assert res.returncode == 1 == doc["exit_code"], res.stderr
     assert "NaN/Inf" in res.stderr and doc["results"][0]["precision"]["precision"] == "float32"

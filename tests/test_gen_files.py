@@ -15,9 +15,10 @@ import importlib.util
 import os
 import shutil
 import subprocess
-import sys
 
 import pytest
+
+import cli_each
 import sympy as sp
 import yaml
 
@@ -30,8 +31,7 @@ WARN = namesets.WARN
 
 
 def _isval(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "isval_sym", *args], capture_output=True,
-                          text=True, timeout=timeout)
+    return cli_each.isval(*args, timeout=timeout)
 
 
 def _spec(tmp_path, doc: dict, name: str = "s.yaml") -> str:

@@ -5,7 +5,6 @@ must, and a tampered certificate does not replay."""
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from types import SimpleNamespace
 
 import pytest

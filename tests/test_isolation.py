@@ -20,6 +20,8 @@ from pathlib import Path
 
 import pytest
 
+import cli_each
+
 from isval_sym import check_impl
 from isval_sym.isolate import MEMORY_LIMIT_MB, OUTPUT_LIMIT_MB, forking, sweep_workdirs
 
@@ -170,8 +172,7 @@ def test_worker_address_space_limit(via, limit, expected, tmp_path, monkeypatch)
 
 
 def test_memory_limit_default_is_in_help():
-    out = subprocess.run([sys.executable, "-m", "isval_sym", "check-impl", "--help"],
-                         capture_output=True, text=True, timeout=120, cwd=str(ROOT)).stdout
+    out = cli_each.isval("check-impl", "--help", timeout=120, cwd=ROOT).stdout
     assert "--memory-limit" in out and f"(default {MEMORY_LIMIT_MB})" in " ".join(out.split())
 
 

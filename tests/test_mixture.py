@@ -1,13 +1,11 @@
 """Multi-lobe samplers: spec syntax and validation, the reduction to branch specs, prove and check-impl."""
 from __future__ import annotations
 
-import dataclasses
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+import cli_each
 import sympy as sp
 
 from isval_sym.errors import SpecError
@@ -259,9 +257,7 @@ def test_mixture_mutants_fail(name: str, ext: str) -> None:
 
 @pytest.mark.slow
 def test_cli_prove_mixture_dir_exit_code(tmp_path: Path) -> None:
-    res = subprocess.run([sys.executable, "-m", "isval_sym", "prove", str(MIX / "two_lobe_interval.yaml"),
-                          "--quiet", "--json"], capture_output=True, text=True, timeout=120, cwd=ROOT,
-                         env=dict(os.environ))
+    res = cli_each.isval("prove", str(MIX / "two_lobe_interval.yaml"), "--quiet", "--json", timeout=120, cwd=ROOT)
     assert res.returncode == 0, res.stderr
     assert '"mixture-pdf"' in res.stdout
 
@@ -357,8 +353,8 @@ def test_manifest_checks_a_mixture_entry(tmp_path: Path) -> None:
                    f"  - spec: {MIX / 'mis_cosine_uniform.yaml'}\n"
                    f"    py: {IMPLS / 'mutants' / 'mis_single_lobe_pdf.py'}\n"
                    "    expect: {verdict: FAILED, check: pdf-vs-reference}\n")
-    res = subprocess.run([sys.executable, "-m", "isval_sym", "check-impl", "--manifest", str(man), "--no-cache",
-                          "--quiet", "--points", "4096"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    res = cli_each.isval("check-impl", "--manifest", str(man), "--no-cache", "--quiet", "--points", "4096",
+                         timeout=300, cwd=ROOT)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-2000:]
 
 

@@ -16,16 +16,17 @@ import importlib.util
 import json
 import os
 import subprocess
-import sys
 
 import mpmath
 import numpy as np
 import pytest
+
+import cli_each
 import sympy as sp
 import yaml
 
 import namesets
-from isval_sym import codegen, names, numeric
+from isval_sym import codegen, names
 from isval_sym.compiled import compiled, lambdify_mp
 from isval_sym.errors import SpecError
 from isval_sym.exprparse import check_name
@@ -35,8 +36,7 @@ RTOL = 1e-13
 
 
 def _isval(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "isval_sym", *args], capture_output=True,
-                          text=True, timeout=timeout)
+    return cli_each.isval(*args, timeout=timeout)
 
 
 def _accepted(universe) -> list[str]:

@@ -19,6 +19,7 @@ import sympy as sp
 from isval_sym.errors import SpecError, printable
 from isval_sym.exprparse import MAX_CONST_BITS, parse_expression
 from isval_sym.spec import load_spec, load_spec_text
+import cli_each
 from cli_each import isval_each
 from specbuild import DISK_YAML
 
@@ -28,8 +29,7 @@ GOOD = DISK_YAML
 
 
 def _isval(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "isval_sym", *args], cwd=cwd, capture_output=True,
-                          text=True, timeout=GUARD_S, errors="surrogateescape")
+    return cli_each.isval(*args, cwd=cwd, timeout=GUARD_S)
 
 
 def _one_error_line(proc: subprocess.CompletedProcess) -> str:

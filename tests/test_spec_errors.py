@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+import cli_each
 import sympy as sp
 
 from isval_sym.errors import SpecError
@@ -89,8 +91,7 @@ def test_expressions_build_piecewise_and_conditions() -> None:
 def _run_cli(tmp_path: Path, text: str) -> subprocess.CompletedProcess:
     spec = tmp_path / "bad.yaml"
     spec.write_text(text)
-    return subprocess.run([sys.executable, "-m", "isval_sym", "prove", str(spec), "--quiet"],
-                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    return cli_each.isval("prove", str(spec), "--quiet", cwd=tmp_path, timeout=120)
 
 
 CLI_CASES = [c for c in CASES if c[0] in ("__import__", "huge power", "deep nesting", "malformed yaml",

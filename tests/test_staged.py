@@ -6,11 +6,11 @@ the composed Jacobian does not simplify within the default budget, its two stage
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+import cli_each
 import sympy as sp
 
 from isval_sym import certificate, stages, symbolic
@@ -126,7 +126,7 @@ def test_bad_stages_are_errors_naming_the_field(old: str, new: str, field: str) 
 def test_bad_stages_exit_2_with_one_line(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text(_mutated("coords: [t1, t2]", "coords: [t1, nosuch]"))
-    run = subprocess.run([sys.executable, "-m", "isval_sym", "prove", str(bad)], capture_output=True, text=True)
+    run = cli_each.isval("prove", str(bad))
     assert run.returncode == 2, run.stderr
     line = [ln for ln in run.stderr.splitlines() if "error" in ln][0]
     assert "stages[0].coords[1]" in line and "Traceback" not in run.stderr

@@ -3,11 +3,11 @@ as one-line errors naming the file (exit 2 through the CLI); manifest int fields
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+import cli_each
 
 from isval_sym import strict_yaml
 from isval_sym.errors import SpecError
@@ -103,8 +103,7 @@ def test_manifest_not_utf8_is_one_line(tmp_path):
 
 def test_cli_repeated_manifest_key_is_exit_2_one_line(tmp_path):
     path = _manifest(tmp_path, _entry("    points: 4096\n    points: 64\n"))
-    proc = subprocess.run([sys.executable, "-m", "isval_sym", "check-impl", "--manifest", path, "--no-cache"],
-                          capture_output=True, text=True, timeout=120, cwd=str(ROOT),
+    proc = cli_each.isval("check-impl", "--manifest", path, "--no-cache", timeout=120, cwd=ROOT,
                           env=dict(os.environ, PYTHONPATH=str(ROOT)))
     assert proc.returncode == 2, proc.stdout + proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+
+import cli_each
 import sympy as sp
 
 from isval_sym import check_impl, codegen
@@ -212,9 +212,8 @@ def test_symbolic_normalisation_of_triangle():
 # ----------------------------------------------------------------------------- prove (CLI)
 
 def test_cli_verdicts():
-    cmd = [sys.executable, "-m", "isval_sym", "prove", str(GOOD.relative_to(ROOT)),
-           str(BROKEN.relative_to(ROOT)), "--json", "--quiet", "-j", "1"]
-    res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    res = cli_each.isval("prove", str(GOOD.relative_to(ROOT)), str(BROKEN.relative_to(ROOT)), "--json", "--quiet",
+                         "-j", "1", cwd=ROOT, timeout=300)
     assert res.returncode == 0, res.stderr
     doc = json.loads(res.stdout)
     good_r, bad_r = doc["results"]
