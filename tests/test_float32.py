@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 import cli_each
-
 import float32_corpus as corpus
 from isval_sym import check_impl
 from isval_sym.localise import constant_ratio, name_constant

@@ -17,11 +17,10 @@ import shutil
 import subprocess
 
 import pytest
-
-import cli_each
 import sympy as sp
 import yaml
 
+import cli_each
 import namesets
 from isval_sym.spec import load_spec
 

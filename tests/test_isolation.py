@@ -21,7 +21,6 @@ from pathlib import Path
 import pytest
 
 import cli_each
-
 from isval_sym import check_impl
 from isval_sym.isolate import MEMORY_LIMIT_MB, OUTPUT_LIMIT_MB, forking, sweep_workdirs
 

@@ -4,10 +4,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
-import cli_each
 import sympy as sp
 
+import cli_each
 from isval_sym.errors import SpecError
 from isval_sym.mixture import Mixture, branch_spec, cumulative, flat_spec
 from isval_sym.prove import ProveOptions, prove_path

@@ -20,11 +20,10 @@ import subprocess
 import mpmath
 import numpy as np
 import pytest
-
-import cli_each
 import sympy as sp
 import yaml
 
+import cli_each
 import namesets
 from isval_sym import codegen, names
 from isval_sym.compiled import compiled, lambdify_mp

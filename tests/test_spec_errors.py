@@ -7,10 +7,9 @@ import sys
 from pathlib import Path
 
 import pytest
-
-import cli_each
 import sympy as sp
 
+import cli_each
 from isval_sym.errors import SpecError
 from isval_sym.exprparse import parse_expression
 from isval_sym.spec import load_spec, load_spec_text

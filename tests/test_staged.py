@@ -9,10 +9,9 @@ import json
 from pathlib import Path
 
 import pytest
-
-import cli_each
 import sympy as sp
 
+import cli_each
 from isval_sym import certificate, stages, symbolic
 from isval_sym.budget import Budget
 from isval_sym.derive import derive

@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 
 import cli_each
-
 from isval_sym import strict_yaml
 from isval_sym.errors import SpecError
 from isval_sym.manifest import load_manifest

@@ -12,10 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-import cli_each
 import sympy as sp
 
+import cli_each
 from isval_sym import check_impl, codegen
 from isval_sym import domains as domain
 from isval_sym.domains import triangle as triangle_domain
