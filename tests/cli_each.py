@@ -94,8 +94,7 @@ def isval_each(argvs: Sequence[Sequence[str]], cwd: Path | str, timeout: float) 
 def _run_cli(req: dict[str, Any]) -> None:
     """In the forked child (fds 0-2 the caller's files, STATUS_FD the status pipe): exit as
     ``sys.exit(main(argv))`` would, writing that wait status to the status pipe first."""
-    import tempfile as _tempfile
-    _tempfile.tempdir = None                  # TMPDIR is the request's
+    tempfile.tempdir = None                   # TMPDIR is the request's
     from isval_sym.cli import main
     try:
         code: Any = main(req["argv"])
