@@ -225,9 +225,9 @@ def _cli_examples() -> list[str]:
 
 @pytest.mark.slow
 def test_cli_gives_one_error_line_or_a_verdict(tmp_path_factory) -> None:
-    """Through a real subprocess (prove forks its own budgeted children, so not from a forked
-    child): ``cli.main`` on each of hypothesis' mutated specs, all in one interpreter
-    (tests/cli_each.py: one process start instead of one per example)."""
+    """Outside this test process (prove forks its own budgeted children): ``cli.main`` on each
+    of hypothesis' mutated specs, each in its own fork of one warmed interpreter
+    (tests/cli_each.py: one interpreter start instead of one per example)."""
     texts = _cli_examples()
     assert len(set(texts)) > 1
     d = tmp_path_factory.mktemp("fuzz")

@@ -96,7 +96,7 @@ def pages(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
                  "--points", "4096", "--json"),
     }
     found = {}
-    # one interpreter for the three commands (cli_each: cli.main per argv, as `isval` runs it)
+    # the three commands forked from one warmed interpreter (cli_each: cli.main per argv, as `isval` runs it)
     done = isval_each([[*args, "--html", str(out / key)] for key, args in runs.items()], ROOT, timeout=900)
     for (key, args), res in zip(runs.items(), done):
         assert res.returncode in (0, 1), res.stderr
