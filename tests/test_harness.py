@@ -54,9 +54,20 @@ def _results(text: str) -> dict[str, dict]:
 
 
 @pytest.fixture(scope="module")
-def samplers(tmp_path_factory) -> dict[str, dict]:
-    exe = _build(str(tmp_path_factory.mktemp("h") / "samplers"), [os.path.join(HERE, "samplers.c")], STRICT_C)
-    proc = subprocess.run([exe, "16384"], capture_output=True, text=True, timeout=60)
+def samplers_exe(tmp_path_factory) -> str:
+    """``samplers.c`` built once (strict C99, -O2) for every test that runs it."""
+    return _build(str(tmp_path_factory.mktemp("h") / "samplers"), [os.path.join(HERE, "samplers.c")], STRICT_C)
+
+
+@pytest.fixture(scope="module")
+def points_exe(tmp_path_factory) -> str:
+    """``points.c`` built once (strict C99, -O2) for every case that runs it."""
+    return _build(str(tmp_path_factory.mktemp("pts") / "pts"), [os.path.join(HERE, "points.c")], STRICT_C)
+
+
+@pytest.fixture(scope="module")
+def samplers(samplers_exe: str) -> dict[str, dict]:
+    proc = subprocess.run([samplers_exe, "16384"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     return _results(proc.stdout)
 
@@ -245,10 +256,9 @@ def test_precision_model_is_check_impls_field_by_field(samplers, name, prec):
     assert r["precision_model_summary"] == tol.summary()
 
 
-def test_report_prints_the_precision_model_and_edge_findings(tmp_path):
+def test_report_prints_the_precision_model_and_edge_findings(samplers_exe):
     from isval_sym.precision import Tolerance
-    exe = _build(str(tmp_path / "rep"), [os.path.join(HERE, "samplers.c")], STRICT_C)
-    out = subprocess.run([exe, "1024", "report"], capture_output=True, text=True).stdout
+    out = subprocess.run([samplers_exe, "1024", "report"], capture_output=True, text=True).stdout
     hemi = out[out.index("isval check cos_hemi:"):out.index("isval check cos_hemi_f:")]
     assert "  precision model: " + Tolerance("float64").summary() + "\n" in hemi
     assert "edge probes (all): 32 at u_k in {0, 1/8, ..., 7/8, 1-2^-53}" in hemi
@@ -380,9 +390,8 @@ def test_bad_configs_are_errors(samplers, name, words):
     assert sum(r["counts"].values()) == 0
 
 
-def test_report_names_worst_points_regions_and_counts(tmp_path):
-    exe = _build(str(tmp_path / "rep"), [os.path.join(HERE, "samplers.c")], STRICT_C)
-    out = subprocess.run([exe, "4096", "report"], capture_output=True, text=True).stdout
+def test_report_names_worst_points_regions_and_counts(samplers_exe):
+    out = subprocess.run([samplers_exe, "4096", "report"], capture_output=True, text=True).stdout
     block = out[out.index("isval check bug_branch:"):out.index("isval check bug_no_inv_pi")]
     assert "FAIL --" in block and "counts: PASS" in block and "DISCONTINUITY" in block
     assert "failing u-cells (4 bins per axis, joint)" in block
@@ -426,14 +435,13 @@ def _numpy_samplers():
 
 
 @pytest.mark.parametrize("case", ["concentric", "bug_branch", "cos_hemi", "sphere_f"])
-def test_point_classes_agree_with_python_engine(tmp_path, case):
+def test_point_classes_agree_with_python_engine(points_exe, case):
     """isval_check_point() and fd.fd_identity() classify the same points alike."""
-    exe = _build(str(tmp_path / "pts"), [os.path.join(HERE, "points.c")], STRICT_C)
     u = fd.quantise(sobol(2, 4096, 11))
     sample, pdf, m, measure, prec = _numpy_samplers()[case]
     py = fd.fd_identity(sample, pdf, u, np.zeros((len(u), 0)), m=m, measure=measure, precision=prec)
     text = "\n".join(f"{a:.17g} {b:.17g}" for a, b in u)
-    out = subprocess.run([exe, case], input=text, capture_output=True, text=True).stdout.split()
+    out = subprocess.run([points_exe, case], input=text, capture_output=True, text=True).stdout.split()
     c_status = np.array(out[0::3], dtype=int)
     assert len(c_status) == len(u)
     agree = np.mean(c_status == py.status)
