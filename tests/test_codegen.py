@@ -259,7 +259,8 @@ def _reference(spec: Spec, u: np.ndarray, params: np.ndarray):
         pdf = np.broadcast_to(safe_lambdify(pargs, codegen.support_pdf(spec), ["scipy", "numpy"])(*pcols),
                               (len(u),))
         jac_expr = codegen.real_form(codegen.almost_everywhere(derive(spec).abs_det))
-        jac = np.broadcast_to(safe_lambdify(args, jac_expr, ["scipy", "numpy"])(*cols), (len(u),))
+        # with its common subexpressions: as one tree, spherical_triangle's det prints for seconds
+        jac = np.broadcast_to(safe_lambdify(args, jac_expr, ["scipy", "numpy"], cse=True)(*cols), (len(u),))
     return x, np.asarray(pdf, float), np.asarray(jac, float)
 
 

@@ -28,7 +28,7 @@ import pytest
 import sympy as sp
 from scipy.stats import qmc
 
-from isval_sym.derive import derive
+from isval_sym.derive import Derivation, derive
 from isval_sym.model import Spec
 from isval_sym.spec import load_spec
 
@@ -58,8 +58,10 @@ def ids(paths: list[Path]) -> list[str]:
 
 
 def fn(args: tuple[sp.Symbol, ...], expr: sp.Basic) -> Callable[..., np.ndarray]:
-    """numpy function of ``args`` returning a float array broadcast to the input length."""
-    f = sp.lambdify(args, expr, modules="numpy")
+    """numpy function of ``args`` returning a float array broadcast to the input length
+    (sympy's lambdify with its common subexpressions: spherical_triangle's ratio, 91k
+    operations, takes 4 s to print as one tree and under 1 s with them)."""
+    f = sp.lambdify(args, expr, modules="numpy", cse=True)
 
     def call(*cols: np.ndarray) -> np.ndarray:
         with np.errstate(all="ignore"):
@@ -83,12 +85,18 @@ def cols(*arrays: np.ndarray) -> list[np.ndarray]:
     return [a[:, k] for a in arrays for k in range(a.shape[1])]
 
 
+@lru_cache(maxsize=None)
+def derived(spec: Spec) -> Derivation:
+    """``derive(spec)``, once per spec (``spec_of`` gives each path one Spec)."""
+    return derive(spec)
+
+
 def ratio_at(spec: Spec, u: np.ndarray, p: np.ndarray) -> np.ndarray:
-    return fn(spec.inputs + spec.param_symbols, derive(spec).ratio)(*cols(u, p))
+    return fn(spec.inputs + spec.param_symbols, derived(spec).ratio)(*cols(u, p))
 
 
 def pdf_at_T(spec: Spec, u: np.ndarray, p: np.ndarray) -> np.ndarray:
-    return fn(spec.inputs + spec.param_symbols, derive(spec).pdf_at_T)(*cols(u, p))
+    return fn(spec.inputs + spec.param_symbols, derived(spec).pdf_at_T)(*cols(u, p))
 
 
 def outputs_at(spec: Spec, u: np.ndarray, p: np.ndarray) -> np.ndarray:

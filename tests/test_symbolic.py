@@ -276,7 +276,7 @@ def _numeric_ratio(spec: Spec, n: int = 64, seed: int = 0) -> np.ndarray:
     d = derive(spec)
     rng = np.random.default_rng(seed)
     syms = list(spec.inputs) + list(spec.param_symbols)
-    f = sp.lambdify(syms, sp.sqrt(d.gram_det) * d.weight * d.pdf_at_T / d.p_in, "numpy")
+    f = sp.lambdify(syms, sp.sqrt(d.gram_det) * d.weight * d.pdf_at_T / d.p_in, "numpy", cse=True)
     out = []
     for _ in range(n):
         vals = list(rng.uniform(0.02, 0.98, spec.n))
