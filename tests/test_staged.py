@@ -274,8 +274,8 @@ def test_a_sphere_stage_needs_two_inputs() -> None:
 
 def test_heitz_listing_is_proved_stage_by_stage_through_the_sphere() -> None:
     # twice the default budget: the default search needs ~2.7 of the identity's 3.1 CPU s on
-    # this host from the CLI, and its children take about twice the CPU when forked from a
-    # pytest worker (measured; cause not found), so at the default budget this is at the edge
+    # this host, so at the default budget this is at the edge.  (A pytest worker is not the
+    # cause: this call's children took 11.6 CPU s in a plain interpreter, 11.8 s in the suite.)
     rep = prove_spec(_vndf(), ProveOptions(proofs="off", timeout=16.0))
     by = {c.check: c for c in rep.checks}
     ident = by["identity"]
