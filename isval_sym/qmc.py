@@ -27,6 +27,7 @@ no such bound is known for counts in arbitrary sets.
 """
 from __future__ import annotations
 
+import functools
 import importlib
 import math
 
@@ -49,14 +50,36 @@ def load() -> None:
     importlib.import_module("scipy.stats.qmc")
 
 
-def sobol(dim: int, n: int, seed: int) -> np.ndarray:
-    """``pow2_at_least(n)`` scrambled Sobol points in (0, 1)^dim, shape (N, dim)."""
-    N = pow2_at_least(n)
-    if dim == 0:
-        return np.zeros((N, 0))
+KEPT_VALUES = 1 << 17
+"""``sobol`` keeps the sets of at most this many values (points x dim: 1 MiB), the last
+:data:`KEPT_SETS` of them (64 MiB at most): the checks of one run draw the same small sets
+again and again (each spec, implementation and check at the same seed and counts)."""
+KEPT_SETS = 64
+
+
+def _sobol(dim: int, N: int, seed: int) -> np.ndarray:
     from scipy.stats import qmc   # lazily (load)
     pts = qmc.Sobol(d=dim, scramble=True, bits=53, seed=seed).random_base2(int(math.log2(N)))
     return np.clip(pts, _NUDGE, 1.0 - _NUDGE)
+
+
+@functools.lru_cache(maxsize=KEPT_SETS)
+def _kept_sobol(dim: int, N: int, seed: int) -> np.ndarray:
+    pts = _sobol(dim, N, seed)
+    pts.setflags(write=False)
+    return pts
+
+
+def sobol(dim: int, n: int, seed: int) -> np.ndarray:
+    """``pow2_at_least(n)`` scrambled Sobol points in (0, 1)^dim, shape (N, dim): a function
+    of (dim, N, seed) only.  Small sets are kept (:data:`KEPT_VALUES`); every call gets an
+    array of its own, which it may change."""
+    N = pow2_at_least(n)
+    if dim == 0:
+        return np.zeros((N, 0))
+    if N * dim <= KEPT_VALUES:
+        return _kept_sobol(int(dim), N, int(seed)).copy()
+    return _sobol(dim, N, seed)
 
 
 def replicate_seeds(seed: int, r: int) -> list[int]:

@@ -36,6 +36,19 @@ def test_sobol_power_of_two_open_unit_cube_and_deterministic():
     assert len(np.unique(np.round(a[:, 0] * 2 ** 30) - a[:, 0] * 2 ** 30)) > 1000
 
 
+
+def test_kept_sets_are_scipys_points_and_each_call_owns_its_array():
+    """A kept set (sobol keeps small ones) is scipy's scrambled Sobol set, exactly, and a
+    caller changing its array changes no other call's; a set too large to keep is the same."""
+    from scipy.stats import qmc
+    for dim, n in ((2, 256), (3, 2 ** 16)):            # kept, and over KEPT_VALUES
+        want = np.clip(qmc.Sobol(d=dim, scramble=True, bits=53, seed=11).random_base2(int(np.log2(n))),
+                       2.0 ** -40, 1 - 2.0 ** -40)
+        a = sobol(dim, n, 11)
+        assert np.array_equal(a, want) and a.flags.writeable
+        a[:] = 0.5
+        assert np.array_equal(sobol(dim, n, 11), want)
+
 def test_replicates_are_independent_scrambles():
     seeds = replicate_seeds(3, 5)
     assert len(set(seeds)) == 5 and seeds == replicate_seeds(3, 5)
