@@ -5,9 +5,9 @@ Per test (setup, call and teardown) one JSON line in ``$SUITE_CPU_OUT/tests.PID.
 - ``own``: this process's CPU (user + system) during the test;
 - ``reaped``: the CPU of the processes this process waited for during the test, with their
   own reaped descendants (``RUSAGE_CHILDREN``);
-- ``elsewhere``: the processes that ended during the test and were reaped by a long-lived
-  descendant of this process that is not this process (a fork server's children, a CLI
-  server's commands), read from the BSD process accounting file ``$SUITE_CPU_ACCT``
+- ``elsewhere``: the processes that ended during the test under a long-lived descendant of
+  this process that is not this process (a fork server's children, a CLI server's commands,
+  and their own children), read from the BSD process accounting file ``$SUITE_CPU_ACCT``
   (``bench_suite_cpu.read_acct``).  The servers themselves end after the last test.
 
 Loaded only by the benchmark (``-p suite_cpu_plugin``), never by the test suite.
@@ -82,7 +82,19 @@ def pytest_runtest_protocol(item: pytest.Item, nextitem: Optional[pytest.Item]) 
     yield
     own, reaped, wall = time.process_time() - t0, _cpu(resource.RUSAGE_CHILDREN) - c0, time.monotonic() - w0
     reapers = (before | _descendants(me)) - {me}
-    elsewhere = sum(r["cpu"] for r in _STATE["acct"].new() if r["ppid"] in reapers)
+    ended = _STATE["acct"].new()
+    parent = {r["pid"]: r["ppid"] for r in ended}
+
+    def reaper(pid: int) -> int:
+        """The first ancestor of ``pid`` that did not end during the test."""
+        seen: set[int] = set()
+        while pid in parent and pid not in seen:
+            seen.add(pid)
+            pid = parent[pid]
+        return pid
+    # a process whose ancestors up to a live reaper all ended during the test: its CPU is in
+    # no rusage this process reads (acct records a process's own time, not its children's)
+    elsewhere = sum(r["cpu"] for r in ended if reaper(r["ppid"]) in reapers)
     out.write(json.dumps({"test": item.nodeid, "wall": round(wall, 3), "own": round(own, 3),
                           "reaped": round(reaped, 3), "elsewhere": round(elsewhere, 3)}) + "\n")
     out.flush()
