@@ -42,6 +42,8 @@ _FORMAT = "<bbHIIIIIIf8H16s"
 _AFORK = 0x01          # ac_flag: forked but did not exec
 _AHZ = 100.0           # acct_v3's clock: ticks per second
 COMPILERS = {"cc", "gcc", "g++", "c++", "cc1", "cc1plus", "as", "ld", "collect2"}
+KEPT_TESTS = 200
+"""The costliest tests written to the JSON (every test counts in the per-file figures)."""
 
 
 def _comp(v: int) -> int:
@@ -175,7 +177,7 @@ def main(argv: list[str]) -> int:
            "kinds": by_kind,
            "files": sorted(([k, {kk: round(vv, 1) if kk != "tests" else int(vv) for kk, vv in v.items()}]
                             for k, v in files.items()), key=lambda kv: -kv[1]["cpu_s"]),
-           "tests": sorted(tests, key=lambda t: -t["cpu_s"])}
+           "tests": sorted(tests, key=lambda t: -t["cpu_s"])[:KEPT_TESTS]}
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "suite_cpu.json").write_text(json.dumps(doc, indent=1) + "\n")
     (OUT / "suite_cpu.md").write_text(_markdown(doc))
