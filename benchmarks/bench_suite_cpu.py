@@ -64,6 +64,16 @@ def read_acct(data: bytes) -> list[dict[str, Any]]:
     return out
 
 
+def ancestry(pid: int, parent: dict[int, int]) -> list[int]:
+    """``pid`` and its ancestors through ``parent`` (pid -> ppid of the processes recorded),
+    up to and including the first one with no record (a process still alive, or outside)."""
+    chain = [pid]
+    while pid in parent and parent[pid] not in chain:
+        pid = parent[pid]
+        chain.append(pid)
+    return chain
+
+
 def _acct(path: str | None) -> None:
     libc = ctypes.CDLL(None, use_errno=True)
     if libc.acct(path.encode() if path else None) != 0:
@@ -82,20 +92,10 @@ def kinds(records: list[dict[str, Any]], root: int, workers: set[int]) -> tuple[
     """CPU by kind of process over the descendants of ``root`` (module docstring), and the CPU
     of records outside that tree (other jobs, orphans re-parented to init)."""
     parent = {r["pid"]: r["ppid"] for r in records}
-
-    def in_tree(pid: int) -> bool:
-        seen = set()
-        while pid in parent and pid not in seen:
-            if pid == root:
-                return True
-            seen.add(pid)
-            pid = parent[pid]
-        return pid == root
-
     out: dict[str, dict[str, float]] = collections.defaultdict(lambda: {"processes": 0, "user_s": 0.0, "sys_s": 0.0})
     outside = 0.0
     for r in records:
-        if r["pid"] != root and not in_tree(r["ppid"]):
+        if r["pid"] != root and root not in ancestry(r["ppid"], parent):
             outside += r["cpu"]
             continue
         if r["pid"] == root:
@@ -158,8 +158,9 @@ def main(argv: list[str]) -> int:
         wall = round(time.monotonic() - t0, 1)
         with open(acct, "rb") as fh:
             records = read_acct(fh.read())
-        tests = [json.loads(line) for f in glob.glob(os.path.join(tmp, "tests.*.jsonl")) for line in open(f)]
-        workers = {int(os.path.basename(f).split(".")[1]) for f in glob.glob(os.path.join(tmp, "tests.*.jsonl"))}
+        logs = glob.glob(os.path.join(tmp, "tests.*.jsonl"))      # one per process that ran tests
+        tests = [json.loads(line) for f in logs for line in open(f)]
+        workers = {int(os.path.basename(f).split(".")[1]) for f in logs}
     by_kind, outside = kinds(records, proc.pid, workers - {proc.pid})
     for t in tests:
         t["cpu_s"] = round(t["own"] + t["reaped"] + t["elsewhere"], 2)
@@ -180,8 +181,9 @@ def main(argv: list[str]) -> int:
            "tests": sorted(tests, key=lambda t: -t["cpu_s"])[:KEPT_TESTS]}
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "suite_cpu.json").write_text(json.dumps(doc, indent=1) + "\n")
-    (OUT / "suite_cpu.md").write_text(_markdown(doc))
-    print(_markdown(doc).split("\n\nPer test file")[0])
+    text = _markdown(doc)
+    (OUT / "suite_cpu.md").write_text(text)
+    print(text.split("\n\nPer test file")[0])
     return 0 if proc.returncode == 0 else 1
 
 

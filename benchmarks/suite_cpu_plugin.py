@@ -22,7 +22,7 @@ from typing import Any, Iterator, Optional
 
 import pytest
 
-from bench_suite_cpu import RECORD, read_acct
+from bench_suite_cpu import RECORD, ancestry, read_acct
 
 
 class _Acct:
@@ -84,17 +84,9 @@ def pytest_runtest_protocol(item: pytest.Item, nextitem: Optional[pytest.Item]) 
     reapers = (before | _descendants(me)) - {me}
     ended = _STATE["acct"].new()
     parent = {r["pid"]: r["ppid"] for r in ended}
-
-    def reaper(pid: int) -> int:
-        """The first ancestor of ``pid`` that did not end during the test."""
-        seen: set[int] = set()
-        while pid in parent and pid not in seen:
-            seen.add(pid)
-            pid = parent[pid]
-        return pid
     # a process whose ancestors up to a live reaper all ended during the test: its CPU is in
     # no rusage this process reads (acct records a process's own time, not its children's)
-    elsewhere = sum(r["cpu"] for r in ended if reaper(r["ppid"]) in reapers)
+    elsewhere = sum(r["cpu"] for r in ended if ancestry(r["ppid"], parent)[-1] in reapers)
     out.write(json.dumps({"test": item.nodeid, "wall": round(wall, 3), "own": round(own, 3),
                           "reaped": round(reaped, 3), "elsewhere": round(elsewhere, 3)}) + "\n")
     out.flush()
